@@ -1,0 +1,390 @@
+//! From a recording to CoM, momentum, the hand-wall contact, the wall impulse and the momentum
+//! change normal to the wall (the paper's III-B and III-C, Table I), plus the per-push samples the
+//! skill fit pools.
+
+use pushoff_proto::Condition;
+
+use crate::body::{dist, ComMode, Joint, MassModel};
+use crate::error::RecordingError;
+use crate::filter::{central_difference, Butterworth};
+use crate::recording::Recording;
+use crate::table::Table1Row;
+
+/// Settings of the analysis; every number here is written into the outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalysisSettings {
+    /// Where bone CoMs lie.
+    pub com_mode: ComMode,
+    /// Low-pass cut-off for positions, Hz.
+    pub cutoff_hz: f64,
+    /// Butterworth design order (applied forward and backward).
+    pub filter_order: usize,
+    /// Normal force that starts a contact, N.
+    pub on_threshold_n: f64,
+    /// Normal force below which a contact ends (hysteresis), N.
+    pub off_threshold_n: f64,
+    /// The contact is extended outwards until the force drops below this, N.
+    pub floor_n: f64,
+    /// "Before" velocity window, seconds before t0: [t0 - a, t0 - b].
+    pub window_before_s: [f64; 2],
+    /// "After" velocity window, seconds after tf: [tf + a, tf + b].
+    pub window_after_s: [f64; 2],
+    /// Horizon of the targets after first contact, seconds.
+    pub horizon_s: f64,
+}
+
+impl Default for AnalysisSettings {
+    fn default() -> Self {
+        AnalysisSettings {
+            com_mode: ComMode::CylinderCentre,
+            cutoff_hz: 6.0,
+            filter_order: 4,
+            on_threshold_n: 10.0,
+            off_threshold_n: 5.0,
+            floor_n: 2.0,
+            window_before_s: crate::synth::WINDOW_BEFORE_S,
+            window_after_s: crate::synth::WINDOW_AFTER_S,
+            horizon_s: 2.0,
+        }
+    }
+}
+
+impl AnalysisSettings {
+    /// The settings as `key = value` lines, for output files.
+    pub fn describe(&self) -> Vec<String> {
+        vec![
+            format!("com_mode = {:?}", self.com_mode),
+            format!("position low-pass = Butterworth order {} at {} Hz, zero-phase", self.filter_order, self.cutoff_hz),
+            format!(
+                "contact = normal force > {} N on, < {} N off, extended to {} N",
+                self.on_threshold_n, self.off_threshold_n, self.floor_n
+            ),
+            format!("before window = [t0 - {}, t0 - {}] s", self.window_before_s[0], self.window_before_s[1]),
+            format!("after window = [tf + {}, tf + {}] s", self.window_after_s[0], self.window_after_s[1]),
+            format!("target horizon = t0 + {} s", self.horizon_s),
+        ]
+    }
+}
+
+/// The analysis of one push.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PushAnalysis {
+    /// Recording name.
+    pub recording: String,
+    /// Subject id.
+    pub subject_id: String,
+    /// Condition.
+    pub condition: Condition,
+    /// Body mass, kg.
+    pub mass_kg: f64,
+    /// Mocap frame times, s.
+    pub times_s: Vec<f64>,
+    /// Filtered CoM in W per frame, m.
+    pub com_m: Vec<[f64; 3]>,
+    /// CoM velocity in W per frame, m/s.
+    pub velocity_mps: Vec<[f64; 3]>,
+    /// Heading (yaw of B in W, unwrapped, filtered) per frame, rad.
+    pub heading_rad: Vec<f64>,
+    /// Contact start and end, s.
+    pub contact_s: [f64; 2],
+    /// Normal wall impulse J_n, N s.
+    pub jn_ns: f64,
+    /// Peak normal wall force, N.
+    pub peak_force_n: f64,
+    /// Normal momentum change Delta p_tn, N s.
+    pub dptn_ns: f64,
+    /// Mean normal velocity in the before and after windows, m/s.
+    pub normal_velocity_mps: [f64; 2],
+    /// Right hand in B during the contact: (normalised time, position m).
+    pub hand_samples: Vec<(f64, [f64; 3])>,
+    /// Force on the wall in B during the contact: (normalised time, force N).
+    pub force_samples: Vec<(f64, [f64; 3])>,
+    /// Right hand in B at t0, m.
+    pub hand_at_contact_m: [f64; 3],
+    /// Right shoulder in B at t0, m.
+    pub shoulder_at_contact_m: [f64; 3],
+    /// Right arm length (shoulder-elbow-wrist-palm), m.
+    pub arm_reach_m: f64,
+    /// CoM displacement in W (x, y) from t0 to t0 + horizon, m.
+    pub displacement_m: [f64; 2],
+    /// Direction of the after-window CoM velocity in W, degrees.
+    pub push_off_angle_deg: f64,
+    /// Heading at t0 + horizon, degrees.
+    pub heading_end_deg: f64,
+}
+
+impl PushAnalysis {
+    /// J_n / Delta p_tn in percent.
+    pub fn ratio_pct(&self) -> f64 {
+        100.0 * self.jn_ns / self.dptn_ns
+    }
+
+    /// Linear momentum m v in W per frame, N s.
+    pub fn momentum_ns(&self) -> Vec<[f64; 3]> {
+        self.velocity_mps.iter().map(|v| v.map(|c| c * self.mass_kg)).collect()
+    }
+}
+
+/// Linear interpolation of uniformly sampled `x` (start `t_start`, rate `rate`) at `t`.
+fn interp(x: &[f64], t_start: f64, rate: f64, t: f64) -> f64 {
+    let u = ((t - t_start) * rate).clamp(0.0, (x.len() - 1) as f64);
+    let i = (u.floor() as usize).min(x.len().saturating_sub(2));
+    let f = u - i as f64;
+    x[i] * (1.0 - f) + x[(i + 1).min(x.len() - 1)] * f
+}
+
+fn yaw_rotate(yaw: f64, v: [f64; 3]) -> [f64; 3] {
+    let (s, c) = yaw.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+}
+
+fn mean_in(times: &[f64], x: &[f64], a: f64, b: f64) -> Option<f64> {
+    let (s, n) = times.iter().zip(x).filter(|(t, _)| **t >= a - 1e-9 && **t <= b + 1e-9).fold((0.0, 0), |(s, n), (_, v)| (s + v, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// Analyses one recording.
+pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnalysis, RecordingError> {
+    rec.validate()?;
+    let name = rec.name.clone();
+    let too_short = |what: String| RecordingError::TooShort { recording: name.clone(), what };
+    let joints = rec.joints_in_wall()?;
+    let n = joints.len();
+    let rate = rec.mocap_rate_hz;
+    let dt = 1.0 / rate;
+    let times: Vec<f64> = (0..n).map(|i| rec.mocap_time_s(i)).collect();
+    let model = MassModel::new(&rec.subject, settings.com_mode);
+    let filter = Butterworth::low_pass(settings.filter_order, settings.cutoff_hz, rate)
+        .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
+
+    let raw_com: Vec<[f64; 3]> = joints.iter().map(|j| model.com(j)).collect();
+    let axis = |data: &dyn Fn(usize) -> f64| filter.filtfilt(&(0..n).map(data).collect::<Vec<_>>());
+    let com_axes: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| raw_com[i][k])).collect();
+    let vel_axes: Vec<Vec<f64>> = com_axes.iter().map(|c| central_difference(c, dt)).collect();
+    let com: Vec<[f64; 3]> = (0..n).map(|i| [com_axes[0][i], com_axes[1][i], com_axes[2][i]]).collect();
+    let vel: Vec<[f64; 3]> = (0..n).map(|i| [vel_axes[0][i], vel_axes[1][i], vel_axes[2][i]]).collect();
+
+    // Heading from the hips: forward = left x up.
+    let mut heading = Vec::with_capacity(n);
+    let mut prev: Option<f64> = None;
+    for j in &joints {
+        let l = j[Joint::LHip.index()];
+        let r = j[Joint::RHip.index()];
+        let left = [l[0] - r[0], l[1] - r[1]];
+        let mut h = (-left[0]).atan2(left[1]);
+        if let Some(p) = prev {
+            while h - p > std::f64::consts::PI {
+                h -= 2.0 * std::f64::consts::PI;
+            }
+            while h - p < -std::f64::consts::PI {
+                h += 2.0 * std::f64::consts::PI;
+            }
+        }
+        prev = Some(h);
+        heading.push(h);
+    }
+    let heading = filter.filtfilt(&heading);
+
+    // Wall force: normal force on the body is minus the y force on the wall.
+    let nw = rec.wall.len();
+    let wall_dt = 1.0 / rec.wall_rate_hz;
+    let median = |k: usize| {
+        let mut v: Vec<f64> = rec.wall.iter().map(|w| w.force_n[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut baseline = [median(0), median(1), median(2)];
+    let detect = |baseline: &[f64; 3]| -> Option<(usize, usize)> {
+        let fnorm: Vec<f64> = rec.wall.iter().map(|w| -(w.force_n[1] - baseline[1])).collect();
+        let mut best: Option<(usize, usize, f64)> = None;
+        let mut i = 0;
+        while i < nw {
+            if fnorm[i] > settings.on_threshold_n {
+                let start = i;
+                while i < nw && fnorm[i] > settings.off_threshold_n {
+                    i += 1;
+                }
+                let end = i.saturating_sub(1);
+                let imp: f64 = fnorm[start..=end].iter().sum::<f64>() * wall_dt;
+                if best.is_none_or(|b| imp > b.2) {
+                    best = Some((start, end, imp));
+                }
+            }
+            i += 1;
+        }
+        let (mut s, mut e, _) = best?;
+        while s > 0 && fnorm[s - 1] > settings.floor_n {
+            s -= 1;
+        }
+        while e + 1 < nw && fnorm[e + 1] > settings.floor_n {
+            e += 1;
+        }
+        Some((s, e))
+    };
+    let no_contact = || RecordingError::NoContact { recording: name.clone(), threshold_n: settings.on_threshold_n };
+    let (s0, e0) = detect(&baseline).ok_or_else(no_contact)?;
+    // Re-estimate the sensor offset from the samples well away from the contact.
+    let guard = (0.1 * rec.wall_rate_hz) as usize;
+    for (k, b) in baseline.iter_mut().enumerate() {
+        let (sum, cnt) = rec
+            .wall
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i + guard < s0 || *i > e0 + guard)
+            .fold((0.0, 0usize), |(s, c), (_, w)| (s + w.force_n[k], c + 1));
+        if cnt > 10 {
+            *b = sum / cnt as f64;
+        }
+    }
+    let (s, e) = detect(&baseline).ok_or_else(no_contact)?;
+    let force_on_wall = |i: usize| [0, 1, 2].map(|k| rec.wall[i].force_n[k] - baseline[k]);
+    let t0 = rec.wall_time_s(s);
+    let tf = rec.wall_time_s(e);
+    let fn_at = |i: usize| -force_on_wall(i)[1];
+    let mut jn = 0.0;
+    for i in s..e {
+        jn += 0.5 * (fn_at(i) + fn_at(i + 1)) * wall_dt;
+    }
+    // The contact's first and last samples stand for half a sample each beyond the trapezoid.
+    jn += 0.5 * (fn_at(s) + fn_at(e)) * wall_dt;
+    let peak = (s..=e).map(fn_at).fold(f64::NEG_INFINITY, f64::max);
+
+    // Windows and horizon must lie inside the recording.
+    let t_first = times[0];
+    let t_last = times[n - 1];
+    let before = [t0 - settings.window_before_s[0], t0 - settings.window_before_s[1]];
+    let after = [tf + settings.window_after_s[0], tf + settings.window_after_s[1]];
+    if before[0] < t_first {
+        return Err(too_short(format!("before window starts at {:.3} s, recording at {t_first:.3} s", before[0])));
+    }
+    let t_end = (t0 + settings.horizon_s).max(after[1]);
+    if t_end > t_last {
+        return Err(too_short(format!("needs data until {t_end:.3} s (t0 + {} s), recording ends at {t_last:.3} s", settings.horizon_s)));
+    }
+    let vy: Vec<f64> = vel.iter().map(|v| v[1]).collect();
+    let vx: Vec<f64> = vel.iter().map(|v| v[0]).collect();
+    let v_before = mean_in(&times, &vy, before[0], before[1]).ok_or_else(|| too_short("empty before window".into()))?;
+    let v_after = mean_in(&times, &vy, after[0], after[1]).ok_or_else(|| too_short("empty after window".into()))?;
+    let vx_after = mean_in(&times, &vx, after[0], after[1]).unwrap_or(0.0);
+    let dptn = rec.subject.mass_kg * (v_after - v_before);
+
+    // Per-push samples in B.
+    let hand_w: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| joints[i][Joint::RHand.index()][k])).collect();
+    let in_b = |t: f64, p_w: [f64; 3]| {
+        let c = [0, 1, 2].map(|k| interp(&com_axes[k], t_first, rate, t));
+        let yaw = interp(&heading, t_first, rate, t);
+        yaw_rotate(-yaw, [p_w[0] - c[0], p_w[1] - c[1], p_w[2] - c[2]])
+    };
+    let duration = tf - t0;
+    let hand_samples: Vec<(f64, [f64; 3])> = times
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| **t >= t0 && **t <= tf)
+        .map(|(i, t)| ((t - t0) / duration, in_b(*t, [hand_w[0][i], hand_w[1][i], hand_w[2][i]])))
+        .collect();
+    let force_samples: Vec<(f64, [f64; 3])> = (s..=e)
+        .map(|i| {
+            let t = rec.wall_time_s(i);
+            let yaw = interp(&heading, t_first, rate, t);
+            ((t - t0) / duration, yaw_rotate(-yaw, force_on_wall(i)))
+        })
+        .collect();
+    let hand_at = |t: f64| in_b(t, [0, 1, 2].map(|k| interp(&hand_w[k], t_first, rate, t)));
+    let sh_w: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| joints[i][Joint::RShoulder.index()][k])).collect();
+    let shoulder_at_contact_m = in_b(t0, [0, 1, 2].map(|k| interp(&sh_w[k], t_first, rate, t0)));
+    let arm_reach_m = joints
+        .iter()
+        .map(|j| {
+            dist(j[Joint::RShoulder.index()], j[Joint::RElbow.index()])
+                + dist(j[Joint::RElbow.index()], j[Joint::RWrist.index()])
+                + dist(j[Joint::RWrist.index()], j[Joint::RHand.index()])
+        })
+        .sum::<f64>()
+        / n as f64;
+    let c_at = |t: f64| [0, 1].map(|k| interp(&com_axes[k], t_first, rate, t));
+    let (ca, cb) = (c_at(t0), c_at(t0 + settings.horizon_s));
+    Ok(PushAnalysis {
+        recording: rec.name.clone(),
+        subject_id: rec.subject.id.clone(),
+        condition: rec.condition,
+        mass_kg: rec.subject.mass_kg,
+        times_s: times,
+        com_m: com,
+        velocity_mps: vel,
+        contact_s: [t0, tf],
+        jn_ns: jn,
+        peak_force_n: peak,
+        dptn_ns: dptn,
+        normal_velocity_mps: [v_before, v_after],
+        hand_samples,
+        force_samples,
+        hand_at_contact_m: hand_at(t0),
+        shoulder_at_contact_m,
+        arm_reach_m,
+        displacement_m: [cb[0] - ca[0], cb[1] - ca[1]],
+        push_off_angle_deg: v_after.atan2(vx_after).to_degrees(),
+        heading_end_deg: wrap_deg(interp(&heading, t_first, rate, t0 + settings.horizon_s).to_degrees()),
+        heading_rad: heading,
+    })
+}
+
+/// An angle in degrees wrapped to (-180, 180].
+pub fn wrap_deg(a: f64) -> f64 {
+    let mut x = a % 360.0;
+    if x > 180.0 {
+        x -= 360.0;
+    }
+    if x <= -180.0 {
+        x += 360.0;
+    }
+    x
+}
+
+/// Mean and sample standard deviation.
+pub fn mean_std(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    if x.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = x.iter().sum::<f64>() / n;
+    let v = if x.len() > 1 { x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    (m, v.sqrt())
+}
+
+/// The distinct conditions of `analyses`: study-grid conditions first in the paper's order, then
+/// any others in order of appearance.
+pub fn conditions_of(analyses: &[PushAnalysis]) -> Vec<Condition> {
+    let mut out: Vec<Condition> =
+        Condition::study_grid().into_iter().filter(|c| analyses.iter().any(|a| a.condition.same_as(c, 1e-9))).collect();
+    for a in analyses {
+        if !out.iter().any(|c| c.same_as(&a.condition, 1e-9)) {
+            out.push(a.condition);
+        }
+    }
+    out
+}
+
+/// Table I: one row per condition.
+pub fn table1(analyses: &[PushAnalysis]) -> Vec<Table1Row> {
+    conditions_of(analyses)
+        .into_iter()
+        .map(|c| {
+            let group: Vec<&PushAnalysis> = analyses.iter().filter(|a| a.condition.same_as(&c, 1e-9)).collect();
+            let peaks: Vec<f64> = group.iter().map(|a| a.peak_force_n).collect();
+            let (jm, js) = mean_std(&group.iter().map(|a| a.jn_ns).collect::<Vec<_>>());
+            let (dm, ds) = mean_std(&group.iter().map(|a| a.dptn_ns).collect::<Vec<_>>());
+            let (rm, rs) = mean_std(&group.iter().map(|a| a.ratio_pct()).collect::<Vec<_>>());
+            Table1Row {
+                condition: c,
+                fw_max_mean_n: mean_std(&peaks).0,
+                fw_max_max_n: peaks.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                jn_mean_ns: jm,
+                jn_std_ns: js,
+                dptn_mean_ns: dm,
+                dptn_std_ns: ds,
+                ratio_mean_pct: rm,
+                ratio_std_pct: rs,
+            }
+        })
+        .collect()
+}
