@@ -97,7 +97,8 @@ pub struct PushAnalysis {
     pub normal_velocity_mps: [f64; 2],
     /// Right hand in B during the contact: (normalised time, position m).
     pub hand_samples: Vec<(f64, [f64; 3])>,
-    /// Force on the wall in B during the contact: (normalised time, force N).
+    /// Force on the wall in B during the contact, time-normalised to
+    /// [`FORCE_SAMPLES_PER_PUSH`] samples: (normalised time, force N).
     pub force_samples: Vec<(f64, [f64; 3])>,
     /// Right hand in B at t0, m.
     pub hand_at_contact_m: [f64; 3],
@@ -282,13 +283,14 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         .filter(|(_, t)| **t >= t0 && **t <= tf)
         .map(|(i, t)| ((t - t0) / duration, in_b(*t, [hand_w[0][i], hand_w[1][i], hand_w[2][i]])))
         .collect();
-    let force_samples: Vec<(f64, [f64; 3])> = (s..=e)
+    let raw_force: Vec<(f64, [f64; 3])> = (s..=e)
         .map(|i| {
             let t = rec.wall_time_s(i);
             let yaw = interp(&heading, t_first, rate, t);
             ((t - t0) / duration, yaw_rotate(-yaw, force_on_wall(i)))
         })
         .collect();
+    let force_samples = time_normalise(&raw_force, FORCE_SAMPLES_PER_PUSH);
     let hand_at = |t: f64| in_b(t, [0, 1, 2].map(|k| interp(&hand_w[k], t_first, rate, t)));
     let sh_w: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| joints[i][Joint::RShoulder.index()][k])).collect();
     let shoulder_at_contact_m = in_b(t0, [0, 1, 2].map(|k| interp(&sh_w[k], t_first, rate, t0)));
@@ -326,6 +328,36 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         heading_end_deg: wrap_deg(interp(&heading, t_first, rate, t0 + settings.horizon_s).to_degrees()),
         heading_rad: heading,
     })
+}
+
+/// Number of normalised-time samples kept of each push's force (0 %, 1 %, ..., 100 % of the
+/// contact, as in gait analysis): each is the mean of the raw samples within half a step.
+pub const FORCE_SAMPLES_PER_PUSH: usize = 101;
+
+/// Resamples `(t~, value)` pairs (t~ ascending in [0, 1]) onto `n` evenly spaced t~, each the mean
+/// of the samples within half a step, or the linear interpolation where no sample falls.
+fn time_normalise(raw: &[(f64, [f64; 3])], n: usize) -> Vec<(f64, [f64; 3])> {
+    let step = 1.0 / (n - 1) as f64;
+    (0..n)
+        .map(|k| {
+            let tk = k as f64 * step;
+            let (mut acc, mut cnt) = ([0.0; 3], 0usize);
+            for (_, v) in raw.iter().filter(|(t, _)| (t - tk).abs() <= 0.5 * step) {
+                for d in 0..3 {
+                    acc[d] += v[d];
+                }
+                cnt += 1;
+            }
+            if cnt > 0 {
+                return (tk, acc.map(|a| a / cnt as f64));
+            }
+            let j = raw.iter().position(|(t, _)| *t >= tk).unwrap_or(raw.len() - 1).max(1);
+            let (ta, va) = raw[j - 1];
+            let (tb, vb) = raw[j];
+            let f = if tb > ta { ((tk - ta) / (tb - ta)).clamp(0.0, 1.0) } else { 0.0 };
+            (tk, [0, 1, 2].map(|d| va[d] + f * (vb[d] - va[d])))
+        })
+        .collect()
 }
 
 /// An angle in degrees wrapped to (-180, 180].

@@ -7,3 +7,4 @@ pub mod rng;
 pub mod synth;
 pub mod table;
 pub mod analysis;
+pub mod fit;
