@@ -1,10 +1,63 @@
-//! placeholder
-pub mod body;
-pub mod error;
-pub mod filter;
-pub mod recording;
-pub mod rng;
-pub mod synth;
-pub mod table;
-pub mod analysis;
-pub mod fit;
+//! `pushoff-skill`: the human side of pushoff, from a recording to a fitted skill library.
+//!
+//! - [`Recording`]: joint centres, wall wrench, rates, subject, condition, wall pose. Made by
+//!   [`synthesize_study`] (physically consistent, with [`GroundTruth`]) or [`import_c3d`] (a lab's
+//!   C3D file and a [`LabelMap`]); stored as MCAP by [`write_recording`] / [`read_recording`].
+//! - [`MassModel`]: one cylinder per bone with de Leva masses; the body CoM.
+//! - [`analyze`]: CoM, filtered velocity, momentum, contact, J_n, Delta p_tn ([`PushAnalysis`]);
+//!   [`table1`] aggregates per condition (the paper's Table I).
+//! - [`fit_library`]: per condition, the cubic hand path and Fourier force in the CoM frame,
+//!   duration, freemotion pose and targets -> a [`pushoff_proto::SkillLibrary`]. Evaluate a skill
+//!   with [`pushoff_proto::ConditionSkill::xi_push`].
+//! - [`plots`]: the paper's Figs. 3, 5 and 6 as SVG.
+//!
+//! ```
+//! use pushoff_skill::{analyze, fit_library, synthesize_push, AnalysisSettings, SynthConfig};
+//! use pushoff_proto::Condition;
+//!
+//! let config = SynthConfig::default();
+//! let subjects = config.subjects();
+//! let condition = Condition::study_grid()[1]; // walking-0-45
+//! let pushes: Vec<_> = (1..=3)
+//!     .map(|rep| {
+//!         let (rec, _truth) = synthesize_push(&config, &subjects[0], 0, &condition, rep).unwrap();
+//!         analyze(&rec, &AnalysisSettings::default()).unwrap()
+//!     })
+//!     .collect();
+//! let library = fit_library(&pushes, "example", vec![]).unwrap();
+//! let skill = &library.skills[0];
+//! let xi = skill.xi_push(0.5, 0.001); // hand target in the CoM frame, metres
+//! assert!(xi[1] < 0.0); // the wall is on the right
+//! ```
+#![deny(missing_docs)]
+
+mod analysis;
+mod body;
+mod c3d;
+mod error;
+mod filter;
+mod fit;
+mod mcap_io;
+pub mod plots;
+mod recording;
+mod rng;
+mod synth;
+mod table;
+
+pub use analysis::{analyze, conditions_of, mean_std, table1, wrap_deg, AnalysisSettings, PushAnalysis, FORCE_SAMPLES_PER_PUSH};
+pub use body::{dist, Bone, ComMode, Cylinder, Joint, MassModel, SegmentKind, BONES, DENSITY_KG_PER_M3};
+pub use c3d::{import_c3d, inspect_c3d, C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap};
+pub use error::{FileError, RecordingError};
+pub use filter::{central_difference, Butterworth, FilterError};
+pub use fit::{fit_condition, fit_cubic, fit_fourier3, fit_library, FitError, FOURIER_W_RANGE};
+pub use mcap_io::{
+    read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording, JointsMessage,
+    WrenchMessage, RECORDING_SCHEMA_VERSION, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT, TOPIC_WALL,
+};
+pub use recording::{GroundTruth, Pose, Recording, Wrench};
+pub use rng::Rng;
+pub use synth::{
+    synthesize_push, synthesize_study, Anthropometry, SynthConfig, SynthError, SynthSubject, GRAVITY_MPS2,
+    WINDOW_AFTER_S, WINDOW_BEFORE_S,
+};
+pub use table::{paper_row, paper_table1, parse_table1, rel_diff_pct, table1_csv, table1_markdown, Table1Row, TABLE1_COLUMNS};

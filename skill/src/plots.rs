@@ -1,0 +1,248 @@
+//! SVG figures: the paper's Fig. 3 (top-view CoM paths), Fig. 5 (momentum over time, contact
+//! shaded) and Fig. 6 (force and hand-path fits over the data). Text is laid out with the DejaVu
+//! Sans font kept in the repository (`assets/fonts`), so no system font is needed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::prelude::*;
+use pushoff_proto::{ConditionSkill, Speed};
+
+use crate::analysis::PushAnalysis;
+use crate::error::FileError;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The embedded file is a valid TrueType font; a failure would only lose the labels.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
+        );
+    });
+}
+
+fn plot_err(path: &Path) -> impl Fn(String) -> FileError + '_ {
+    move |why| FileError::Plot { path: path.to_owned(), why }
+}
+
+/// Colour of an exit angle (one per study exit angle, a fallback for others).
+fn exit_colour(exit_deg: f64) -> RGBColor {
+    match exit_deg.round() as i64 {
+        0 => RGBColor(31, 119, 180),
+        30 => RGBColor(44, 160, 44),
+        45 => RGBColor(255, 127, 14),
+        60 => RGBColor(214, 39, 40),
+        90 => RGBColor(148, 103, 189),
+        _ => RGBColor(90, 90, 90),
+    }
+}
+
+fn range_of(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let p = ((hi - lo) * pad).max(1e-6);
+    (lo - p)..(hi + p)
+}
+
+/// Index of the frame nearest `t`.
+fn frame_at(a: &PushAnalysis, t: f64) -> usize {
+    let dt = if a.times_s.len() > 1 { a.times_s[1] - a.times_s[0] } else { 1.0 };
+    (((t - a.times_s[0]) / dt).round().max(0.0) as usize).min(a.times_s.len() - 1)
+}
+
+/// Fig. 3: top view of the CoM paths from 1 s before to 2 s after first contact, one panel per
+/// speed and entry angle, coloured by exit angle. The wall is the line y = 0; each path is
+/// shifted along the wall so its contact lies at x = 0.
+pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let root = SVGBackend::new(path, (1200, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let panels = root.split_evenly((2, 2));
+    for (k, area) in panels.iter().enumerate() {
+        let speed = if k < 2 { Speed::Walking } else { Speed::Jogging };
+        let entry = if k % 2 == 0 { 0.0 } else { 45.0 };
+        let group: Vec<&PushAnalysis> =
+            analyses.iter().filter(|a| a.condition.speed == speed && (a.condition.entry_deg - entry).abs() < 1e-9).collect();
+        let paths: Vec<(f64, Vec<(f64, f64)>)> = group
+            .iter()
+            .map(|a| {
+                let (i0, i1, ic) = (frame_at(a, a.contact_s[0] - 1.0), frame_at(a, a.contact_s[0] + 2.0), frame_at(a, a.contact_s[0]));
+                let x0 = a.com_m[ic][0];
+                (a.condition.exit_deg, a.com_m[i0..=i1].iter().map(|p| (p[0] - x0, p[1])).collect())
+            })
+            .collect();
+        let xr = range_of(paths.iter().flat_map(|p| p.1.iter().map(|q| q.0)), 0.05);
+        let yr = range_of(paths.iter().flat_map(|p| p.1.iter().map(|q| q.1)).chain([0.0]), 0.05);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{speed}, entry {entry} deg: CoM top view (W)"), ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(xr.clone(), yr)
+            .map_err(|x| e(x.to_string()))?;
+        chart.configure_mesh().x_desc("x along wall (m)").y_desc("y from wall (m)").draw().map_err(|x| e(x.to_string()))?;
+        chart
+            .draw_series(LineSeries::new([(xr.start, 0.0), (xr.end, 0.0)], BLACK.stroke_width(3)))
+            .map_err(|x| e(x.to_string()))?
+            .label("wall")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+        let mut exits: Vec<f64> = paths.iter().map(|p| p.0).collect();
+        exits.sort_by(f64::total_cmp);
+        exits.dedup();
+        for exit in exits {
+            let c = exit_colour(exit);
+            let mut first = true;
+            for (_, pts) in paths.iter().filter(|p| p.0 == exit) {
+                let s = chart.draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.6))).map_err(|x| e(x.to_string()))?;
+                if first {
+                    s.label(format!("exit {exit} deg")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+                    first = false;
+                }
+            }
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Fig. 5: linear momentum over time (along the wall, normal to it, magnitude) of each example
+/// push, contact shaded.
+pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let rows = examples.len().div_ceil(2).max(1);
+    let root = SVGBackend::new(path, (1200, 380 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let panels = root.split_evenly((rows, 2));
+    for (a, area) in examples.iter().zip(panels.iter()) {
+        let p = a.momentum_ns();
+        let t0 = a.contact_s[0];
+        let (i0, i1) = (frame_at(a, t0 - 1.0), frame_at(a, t0 + 2.0));
+        let series: [(&str, RGBColor, Vec<(f64, f64)>); 3] = [
+            ("p along wall (x)", RGBColor(31, 119, 180), (i0..=i1).map(|i| (a.times_s[i] - t0, p[i][0])).collect()),
+            ("p normal (y)", RGBColor(44, 160, 44), (i0..=i1).map(|i| (a.times_s[i] - t0, p[i][1])).collect()),
+            ("|p|", BLACK, (i0..=i1).map(|i| (a.times_s[i] - t0, (p[i][0].powi(2) + p[i][1].powi(2) + p[i][2].powi(2)).sqrt())).collect()),
+        ];
+        let yr = range_of(series.iter().flat_map(|s| s.2.iter().map(|q| q.1)), 0.08);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{} ({}): momentum", a.condition, a.recording), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(-1.0..2.0, yr.clone())
+            .map_err(|x| e(x.to_string()))?;
+        chart.configure_mesh().x_desc("t - t0 (s)").y_desc("momentum (N s)").draw().map_err(|x| e(x.to_string()))?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(0.0, yr.start), (a.contact_s[1] - t0, yr.end)], RED.mix(0.2).filled())))
+            .map_err(|x| e(x.to_string()))?
+            .label("hand on wall")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], RED.mix(0.2).filled()));
+        for (name, c, pts) in series {
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(|x| e(x.to_string()))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Fig. 6: for one condition, the force on the wall in B over normalised contact time (data and
+/// the Fourier fit per axis) and the top view of the right hand in B (data and the cubic fit).
+/// The plot keeps B's axes (x forward, y left); the paper draws x-right, y-front.
+pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let root = SVGBackend::new(path, (1300, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let (left, right) = root.split_horizontally(700);
+    let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
+    let fr = range_of(pushes.iter().flat_map(|p| p.force_samples.iter().flat_map(|s| s.1)), 0.05);
+    let mut chart = ChartBuilder::on(&left)
+        .caption(format!("{}: force on wall in B ({} pushes)", skill.condition, pushes.len()), ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..1.0, fr)
+        .map_err(|x| e(x.to_string()))?;
+    chart.configure_mesh().x_desc("normalised contact time").y_desc("force (N)").draw().map_err(|x| e(x.to_string()))?;
+    let fits = [&skill.force_in_com.x, &skill.force_in_com.y, &skill.force_in_com.z];
+    for (k, axis) in ["x (forward)", "y (left)", "z (up)"].iter().enumerate() {
+        let c = colours[k];
+        for p in pushes {
+            chart
+                .draw_series(LineSeries::new(p.force_samples.iter().map(|s| (s.0, s.1[k])), c.mix(0.15)))
+                .map_err(|x| e(x.to_string()))?;
+        }
+        let f = fits[k];
+        chart
+            .draw_series(LineSeries::new((0..=200).map(|i| i as f64 / 200.0).map(|t| (t, f.eval(t))), c.stroke_width(3)))
+            .map_err(|x| e(x.to_string()))?
+            .label(format!("F{axis} fit"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+    }
+    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+
+    let xr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[0])).chain([0.0]), 0.08);
+    let yr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[1])).chain([0.0]), 0.08);
+    let mut chart = ChartBuilder::on(&right)
+        .caption("right hand in B, top view", ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(yr, xr)
+        .map_err(|x| e(x.to_string()))?;
+    chart.configure_mesh().x_desc("y, left (m)").y_desc("x, forward (m)").draw().map_err(|x| e(x.to_string()))?;
+    for p in pushes {
+        chart
+            .draw_series(LineSeries::new(p.hand_samples.iter().map(|s| (s.1[1], s.1[0])), BLUE.mix(0.2)))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    let h = &skill.hand_in_com;
+    chart
+        .draw_series(LineSeries::new((0..=100).map(|i| i as f64 / 100.0).map(|t| (h.y.eval(t), h.x.eval(t))), BLACK.stroke_width(3)))
+        .map_err(|x| e(x.to_string()))?
+        .label("cubic fit")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+    chart
+        .draw_series(std::iter::once(Circle::new((0.0, 0.0), 6, RED.filled())))
+        .map_err(|x| e(x.to_string()))?
+        .label("CoM")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
+    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Writes every figure into `dir` and returns the files written.
+pub fn write_all(analyses: &[PushAnalysis], skills: &[ConditionSkill], dir: &Path) -> Result<Vec<PathBuf>, FileError> {
+    std::fs::create_dir_all(dir).map_err(|x| FileError::io(dir, x))?;
+    let mut out = Vec::new();
+    let p = dir.join("fig3_com_paths.svg");
+    fig3_com_paths(analyses, &p)?;
+    out.push(p);
+    // Fig. 5 examples as in the paper: shallow and acute cases at both speeds.
+    let wanted = ["walking-0-30", "walking-45-90", "jogging-0-45", "jogging-45-60"];
+    let mut examples: Vec<&PushAnalysis> =
+        wanted.iter().filter_map(|w| analyses.iter().find(|a| a.condition.name() == *w)).collect();
+    if examples.is_empty() {
+        examples = analyses.iter().take(4).collect();
+    }
+    let p = dir.join("fig5_momentum.svg");
+    fig5_momentum(&examples, &p)?;
+    out.push(p);
+    for s in skills {
+        let pushes: Vec<&PushAnalysis> = analyses.iter().filter(|a| a.condition.same_as(&s.condition, 1e-9)).collect();
+        let p = dir.join(format!("fig6_{}.svg", s.condition.name()));
+        fig6_skill_fit(s, &pushes, &p)?;
+        out.push(p);
+    }
+    Ok(out)
+}
