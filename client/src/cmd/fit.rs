@@ -1,0 +1,43 @@
+//! `pushoff fit`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use pushoff_skill::fit_library;
+
+use super::AnalysisOpts;
+
+/// Fits the skill library of `dir` and writes it to `out`.
+pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let (analyses, settings) = super::load_and_analyze(dir, opts)?;
+    let library = fit_library(&analyses, &dir.display().to_string(), settings.describe())?;
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(out, library.to_json()).with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "fit: {} skills from {} recordings -> {} (schema version {}, {:.1} s)",
+        library.skills.len(),
+        library.n_recordings,
+        out.display(),
+        library.schema_version,
+        start.elapsed().as_secs_f64()
+    );
+    for s in &library.skills {
+        println!(
+            "  {:<14} {:2} pushes, {:2} subjects, contact {:.3} +- {:.3} s, hand rms {:.3} m, force rms {:.1} N, push-off {:5.1} deg, heading {:5.1} deg",
+            s.condition.name(),
+            s.n_pushes,
+            s.n_subjects,
+            s.duration_s.mean,
+            s.duration_s.std,
+            s.hand_in_com.rms_m.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            s.force_in_com.rms_n.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            s.targets.push_off_angle_deg,
+            s.targets.heading_deg,
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! Subcommands of `pushoff`.
+
+mod analyze;
+mod fit;
+mod import_c3d;
+mod study;
+mod synth;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// pushoff: human wall push-offs turned into robot skills.
+#[derive(Debug, Parser)]
+#[command(name = "pushoff", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Make the synthetic study: 11 subjects x 18 conditions x 3 repetitions, one MCAP each.
+    Synth {
+        /// Output folder (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of everything random.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Analyse recordings: OUT/table1.csv, OUT/table1.md, OUT/pushes.csv, OUT/plots/*.svg.
+    Analyze {
+        /// Folder of *.mcap recordings.
+        dir: PathBuf,
+        /// Output folder (created).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        opts: AnalysisOpts,
+    },
+    /// Fit the skill library of the recordings in DIR.
+    Fit {
+        /// Folder of *.mcap recordings.
+        dir: PathBuf,
+        /// Output skill library (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        opts: AnalysisOpts,
+    },
+    /// Import a C3D file with a label map into a pushoff MCAP recording.
+    ImportC3d {
+        /// The C3D file.
+        file: PathBuf,
+        /// Label map (TOML).
+        #[arg(long)]
+        map: PathBuf,
+        /// Output MCAP file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The whole offline study in one go: synth, analyze and fit into OUT.
+    Study {
+        /// Output folder: OUT/recordings, OUT/analysis, OUT/skills.json.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of everything random.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+/// Analysis options shared by `analyze` and `fit`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct AnalysisOpts {
+    /// Position low-pass cut-off, Hz.
+    #[arg(long, default_value_t = 6.0)]
+    cutoff_hz: f64,
+    /// Place bone CoMs at de Leva's positions instead of the cylinder centres.
+    #[arg(long)]
+    de_leva_com: bool,
+    /// Contact on-threshold, N.
+    #[arg(long, default_value_t = 10.0)]
+    threshold_n: f64,
+    /// Fail on the first bad recording instead of skipping it.
+    #[arg(long)]
+    strict: bool,
+}
+
+impl AnalysisOpts {
+    fn settings(&self) -> anyhow::Result<pushoff_skill::AnalysisSettings> {
+        anyhow::ensure!(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0, "--cutoff-hz must be a positive number");
+        anyhow::ensure!(self.threshold_n.is_finite() && self.threshold_n > 0.0, "--threshold-n must be a positive number");
+        Ok(pushoff_skill::AnalysisSettings {
+            com_mode: if self.de_leva_com { pushoff_skill::ComMode::DeLeva } else { pushoff_skill::ComMode::CylinderCentre },
+            cutoff_hz: self.cutoff_hz,
+            on_threshold_n: self.threshold_n,
+            off_threshold_n: self.threshold_n / 2.0,
+            ..Default::default()
+        })
+    }
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Synth { out, seed } => synth::run(&out, seed).map(|_| ()),
+        Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),
+        Command::Fit { dir, out, opts } => fit::run(&dir, &out, &opts),
+        Command::ImportC3d { file, map, out } => import_c3d::run(&file, &map, &out),
+        Command::Study { out, seed } => study::run(&out, seed),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn verify_cli() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} {elapsed}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(what.to_owned());
+    bar
+}
+
+/// Reads and analyses every recording of `dir` in parallel. Bad recordings are reported and
+/// skipped (or fail the command with `--strict`); at least one must succeed.
+pub fn load_and_analyze(dir: &std::path::Path, opts: &AnalysisOpts) -> anyhow::Result<(Vec<pushoff_skill::PushAnalysis>, pushoff_skill::AnalysisSettings)> {
+    use anyhow::Context as _;
+    use rayon::prelude::*;
+    let settings = opts.settings()?;
+    let files = pushoff_skill::recording_files(dir)?;
+    anyhow::ensure!(!files.is_empty(), "{} holds no *.mcap recordings", dir.display());
+    let bar = progress(files.len(), "analyze");
+    let results: Vec<anyhow::Result<pushoff_skill::PushAnalysis>> = files
+        .par_iter()
+        .map(|f| {
+            let r = pushoff_skill::read_recording(f)
+                .map_err(anyhow::Error::from)
+                .and_then(|(rec, _)| pushoff_skill::analyze(&rec, &settings).with_context(|| f.display().to_string()));
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut analyses = Vec::with_capacity(results.len());
+    let mut failed = 0;
+    for r in results {
+        match r {
+            Ok(a) => analyses.push(a),
+            Err(e) if !opts.strict => {
+                failed += 1;
+                eprintln!("skipped: {e:#}");
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    anyhow::ensure!(!analyses.is_empty(), "no recording in {} could be analysed", dir.display());
+    if failed > 0 {
+        eprintln!("warning: {failed} of {} recordings skipped (see above; --strict makes this an error)", files.len());
+    }
+    Ok((analyses, settings))
+}
