@@ -19,7 +19,9 @@
 //! # ...
 //!
 //! [wall]
-//! platform = 1                    # 1-based FORCE_PLATFORM index, or:
+//! platform = 1                    # 1-based FORCE_PLATFORM index
+//! platform_reports = "reaction"   # or "applied": what its channels measure
+//! # or, instead of a platform:
 //! # channels = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"]   # with sensor_axes and scales
 //! origin_m = [0.0, 0.0, 0.0]      # a point of the wall surface
 //! along = [1.0, 0.0, 0.0]         # wall x: along the wall, direction of travel
@@ -110,7 +112,12 @@ pub struct LabelMap {
 pub struct WallMap {
     /// 1-based force platform index.
     pub platform: Option<usize>,
-    /// Or six analog labels: Fx, Fy, Fz, Mx, My, Mz in the sensor frame.
+    /// What the platform channels measure: `reaction` (the default: the force on the subject, as
+    /// in all six sample files, where a loaded plate reads negative Fz with z into the plate) or
+    /// `applied` (the force on the plate). Either way the recording stores the force applied to
+    /// the wall.
+    pub platform_reports: Option<String>,
+    /// Or six analog labels: Fx, Fy, Fz, Mx, My, Mz in the sensor frame (force applied to it).
     pub channels: Option<Vec<String>>,
     /// Newtons per analog unit for `channels` (default from `ANALOG:UNITS`).
     pub force_scale: Option<f64>,
@@ -485,7 +492,12 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
                 return Err(content_err(path, format!("FORCE_PLATFORM:CORNERS of platform {p} are degenerate")));
             };
             let pz = cross(px, py);
-            let axes = [px, py, pz];
+            let sign = match w.platform_reports.as_deref().unwrap_or("reaction") {
+                "reaction" => -1.0,
+                "applied" => 1.0,
+                other => return Err(map_err(format!("wall.platform_reports = {other:?} must be reaction or applied"))),
+            };
+            let axes = [px, py, pz].map(|a| a.map(|v| v * sign));
             s.wrench.iter().map(|(f, m)| Wrench { force_n: to_wall(mat_vec(axes, *f)), torque_nm: to_wall(mat_vec(axes, *m)) }).collect()
         }
         (None, Some(chs)) => {

@@ -34,8 +34,17 @@ pub const TOPIC_TRUTH_FOOT: &str = "/truth/foot_force";
 pub struct JointsMessage {
     /// Time, s.
     pub t_s: f64,
-    /// Joint centres in the world frame, m, in the order of the channel's `joint_names`.
+    /// Joint centres in the world frame, m, in the order of the channel's `joint_names`
+    /// (`null` for a coordinate that is not a number, e.g. a marker gap).
+    #[serde(deserialize_with = "null_as_nan")]
     pub positions_m: Vec<[f64; 3]>,
+}
+
+/// JSON has no NaN: serde_json writes it as `null`; read `null` back as NaN so that validation
+/// can name the frame and joint.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
+    let v: Vec<[Option<f64>; 3]> = Deserialize::deserialize(d)?;
+    Ok(v.into_iter().map(|p| p.map(|c| c.unwrap_or(f64::NAN))).collect())
 }
 
 /// One wall sample on `/wall/wrench`.

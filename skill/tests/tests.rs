@@ -1,0 +1,392 @@
+//! Integration tests of the human side, grouped by topic: synthetic study against its ground
+//! truth, calibration against the paper's Table I, determinism, bad input, and the real C3D files.
+
+use std::path::{Path, PathBuf};
+
+use pushoff_proto::Condition;
+use pushoff_skill::*;
+
+fn small_config() -> SynthConfig {
+    SynthConfig::default()
+}
+
+/// Two subjects (one female, one male), every condition, one repetition.
+fn small_study() -> Vec<(Recording, GroundTruth)> {
+    let config = small_config();
+    let subjects = config.subjects();
+    let mut out = Vec::new();
+    for s in 0..2 {
+        for c in Condition::study_grid() {
+            out.push(synthesize_push(&config, &subjects[s], s, &c, 1).unwrap());
+        }
+    }
+    out
+}
+
+mod truth {
+    use super::*;
+
+    #[test]
+    fn com_is_recovered_within_5_mm_rms() {
+        for (rec, truth) in small_study() {
+            let a = analyze(&rec, &AnalysisSettings::default()).unwrap();
+            let n = a.com_m.len();
+            assert_eq!(n, truth.com_m.len());
+            let sse: f64 = a.com_m.iter().zip(&truth.com_m).map(|(x, y)| (0..3).map(|k| (x[k] - y[k]).powi(2)).sum::<f64>()).sum();
+            let rms = (sse / n as f64).sqrt();
+            assert!(rms < 0.005, "{}: CoM RMS error {:.2} mm", rec.name, rms * 1e3);
+        }
+    }
+
+    #[test]
+    fn skeleton_cylinder_com_is_the_simulated_com_before_noise() {
+        let config = SynthConfig { joint_noise_m: 0.0, ..small_config() };
+        let subjects = config.subjects();
+        let (rec, truth) = synthesize_push(&config, &subjects[4], 4, &Condition::study_grid()[8], 2).unwrap();
+        let model = MassModel::new(&rec.subject, ComMode::CylinderCentre);
+        let joints = rec.joints_in_wall().unwrap();
+        let worst = joints
+            .iter()
+            .zip(&truth.com_m)
+            .map(|(j, c)| {
+                let m = model.com(j);
+                (0..3).map(|k| (m[k] - c[k]).abs()).fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        // Joint centres are stored to 0.01 mm.
+        assert!(worst < 2e-5, "worst {worst}");
+    }
+
+    #[test]
+    fn hand_stays_on_the_wall_during_contact() {
+        let config = SynthConfig { joint_noise_m: 0.0, ..small_config() };
+        let subjects = config.subjects();
+        for c in [Condition::study_grid()[3], Condition::study_grid()[17]] {
+            let (rec, truth) = synthesize_push(&config, &subjects[1], 1, &c, 1).unwrap();
+            let joints = rec.joints_in_wall().unwrap();
+            let inside: Vec<[f64; 3]> = joints
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| {
+                    let t = rec.mocap_time_s(*i);
+                    t >= truth.contact_s[0] && t <= truth.contact_s[1]
+                })
+                .map(|(_, j)| j[Joint::RHand.index()])
+                .collect();
+            assert!(inside.len() > 20);
+            for p in &inside {
+                assert!(p[1].abs() < 1e-4, "{}: hand {p:?} is off the wall", rec.name);
+                assert!(dist(*p, inside[0]) < 1e-4, "{}: hand slides", rec.name);
+            }
+        }
+    }
+
+    #[test]
+    fn wall_impulse_within_1_percent_of_truth() {
+        for (rec, truth) in small_study() {
+            let a = analyze(&rec, &AnalysisSettings::default()).unwrap();
+            let rel = (a.jn_ns - truth.wall_impulse_n_ns).abs() / truth.wall_impulse_n_ns;
+            assert!(rel < 0.01, "{}: J_n {} vs truth {}", rec.name, a.jn_ns, truth.wall_impulse_n_ns);
+            assert!((a.contact_s[0] - truth.contact_s[0]).abs() < 0.03, "{}: t0", rec.name);
+            assert!((a.contact_s[1] - truth.contact_s[1]).abs() < 0.03, "{}: tf", rec.name);
+            let rel_dp = (a.dptn_ns - truth.delta_p_tn_ns).abs() / truth.delta_p_tn_ns.abs();
+            assert!(rel_dp < 0.05, "{}: Dp_tn {} vs truth {}", rec.name, a.dptn_ns, truth.delta_p_tn_ns);
+        }
+    }
+
+    #[test]
+    fn impulse_momentum_balance_with_known_foot_forces() {
+        // m (v(tb) - v(ta)) from the analysed (filtered mocap) velocity equals the integral of the
+        // measured wall force plus the true foot forces plus gravity, horizontally and vertically.
+        for (rec, truth) in small_study().into_iter().step_by(3) {
+            let a = analyze(&rec, &AnalysisSettings::default()).unwrap();
+            let rate = rec.mocap_rate_hz;
+            let ia = ((a.contact_s[0] - 0.2) * rate).round() as usize;
+            let ib = ((a.contact_s[1] + 0.2) * rate).round() as usize;
+            let (ta, tb) = (rec.mocap_time_s(ia), rec.mocap_time_s(ib));
+            let m = rec.subject.mass_kg;
+            let dp: Vec<f64> = (0..3).map(|k| m * (a.velocity_mps[ib][k] - a.velocity_mps[ia][k])).collect();
+            let dt = 1.0 / rec.wall_rate_hz;
+            let mut imp = [0.0; 3];
+            for i in 0..rec.wall.len() {
+                let t = rec.wall_time_s(i);
+                if t < ta || t >= tb {
+                    continue;
+                }
+                for k in 0..3 {
+                    imp[k] += truth.foot_force_n[i][k] * dt;
+                }
+                imp[2] -= m * GRAVITY_MPS2 * dt;
+            }
+            // The wall's part: the sensor (force on the wall, offset from the first 0.2 s) negated.
+            let base: Vec<f64> = (0..3).map(|k| rec.wall[..200].iter().map(|w| w.force_n[k]).sum::<f64>() / 200.0).collect();
+            for i in 0..rec.wall.len() {
+                let t = rec.wall_time_s(i);
+                if t < ta || t >= tb {
+                    continue;
+                }
+                for k in 0..3 {
+                    imp[k] -= (rec.wall[i].force_n[k] - base[k]) * dt;
+                }
+            }
+            let scale = dp.iter().map(|v| v.abs()).fold(0.0, f64::max).max(10.0);
+            for k in 0..3 {
+                assert!((dp[k] - imp[k]).abs() < 0.03 * scale, "{} axis {k}: m dv = {:.2}, impulse = {:.2}", rec.name, dp[k], imp[k]);
+            }
+        }
+    }
+}
+
+mod calibration {
+    use super::*;
+
+    #[test]
+    fn every_condition_within_15_percent_of_table_i() {
+        let study = synthesize_study(&SynthConfig::default()).unwrap();
+        assert_eq!(study.len(), 594);
+        let analyses: Vec<PushAnalysis> = study.iter().map(|(r, _)| analyze(r, &AnalysisSettings::default()).unwrap()).collect();
+        let rows = table1(&analyses);
+        assert_eq!(rows.len(), 18);
+        for r in &rows {
+            let p = paper_row(&r.condition).unwrap();
+            for (what, ours, paper) in [
+                ("peak force", r.fw_max_mean_n, p.fw_max_mean_n),
+                ("J_n", r.jn_mean_ns, p.jn_mean_ns),
+                ("Dp_tn", r.dptn_mean_ns, p.dptn_mean_ns),
+            ] {
+                let rel = rel_diff_pct(ours, paper).abs();
+                assert!(rel < 15.0, "{} {what}: ours {ours:.1}, paper {paper:.1} ({rel:.1} %)", r.condition);
+            }
+        }
+        // The library fits all 18 conditions with 33 pushes from 11 subjects each.
+        let lib = fit_library(&analyses, "test", vec![]).unwrap();
+        assert_eq!(lib.skills.len(), 18);
+        for s in &lib.skills {
+            assert_eq!((s.n_pushes, s.n_subjects), (33, 11));
+            s.validate().unwrap();
+            // The exit direction the humans achieved is close to the condition's exit angle.
+            assert!((s.targets.push_off_angle_deg - s.condition.exit_deg).abs() < 8.0, "{}", s.condition);
+            // The hand pushes on the right (-y in B) and the force points into the wall.
+            assert!(s.hand_in_com.eval(0.5)[1] < -0.2);
+            assert!(s.force_in_com.eval(0.5)[1] < -50.0);
+        }
+        let csv = table1_csv(&rows);
+        assert_eq!(csv.lines().next().unwrap(), TABLE1_COLUMNS.join(","));
+        assert_eq!(csv.lines().count(), 19);
+    }
+}
+
+mod determinism {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_bytes_other_seed_other_bytes() {
+        let make = |seed| {
+            let config = SynthConfig { seed, ..SynthConfig::default() };
+            let subjects = config.subjects();
+            let (rec, truth) = synthesize_push(&config, &subjects[3], 3, &Condition::study_grid()[12], 3).unwrap();
+            recording_to_mcap(&rec, Some(&truth)).unwrap()
+        };
+        assert_eq!(make(7), make(7));
+        assert_ne!(make(7), make(8));
+    }
+}
+
+mod bad_input {
+    use super::*;
+
+    fn one() -> Recording {
+        let config = SynthConfig::default();
+        let subjects = config.subjects();
+        synthesize_push(&config, &subjects[0], 0, &Condition::study_grid()[0], 1).unwrap().0
+    }
+
+    #[test]
+    fn nan_frames_missing_joints_and_bad_mass_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rec = one();
+        rec.joints_m[17][8] = [f64::NAN, 0.0, 0.0];
+        let path = dir.path().join("nan.mcap");
+        write_recording(&path, &rec, None).unwrap();
+        let err = read_recording(&path).unwrap_err().to_string();
+        assert!(err.contains("nan.mcap") && err.contains("NaN") && err.contains("frame 17") && err.contains("RHand"), "{err}");
+
+        let mut rec = one();
+        let k = rec.joint_names.iter().position(|n| n == "LKnee").unwrap();
+        rec.joint_names.remove(k);
+        for row in &mut rec.joints_m {
+            row.remove(k);
+        }
+        let path = dir.path().join("missing.mcap");
+        write_recording(&path, &rec, None).unwrap();
+        let err = read_recording(&path).unwrap_err().to_string();
+        assert!(err.contains("missing.mcap") && err.contains("LKnee"), "{err}");
+
+        for mass in [0.0, -70.0] {
+            let mut rec = one();
+            rec.subject.mass_kg = mass;
+            let path = dir.path().join("mass.mcap");
+            write_recording(&path, &rec, None).unwrap();
+            let err = read_recording(&path).unwrap_err().to_string();
+            assert!(err.contains("mass.mcap") && err.contains("mass_kg"), "{err}");
+            assert!(analyze(&rec, &AnalysisSettings::default()).is_err());
+        }
+    }
+
+    #[test]
+    fn truncated_mcap_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("whole.mcap");
+        write_recording(&path, &one(), None).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+        let err = read_recording(&cut).unwrap_err().to_string();
+        assert!(err.contains("cut.mcap") && err.contains("MCAP"), "{err}");
+        let err = read_recording(&dir.path().join("absent.mcap")).unwrap_err().to_string();
+        assert!(err.contains("absent.mcap"), "{err}");
+    }
+
+    #[test]
+    fn no_contact_is_named() {
+        let mut rec = one();
+        for w in &mut rec.wall {
+            *w = Wrench::default();
+        }
+        let err = analyze(&rec, &AnalysisSettings::default()).unwrap_err().to_string();
+        assert!(err.contains(&rec.name) && err.contains("no hand-wall contact"), "{err}");
+    }
+}
+
+mod c3d_files {
+    use super::*;
+
+    fn data(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c3d").join(name)
+    }
+
+    /// (file, frames, rate, points, analog channels, analog rate, [(type, peak Fz)]) as the
+    /// folder's README lists them.
+    #[allow(clippy::type_complexity)]
+    const EXPECTED: [(&str, usize, f64, usize, usize, f64, &[(u8, f64)]); 6] = [
+        ("sample01_Eb015pi.c3d", 450, 50.0, 26, 16, 200.0, &[(2, 838.0), (2, 836.0)]),
+        ("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d", 493, 100.0, 171, 6, 1000.0, &[(2, 1035.0)]),
+        ("sample25_analogfpscale03.c3d", 358, 120.0, 18, 28, 1080.0, &[(2, 48.0), (2, 631.0)]),
+        ("sample00_IST_Gait_with_EMG.c3d", 134, 60.0, 24, 32, 1080.0, &[(4, 710.0), (4, 710.0)]),
+        ("sample10_TYPE-3.c3d", 515, 60.0, 21, 28, 60.0, &[(3, f64::NAN), (3, f64::NAN), (2, f64::NAN), (2, f64::NAN)]),
+        ("sample13_Dance1.c3d", 498, 65.04, 40, 8, 65.04, &[]),
+    ];
+
+    #[test]
+    fn six_real_files_load_as_their_readme_lists() {
+        for (file, frames, rate, points, analog, arate, plates) in EXPECTED {
+            let info = inspect_c3d(&data(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert_eq!(info.frames, frames, "{file}");
+            assert!((info.point_rate_hz - rate).abs() < 0.01, "{file}: {}", info.point_rate_hz);
+            assert_eq!(info.n_points, points, "{file}");
+            assert_eq!(info.n_analog, analog, "{file}");
+            assert!((info.analog_rate_hz - arate).abs() < 0.01, "{file}");
+            assert_eq!(info.platforms.len(), plates.len(), "{file}");
+            for (p, (ty, peak)) in info.platforms.iter().zip(plates) {
+                assert_eq!(p.plate_type, *ty, "{file}");
+                assert_eq!(p.calibrated, *ty == 4, "{file}");
+                if peak.is_finite() {
+                    assert!((p.peak_fz_n - peak).abs() / peak < 0.02, "{file} platform {}: peak Fz {} vs {peak}", p.index, p.peak_fz_n);
+                } else {
+                    assert!(p.peak_fz_n > 100.0 && p.peak_fz_n < 3000.0, "{file}: {}", p.peak_fz_n);
+                }
+            }
+        }
+    }
+
+    fn map_for(labels: &[&str], wall: &str) -> String {
+        // Every joint mapped to real labels of the file (a lower-body capture has no arms: the
+        // test only proves the import path, not anatomy).
+        let mut s = String::from("max_gap_frames = 500\n");
+        s.push_str("[joints]\n");
+        for (k, j) in Joint::ALL.iter().enumerate() {
+            s.push_str(&format!("{} = [\"{}\", \"{}\"]\n", j.name(), labels[k % labels.len()], labels[(k + 1) % labels.len()]));
+        }
+        s.push_str(wall);
+        s.push_str("\n[subject]\nid = \"P01\"\nmass_kg = 70.0\nheight_m = 1.75\nsex = \"male\"\n[condition]\nname = \"walking-0-45\"\n");
+        s
+    }
+
+    const WALL_PLATFORM_1: &str = "[wall]\nplatform = 1\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+
+    // In analogfpscale03 the subject stands on platform 2 (peak 631 N; platform 1 sees 48 N).
+    const WALL_PLATFORM_2: &str = "[wall]\nplatform = 2\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+
+    #[test]
+    fn import_builds_valid_recordings_and_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases: [(&str, &str, &[&str], &str); 4] = [
+            ("sample01_Eb015pi.c3d", "", &["RFT1", "RFT2", "LFT1", "PV1", "RSK1"], WALL_PLATFORM_1),
+            ("sample25_analogfpscale03.c3d", "label_prefix = \"IS070607:\"\n", &["LASI", "RASI", "LPSI", "RPSI", "LKNE"], WALL_PLATFORM_2),
+            ("sample00_IST_Gait_with_EMG.c3d", "", &["RASI", "LASI", "VSAC", "RTOE", "LTOE"], WALL_PLATFORM_1),
+            ("sample10_TYPE-3.c3d", "", &["RASI", "LASI", "SACR", "RANK", "LANK"], WALL_PLATFORM_1),
+        ];
+        for (file, prefix, labels, wall) in cases {
+            let text = format!("{prefix}{}", map_for(labels, wall));
+            let map_path = dir.path().join("map.toml");
+            let map = LabelMap::parse(&map_path, &text).unwrap();
+            let rec = import_c3d(&data(file), &map, &map_path).unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert_eq!(rec.joint_names.len(), 19);
+            // Points are in metres (a lab is a few metres across).
+            assert!(rec.joints_m.iter().flatten().all(|p| p.iter().all(|v| v.abs() < 20.0)), "{file}");
+            // The floor plate is the "wall" here: W's y is the lab's up, and standing on the plate
+            // pushes into it (negative y force, several hundred newtons).
+            let min_fy = rec.wall.iter().map(|w| w.force_n[1]).fold(f64::INFINITY, f64::min);
+            assert!(min_fy < -300.0, "{file}: min Fy {min_fy}");
+            let out = dir.path().join("r.mcap");
+            write_recording(&out, &rec, None).unwrap();
+            assert_eq!(read_recording(&out).unwrap().0, rec, "{file}");
+        }
+    }
+
+    #[test]
+    fn import_errors_name_the_parameter_or_label() {
+        let dir = tempfile::tempdir().unwrap();
+        let map_path = dir.path().join("map.toml");
+        // No force platform in Dance1.
+        let map = LabelMap::parse(&map_path, &map_for(&["Channel101", "Channel102"], WALL_PLATFORM_1)).unwrap();
+        let err = import_c3d(&data("sample13_Dance1.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("FORCE_PLATFORM:USED is 0"), "{err}");
+        // A label the file does not have.
+        let map = LabelMap::parse(&map_path, &map_for(&["RFT1", "NOPE"], WALL_PLATFORM_1)).unwrap();
+        let err = import_c3d(&data("sample01_Eb015pi.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("POINT:LABELS has no \"NOPE\""), "{err}");
+        // A marker gap longer than allowed (LFT1 is missing for the first 25 frames).
+        let text = map_for(&["LFT1", "RFT2"], WALL_PLATFORM_1).replace("max_gap_frames = 500", "max_gap_frames = 10");
+        let map = LabelMap::parse(&map_path, &text).unwrap();
+        let err = import_c3d(&data("sample01_Eb015pi.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("\"LFT1\" is missing in frames 0-24"), "{err}");
+        // A joint left out of the map.
+        let text = map_for(&["RFT1", "RFT2"], WALL_PLATFORM_1).replace("RHand = ", "# RHand = ");
+        let map = LabelMap::parse(&map_path, &text).unwrap();
+        let err = import_c3d(&data("sample01_Eb015pi.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("map.toml") && err.contains("joints.RHand"), "{err}");
+        // Zero mass.
+        let text = map_for(&["RFT1", "RFT2"], WALL_PLATFORM_1).replace("mass_kg = 70.0", "mass_kg = 0.0");
+        let map = LabelMap::parse(&map_path, &text).unwrap();
+        let err = import_c3d(&data("sample01_Eb015pi.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("mass_kg"), "{err}");
+        // A broken map.
+        let err = LabelMap::parse(&map_path, "[joints\n").unwrap_err().to_string();
+        assert!(err.contains("map.toml") && err.contains("bad label map"), "{err}");
+    }
+
+    #[test]
+    fn truncated_c3d_files_are_named_never_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        for (file, ..) in EXPECTED {
+            let bytes = std::fs::read(data(file)).unwrap();
+            for frac in [0.0005, 0.2, 0.5, 0.97] {
+                let cut = dir.path().join(format!("cut-{file}"));
+                std::fs::write(&cut, &bytes[..(bytes.len() as f64 * frac) as usize]).unwrap();
+                let err = inspect_c3d(&cut).unwrap_err().to_string();
+                assert!(err.contains("cut-") && err.contains("C3D"), "{file} at {frac}: {err}");
+            }
+        }
+    }
+}
