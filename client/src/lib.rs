@@ -12,4 +12,4 @@
 //! ```
 #![deny(missing_docs)]
 
-pub use pushoff_proto::{SkillLibrary, SKILL_LIBRARY_SCHEMA_VERSION};
+pub use pushoff_proto::{SKILL_LIBRARY_SCHEMA_VERSION, SkillLibrary};

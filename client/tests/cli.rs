@@ -1,5 +1,8 @@
 //! The `pushoff` binary end to end: synth -> analyze -> fit, and clear errors for bad input.
 
+// Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
+
 use std::process::Command;
 
 fn pushoff() -> Command {
@@ -52,7 +55,15 @@ fn bad_input_fails_with_a_message_naming_it() {
 
     let map = dir.path().join("map.toml");
     std::fs::write(&map, "[joints]\nPelvis = [\"X\"]\n").unwrap();
-    let out = pushoff().arg("import-c3d").arg("missing.c3d").arg("--map").arg(&map).arg("--out").arg(dir.path().join("x.mcap")).output().unwrap();
+    let out = pushoff()
+        .arg("import-c3d")
+        .arg("missing.c3d")
+        .arg("--map")
+        .arg(&map)
+        .arg("--out")
+        .arg(dir.path().join("x.mcap"))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("map.toml") && err.contains("missing field"), "{err}");

@@ -6,7 +6,7 @@ use std::str::FromStr;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, in_range, ProtoError};
+use crate::error::{ProtoError, finite, in_range};
 
 /// Approach speed class (the paper's two).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
@@ -109,11 +109,7 @@ impl Condition {
 }
 
 fn fmt_angle(deg: f64) -> String {
-    if deg.fract() == 0.0 && deg.abs() < 1e6 {
-        format!("{}", deg as i64)
-    } else {
-        format!("{deg}")
-    }
+    if deg.fract() == 0.0 && deg.abs() < 1e6 { format!("{}", deg as i64) } else { format!("{deg}") }
 }
 
 impl fmt::Display for Condition {
@@ -127,8 +123,7 @@ impl FromStr for Condition {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let bad = |why| ProtoError::BadConditionName { text: s.to_owned(), why };
         let mut parts = s.splitn(3, '-');
-        let (Some(speed), Some(entry), Some(exit)) = (parts.next(), parts.next(), parts.next())
-        else {
+        let (Some(speed), Some(entry), Some(exit)) = (parts.next(), parts.next(), parts.next()) else {
             return Err(bad("expected SPEED-ENTRY-EXIT, e.g. walking-0-45"));
         };
         let speed: Speed = speed.parse()?;
@@ -180,11 +175,21 @@ impl Subject {
         }
         finite("subject.mass_kg", self.mass_kg)?;
         if self.mass_kg <= 0.0 || self.mass_kg > 500.0 {
-            return Err(ProtoError::OutOfRange { field: "subject.mass_kg", value: self.mass_kg, min: f64::MIN_POSITIVE, max: 500.0 });
+            return Err(ProtoError::OutOfRange {
+                field: "subject.mass_kg",
+                value: self.mass_kg,
+                min: f64::MIN_POSITIVE,
+                max: 500.0,
+            });
         }
         finite("subject.height_m", self.height_m)?;
         if self.height_m <= 0.0 || self.height_m > 3.0 {
-            return Err(ProtoError::OutOfRange { field: "subject.height_m", value: self.height_m, min: f64::MIN_POSITIVE, max: 3.0 });
+            return Err(ProtoError::OutOfRange {
+                field: "subject.height_m",
+                value: self.height_m,
+                min: f64::MIN_POSITIVE,
+                max: 3.0,
+            });
         }
         Ok(())
     }

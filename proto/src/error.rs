@@ -74,19 +74,11 @@ pub enum ProtoError {
 
 /// Checks that `value` is finite.
 pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, ProtoError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(ProtoError::NotFinite { field, value })
-    }
+    if value.is_finite() { Ok(value) } else { Err(ProtoError::NotFinite { field, value }) }
 }
 
 /// Checks that `value` is finite and in `[min, max]`.
 pub(crate) fn in_range(field: &'static str, value: f64, min: f64, max: f64) -> Result<f64, ProtoError> {
     finite(field, value)?;
-    if (min..=max).contains(&value) {
-        Ok(value)
-    } else {
-        Err(ProtoError::OutOfRange { field, value, min, max })
-    }
+    if (min..=max).contains(&value) { Ok(value) } else { Err(ProtoError::OutOfRange { field, value, min, max }) }
 }

@@ -30,6 +30,6 @@ mod skill;
 pub use condition::{Condition, Sex, Speed, Subject};
 pub use error::ProtoError;
 pub use skill::{
-    ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SkillLibrary,
-    SkillTargets, SKILL_LIBRARY_SCHEMA_VERSION,
+    ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
+    SkillLibrary, SkillTargets,
 };

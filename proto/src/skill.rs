@@ -9,7 +9,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::condition::Condition;
-use crate::error::{finite, ProtoError};
+use crate::error::{ProtoError, finite};
 
 /// Version of the skill library schema. A change that old readers cannot read bumps it.
 pub const SKILL_LIBRARY_SCHEMA_VERSION: u32 = 1;
@@ -164,11 +164,7 @@ impl ConditionSkill {
     pub fn xi_push(&self, t: f64, inv_k_m_per_n: f64) -> [f64; 3] {
         let hand = self.hand_in_com.eval(t);
         let force = self.force_in_com.eval(t);
-        [
-            hand[0] + inv_k_m_per_n * force[0],
-            hand[1] + inv_k_m_per_n * force[1],
-            hand[2] + inv_k_m_per_n * force[2],
-        ]
+        [hand[0] + inv_k_m_per_n * force[0], hand[1] + inv_k_m_per_n * force[1], hand[2] + inv_k_m_per_n * force[2]]
     }
 
     /// Checks every number is finite and the counts and duration make sense.
@@ -193,10 +189,17 @@ impl ConditionSkill {
             .chain(&self.targets.displacement_2s_m)
             .chain(&self.human.shoulder_in_com_m)
             .copied()
-            .chain([self.targets.push_off_angle_deg, self.targets.heading_deg, self.human.mass_kg, self.human.arm_reach_m])
-            .chain([&self.force_in_com.x, &self.force_in_com.y, &self.force_in_com.z].into_iter().flat_map(|f| {
-                [f.a0, f.a[0], f.a[1], f.a[2], f.b[0], f.b[1], f.b[2], f.w_rad]
-            }));
+            .chain([
+                self.targets.push_off_angle_deg,
+                self.targets.heading_deg,
+                self.human.mass_kg,
+                self.human.arm_reach_m,
+            ])
+            .chain(
+                [&self.force_in_com.x, &self.force_in_com.y, &self.force_in_com.z]
+                    .into_iter()
+                    .flat_map(|f| [f.a0, f.a[0], f.a[1], f.a[2], f.b[0], f.b[1], f.b[2], f.w_rad]),
+            );
         for v in numbers {
             finite("skill coefficient", v).map_err(|e| bad(e.to_string()))?;
         }

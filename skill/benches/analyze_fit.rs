@@ -5,31 +5,33 @@
 
 use std::time::Instant;
 
-use pushoff_skill::{analyze, fit_library, recording_from_mcap, recording_to_mcap, synthesize_study, AnalysisSettings, SynthConfig};
+use pushoff_skill::{
+    AnalysisSettings, SynthConfig, analyze, fit_library, recording_from_mcap, recording_to_mcap, synthesize_study,
+};
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     // One core: rayon's global pool gets a single thread.
     let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
-    let study = synthesize_study(&SynthConfig::default()).expect("synthetic study");
+    let study = synthesize_study(&SynthConfig::default())?;
     let recordings: Vec<_> = study.into_iter().map(|(r, _)| r).collect();
     let settings = AnalysisSettings::default();
     let runs = 3;
     let mut rows = Vec::new();
     for run in 0..runs {
         let t = Instant::now();
-        let analyses: Vec<_> = recordings.iter().map(|r| analyze(r, &settings).expect("analysis")).collect();
+        let analyses = recordings.iter().map(|r| analyze(r, &settings)).collect::<Result<Vec<_>, _>>()?;
         let t_analyze = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let lib = fit_library(&analyses, "bench", settings.describe()).expect("fit");
+        let lib = fit_library(&analyses, "bench", settings.describe())?;
         let t_fit = t.elapsed().as_secs_f64();
         assert_eq!(lib.skills.len(), 18);
         rows.push((run + 1, t_analyze, t_fit));
     }
     // Decoding the MCAP files is the other half of `pushoff analyze`; shown for reference.
-    let bytes: Vec<Vec<u8>> = recordings.iter().map(|r| recording_to_mcap(r, None).expect("encode")).collect();
+    let bytes = recordings.iter().map(|r| recording_to_mcap(r, None)).collect::<Result<Vec<_>, _>>()?;
     let t = Instant::now();
     for b in &bytes {
-        let _ = recording_from_mcap(std::path::Path::new("bench.mcap"), b).expect("decode");
+        let _ = recording_from_mcap(std::path::Path::new("bench.mcap"), b)?;
     }
     let t_decode = t.elapsed().as_secs_f64();
 
@@ -40,6 +42,10 @@ fn main() {
         println!("| {run} | {a:.3} | {f:.3} | {:.3} |", a + f);
     }
     let best = rows.iter().map(|(_, a, f)| a + f).fold(f64::INFINITY, f64::min);
-    println!("best analyse + fit: {best:.3} s ({})", if best <= 2.0 { "meets the 2 s target" } else { "MISSES the 2 s target" });
+    println!(
+        "best analyse + fit: {best:.3} s ({})",
+        if best <= 2.0 { "meets the 2 s target" } else { "MISSES the 2 s target" }
+    );
     println!("MCAP decode of the same recordings (not part of the target): {t_decode:.3} s");
+    Ok(())
 }

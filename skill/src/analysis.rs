@@ -4,9 +4,9 @@
 
 use pushoff_proto::Condition;
 
-use crate::body::{dist, ComMode, Joint, MassModel};
+use crate::body::{ComMode, Joint, MassModel, dist};
 use crate::error::RecordingError;
-use crate::filter::{central_difference, Butterworth};
+use crate::filter::{Butterworth, central_difference};
 use crate::recording::Recording;
 use crate::table::Table1Row;
 
@@ -140,8 +140,12 @@ fn yaw_rotate(yaw: f64, v: [f64; 3]) -> [f64; 3] {
 }
 
 fn mean_in(times: &[f64], x: &[f64], a: f64, b: f64) -> Option<f64> {
-    let (s, n) = times.iter().zip(x).filter(|(t, _)| **t >= a - 1e-9 && **t <= b + 1e-9).fold((0.0, 0), |(s, n), (_, v)| (s + v, n + 1));
-    (n > 0).then(|| s / n as f64)
+    let (s, n) = times
+        .iter()
+        .zip(x)
+        .filter(|(t, _)| **t >= a - 1e-9 && **t <= b + 1e-9)
+        .fold((0.0, 0u32), |(s, n), (_, v)| (s + v, n + 1));
+    (n > 0).then(|| s / f64::from(n))
 }
 
 /// Analyses one recording.
@@ -260,7 +264,10 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
     }
     let t_end = (t0 + settings.horizon_s).max(after[1]);
     if t_end > t_last {
-        return Err(too_short(format!("needs data until {t_end:.3} s (t0 + {} s), recording ends at {t_last:.3} s", settings.horizon_s)));
+        return Err(too_short(format!(
+            "needs data until {t_end:.3} s (t0 + {} s), recording ends at {t_last:.3} s",
+            settings.horizon_s
+        )));
     }
     let vy: Vec<f64> = vel.iter().map(|v| v[1]).collect();
     let vx: Vec<f64> = vel.iter().map(|v| v[0]).collect();

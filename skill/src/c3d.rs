@@ -190,16 +190,20 @@ fn load(path: &Path) -> Result<(C3d, Vec<u8>), FileError> {
     }
     // c3dio indexes into the data without bounds checks on some truncated files; turn such a
     // panic into an error naming the file rather than taking the process down.
-    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(&bytes));
+    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(&bytes).map_err(Box::new));
     match parsed {
         Ok(Ok(c)) => {
             // c3dio returns the frames it could read; the header says how many there should be.
             let declared = usize::from(c.points.last_frame).saturating_sub(usize::from(c.points.first_frame)) + 1;
-            let held = c.points.rows().max(c.analog.rows() / usize::from(c.analog.samples_per_channel_per_frame.max(1)));
+            let held =
+                c.points.rows().max(c.analog.rows() / usize::from(c.analog.samples_per_channel_per_frame.max(1)));
             if c.points.last_frame >= c.points.first_frame && held < declared {
                 return Err(c3d_err(
                     path,
-                    format!("truncated: the header declares {declared} frames ({}..={}), the data section holds {held}", c.points.first_frame, c.points.last_frame),
+                    format!(
+                        "truncated: the header declares {declared} frames ({}..={}), the data section holds {held}",
+                        c.points.first_frame, c.points.last_frame
+                    ),
                 ));
             }
             Ok((c, bytes))
@@ -305,7 +309,14 @@ fn platform_signals(path: &Path, c: &C3d, bytes: &[u8], index0: usize) -> Result
     let col = |ch: u8| -> Result<usize, FileError> {
         let k = usize::from(ch);
         if k == 0 || k > c.analog.cols() {
-            return Err(content_err(path, format!("FORCE_PLATFORM:CHANNEL of platform {} names analog channel {k}, the file has {}", index0 + 1, c.analog.cols())));
+            return Err(content_err(
+                path,
+                format!(
+                    "FORCE_PLATFORM:CHANNEL of platform {} names analog channel {k}, the file has {}",
+                    index0 + 1,
+                    c.analog.cols()
+                ),
+            ));
         }
         Ok(k - 1)
     };
@@ -322,22 +333,37 @@ fn platform_signals(path: &Path, c: &C3d, bytes: &[u8], index0: usize) -> Result
                 let v: Vec<f64> = cols.iter().map(|&k| c.analog[r][k]).collect();
                 let (fx12, fx34, fy14, fy23, fz1, fz2, fz3, fz4) = (v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
                 let f = [fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4];
-                let m = [b * (fz1 + fz2 - fz3 - fz4), a * (-fz1 + fz2 + fz3 - fz4), b * (-fx12 + fx34) + a * (fy14 - fy23)];
+                let m =
+                    [b * (fz1 + fz2 - fz3 - fz4), a * (-fz1 + fz2 + fz3 - fz4), b * (-fx12 + fx34) + a * (fy14 - fy23)];
                 wrench.push((f, m));
             }
         }
         _ => {
             let cols: Vec<usize> = fp.channels[..6].iter().map(|&ch| col(ch)).collect::<Result<_, _>>()?;
             let cal = if fp.plate_type == ForcePlatformType::Type4 {
-                let (dims, data) = raw_float_parameter(bytes, "FORCE_PLATFORM", "CAL_MATRIX")
-                    .ok_or_else(|| content_err(path, format!("platform {} is TYPE-4 but FORCE_PLATFORM:CAL_MATRIX is missing or not float", index0 + 1)))?;
-                let n4 = c.forces.force_platforms[..index0].iter().filter(|p| p.plate_type == ForcePlatformType::Type4).count();
+                let (dims, data) = raw_float_parameter(bytes, "FORCE_PLATFORM", "CAL_MATRIX").ok_or_else(|| {
+                    content_err(
+                        path,
+                        format!(
+                            "platform {} is TYPE-4 but FORCE_PLATFORM:CAL_MATRIX is missing or not float",
+                            index0 + 1
+                        ),
+                    )
+                })?;
+                let n4 = c.forces.force_platforms[..index0]
+                    .iter()
+                    .filter(|p| p.plate_type == ForcePlatformType::Type4)
+                    .count();
                 if dims.len() < 2 || dims[0] != 6 || dims[1] != 6 || data.len() < 36 * (n4 + 1) {
-                    return Err(content_err(path, format!("FORCE_PLATFORM:CAL_MATRIX has dimensions {dims:?}, expected 6x6 per TYPE-4 plate")));
+                    return Err(content_err(
+                        path,
+                        format!("FORCE_PLATFORM:CAL_MATRIX has dimensions {dims:?}, expected 6x6 per TYPE-4 plate"),
+                    ));
                 }
                 calibrated = true;
                 // First index fastest: element (row i, column j) at i + 6 j.
-                let m: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(data[36 * n4 + i + 6 * j])));
+                let m: [[f64; 6]; 6] =
+                    std::array::from_fn(|i| std::array::from_fn(|j| f64::from(data[36 * n4 + i + 6 * j])));
                 Some(m)
             } else {
                 None
@@ -414,15 +440,25 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
     let (c, bytes) = load(path)?;
 
     // Subject and condition.
-    let sex = map.subject.sex.parse().map_err(|_| map_err(format!("subject.sex = {:?} must be female or male", map.subject.sex)))?;
-    let mass_kg = map.subject.mass_kg.ok_or_else(|| map_err("subject.mass_kg is not given (C3D files rarely carry it)".into()))?;
+    let sex = map
+        .subject
+        .sex
+        .parse()
+        .map_err(|_| map_err(format!("subject.sex = {:?} must be female or male", map.subject.sex)))?;
+    let mass_kg = map
+        .subject
+        .mass_kg
+        .ok_or_else(|| map_err("subject.mass_kg is not given (C3D files rarely carry it)".into()))?;
     let subject = Subject { id: map.subject.id.clone(), mass_kg, height_m: map.subject.height_m, sex };
     subject.validate().map_err(|e| map_err(e.to_string()))?;
-    let condition: Condition = map.condition.name.parse().map_err(|e: pushoff_proto::ProtoError| map_err(e.to_string()))?;
+    let condition: Condition =
+        map.condition.name.parse().map_err(|e: pushoff_proto::ProtoError| map_err(e.to_string()))?;
 
     // Points.
     let units = map.length_unit.clone().unwrap_or_else(|| c.points.units.iter().collect::<String>());
-    let ls = length_scale(&units).ok_or_else(|| content_err(path, format!("POINT:UNITS = {units:?} is not mm, cm or m (set length_unit in the map)")))?;
+    let ls = length_scale(&units).ok_or_else(|| {
+        content_err(path, format!("POINT:UNITS = {units:?} is not mm, cm or m (set length_unit in the map)"))
+    })?;
     let frames = c.points.rows();
     if frames < 2 {
         return Err(content_err(path, format!("POINT has {frames} frames")));
@@ -439,11 +475,10 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
         let mut series = vec![[0.0; 3]; frames];
         for label in sources {
             let full = format!("{}{}", map.label_prefix, label);
-            let k = labels
-                .iter()
-                .position(|l| *l == full)
-                .filter(|&k| k < c.points.cols())
-                .ok_or_else(|| content_err(path, format!("POINT:LABELS has no {full:?} (mapped to {})", j.name())))?;
+            let k =
+                labels.iter().position(|l| *l == full).filter(|&k| k < c.points.cols()).ok_or_else(|| {
+                    content_err(path, format!("POINT:LABELS has no {full:?} (mapped to {})", j.name()))
+                })?;
             let mut raw: Vec<Option<[f64; 3]>> = (0..frames)
                 .map(|f| {
                     let m = &c.points[f][k];
@@ -451,7 +486,12 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
                     (m.residual >= 0.0 && p.iter().all(|v| v.is_finite())).then_some(p)
                 })
                 .collect();
-            fill_gaps(&mut raw, max_gap).map_err(|(a, b)| content_err(path, format!("point {full:?} is missing in frames {a}-{b}, longer than max_gap_frames = {max_gap}")))?;
+            fill_gaps(&mut raw, max_gap).map_err(|(a, b)| {
+                content_err(
+                    path,
+                    format!("point {full:?} is missing in frames {a}-{b}, longer than max_gap_frames = {max_gap}"),
+                )
+            })?;
             for (f, p) in raw.iter().enumerate() {
                 let p = p.unwrap_or([0.0; 3]);
                 for d in 0..3 {
@@ -468,7 +508,8 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
     let w = &map.wall;
     let x = unit_vec(w.along).ok_or_else(|| map_err("wall.along is zero".into()))?;
     let n = unit_vec(w.normal).ok_or_else(|| map_err("wall.normal is zero".into()))?;
-    let y = unit_vec([0, 1, 2].map(|i| n[i] - dot(n, x) * x[i])).ok_or_else(|| map_err("wall.normal is parallel to wall.along".into()))?;
+    let y = unit_vec([0, 1, 2].map(|i| n[i] - dot(n, x) * x[i]))
+        .ok_or_else(|| map_err("wall.normal is parallel to wall.along".into()))?;
     let z = cross(x, y);
     let world_from_wall = Pose::from_matrix([[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]], w.origin_m);
     let to_wall = |v_lab: [f64; 3]| [dot(x, v_lab), dot(y, v_lab), dot(z, v_lab)];
@@ -480,7 +521,10 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
         (Some(p), None) => {
             let count = c.forces.force_platforms.len();
             if p == 0 || p > count {
-                return Err(content_err(path, format!("FORCE_PLATFORM:USED is {count}, the map asks for platform {p}")));
+                return Err(content_err(
+                    path,
+                    format!("FORCE_PLATFORM:USED is {count}, the map asks for platform {p}"),
+                ));
             }
             let fp = &c.forces.force_platforms[p - 1];
             let s = platform_signals(path, &c, &bytes, p - 1)?;
@@ -498,7 +542,10 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
                 other => return Err(map_err(format!("wall.platform_reports = {other:?} must be reaction or applied"))),
             };
             let axes = [px, py, pz].map(|a| a.map(|v| v * sign));
-            s.wrench.iter().map(|(f, m)| Wrench { force_n: to_wall(mat_vec(axes, *f)), torque_nm: to_wall(mat_vec(axes, *m)) }).collect()
+            s.wrench
+                .iter()
+                .map(|(f, m)| Wrench { force_n: to_wall(mat_vec(axes, *f)), torque_nm: to_wall(mat_vec(axes, *m)) })
+                .collect()
         }
         (None, Some(chs)) => {
             if chs.len() != 6 {
@@ -506,7 +553,13 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
             }
             let cols: Vec<usize> = chs
                 .iter()
-                .map(|l| c.analog.labels.iter().position(|a| a.trim() == l).ok_or_else(|| content_err(path, format!("ANALOG:LABELS has no {l:?}"))))
+                .map(|l| {
+                    c.analog
+                        .labels
+                        .iter()
+                        .position(|a| a.trim() == l)
+                        .ok_or_else(|| content_err(path, format!("ANALOG:LABELS has no {l:?}")))
+                })
                 .collect::<Result<_, _>>()?;
             let unit = |k: usize| c.analog.units.get(k).cloned().unwrap_or_default();
             let fs = w.force_scale.unwrap_or(1.0);

@@ -172,18 +172,18 @@ mod tests {
         let f = Butterworth::low_pass(4, 6.0, 120.0).unwrap();
         let rate = 120.0;
         // A slow sine passes with no phase shift.
-        let x: Vec<f64> = (0..600).map(|i| (2.0 * PI * 1.0 * i as f64 / rate).sin()).collect();
+        let x: Vec<f64> = (0..600).map(|i| (2.0 * PI * 1.0 * f64::from(i) / rate).sin()).collect();
         let y = f.filtfilt(&x);
         let err = x.iter().zip(&y).skip(60).take(480).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(err < 2e-3, "{err}");
         // A ramp is kept, ends included (odd reflection; the steady-state start assumes a
         // constant, so a ramp leaves a transient of well under 1 % of one sample's step).
-        let r: Vec<f64> = (0..200).map(|i| 0.5 + 0.01 * i as f64).collect();
+        let r: Vec<f64> = (0..200).map(|i| 0.5 + 0.01 * f64::from(i)).collect();
         let yr = f.filtfilt(&r);
         let err = r.iter().zip(&yr).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(err < 1e-4, "{err}");
         // Fast noise is removed.
-        let hf: Vec<f64> = (0..600).map(|i| (2.0 * PI * 40.0 * i as f64 / rate).sin()).collect();
+        let hf: Vec<f64> = (0..600).map(|i| (2.0 * PI * 40.0 * f64::from(i) / rate).sin()).collect();
         let yh = f.filtfilt(&hf);
         assert!(yh[100..500].iter().all(|v| v.abs() < 1e-3));
     }
@@ -191,7 +191,7 @@ mod tests {
     #[test]
     fn central_difference_is_exact_on_quadratics() {
         let dt = 0.01;
-        let x: Vec<f64> = (0..50).map(|i| (i as f64 * dt).powi(2)).collect();
+        let x: Vec<f64> = (0..50).map(|i| (f64::from(i) * dt).powi(2)).collect();
         let v = central_difference(&x, dt);
         for (i, vi) in v.iter().enumerate().skip(1).take(48) {
             assert!((vi - 2.0 * i as f64 * dt).abs() < 1e-9);

@@ -6,11 +6,11 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use pushoff_proto::{
-    ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SkillLibrary, SkillTargets,
-    SKILL_LIBRARY_SCHEMA_VERSION,
+    ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
+    SkillLibrary, SkillTargets,
 };
 
-use crate::analysis::{conditions_of, mean_std, wrap_deg, PushAnalysis};
+use crate::analysis::{PushAnalysis, conditions_of, mean_std, wrap_deg};
 
 /// Search range of the Fourier fundamental, radians per unit normalised time.
 pub const FOURIER_W_RANGE: [f64; 2] = [0.5, 8.0];
@@ -145,7 +145,7 @@ pub fn fit_fourier3(t: &[f64], y: &[f64]) -> Result<(Fourier3, f64), FitError> {
             w_rad: fit.w_rad + step[7],
         };
         let cand_sse = sse_of(&cand, t, y);
-        if !(cand_sse < sse) || !cand.w_rad.is_finite() {
+        if cand_sse.partial_cmp(&sse) != Some(std::cmp::Ordering::Less) || !cand.w_rad.is_finite() {
             break;
         }
         let done = sse - cand_sse <= 1e-15 * sse.max(1e-300);
@@ -272,7 +272,7 @@ mod tests {
     #[test]
     fn cubic_recovers_known_coefficients() {
         let truth = Cubic { coeffs: [0.31, -0.52, 0.77, -0.2] };
-        let t: Vec<f64> = (0..200).map(|i| (i % 50) as f64 / 49.0).collect();
+        let t: Vec<f64> = (0..200).map(|i| f64::from(i % 50) / 49.0).collect();
         let y: Vec<f64> = t.iter().map(|&t| truth.eval(t)).collect();
         let (c, rms) = fit_cubic(&t, &y).unwrap();
         for k in 0..4 {
@@ -282,7 +282,7 @@ mod tests {
         // With 5 mm noise, coefficients stay within a few cm (stated tolerance: 0.03 m per
         // coefficient with 2000 samples) and the residual is the noise.
         let mut rng = Rng::new(3);
-        let t: Vec<f64> = (0..2000).map(|i| (i % 40) as f64 / 39.0).collect();
+        let t: Vec<f64> = (0..2000).map(|i| f64::from(i % 40) / 39.0).collect();
         let y: Vec<f64> = t.iter().map(|&t| truth.eval(t) + 0.005 * rng.normal()).collect();
         let (c, rms) = fit_cubic(&t, &y).unwrap();
         for k in 0..4 {
@@ -296,7 +296,7 @@ mod tests {
     fn fourier_recovers_known_coefficients_and_frequency() {
         let truth = Fourier3 { a0: -80.0, a: [60.0, 15.0, -4.0], b: [30.0, -8.0, 2.5], w_rad: 3.7 };
         // Several pushes' worth of samples on [0, 1], unevenly spaced.
-        let t: Vec<f64> = (0..1500).map(|i| ((i * 7919) % 1500) as f64 / 1499.0).collect();
+        let t: Vec<f64> = (0..1500).map(|i| f64::from((i * 7919) % 1500) / 1499.0).collect();
         let y: Vec<f64> = t.iter().map(|&t| truth.eval(t)).collect();
         let (f, rms) = fit_fourier3(&t, &y).unwrap();
         let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
@@ -312,7 +312,8 @@ mod tests {
         let mut rng = Rng::new(5);
         let yn: Vec<f64> = y.iter().map(|v| v + 2.0 * rng.normal()).collect();
         let (f, rms) = fit_fourier3(&t, &yn).unwrap();
-        let worst = (0..=100).map(|i| i as f64 / 100.0).map(|t| (f.eval(t) - truth.eval(t)).abs()).fold(0.0, f64::max);
+        let worst =
+            (0..=100).map(|i| f64::from(i) / 100.0).map(|t| (f.eval(t) - truth.eval(t)).abs()).fold(0.0, f64::max);
         assert!(worst < 1.5, "worst {worst}");
         assert!((f.w_rad - truth.w_rad).abs() / truth.w_rad < 0.02, "{}", f.w_rad);
         assert!((rms - 2.0).abs() < 0.2);

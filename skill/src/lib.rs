@@ -44,20 +44,24 @@ mod rng;
 mod synth;
 mod table;
 
-pub use analysis::{analyze, conditions_of, mean_std, table1, wrap_deg, AnalysisSettings, PushAnalysis, FORCE_SAMPLES_PER_PUSH};
-pub use body::{dist, Bone, ComMode, Cylinder, Joint, MassModel, SegmentKind, BONES, DENSITY_KG_PER_M3};
-pub use c3d::{import_c3d, inspect_c3d, C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap};
+pub use analysis::{
+    AnalysisSettings, FORCE_SAMPLES_PER_PUSH, PushAnalysis, analyze, conditions_of, mean_std, table1, wrap_deg,
+};
+pub use body::{BONES, Bone, ComMode, Cylinder, DENSITY_KG_PER_M3, Joint, MassModel, SegmentKind, dist};
+pub use c3d::{C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap, import_c3d, inspect_c3d};
 pub use error::{FileError, RecordingError};
-pub use filter::{central_difference, Butterworth, FilterError};
-pub use fit::{fit_condition, fit_cubic, fit_fourier3, fit_library, FitError, FOURIER_W_RANGE};
+pub use filter::{Butterworth, FilterError, central_difference};
+pub use fit::{FOURIER_W_RANGE, FitError, fit_condition, fit_cubic, fit_fourier3, fit_library};
 pub use mcap_io::{
-    read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording, JointsMessage,
-    WrenchMessage, RECORDING_SCHEMA_VERSION, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT, TOPIC_WALL,
+    JointsMessage, RECORDING_SCHEMA_VERSION, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT, TOPIC_WALL,
+    WrenchMessage, read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording,
 };
 pub use recording::{GroundTruth, Pose, Recording, Wrench};
 pub use rng::Rng;
 pub use synth::{
-    synthesize_push, synthesize_study, Anthropometry, SynthConfig, SynthError, SynthSubject, GRAVITY_MPS2,
-    WINDOW_AFTER_S, WINDOW_BEFORE_S,
+    Anthropometry, GRAVITY_MPS2, SynthConfig, SynthError, SynthSubject, WINDOW_AFTER_S, WINDOW_BEFORE_S,
+    synthesize_push, synthesize_study,
 };
-pub use table::{paper_row, paper_table1, parse_table1, rel_diff_pct, table1_csv, table1_markdown, Table1Row, TABLE1_COLUMNS};
+pub use table::{
+    TABLE1_COLUMNS, Table1Row, paper_row, paper_table1, parse_table1, rel_diff_pct, table1_csv, table1_markdown,
+};

@@ -147,7 +147,11 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
     meta.insert("condition".to_owned(), rec.condition.name());
     w.write_metadata(&mcap::records::Metadata { name: "pushoff.recording".into(), metadata: meta })?;
 
-    let chan = |w: &mut mcap::Writer<Cursor<Vec<u8>>>, topic: &str, schema_name: &str, schema: Vec<u8>, md: BTreeMap<String, String>| {
+    let chan = |w: &mut mcap::Writer<Cursor<Vec<u8>>>,
+                topic: &str,
+                schema_name: &str,
+                schema: Vec<u8>,
+                md: BTreeMap<String, String>| {
         let sid = w.add_schema(schema_name, "jsonschema", &schema)?;
         w.add_channel(sid, topic, "json", &md)
     };
@@ -161,7 +165,8 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
     let mut seq = 0u32;
     let mut put = |w: &mut mcap::Writer<Cursor<Vec<u8>>>, channel_id: u16, t_s: f64, data: Vec<u8>| {
         seq += 1;
-        let h = mcap::records::MessageHeader { channel_id, sequence: seq, log_time: nanos(t_s), publish_time: nanos(t_s) };
+        let h =
+            mcap::records::MessageHeader { channel_id, sequence: seq, log_time: nanos(t_s), publish_time: nanos(t_s) };
         w.write_to_known_channel(&h, &data)
     };
     for (i, row) in rec.joints_m.iter().enumerate() {
@@ -184,11 +189,17 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
         let mut meta = BTreeMap::new();
         meta.insert("json".to_owned(), String::from_utf8_lossy(&json(&th)).into_owned());
         w.write_metadata(&mcap::records::Metadata { name: "pushoff.truth".into(), metadata: meta })?;
-        let com_ch = chan(&mut w, TOPIC_TRUTH_COM, "pushoff.TruthComMessage", schema_of::<TruthComMessage>(), md.clone())?;
+        let com_ch =
+            chan(&mut w, TOPIC_TRUTH_COM, "pushoff.TruthComMessage", schema_of::<TruthComMessage>(), md.clone())?;
         let foot_ch = chan(&mut w, TOPIC_TRUTH_FOOT, "pushoff.TruthFootMessage", schema_of::<TruthFootMessage>(), md)?;
         for i in 0..tr.com_m.len() {
             let t_s = rec.mocap_start_s + i as f64 / tr.mocap_rate_hz;
-            let m = TruthComMessage { t_s, com_m: tr.com_m[i], com_velocity_mps: tr.com_velocity_mps[i], heading_rad: tr.heading_rad[i] };
+            let m = TruthComMessage {
+                t_s,
+                com_m: tr.com_m[i],
+                com_velocity_mps: tr.com_velocity_mps[i],
+                heading_rad: tr.heading_rad[i],
+            };
             put(&mut w, com_ch, t_s, json(&m))?;
         }
         for (i, f) in tr.foot_force_n.iter().enumerate() {
@@ -202,7 +213,8 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
 
 /// Writes a recording (and optionally its ground truth) to `path`.
 pub fn write_recording(path: &Path, rec: &Recording, truth: Option<&GroundTruth>) -> Result<(), FileError> {
-    let bytes = recording_to_mcap(rec, truth).map_err(|e| FileError::Mcap { path: path.to_owned(), why: e.to_string() })?;
+    let bytes =
+        recording_to_mcap(rec, truth).map_err(|e| FileError::Mcap { path: path.to_owned(), why: e.to_string() })?;
     std::fs::write(path, bytes).map_err(|e| FileError::io(path, e))
 }
 
@@ -217,10 +229,12 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
             let text = m.metadata.get("json").cloned().unwrap_or_default();
             match m.name.as_str() {
                 "pushoff.recording" => {
-                    header = Some(serde_json::from_str(&text).map_err(|e| bad(format!("metadata pushoff.recording: {e}")))?);
+                    header =
+                        Some(serde_json::from_str(&text).map_err(|e| bad(format!("metadata pushoff.recording: {e}")))?);
                 }
                 "pushoff.truth" => {
-                    truth_header = Some(serde_json::from_str(&text).map_err(|e| bad(format!("metadata pushoff.truth: {e}")))?);
+                    truth_header =
+                        Some(serde_json::from_str(&text).map_err(|e| bad(format!("metadata pushoff.truth: {e}")))?);
                 }
                 _ => {}
             }
@@ -228,7 +242,10 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
     }
     let h = header.ok_or_else(|| bad("no pushoff.recording metadata record (not a pushoff recording)".into()))?;
     if h.schema_version != RECORDING_SCHEMA_VERSION {
-        return Err(bad(format!("recording schema_version {}, this build reads {RECORDING_SCHEMA_VERSION}", h.schema_version)));
+        return Err(bad(format!(
+            "recording schema_version {}, this build reads {RECORDING_SCHEMA_VERSION}",
+            h.schema_version
+        )));
     }
     let mut joints = Vec::new();
     let mut wall = Vec::new();
@@ -239,13 +256,17 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
         let topic = msg.channel.topic.as_str();
         let decode_err = |e: serde_json::Error| bad(format!("{topic} message {}: {e}", msg.sequence));
         match topic {
-            TOPIC_JOINTS => joints.push(serde_json::from_slice::<JointsMessage>(&msg.data).map_err(decode_err)?.positions_m),
+            TOPIC_JOINTS => {
+                joints.push(serde_json::from_slice::<JointsMessage>(&msg.data).map_err(decode_err)?.positions_m);
+            }
             TOPIC_WALL => {
                 let m: WrenchMessage = serde_json::from_slice(&msg.data).map_err(decode_err)?;
                 wall.push(Wrench { force_n: m.force_n, torque_nm: m.torque_nm });
             }
             TOPIC_TRUTH_COM => com.push(serde_json::from_slice::<TruthComMessage>(&msg.data).map_err(decode_err)?),
-            TOPIC_TRUTH_FOOT => foot.push(serde_json::from_slice::<TruthFootMessage>(&msg.data).map_err(decode_err)?.force_n),
+            TOPIC_TRUTH_FOOT => {
+                foot.push(serde_json::from_slice::<TruthFootMessage>(&msg.data).map_err(decode_err)?.force_n);
+            }
             _ => {}
         }
     }
@@ -302,7 +323,7 @@ pub fn recording_files(dir: &Path) -> Result<Vec<PathBuf>, FileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::{synthesize_push, SynthConfig};
+    use crate::synth::{SynthConfig, synthesize_push};
 
     fn one() -> (Recording, GroundTruth) {
         let cfg = SynthConfig::default();

@@ -67,12 +67,15 @@ pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), File
     for (k, area) in panels.iter().enumerate() {
         let speed = if k < 2 { Speed::Walking } else { Speed::Jogging };
         let entry = if k % 2 == 0 { 0.0 } else { 45.0 };
-        let group: Vec<&PushAnalysis> =
-            analyses.iter().filter(|a| a.condition.speed == speed && (a.condition.entry_deg - entry).abs() < 1e-9).collect();
+        let group: Vec<&PushAnalysis> = analyses
+            .iter()
+            .filter(|a| a.condition.speed == speed && (a.condition.entry_deg - entry).abs() < 1e-9)
+            .collect();
         let paths: Vec<(f64, Vec<(f64, f64)>)> = group
             .iter()
             .map(|a| {
-                let (i0, i1, ic) = (frame_at(a, a.contact_s[0] - 1.0), frame_at(a, a.contact_s[0] + 2.0), frame_at(a, a.contact_s[0]));
+                let (i0, i1, ic) =
+                    (frame_at(a, a.contact_s[0] - 1.0), frame_at(a, a.contact_s[0] + 2.0), frame_at(a, a.contact_s[0]));
                 let x0 = a.com_m[ic][0];
                 (a.condition.exit_deg, a.com_m[i0..=i1].iter().map(|p| (p[0] - x0, p[1])).collect())
             })
@@ -86,7 +89,12 @@ pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), File
             .y_label_area_size(50)
             .build_cartesian_2d(xr.clone(), yr)
             .map_err(|x| e(x.to_string()))?;
-        chart.configure_mesh().x_desc("x along wall (m)").y_desc("y from wall (m)").draw().map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("x along wall (m)")
+            .y_desc("y from wall (m)")
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
         chart
             .draw_series(LineSeries::new([(xr.start, 0.0), (xr.end, 0.0)], BLACK.stroke_width(3)))
             .map_err(|x| e(x.to_string()))?
@@ -98,15 +106,23 @@ pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), File
         for exit in exits {
             let c = exit_colour(exit);
             let mut first = true;
-            for (_, pts) in paths.iter().filter(|p| p.0 == exit) {
-                let s = chart.draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.6))).map_err(|x| e(x.to_string()))?;
+            for (_, pts) in paths.iter().filter(|p| p.0.total_cmp(&exit).is_eq()) {
+                let s = chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.6)))
+                    .map_err(|x| e(x.to_string()))?;
                 if first {
-                    s.label(format!("exit {exit} deg")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+                    s.label(format!("exit {exit} deg"))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
                     first = false;
                 }
             }
         }
-        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
     }
     root.present().map_err(|x| e(x.to_string()))
 }
@@ -124,10 +140,17 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
         let p = a.momentum_ns();
         let t0 = a.contact_s[0];
         let (i0, i1) = (frame_at(a, t0 - 1.0), frame_at(a, t0 + 2.0));
-        let series: [(&str, RGBColor, Vec<(f64, f64)>); 3] = [
+        type Series = (&'static str, RGBColor, Vec<(f64, f64)>);
+        let series: [Series; 3] = [
             ("p along wall (x)", RGBColor(31, 119, 180), (i0..=i1).map(|i| (a.times_s[i] - t0, p[i][0])).collect()),
             ("p normal (y)", RGBColor(44, 160, 44), (i0..=i1).map(|i| (a.times_s[i] - t0, p[i][1])).collect()),
-            ("|p|", BLACK, (i0..=i1).map(|i| (a.times_s[i] - t0, (p[i][0].powi(2) + p[i][1].powi(2) + p[i][2].powi(2)).sqrt())).collect()),
+            (
+                "|p|",
+                BLACK,
+                (i0..=i1)
+                    .map(|i| (a.times_s[i] - t0, (p[i][0].powi(2) + p[i][1].powi(2) + p[i][2].powi(2)).sqrt()))
+                    .collect(),
+            ),
         ];
         let yr = range_of(series.iter().flat_map(|s| s.2.iter().map(|q| q.1)), 0.08);
         let mut chart = ChartBuilder::on(area)
@@ -139,7 +162,10 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
             .map_err(|x| e(x.to_string()))?;
         chart.configure_mesh().x_desc("t - t0 (s)").y_desc("momentum (N s)").draw().map_err(|x| e(x.to_string()))?;
         chart
-            .draw_series(std::iter::once(Rectangle::new([(0.0, yr.start), (a.contact_s[1] - t0, yr.end)], RED.mix(0.2).filled())))
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, yr.start), (a.contact_s[1] - t0, yr.end)],
+                RED.mix(0.2).filled(),
+            )))
             .map_err(|x| e(x.to_string()))?
             .label("hand on wall")
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], RED.mix(0.2).filled()));
@@ -150,7 +176,12 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
-        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
     }
     root.present().map_err(|x| e(x.to_string()))
 }
@@ -173,7 +204,12 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         .y_label_area_size(55)
         .build_cartesian_2d(0.0..1.0, fr)
         .map_err(|x| e(x.to_string()))?;
-    chart.configure_mesh().x_desc("normalised contact time").y_desc("force (N)").draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("normalised contact time")
+        .y_desc("force (N)")
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
     let fits = [&skill.force_in_com.x, &skill.force_in_com.y, &skill.force_in_com.z];
     for (k, axis) in ["x (forward)", "y (left)", "z (up)"].iter().enumerate() {
         let c = colours[k];
@@ -184,12 +220,20 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         }
         let f = fits[k];
         chart
-            .draw_series(LineSeries::new((0..=200).map(|i| i as f64 / 200.0).map(|t| (t, f.eval(t))), c.stroke_width(3)))
+            .draw_series(LineSeries::new(
+                (0..=200).map(|i| f64::from(i) / 200.0).map(|t| (t, f.eval(t))),
+                c.stroke_width(3),
+            ))
             .map_err(|x| e(x.to_string()))?
             .label(format!("F{axis} fit"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
     }
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
 
     let xr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[0])).chain([0.0]), 0.08);
     let yr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[1])).chain([0.0]), 0.08);
@@ -208,7 +252,10 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
     }
     let h = &skill.hand_in_com;
     chart
-        .draw_series(LineSeries::new((0..=100).map(|i| i as f64 / 100.0).map(|t| (h.y.eval(t), h.x.eval(t))), BLACK.stroke_width(3)))
+        .draw_series(LineSeries::new(
+            (0..=100).map(|i| f64::from(i) / 100.0).map(|t| (h.y.eval(t), h.x.eval(t))),
+            BLACK.stroke_width(3),
+        ))
         .map_err(|x| e(x.to_string()))?
         .label("cubic fit")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
@@ -217,7 +264,12 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         .map_err(|x| e(x.to_string()))?
         .label("CoM")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
     root.present().map_err(|x| e(x.to_string()))
 }
 

@@ -113,17 +113,28 @@ impl Recording {
     /// [`Joint::ALL`] present. Errors name the frame, joint or field.
     pub fn validate(&self) -> Result<(), RecordingError> {
         let name = &self.name;
-        self.subject.validate().map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
-        self.condition.validate().map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
+        self.subject
+            .validate()
+            .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
+        self.condition
+            .validate()
+            .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
         for (field, v) in [("mocap_rate_hz", self.mocap_rate_hz), ("wall_rate_hz", self.wall_rate_hz)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(RecordingError::Invalid { recording: name.clone(), what: format!("{field} = {v} must be positive") });
+                return Err(RecordingError::Invalid {
+                    recording: name.clone(),
+                    what: format!("{field} = {v} must be positive"),
+                });
             }
         }
         if self.joints_m.len() < 2 || self.wall.len() < 2 {
             return Err(RecordingError::Invalid {
                 recording: name.clone(),
-                what: format!("needs at least 2 mocap frames and 2 wall samples, has {} and {}", self.joints_m.len(), self.wall.len()),
+                what: format!(
+                    "needs at least 2 mocap frames and 2 wall samples, has {} and {}",
+                    self.joints_m.len(),
+                    self.wall.len()
+                ),
             });
         }
         for j in Joint::ALL {
@@ -152,7 +163,10 @@ impl Recording {
         if r.iter().chain(&self.world_from_wall.translation_m).any(|v| !v.is_finite())
             || (r.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() > 1e-6
         {
-            return Err(RecordingError::Invalid { recording: name.clone(), what: "world_from_wall is not a finite unit-quaternion pose".into() });
+            return Err(RecordingError::Invalid {
+                recording: name.clone(),
+                what: "world_from_wall is not a finite unit-quaternion pose".into(),
+            });
         }
         Ok(())
     }

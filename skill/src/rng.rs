@@ -97,8 +97,8 @@ mod tests {
             s1 += z;
             s2 += z * z;
         }
-        let mean = s1 / n as f64;
-        let var = s2 / n as f64 - mean * mean;
+        let mean = s1 / f64::from(n);
+        let var = s2 / f64::from(n) - mean * mean;
         assert!(mean.abs() < 0.01, "{mean}");
         assert!((var - 1.0).abs() < 0.02, "{var}");
         assert_ne!(Rng::derive(7, 1).next_u64(), Rng::derive(7, 2).next_u64());

@@ -19,7 +19,7 @@ use pushoff_proto::{Condition, Sex, Speed, Subject};
 use crate::body::{ComMode, Joint, MassModel};
 use crate::recording::{GroundTruth, Pose, Recording, Wrench};
 use crate::rng::Rng;
-use crate::table::{paper_row, Table1Row};
+use crate::table::{Table1Row, paper_row};
 
 type V3 = Vector3<f64>;
 
@@ -80,7 +80,9 @@ pub enum SynthError {
         condition: String,
     },
     /// Rates that are not positive integers with a common multiple of at most 30 kHz.
-    #[error("rates must be positive whole numbers of Hz with a common multiple <= 30000 (mocap {mocap_hz}, wall {wall_hz})")]
+    #[error(
+        "rates must be positive whole numbers of Hz with a common multiple <= 30000 (mocap {mocap_hz}, wall {wall_hz})"
+    )]
     Rates {
         /// Mocap rate.
         mocap_hz: f64,
@@ -340,17 +342,23 @@ impl PushPlan {
 
 fn shape_integral(p: f64, q: f64) -> f64 {
     let n = 4000;
-    let h = 1.0 / n as f64;
+    let h = 1.0 / f64::from(n);
     let f = |s: f64| (PI * s.powf(p)).sin().max(0.0).powf(q);
     // Simpson's rule.
     let mut acc = f(0.0) + f(1.0);
     for i in 1..n {
-        acc += if i % 2 == 1 { 4.0 } else { 2.0 } * f(i as f64 * h);
+        acc += if i % 2 == 1 { 4.0 } else { 2.0 } * f(f64::from(i) * h);
     }
     acc * h / 3.0
 }
 
-fn plan_push(sub: &SynthSubject, condition: &Condition, row: &Table1Row, row_45_0: Option<&Table1Row>, rng: &mut Rng) -> PushPlan {
+fn plan_push(
+    sub: &SynthSubject,
+    condition: &Condition,
+    row: &Table1Row,
+    row_45_0: Option<&Table1Row>,
+    rng: &mut Rng,
+) -> PushPlan {
     let m = sub.subject.mass_kg;
     let speed_ix = match condition.speed {
         Speed::Walking => 0,
@@ -551,9 +559,9 @@ pub fn synthesize_push(
         let mut acc = V3::zeros();
         let sub_n = 4;
         for k in 0..sub_n {
-            let ta = times[i - 1] + dt * k as f64 / sub_n as f64;
-            let tb = ta + dt / sub_n as f64;
-            acc += (plan.wall_force(ta) + plan.wall_force(tb)) * (0.5 * dt / sub_n as f64);
+            let ta = times[i - 1] + dt * f64::from(k) / f64::from(sub_n);
+            let tb = ta + dt / f64::from(sub_n);
+            acc += (plan.wall_force(ta) + plan.wall_force(tb)) * (0.5 * dt / f64::from(sub_n));
         }
         wall_imp[i] = wall_imp[i - 1] + acc;
     }
@@ -562,7 +570,8 @@ pub fn synthesize_push(
     for i in 0..n {
         let t = times[i];
         let (_, vz, _) = plan.vertical(t);
-        let mut v = plan.v_in + plan.oscillation(t).0 - osc0 + (wall_imp[i] + plan.redirect_ns * plan.bump_integral(t)) / m;
+        let mut v =
+            plan.v_in + plan.oscillation(t).0 - osc0 + (wall_imp[i] + plan.redirect_ns * plan.bump_integral(t)) / m;
         v.z = vz;
         vel[i] = v;
     }
@@ -682,7 +691,8 @@ pub fn synthesize_push(
         let on_body = plan.wall_force(t);
         let on_wall = -on_body;
         let torque = palm_on_wall.cross(&on_wall);
-        let force_n = [0, 1, 2].map(|i| ((on_wall[i] + offset[i] + config.force_noise_n * rng.normal()) * 100.0).round() / 100.0);
+        let force_n =
+            [0, 1, 2].map(|i| ((on_wall[i] + offset[i] + config.force_noise_n * rng.normal()) * 100.0).round() / 100.0);
         let torque_nm = [0, 1, 2].map(|i| ((torque[i] + 0.05 * rng.normal()) * 1000.0).round() / 1000.0);
         wall.push(Wrench { force_n, torque_nm });
         let (_, dosc) = plan.oscillation(t);
@@ -719,8 +729,9 @@ pub fn synthesize_push(
         contact_s: [plan.t0, tf],
         wall_impulse_n_ns: wall_imp[n - 1].y,
         peak_force_n: plan.peak_n,
-        delta_p_tn_ns: m * (window_mean(&times, &vel, tf + WINDOW_AFTER_S[0], tf + WINDOW_AFTER_S[1])
-            - window_mean(&times, &vel, plan.t0 - WINDOW_BEFORE_S[0], plan.t0 - WINDOW_BEFORE_S[1])),
+        delta_p_tn_ns: m
+            * (window_mean(&times, &vel, tf + WINDOW_AFTER_S[0], tf + WINDOW_AFTER_S[1])
+                - window_mean(&times, &vel, plan.t0 - WINDOW_BEFORE_S[0], plan.t0 - WINDOW_BEFORE_S[1])),
     };
     Ok((recording, truth))
 }

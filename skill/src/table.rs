@@ -88,7 +88,9 @@ pub fn parse_table1(csv: &str) -> Result<Vec<Table1Row>, TableParseError> {
                 return Err(bad(format!("{} fields, expected {}", f.len(), TABLE1_COLUMNS.len())));
             }
             let speed: Speed = f[0].parse().map_err(|e: pushoff_proto::ProtoError| bad(e.to_string()))?;
-            let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad(format!("{} = {:?} is not a number", TABLE1_COLUMNS[k], f[k])));
+            let num = |k: usize| {
+                f[k].parse::<f64>().map_err(|_| bad(format!("{} = {:?} is not a number", TABLE1_COLUMNS[k], f[k])))
+            };
             let condition = Condition::new(speed, num(1)?, num(2)?).map_err(|e| bad(e.to_string()))?;
             Ok(Table1Row {
                 condition,
@@ -125,7 +127,17 @@ pub fn table1_csv(rows: &[Table1Row]) -> String {
         let _ = writeln!(
             s,
             "{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1}",
-            r.condition.speed, r.condition.entry_deg, r.condition.exit_deg, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]
+            r.condition.speed,
+            r.condition.entry_deg,
+            r.condition.exit_deg,
+            v[0],
+            v[1],
+            v[2],
+            v[3],
+            v[4],
+            v[5],
+            v[6],
+            v[7]
         );
     }
     s
@@ -156,15 +168,25 @@ pub fn table1_markdown(rows: &[Table1Row], source: &str, settings: &[String]) ->
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {:.1} | {:.1} | {:.1} ({:.1}) | {:.1} ({:.1}) | {:.1} ({:.1}) |",
-                r.condition.speed, r.condition.entry_deg, r.condition.exit_deg, r.fw_max_mean_n, r.fw_max_max_n,
-                r.jn_mean_ns, r.jn_std_ns, r.dptn_mean_ns, r.dptn_std_ns, r.ratio_mean_pct, r.ratio_std_pct
+                r.condition.speed,
+                r.condition.entry_deg,
+                r.condition.exit_deg,
+                r.fw_max_mean_n,
+                r.fw_max_max_n,
+                r.jn_mean_ns,
+                r.jn_std_ns,
+                r.dptn_mean_ns,
+                r.dptn_std_ns,
+                r.ratio_mean_pct,
+                r.ratio_std_pct
             );
             continue;
         };
         let d = |a: f64, b: f64| format!("{a:.1} / {b:.1} ({:+.1} %)", rel_diff_pct(a, b));
-        for (k, (a, b)) in [(r.fw_max_mean_n, p.fw_max_mean_n), (r.jn_mean_ns, p.jn_mean_ns), (r.dptn_mean_ns, p.dptn_mean_ns)]
-            .into_iter()
-            .enumerate()
+        for (k, (a, b)) in
+            [(r.fw_max_mean_n, p.fw_max_mean_n), (r.jn_mean_ns, p.jn_mean_ns), (r.dptn_mean_ns, p.dptn_mean_ns)]
+                .into_iter()
+                .enumerate()
         {
             let rd = rel_diff_pct(a, b).abs();
             if rd > worst[k].0 {

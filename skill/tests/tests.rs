@@ -1,6 +1,9 @@
 //! Integration tests of the human side, grouped by topic: synthetic study against its ground
 //! truth, calibration against the paper's Table I, determinism, bad input, and the real C3D files.
 
+// Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
+
 use std::path::{Path, PathBuf};
 
 use pushoff_proto::Condition;
@@ -15,9 +18,9 @@ fn small_study() -> Vec<(Recording, GroundTruth)> {
     let config = small_config();
     let subjects = config.subjects();
     let mut out = Vec::new();
-    for s in 0..2 {
+    for (s, subject) in subjects.iter().enumerate().take(2) {
         for c in Condition::study_grid() {
-            out.push(synthesize_push(&config, &subjects[s], s, &c, 1).unwrap());
+            out.push(synthesize_push(&config, subject, s, &c, 1).unwrap());
         }
     }
     out
@@ -32,7 +35,8 @@ mod truth {
             let a = analyze(&rec, &AnalysisSettings::default()).unwrap();
             let n = a.com_m.len();
             assert_eq!(n, truth.com_m.len());
-            let sse: f64 = a.com_m.iter().zip(&truth.com_m).map(|(x, y)| (0..3).map(|k| (x[k] - y[k]).powi(2)).sum::<f64>()).sum();
+            let sse: f64 =
+                a.com_m.iter().zip(&truth.com_m).map(|(x, y)| (0..3).map(|k| (x[k] - y[k]).powi(2)).sum::<f64>()).sum();
             let rms = (sse / n as f64).sqrt();
             assert!(rms < 0.005, "{}: CoM RMS error {:.2} mm", rec.name, rms * 1e3);
         }
@@ -119,7 +123,8 @@ mod truth {
                 imp[2] -= m * GRAVITY_MPS2 * dt;
             }
             // The wall's part: the sensor (force on the wall, offset from the first 0.2 s) negated.
-            let base: Vec<f64> = (0..3).map(|k| rec.wall[..200].iter().map(|w| w.force_n[k]).sum::<f64>() / 200.0).collect();
+            let base: Vec<f64> =
+                (0..3).map(|k| rec.wall[..200].iter().map(|w| w.force_n[k]).sum::<f64>() / 200.0).collect();
             for i in 0..rec.wall.len() {
                 let t = rec.wall_time_s(i);
                 if t < ta || t >= tb {
@@ -131,7 +136,13 @@ mod truth {
             }
             let scale = dp.iter().map(|v| v.abs()).fold(0.0, f64::max).max(10.0);
             for k in 0..3 {
-                assert!((dp[k] - imp[k]).abs() < 0.03 * scale, "{} axis {k}: m dv = {:.2}, impulse = {:.2}", rec.name, dp[k], imp[k]);
+                assert!(
+                    (dp[k] - imp[k]).abs() < 0.03 * scale,
+                    "{} axis {k}: m dv = {:.2}, impulse = {:.2}",
+                    rec.name,
+                    dp[k],
+                    imp[k]
+                );
             }
         }
     }
@@ -144,7 +155,8 @@ mod calibration {
     fn every_condition_within_15_percent_of_table_i() {
         let study = synthesize_study(&SynthConfig::default()).unwrap();
         assert_eq!(study.len(), 594);
-        let analyses: Vec<PushAnalysis> = study.iter().map(|(r, _)| analyze(r, &AnalysisSettings::default()).unwrap()).collect();
+        let analyses: Vec<PushAnalysis> =
+            study.iter().map(|(r, _)| analyze(r, &AnalysisSettings::default()).unwrap()).collect();
         let rows = table1(&analyses);
         assert_eq!(rows.len(), 18);
         for r in &rows {
@@ -209,7 +221,10 @@ mod bad_input {
         let path = dir.path().join("nan.mcap");
         write_recording(&path, &rec, None).unwrap();
         let err = read_recording(&path).unwrap_err().to_string();
-        assert!(err.contains("nan.mcap") && err.contains("NaN") && err.contains("frame 17") && err.contains("RHand"), "{err}");
+        assert!(
+            err.contains("nan.mcap") && err.contains("NaN") && err.contains("frame 17") && err.contains("RHand"),
+            "{err}"
+        );
 
         let mut rec = one();
         let k = rec.joint_names.iter().position(|n| n == "LKnee").unwrap();
@@ -291,7 +306,12 @@ mod c3d_files {
                 assert_eq!(p.plate_type, *ty, "{file}");
                 assert_eq!(p.calibrated, *ty == 4, "{file}");
                 if peak.is_finite() {
-                    assert!((p.peak_fz_n - peak).abs() / peak < 0.02, "{file} platform {}: peak Fz {} vs {peak}", p.index, p.peak_fz_n);
+                    assert!(
+                        (p.peak_fz_n - peak).abs() / peak < 0.02,
+                        "{file} platform {}: peak Fz {} vs {peak}",
+                        p.index,
+                        p.peak_fz_n
+                    );
                 } else {
                     assert!(p.peak_fz_n > 100.0 && p.peak_fz_n < 3000.0, "{file}: {}", p.peak_fz_n);
                 }
@@ -305,24 +325,36 @@ mod c3d_files {
         let mut s = String::from("max_gap_frames = 500\n");
         s.push_str("[joints]\n");
         for (k, j) in Joint::ALL.iter().enumerate() {
-            s.push_str(&format!("{} = [\"{}\", \"{}\"]\n", j.name(), labels[k % labels.len()], labels[(k + 1) % labels.len()]));
+            s.push_str(&format!(
+                "{} = [\"{}\", \"{}\"]\n",
+                j.name(),
+                labels[k % labels.len()],
+                labels[(k + 1) % labels.len()]
+            ));
         }
         s.push_str(wall);
         s.push_str("\n[subject]\nid = \"P01\"\nmass_kg = 70.0\nheight_m = 1.75\nsex = \"male\"\n[condition]\nname = \"walking-0-45\"\n");
         s
     }
 
-    const WALL_PLATFORM_1: &str = "[wall]\nplatform = 1\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+    const WALL_PLATFORM_1: &str =
+        "[wall]\nplatform = 1\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
 
     // In analogfpscale03 the subject stands on platform 2 (peak 631 N; platform 1 sees 48 N).
-    const WALL_PLATFORM_2: &str = "[wall]\nplatform = 2\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+    const WALL_PLATFORM_2: &str =
+        "[wall]\nplatform = 2\norigin_m = [0.0, 0.0, 0.0]\nalong = [1.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
 
     #[test]
     fn import_builds_valid_recordings_and_round_trips() {
         let dir = tempfile::tempdir().unwrap();
         let cases: [(&str, &str, &[&str], &str); 4] = [
             ("sample01_Eb015pi.c3d", "", &["RFT1", "RFT2", "LFT1", "PV1", "RSK1"], WALL_PLATFORM_1),
-            ("sample25_analogfpscale03.c3d", "label_prefix = \"IS070607:\"\n", &["LASI", "RASI", "LPSI", "RPSI", "LKNE"], WALL_PLATFORM_2),
+            (
+                "sample25_analogfpscale03.c3d",
+                "label_prefix = \"IS070607:\"\n",
+                &["LASI", "RASI", "LPSI", "RPSI", "LKNE"],
+                WALL_PLATFORM_2,
+            ),
             ("sample00_IST_Gait_with_EMG.c3d", "", &["RASI", "LASI", "VSAC", "RTOE", "LTOE"], WALL_PLATFORM_1),
             ("sample10_TYPE-3.c3d", "", &["RASI", "LASI", "SACR", "RANK", "LANK"], WALL_PLATFORM_1),
         ];

@@ -1,8 +1,13 @@
 //! The human-side pipeline across crates: synthetic recordings through MCAP files, analysis and
 //! fit, to a skill library that the wire contract decodes and validates.
 
+// Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
+
 use pushoff_proto::{Condition, SkillLibrary};
-use pushoff_skill::{analyze, fit_library, read_recording, synthesize_push, write_recording, AnalysisSettings, SynthConfig};
+use pushoff_skill::{
+    AnalysisSettings, SynthConfig, analyze, fit_library, read_recording, synthesize_push, write_recording,
+};
 
 #[test]
 fn recordings_to_files_to_skills_to_json() {
@@ -16,7 +21,7 @@ fn recordings_to_files_to_skills_to_json() {
         let path = dir.path().join(format!("{}.mcap", rec.name));
         write_recording(&path, &rec, Some(&truth)).unwrap();
         let (back, back_truth) = read_recording(&path).unwrap();
-        assert_eq!(back_truth.unwrap().wall_impulse_n_ns, truth.wall_impulse_n_ns);
+        assert_eq!(back_truth.unwrap().wall_impulse_n_ns.to_bits(), truth.wall_impulse_n_ns.to_bits(), "lossless");
         analyses.push(analyze(&back, &AnalysisSettings::default()).unwrap());
     }
     let lib = fit_library(&analyses, "pipeline test", AnalysisSettings::default().describe()).unwrap();

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use pushoff_skill::{fit_library, plots, table1, table1_csv, table1_markdown, PushAnalysis};
+use pushoff_skill::{PushAnalysis, fit_library, plots, table1, table1_csv, table1_markdown};
 
 use super::AnalysisOpts;
 
@@ -63,7 +63,9 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<Vec<Pu
     );
     for r in &rows {
         let paper = pushoff_skill::paper_row(&r.condition);
-        let rel = |ours: f64, p: Option<f64>| p.map_or(String::new(), |p| format!(" ({:+.1} %)", pushoff_skill::rel_diff_pct(ours, p)));
+        let rel = |ours: f64, p: Option<f64>| {
+            p.map_or(String::new(), |p| format!(" ({:+.1} %)", pushoff_skill::rel_diff_pct(ours, p)))
+        };
         println!(
             "  {:<14} F {:6.1} N{}  J_n {:5.1} N s{}  Dp_tn {:6.1} N s{}",
             r.condition.name(),

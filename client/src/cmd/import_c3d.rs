@@ -2,14 +2,18 @@
 
 use std::path::Path;
 
-use pushoff_skill::{import_c3d, write_recording, LabelMap};
+use pushoff_skill::{LabelMap, import_c3d, write_recording};
 
 /// Imports `file` with `map` into `out`.
 pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
     let label_map = LabelMap::load(map)?;
     let rec = import_c3d(file, &label_map, map)?;
     write_recording(out, &rec, None)?;
-    let peak = rec.wall.iter().map(|w| (w.force_n[0].powi(2) + w.force_n[1].powi(2) + w.force_n[2].powi(2)).sqrt()).fold(0.0, f64::max);
+    let peak = rec
+        .wall
+        .iter()
+        .map(|w| (w.force_n[0].powi(2) + w.force_n[1].powi(2) + w.force_n[2].powi(2)).sqrt())
+        .fold(0.0, f64::max);
     println!(
         "import-c3d: {} -> {}: {} frames at {} Hz, {} joints, {} wall samples at {} Hz (peak |F| {:.1} N), subject {}, condition {}",
         file.display(),

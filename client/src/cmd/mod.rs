@@ -91,9 +91,16 @@ pub struct AnalysisOpts {
 impl AnalysisOpts {
     fn settings(&self) -> anyhow::Result<pushoff_skill::AnalysisSettings> {
         anyhow::ensure!(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0, "--cutoff-hz must be a positive number");
-        anyhow::ensure!(self.threshold_n.is_finite() && self.threshold_n > 0.0, "--threshold-n must be a positive number");
+        anyhow::ensure!(
+            self.threshold_n.is_finite() && self.threshold_n > 0.0,
+            "--threshold-n must be a positive number"
+        );
         Ok(pushoff_skill::AnalysisSettings {
-            com_mode: if self.de_leva_com { pushoff_skill::ComMode::DeLeva } else { pushoff_skill::ComMode::CylinderCentre },
+            com_mode: if self.de_leva_com {
+                pushoff_skill::ComMode::DeLeva
+            } else {
+                pushoff_skill::ComMode::CylinderCentre
+            },
             cutoff_hz: self.cutoff_hz,
             on_threshold_n: self.threshold_n,
             off_threshold_n: self.threshold_n / 2.0,
@@ -113,17 +120,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn verify_cli() {
-        use clap::CommandFactory;
-        Cli::command().debug_assert();
-    }
-}
-
 /// A progress bar on stderr (hidden when stderr is not a terminal).
 pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(len as u64);
@@ -136,7 +132,10 @@ pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
 
 /// Reads and analyses every recording of `dir` in parallel. Bad recordings are reported and
 /// skipped (or fail the command with `--strict`); at least one must succeed.
-pub fn load_and_analyze(dir: &std::path::Path, opts: &AnalysisOpts) -> anyhow::Result<(Vec<pushoff_skill::PushAnalysis>, pushoff_skill::AnalysisSettings)> {
+pub fn load_and_analyze(
+    dir: &std::path::Path,
+    opts: &AnalysisOpts,
+) -> anyhow::Result<(Vec<pushoff_skill::PushAnalysis>, pushoff_skill::AnalysisSettings)> {
     use anyhow::Context as _;
     use rayon::prelude::*;
     let settings = opts.settings()?;
@@ -171,4 +170,15 @@ pub fn load_and_analyze(dir: &std::path::Path, opts: &AnalysisOpts) -> anyhow::R
         eprintln!("warning: {failed} of {} recordings skipped (see above; --strict makes this an error)", files.len());
     }
     Ok((analyses, settings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn verify_cli() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
 }

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use pushoff_skill::{synthesize_push, write_recording, SynthConfig};
+use pushoff_skill::{SynthConfig, synthesize_push, write_recording};
 use rayon::prelude::*;
 
 /// Writes the synthetic study into `out`; returns the number of recordings.
@@ -25,7 +25,7 @@ pub fn run(out: &Path, seed: u64) -> anyhow::Result<usize> {
             let path = out.join(format!("{}.mcap", rec.name));
             write_recording(&path, &rec, Some(&truth))?;
             bar.inc(1);
-            Ok(std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0))
+            Ok(std::fs::metadata(&path).map_or(0, |m| m.len()))
         })
         .sum::<anyhow::Result<u64>>()?;
     bar.finish_and_clear();
