@@ -28,6 +28,19 @@ fn plot_err(path: &Path) -> impl Fn(String) -> FileError + '_ {
     move |why| FileError::Plot { path: path.to_owned(), why }
 }
 
+/// The series legend, framed, on a light background, in the chart's upper right.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    path: &Path,
+) -> Result<(), FileError> {
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(|x| FileError::Plot { path: path.to_owned(), why: x.to_string() })
+}
+
 /// Colour of an exit angle (one per study exit angle, a fallback for others).
 fn exit_colour(exit_deg: f64) -> RGBColor {
     match exit_deg.round() as i64 {
@@ -117,12 +130,7 @@ pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), File
                 }
             }
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+        draw_legend(&mut chart, path)?;
     }
     root.present().map_err(|x| e(x.to_string()))
 }
@@ -176,12 +184,7 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+        draw_legend(&mut chart, path)?;
     }
     root.present().map_err(|x| e(x.to_string()))
 }
@@ -228,12 +231,7 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
             .label(format!("F{axis} fit"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    draw_legend(&mut chart, path)?;
 
     let xr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[0])).chain([0.0]), 0.08);
     let yr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[1])).chain([0.0]), 0.08);
@@ -264,12 +262,7 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         .map_err(|x| e(x.to_string()))?
         .label("CoM")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    draw_legend(&mut chart, path)?;
     root.present().map_err(|x| e(x.to_string()))
 }
 
