@@ -221,7 +221,7 @@ impl SynthConfig {
                     },
                     anthro: Anthropometry::from_height(height_m),
                     impulse_scale: mass_kg * strength,
-                    force_scale: mass_kg * strength.powf(0.7) * (0.1 * rng.normal().clamp(-2.5, 2.5)).exp(),
+                    force_scale: mass_kg * strength.powf(0.4) * (0.06 * rng.normal().clamp(-2.5, 2.5)).exp(),
                     momentum_scale: mass_kg * (0.1 * rng.normal().clamp(-2.5, 2.5)).exp(),
                     speed0_mps: [rng.normal_clamped(1.30, 0.08), rng.normal_clamped(2.0, 0.12)],
                     step_hz: [rng.normal_clamped(1.85, 0.08), rng.normal_clamped(2.7, 0.1)],
@@ -367,7 +367,7 @@ fn plan_push(
     let a_in = condition.entry_deg.to_radians();
     let noise = |rng: &mut Rng, sd: f64| (1.0 + sd * rng.normal()).clamp(1.0 - 3.0 * sd, 1.0 + 3.0 * sd);
     let impulse = row.jn_mean_ns * sub.impulse_scale * noise(rng, 0.15);
-    let mut peak = row.fw_max_mean_n * sub.force_scale * noise(rng, 0.10);
+    let mut peak = row.fw_max_mean_n * sub.force_scale * noise(rng, 0.08);
     let dp_n = row.dptn_mean_ns * sub.momentum_scale * noise(rng, 0.10);
 
     // Approach speed: given for 0-degree entries; for angled entries it is what makes the 45-0
