@@ -1,14 +1,39 @@
-//! `pushoff-sim`: robot simulation agents (not built yet).
+//! `pushoff-sim`: the robot side of pushoff.
 //!
-//! This crate will hold the robot URDFs, the rigid-body dynamics for control, the rapier world,
-//! the impedance, balance and reflex controllers, rollouts and costs, and the `pushoff-agent`
-//! worker (issue 3, `DESIGN.md` sections 5 and 6). Today it only re-exports the skill library
-//! types a rollout consumes, so the workspace layout is in place.
+//! Built so far (issue 3, in progress):
+//! - [`Robot`]: a URDF plus a robot TOML (`sim-agents/robots/*.toml`): the pushing arm chain,
+//!   Cartesian impedance gains (Table II), locomotion model and skill bounds. Broken URDFs and
+//!   TOMLs naming links that do not exist are errors that say so.
+//! - [`Chain`]: the control model of an arm from the same URDF parse: forward kinematics,
+//!   geometric Jacobians, RNEA (inverse dynamics, gravity, Coriolis) and CRBA (mass matrix).
+//!
+//! Still to come: the rapier world, the impedance, balance and reflex controllers, retargeting,
+//! rollouts with costs, and the `pushoff-agent` binary.
 //!
 //! ```
-//! let skills = pushoff_sim::SkillLibrary::json_schema();
-//! assert!(skills.is_object());
+//! use pushoff_sim::Robot;
+//! let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
+//! let ballbot = Robot::load(&dir.join("ballbot.toml")).unwrap();
+//! assert_eq!(ballbot.arm.dof(), 7);
+//! assert!((ballbot.total_mass_kg - 94.952).abs() < 1e-9);
+//! let q = ballbot.config.arm.neutral_q_rad.clone();
+//! let g = ballbot.arm.gravity(&q, &nalgebra::Vector3::new(0.0, 0.0, -9.81));
+//! assert_eq!(g.len(), 7);
 //! ```
 #![deny(missing_docs)]
 
+mod dynamics;
+mod robot;
+
+pub use dynamics::{
+    Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
+};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
+pub use robot::{
+    ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
+};
+
+/// The folder of the robots that ship with the crate.
+pub fn robots_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")
+}

@@ -1,0 +1,254 @@
+//! Tests of the robot models against independent truth: the closed-form 2-link planar arm,
+//! finite differences of forward kinematics and of the mass matrix, and the shipped robots.
+
+// Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
+
+use std::path::Path;
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use pushoff_sim::*;
+
+/// A deterministic pseudo-random sequence in [-1, 1].
+fn randoms(seed: u64, n: usize) -> Vec<f64> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+        .collect()
+}
+
+fn ballbot() -> Robot {
+    Robot::load(&robots_dir().join("ballbot.toml")).unwrap()
+}
+
+mod planar_two_link {
+    use super::*;
+
+    const M1: f64 = 1.3;
+    const M2: f64 = 0.7;
+    const L1: f64 = 0.45;
+    const LC1: f64 = 0.2;
+    const LC2: f64 = 0.15;
+    const I1: f64 = 0.021;
+    const I2: f64 = 0.008;
+    const G: f64 = 9.81;
+
+    fn chain() -> Chain {
+        let urdf = format!(
+            r#"<robot name="two_link">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <link name="l1"><inertial><origin xyz="{LC1} 0 0"/><mass value="{M1}"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="{I1}"/></inertial></link>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="{L1} 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <link name="l2"><inertial><origin xyz="{LC2} 0 0"/><mass value="{M2}"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="{I2}"/></inertial></link>
+</robot>"#
+        );
+        let robot = urdf_rs::read_from_string(&urdf).unwrap();
+        build_chain(&robot, "base", "l2").unwrap()
+    }
+
+    #[test]
+    fn mass_matrix_coriolis_and_gravity_match_the_closed_form() {
+        let chain = chain();
+        // Gravity along -y in the arm's plane.
+        let g = Vector3::new(0.0, -G, 0.0);
+        for (k, pair) in randoms(3, 40).chunks(4).enumerate() {
+            let q = [pair[0] * 3.0, pair[1] * 3.0];
+            let qd = [pair[2] * 4.0, pair[3] * 4.0];
+            let (c2, s2) = (q[1].cos(), q[1].sin());
+            let m11 = M1 * LC1 * LC1 + I1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2) + I2;
+            let m12 = M2 * (LC2 * LC2 + L1 * LC2 * c2) + I2;
+            let m22 = M2 * LC2 * LC2 + I2;
+            let h = M2 * L1 * LC2 * s2;
+            let cqd = [-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0]];
+            let grav = [
+                (M1 * LC1 + M2 * L1) * G * q[0].cos() + M2 * LC2 * G * (q[0] + q[1]).cos(),
+                M2 * LC2 * G * (q[0] + q[1]).cos(),
+            ];
+            let m = chain.mass_matrix(&q);
+            let c = chain.coriolis(&q, &qd);
+            let gq = chain.gravity(&q, &g);
+            let close = |a: f64, b: f64| (a - b).abs() < 1e-12 * (1.0 + b.abs());
+            assert!(
+                close(m[(0, 0)], m11) && close(m[(0, 1)], m12) && close(m[(1, 0)], m12) && close(m[(1, 1)], m22),
+                "{k}: {m}"
+            );
+            assert!(close(c[0], cqd[0]) && close(c[1], cqd[1]), "{k}: {c} vs {cqd:?}");
+            assert!(close(gq[0], grav[0]) && close(gq[1], grav[1]), "{k}: {gq} vs {grav:?}");
+        }
+    }
+
+    #[test]
+    fn forward_kinematics_is_the_planar_formula() {
+        let chain = chain();
+        let q = [0.4, -1.1];
+        let p = chain.forward_kinematics(&q).translation.vector;
+        // The tip frame is the second link's frame (no fixed offset after j2).
+        assert!((p.x - L1 * q[0].cos()).abs() < 1e-14 && (p.y - L1 * q[0].sin()).abs() < 1e-14);
+    }
+}
+
+mod seven_dof {
+    use super::*;
+
+    #[test]
+    fn jacobian_matches_finite_differences_of_forward_kinematics() {
+        let arm = ballbot().arm;
+        for seed in 0..5 {
+            let q: Vec<f64> = randoms(seed + 10, 7).iter().map(|v| v * 2.0).collect();
+            let jac = arm.jacobian(&q);
+            let h = 1e-6;
+            for i in 0..7 {
+                let mut qp = q.clone();
+                let mut qm = q.clone();
+                qp[i] += h;
+                qm[i] -= h;
+                let (tp, tm) = (arm.forward_kinematics(&qp), arm.forward_kinematics(&qm));
+                let dp = (tp.translation.vector - tm.translation.vector) / (2.0 * h);
+                // Angular velocity from the rotation difference: log(R+ R-^T) / 2h.
+                let dr = (tp.rotation * tm.rotation.inverse()).scaled_axis() / (2.0 * h);
+                for k in 0..3 {
+                    assert!((jac[(k, i)] - dp[k]).abs() < 1e-7, "seed {seed} joint {i} lin {k}");
+                    assert!((jac[(k + 3, i)] - dr[k]).abs() < 1e-7, "seed {seed} joint {i} ang {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rnea_equals_m_qdd_plus_c_qd_plus_g() {
+        let arm = ballbot().arm;
+        let g = Vector3::new(0.3, -0.2, -9.81);
+        for seed in 0..10 {
+            let r = randoms(seed + 100, 21);
+            let q: Vec<f64> = r[..7].iter().map(|v| v * 2.5).collect();
+            let qd: Vec<f64> = r[7..14].iter().map(|v| v * 3.0).collect();
+            let qdd: Vec<f64> = r[14..].iter().map(|v| v * 10.0).collect();
+            let tau = arm.rnea(&q, &qd, &qdd, &g);
+            let m = arm.mass_matrix(&q);
+            let expect = &m * DVector::from_column_slice(&qdd) + arm.coriolis(&q, &qd) + arm.gravity(&q, &g);
+            assert!((tau - &expect).amax() < 1e-9 * (1.0 + expect.amax()), "seed {seed}");
+            // M is symmetric positive definite.
+            assert!((&m - m.transpose()).amax() < 1e-12);
+            assert!(m.clone().cholesky().is_some());
+        }
+    }
+
+    #[test]
+    fn coriolis_matches_christoffel_symbols_of_the_mass_matrix() {
+        // Independent of RNEA: C(q, qd) qd = dM/dt qd - 1/2 d(qd^T M qd)/dq, by finite differences.
+        let arm = ballbot().arm;
+        for seed in 0..4 {
+            let r = randoms(seed + 200, 14);
+            let q: Vec<f64> = r[..7].iter().map(|v| v * 2.0).collect();
+            let qd: Vec<f64> = r[7..].iter().map(|v| v * 2.0).collect();
+            let h = 1e-6;
+            let v = DVector::from_column_slice(&qd);
+            let mut mdot = DMatrix::zeros(7, 7);
+            let mut grad = DVector::zeros(7);
+            for i in 0..7 {
+                let mut qp = q.clone();
+                let mut qm = q.clone();
+                qp[i] += h;
+                qm[i] -= h;
+                let dm = (arm.mass_matrix(&qp) - arm.mass_matrix(&qm)) / (2.0 * h);
+                mdot += &dm * qd[i];
+                grad[i] = 0.5 * (v.transpose() * &dm * &v)[0];
+            }
+            let expect = &mdot * &v - grad;
+            let c = arm.coriolis(&q, &qd);
+            assert!((c - &expect).amax() < 1e-6 * (1.0 + expect.amax()), "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn gravity_is_the_gradient_of_potential_energy() {
+        let arm = ballbot().arm;
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let q: Vec<f64> = randoms(7, 7).iter().map(|v| v * 2.0).collect();
+        let zero = vec![0.0; 7];
+        let grav = arm.gravity(&q, &g);
+        for i in 0..7 {
+            let h = 1e-6;
+            let mut qp = q.clone();
+            let mut qm = q.clone();
+            qp[i] += h;
+            qm[i] -= h;
+            let dv = (arm.energy(&qp, &zero, &g) - arm.energy(&qm, &zero, &g)) / (2.0 * h);
+            assert!((grav[i] - dv).abs() < 1e-6, "joint {i}: {} vs {dv}", grav[i]);
+        }
+    }
+}
+
+mod robots {
+    use super::*;
+
+    #[test]
+    fn shipped_robots_load_with_their_masses_and_arms() {
+        let pushbot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        assert!((pushbot.total_mass_kg - 0.666).abs() < 1e-9, "{}", pushbot.total_mass_kg);
+        assert_eq!(pushbot.arm.dof(), 2);
+        assert_eq!(pushbot.config.gains.kp_x, 100.0);
+        let reach = pushbot.arm.forward_kinematics(&[0.0, 0.0]).translation.vector
+            - pushbot.base_from_shoulder.translation.vector;
+        assert!((reach.norm() - 0.14).abs() < 1e-12, "{}", reach.norm());
+        let ballbot = ballbot();
+        assert!((ballbot.total_mass_kg - 94.952).abs() < 1e-9);
+        assert_eq!(ballbot.arm.dof(), 7);
+        // Arm mass is 13.5 kg: the CRBA's composite inertia of the first body carries it all.
+        let arm_mass: f64 = ballbot.arm.inertias.iter().map(|i| i[(3, 3)]).sum();
+        assert!((arm_mass - 13.5).abs() < 1e-9, "{arm_mass}");
+        // Straight arm: shoulder to knob 0.333 + 0.205 + 0.266 m.
+        let straight = ballbot.arm.forward_kinematics(&[0.0; 7]).translation.vector
+            - ballbot.base_from_shoulder.translation.vector;
+        assert!((straight.norm() - 0.804).abs() < 1e-12);
+    }
+
+    fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn broken_urdf_and_unknown_links_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("pushbot.toml")).unwrap();
+        let urdf = std::fs::read_to_string(robots_dir().join("pushbot.urdf")).unwrap();
+
+        write(dir.path(), "pushbot.urdf", &urdf[..urdf.len() / 2]);
+        let t = write(dir.path(), "r.toml", &toml);
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("pushbot.urdf") && err.contains("broken URDF"), "{err}");
+
+        write(dir.path(), "pushbot.urdf", &urdf);
+        let t = write(dir.path(), "r.toml", &toml.replace("end_link = \"r_knob\"", "end_link = \"r_claw\""));
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("r.toml") && err.contains("arm.end_link") && err.contains("r_claw"), "{err}");
+
+        let t = write(dir.path(), "r.toml", &toml.replace("end_link = \"r_knob\"", "end_link = \"world\""));
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("is not below link"), "{err}");
+
+        let t = write(dir.path(), "r.toml", &toml.replace("neutral_q_rad = [-0.9, 1.2]", "neutral_q_rad = [0.0]"));
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("neutral_q_rad has 1 values"), "{err}");
+
+        let t = write(dir.path(), "r.toml", "name = 3\n");
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("r.toml") && err.contains("bad robot description"), "{err}");
+
+        let t = write(dir.path(), "r.toml", &toml.replace("urdf = \"pushbot.urdf\"", "urdf = \"missing.urdf\""));
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("missing.urdf"), "{err}");
+    }
+}
