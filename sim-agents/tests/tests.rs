@@ -197,7 +197,7 @@ mod robots {
         let pushbot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
         assert!((pushbot.total_mass_kg - 0.666).abs() < 1e-9, "{}", pushbot.total_mass_kg);
         assert_eq!(pushbot.arm.dof(), 2);
-        assert_eq!(pushbot.config.gains.kp_x, 100.0);
+        assert!((pushbot.config.gains.kp_x - 100.0).abs() < 1e-12);
         let reach = pushbot.arm.forward_kinematics(&[0.0, 0.0]).translation.vector
             - pushbot.base_from_shoulder.translation.vector;
         assert!((reach.norm() - 0.14).abs() < 1e-12, "{}", reach.norm());
