@@ -24,6 +24,7 @@
 
 mod dynamics;
 mod robot;
+mod world;
 
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
@@ -32,6 +33,7 @@ pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
 };
+pub use world::{GRAVITY_MPS2, SimJoint, SimRobot, add_robot, from_pose, from_vec, new_world, to_pose, to_vec};
 
 /// The folder of the robots that ship with the crate.
 pub fn robots_dir() -> std::path::PathBuf {

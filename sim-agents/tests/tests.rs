@@ -252,3 +252,49 @@ mod robots {
         assert!(err.contains("missing.urdf"), "{err}");
     }
 }
+
+mod rapier_world {
+    use super::*;
+
+    #[test]
+    fn unactuated_arm_in_rapier_keeps_the_model_energy() {
+        // The Ballbot's body fixed in the world, both arms free: the right arm starts hanging
+        // with joint velocities and swings under gravity alone. The control model's energy of
+        // the state rapier reports must stay what it was (rapier's integrator drifts a little;
+        // stated bound: 0.5 % of the initial energy above the rest energy over 2 s at 1 kHz;
+        // measured: 0.08 %).
+        let robot = ballbot();
+        let mut world = new_world(0.001);
+        let sim = add_robot(&mut world, &robot.urdf, "body", &nalgebra::Isometry3::identity(), true).unwrap();
+        let index: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint_index(&j.name).unwrap()).collect();
+        let qd0 = [1.2, -0.8, 0.5, 1.5, -1.0, 0.7, 0.9];
+        for (k, &i) in index.iter().enumerate() {
+            sim.set_joint_velocity(&mut world, i, qd0[k]).unwrap();
+        }
+        let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+        let state = |world: &rapier3d_f64::prelude::PhysicsWorld| {
+            let s: Vec<(f64, f64)> = index.iter().map(|&i| sim.joint_state(world, i).unwrap()).collect();
+            (s.iter().map(|x| x.0).collect::<Vec<_>>(), s.iter().map(|x| x.1).collect::<Vec<_>>())
+        };
+        let (q, qd) = state(&world);
+        assert!(q.iter().all(|v| v.abs() < 1e-12));
+        for (a, b) in qd.iter().zip(qd0) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let rest = robot.arm.energy(&[0.0; 7], &[0.0; 7], &g);
+        let e0 = robot.arm.energy(&q, &qd, &g);
+        let mut worst = 0.0f64;
+        let mut moved = 0.0f64;
+        for _ in 0..2000 {
+            world.step();
+            let (q, qd) = state(&world);
+            moved = moved.max(q.iter().map(|v| v.abs()).fold(0.0, f64::max));
+            let e = robot.arm.energy(&q, &qd, &g);
+            worst = worst.max((e - e0).abs());
+        }
+        assert!(moved > 0.3, "the arm should swing: max |q| {moved}");
+        let drift = worst / (e0 - rest);
+        eprintln!("energy drift over 2 s: {:.4} % of {:.3} J, max |q| {moved:.2} rad", 100.0 * drift, e0 - rest);
+        assert!(drift < 0.005, "energy drift {:.3} % of {:.2} J", 100.0 * drift, e0 - rest);
+    }
+}

@@ -1,0 +1,227 @@
+//! The rapier world: a URDF robot as a rapier3d-f64 multibody, built from the same urdf-rs parse
+//! as the control model. Rapier's defaults overridden here: gravity along -z, no default joint
+//! damping, links placed by forward kinematics before the first step.
+//!
+//! rapier 0.36 keeps its geometry in glam types (`DVec3`, `DQuat`); this module converts to and
+//! from nalgebra, which the control model uses.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
+use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
+use rapier3d_f64::prelude::*;
+
+use crate::dynamics::JointKind;
+use crate::robot::urdf_pose;
+
+/// Gravity, m/s^2.
+pub const GRAVITY_MPS2: f64 = 9.81;
+
+/// nalgebra vector to rapier's.
+pub fn to_vec(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+/// rapier vector to nalgebra.
+pub fn from_vec(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+/// nalgebra pose to rapier's.
+pub fn to_pose(p: &Isometry3<f64>) -> Pose {
+    let q = p.rotation.quaternion();
+    Pose::from_parts(to_vec(&p.translation.vector), Rotation::from_xyzw(q.i, q.j, q.k, q.w))
+}
+
+/// rapier pose to nalgebra.
+pub fn from_pose(p: &Pose) -> Isometry3<f64> {
+    let r = p.rotation;
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z));
+    Isometry3::from_parts(nalgebra::Translation3::from(from_vec(p.translation)), q)
+}
+
+/// A rotation taking +x to `axis` (unit), so that a joint frame's x axis is the URDF axis.
+fn align_x(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // axis = -x: a half turn about z.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+/// One movable joint of a simulated robot.
+#[derive(Debug, Clone)]
+pub struct SimJoint {
+    /// URDF joint name.
+    pub name: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// rapier's handle.
+    pub handle: MultibodyJointHandle,
+    /// The moved link.
+    pub child: RigidBodyHandle,
+}
+
+/// A URDF robot inside a rapier world.
+#[derive(Debug)]
+pub struct SimRobot {
+    /// Rigid body of every link, by link name.
+    pub links: HashMap<String, RigidBodyHandle>,
+    /// Movable joints, in URDF tree order (parents before children).
+    pub joints: Vec<SimJoint>,
+    /// The root link's body.
+    pub root: RigidBodyHandle,
+}
+
+/// A physics world at 1 kHz with gravity along -z.
+pub fn new_world(dt_s: f64) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, -GRAVITY_MPS2);
+    world.integration_parameters.dt = dt_s;
+    world
+}
+
+/// Adds `urdf` below `root_link` to `world`, the root placed at `world_from_root` (fixed in
+/// place when `root_fixed`). Links get the URDF's inertial properties; joints are rapier
+/// multibody joints with the URDF origins and axes, no damping, and links start where forward
+/// kinematics at q = 0 puts them.
+pub fn add_robot(
+    world: &mut PhysicsWorld,
+    urdf: &urdf_rs::Robot,
+    root_link: &str,
+    world_from_root: &Isometry3<f64>,
+    root_fixed: bool,
+) -> Result<SimRobot, String> {
+    let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &urdf.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let make_body = |link: &urdf_rs::Link, pose: &Isometry3<f64>, fixed: bool| {
+        let i = &link.inertial;
+        let com_pose = urdf_pose(&i.origin);
+        let n = &i.inertia;
+        let local = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
+        let r = com_pose.rotation.to_rotation_matrix();
+        let inertia = r.matrix() * local * r.matrix().transpose();
+        let m = Matrix::from_cols(
+            to_vec(&inertia.column(0).into_owned()),
+            to_vec(&inertia.column(1).into_owned()),
+            to_vec(&inertia.column(2).into_owned()),
+        );
+        let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+        let mut b = builder.pose(to_pose(pose)).linear_damping(0.0).angular_damping(0.0);
+        if i.mass.value > 0.0 {
+            b = b.additional_mass_properties(MassProperties::with_inertia_matrix(
+                to_vec(&com_pose.translation.vector),
+                i.mass.value,
+                m,
+            ));
+        }
+        b.build()
+    };
+    let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
+    let root_handle = world.bodies.insert(make_body(root, world_from_root, root_fixed));
+    let mut out = SimRobot { links: HashMap::new(), joints: Vec::new(), root: root_handle };
+    out.links.insert(root_link.to_owned(), root_handle);
+    let mut stack = vec![(root_link, *world_from_root, root_handle)];
+    while let Some((link, pose, handle)) = stack.pop() {
+        for j in children.get(link).map(Vec::as_slice).unwrap_or_default() {
+            let child =
+                links.get(j.child.link.as_str()).ok_or_else(|| format!("joint {:?} names missing link", j.name))?;
+            let origin = urdf_pose(&j.origin);
+            let child_pose = pose * origin;
+            let child_handle = world.bodies.insert(make_body(child, &child_pose, false));
+            let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+            let (mask, kind) = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    (JointAxesMask::LOCKED_REVOLUTE_AXES, Some(JointKind::Revolute))
+                }
+                urdf_rs::JointType::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, Some(JointKind::Prismatic)),
+                urdf_rs::JointType::Fixed => (JointAxesMask::LOCKED_FIXED_AXES, None),
+                ref other => {
+                    return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
+                }
+            };
+            let align = if kind.is_some() { align_x(&axis.normalize()) } else { UnitQuaternion::identity() };
+            let frame1 = origin * Isometry3::from_parts(nalgebra::Translation3::identity(), align);
+            let frame2 = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
+            let joint = GenericJointBuilder::new(mask)
+                .local_frame1(to_pose(&frame1))
+                .local_frame2(to_pose(&frame2))
+                .contacts_enabled(false)
+                .build();
+            let jh = world
+                .multibody_joints
+                .insert(handle, child_handle, joint, true)
+                .ok_or_else(|| format!("rapier refused joint {:?} (a loop in the URDF?)", j.name))?;
+            if let Some(kind) = kind {
+                out.joints.push(SimJoint { name: j.name.clone(), kind, handle: jh, child: child_handle });
+            }
+            out.links.insert(j.child.link.clone(), child_handle);
+            stack.push((j.child.link.as_str(), child_pose, child_handle));
+        }
+    }
+    // rapier gives every multibody DoF a damping of 0.1 by default; a real joint here has none.
+    if let Some((mb, _)) = out.joints.first().and_then(|j| world.multibody_joints.get_mut(j.handle)) {
+        mb.damping_mut().fill(0.0);
+    }
+    Ok(out)
+}
+
+impl SimRobot {
+    /// Position and velocity of a movable joint.
+    pub fn joint_state(&self, world: &PhysicsWorld, index: usize) -> Option<(f64, f64)> {
+        let j = &self.joints[index];
+        let (mb, link_id) = world.multibody_joints.get(j.handle)?;
+        let link = mb.link(link_id)?;
+        let axis = match j.kind {
+            JointKind::Revolute => 3,
+            JointKind::Prismatic => 0,
+        };
+        let q = link.joint.coords()[axis];
+        let qd = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
+        Some((q, qd))
+    }
+
+    /// Index of a movable joint by URDF name.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Sets joint velocities (by index) in the generalised velocity vector.
+    pub fn set_joint_velocity(&self, world: &mut PhysicsWorld, index: usize, qd: f64) -> Option<()> {
+        let j = &self.joints[index];
+        let (mb, link_id) = world.multibody_joints.get_mut(j.handle)?;
+        let assembly = mb.link(link_id)?.assembly_id();
+        mb.generalized_velocity_mut()[assembly] = qd;
+        Some(())
+    }
+
+    /// Applies a joint torque (revolute) or force (prismatic) as an equal and opposite couple on
+    /// the two links of the joint, about the joint axis at the joint origin (rapier has no
+    /// generalised-force setter).
+    pub fn apply_joint_effort(&self, world: &mut PhysicsWorld, index: usize, effort: f64) -> Option<()> {
+        let j = &self.joints[index];
+        let (mb, link_id) = world.multibody_joints.get(j.handle)?;
+        let link = mb.link(link_id)?;
+        let parent_id = link.parent_id()?;
+        let parent = mb.link(parent_id)?.rigid_body_handle();
+        let frame2 = link.joint.data.local_frame2;
+        let child_pose = *world.bodies.get(j.child)?.position();
+        let axis_world = (child_pose * frame2).rotation * Vector::X;
+        let anchor_world = (child_pose * frame2).translation;
+        match j.kind {
+            JointKind::Revolute => {
+                world.bodies.get_mut(j.child)?.add_torque(axis_world * effort, true);
+                world.bodies.get_mut(parent)?.add_torque(-axis_world * effort, true);
+            }
+            JointKind::Prismatic => {
+                let f = axis_world * effort;
+                let child = world.bodies.get_mut(j.child)?;
+                child.add_force_at_point(f, anchor_world, true);
+                world.bodies.get_mut(parent)?.add_force_at_point(-f, anchor_world, true);
+            }
+        }
+        Some(())
+    }
+}
