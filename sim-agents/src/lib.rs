@@ -22,10 +22,12 @@
 //! ```
 #![deny(missing_docs)]
 
+mod control;
 mod dynamics;
 mod robot;
 mod world;
 
+pub use control::{CartesianCommand, CartesianImpedance};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
 };
@@ -33,7 +35,10 @@ pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
 };
-pub use world::{GRAVITY_MPS2, SimJoint, SimRobot, add_robot, from_pose, from_vec, new_world, to_pose, to_vec};
+pub use world::{
+    GRAVITY_MPS2, SimJoint, SimRobot, add_colliders, add_robot, add_wall, from_pose, from_vec, linear_momentum,
+    new_world, to_pose, to_vec, wall_normal_impulse,
+};
 
 /// The folder of the robots that ship with the crate.
 pub fn robots_dir() -> std::path::PathBuf {

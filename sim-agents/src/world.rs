@@ -225,3 +225,61 @@ impl SimRobot {
         Some(())
     }
 }
+
+/// Adds the URDF collision shapes (spheres, cylinders, boxes; meshes are skipped) of every link
+/// as colliders of zero density (masses come from the URDF inertials), with `friction`.
+pub fn add_colliders(
+    world: &mut PhysicsWorld,
+    urdf: &urdf_rs::Robot,
+    sim: &SimRobot,
+    friction: f64,
+) -> Vec<ColliderHandle> {
+    let mut out = Vec::new();
+    for link in &urdf.links {
+        let Some(&body) = sim.links.get(&link.name) else { continue };
+        for c in &link.collision {
+            let pose = urdf_pose(&c.origin);
+            let (builder, extra) = match &c.geometry {
+                urdf_rs::Geometry::Sphere { radius } => (ColliderBuilder::ball(*radius), Isometry3::identity()),
+                urdf_rs::Geometry::Cylinder { radius, length } => (
+                    ColliderBuilder::cylinder(length / 2.0, *radius),
+                    // rapier's cylinders run along y, URDF's along z.
+                    Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2),
+                ),
+                urdf_rs::Geometry::Box { size } => {
+                    (ColliderBuilder::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0), Isometry3::identity())
+                }
+                _ => continue,
+            };
+            let collider = builder.position(to_pose(&(pose * extra))).density(0.0).friction(friction).build();
+            out.push(world.colliders.insert_with_parent(collider, body, &mut world.bodies));
+        }
+    }
+    out
+}
+
+/// Adds the wall: a fixed slab whose surface is the plane y = 0 of the wall frame W (the room is
+/// y > 0), placed at `world_from_wall`.
+pub fn add_wall(world: &mut PhysicsWorld, world_from_wall: &Isometry3<f64>, friction: f64) -> ColliderHandle {
+    let body = world.bodies.insert(RigidBodyBuilder::fixed().pose(to_pose(world_from_wall)).build());
+    let slab =
+        ColliderBuilder::cuboid(20.0, 0.1, 5.0).translation(Vector::new(0.0, -0.1, 2.5)).friction(friction).build();
+    world.colliders.insert_with_parent(slab, body, &mut world.bodies)
+}
+
+/// Normal contact impulse the wall applied to everything touching it during the last step,
+/// N s, world frame (friction impulses are not included).
+pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector3<f64> {
+    let mut total = Vector3::zeros();
+    for pair in world.narrow_phase.contact_pairs_with(wall) {
+        // total_impulse is the impulse on collider2 (the manifold normal points from 1 to 2).
+        let imp = from_vec(pair.total_impulse());
+        if pair.collider1 == wall { total += imp } else { total -= imp }
+    }
+    total
+}
+
+/// Total linear momentum of a robot's links, N s, world frame.
+pub fn linear_momentum(world: &PhysicsWorld, sim: &SimRobot) -> Vector3<f64> {
+    sim.links.values().filter_map(|h| world.bodies.get(*h)).map(|b| from_vec(b.linvel()) * b.mass()).sum()
+}

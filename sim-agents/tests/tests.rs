@@ -298,3 +298,67 @@ mod rapier_world {
         assert!(drift < 0.005, "energy drift {:.3} % of {:.2} J", 100.0 * drift, e0 - rest);
     }
 }
+
+mod pushbot_contact {
+    use super::*;
+
+    #[test]
+    fn wall_impulse_equals_momentum_change_on_the_frictionless_floor() {
+        // The PushBot drifts at the wall (0.4 m/s), its right arm held by the impedance
+        // controller (Table II gains) pointing at the wall; the knob hits, the arm's spring
+        // compresses and pushes off. On the frictionless floor (prismatic base joints) the wall is
+        // the only horizontal external force: its impulse must equal the robot's momentum change
+        // within 2 %. Frictionless contact here, so the normal impulse is the whole impulse.
+        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let mut world = new_world(0.001);
+        let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
+        add_colliders(&mut world, &robot.urdf, &sim, 0.0);
+        let wall_pose = nalgebra::Isometry3::translation(0.0, -0.32, 0.0);
+        let wall = add_wall(&mut world, &wall_pose, 0.0);
+        let by = sim.joint_index("base_y").unwrap();
+        sim.set_joint_velocity(&mut world, by, -0.4).unwrap();
+        let arm: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint_index(&j.name).unwrap()).collect();
+        let controller =
+            CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
+        // Knob 0.12 m to the right of the shoulder (towards the wall), in the body frame.
+        let target = robot.base_from_shoulder.translation.vector + Vector3::new(0.0, -0.12, 0.0);
+        let command = CartesianCommand {
+            position_m: target,
+            velocity_mps: Vector3::zeros(),
+            acceleration_mps2: Vector3::zeros(),
+        };
+        let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+        // One step first: rapier updates the links' velocities from the joint velocities in a step.
+        world.step();
+        assert!(wall_normal_impulse(&world, wall).norm() < 1e-12, "no contact yet");
+        let p0 = linear_momentum(&world, &sim);
+        let mut impulse = Vector3::zeros();
+        let mut peak = 0.0f64;
+        for _ in 0..1500 {
+            for h in sim.links.values() {
+                if let Some(b) = world.bodies.get_mut(*h) {
+                    b.reset_forces(true);
+                    b.reset_torques(true);
+                }
+            }
+            let state: Vec<(f64, f64)> = arm.iter().map(|&i| sim.joint_state(&world, i).unwrap()).collect();
+            let q: Vec<f64> = state.iter().map(|s| s.0).collect();
+            let qd: Vec<f64> = state.iter().map(|s| s.1).collect();
+            let tau = controller.torque(&robot.arm, &q, &qd, &command, &g);
+            for (k, &i) in arm.iter().enumerate() {
+                sim.apply_joint_effort(&mut world, i, tau[k]).unwrap();
+            }
+            world.step();
+            let j = wall_normal_impulse(&world, wall);
+            peak = peak.max(j.norm() / 0.001);
+            impulse += j;
+        }
+        let p1 = linear_momentum(&world, &sim);
+        let dp = p1 - p0;
+        eprintln!("wall impulse {impulse:?} N s, momentum change {dp:?} N s, peak force {peak:.2} N");
+        assert!(impulse.y > 0.05, "the knob must push on the wall: {impulse:?}");
+        assert!(dp.y > 0.2 * 0.4 * 0.666, "the robot must bounce: {dp:?}");
+        assert!((impulse.y - dp.y).abs() < 0.02 * dp.y.abs(), "impulse {} vs momentum change {}", impulse.y, dp.y);
+        assert!((impulse.x - dp.x).abs() < 0.02 * dp.y.abs(), "x: impulse {} vs momentum change {}", impulse.x, dp.x);
+    }
+}

@@ -1,0 +1,62 @@
+//! The Cartesian impedance controller of the paper's IV-B (gains in Table II):
+//! `tau = C qd + G + J^T (xdd_d + Kp e + Kd ed) + N (Kpq eq + Kdq eqd)`, with
+//! `N = I - J# J` for redundant arms and `N = I` otherwise. It reads the control model
+//! ([`Chain`]), never the simulator, as on a real robot. Position task, shoulder/base frame.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use crate::dynamics::Chain;
+use crate::robot::Gains;
+
+/// A Cartesian impedance controller for one arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartesianImpedance {
+    /// Gains (Table II).
+    pub gains: Gains,
+    /// Joint-space rest pose.
+    pub neutral_q: Vec<f64>,
+}
+
+/// What the controller is asked to track, in the arm's base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartesianCommand {
+    /// Desired end-effector position, m.
+    pub position_m: Vector3<f64>,
+    /// Desired velocity, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Desired (feed-forward) acceleration, m/s^2.
+    pub acceleration_mps2: Vector3<f64>,
+}
+
+impl CartesianImpedance {
+    /// Joint torques for the arm state `q, qd` and `command`; `gravity_in_base` is gravity in
+    /// the arm's base frame.
+    pub fn torque(
+        &self,
+        chain: &Chain,
+        q: &[f64],
+        qd: &[f64],
+        command: &CartesianCommand,
+        gravity_in_base: &Vector3<f64>,
+    ) -> DVector<f64> {
+        let n = chain.dof();
+        let g = &self.gains;
+        let x = chain.forward_kinematics(q).translation.vector;
+        let jac: DMatrix<f64> = chain.jacobian(q).rows(0, 3).into_owned();
+        let qd_v = DVector::from_column_slice(qd);
+        let xd = &jac * &qd_v;
+        let e = command.position_m - x;
+        let ed = command.velocity_mps - Vector3::new(xd[0], xd[1], xd[2]);
+        let f = command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x;
+        let tau_cmd = jac.transpose() * DVector::from_column_slice(f.as_slice());
+        let tau_f = chain.coriolis(q, qd) + chain.gravity(q, gravity_in_base);
+        let tau_q = DVector::from_iterator(n, (0..n).map(|i| g.kp_q * (self.neutral_q[i] - q[i]) - g.kd_q * qd[i]));
+        let tau_n = if g.null_space_projection {
+            let pinv = jac.clone().pseudo_inverse(1e-9).unwrap_or_else(|_| DMatrix::zeros(n, 3));
+            (DMatrix::identity(n, n) - pinv * &jac) * tau_q
+        } else {
+            tau_q
+        };
+        tau_f + tau_cmd + tau_n
+    }
+}
