@@ -5,7 +5,7 @@
 //! rapier 0.36 keeps its geometry in glam types (`DVec3`, `DQuat`); this module converts to and
 //! from nalgebra, which the control model uses.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
@@ -64,8 +64,8 @@ pub struct SimJoint {
 /// A URDF robot inside a rapier world.
 #[derive(Debug)]
 pub struct SimRobot {
-    /// Rigid body of every link, by link name.
-    pub links: HashMap<String, RigidBodyHandle>,
+    /// Rigid body of every link, by link name (ordered, so sums over links are deterministic).
+    pub links: BTreeMap<String, RigidBodyHandle>,
     /// Movable joints, in URDF tree order (parents before children).
     pub joints: Vec<SimJoint>,
     /// The root link's body.
@@ -121,7 +121,7 @@ pub fn add_robot(
     };
     let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
     let root_handle = world.bodies.insert(make_body(root, world_from_root, root_fixed));
-    let mut out = SimRobot { links: HashMap::new(), joints: Vec::new(), root: root_handle };
+    let mut out = SimRobot { links: BTreeMap::new(), joints: Vec::new(), root: root_handle };
     out.links.insert(root_link.to_owned(), root_handle);
     let mut stack = vec![(root_link, *world_from_root, root_handle)];
     while let Some((link, pose, handle)) = stack.pop() {
@@ -282,4 +282,40 @@ pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector
 /// Total linear momentum of a robot's links, N s, world frame.
 pub fn linear_momentum(world: &PhysicsWorld, sim: &SimRobot) -> Vector3<f64> {
     sim.links.values().filter_map(|h| world.bodies.get(*h)).map(|b| from_vec(b.linvel()) * b.mass()).sum()
+}
+
+/// Clears the user forces and torques of every link (rapier keeps them across steps).
+pub fn clear_efforts(world: &mut PhysicsWorld, sim: &SimRobot) {
+    for h in sim.links.values() {
+        if let Some(b) = world.bodies.get_mut(*h) {
+            b.reset_forces(true);
+            b.reset_torques(true);
+        }
+    }
+}
+
+/// One control tick of an arm: reads the arm's joint state (`arm_joints` are indices into
+/// `sim.joints`, in chain order), asks the impedance controller for torques and applies them as
+/// couples. Returns the torques.
+pub fn drive_arm(
+    world: &mut PhysicsWorld,
+    sim: &SimRobot,
+    arm_joints: &[usize],
+    chain: &crate::dynamics::Chain,
+    controller: &crate::control::CartesianImpedance,
+    command: &crate::control::CartesianCommand,
+    gravity_in_base: &Vector3<f64>,
+) -> Option<nalgebra::DVector<f64>> {
+    let mut q = Vec::with_capacity(arm_joints.len());
+    let mut qd = Vec::with_capacity(arm_joints.len());
+    for &i in arm_joints {
+        let (a, b) = sim.joint_state(world, i)?;
+        q.push(a);
+        qd.push(b);
+    }
+    let tau = controller.torque(chain, &q, &qd, command, gravity_in_base);
+    for (k, &i) in arm_joints.iter().enumerate() {
+        sim.apply_joint_effort(world, i, tau[k])?;
+    }
+    Some(tau)
 }

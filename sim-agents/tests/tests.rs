@@ -303,6 +303,50 @@ mod pushbot_contact {
     use super::*;
 
     #[test]
+    fn same_inputs_give_bit_identical_states() {
+        let run = || {
+            let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+            let mut world = new_world(0.001);
+            let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
+            add_colliders(&mut world, &robot.urdf, &sim, 0.3);
+            let wall = add_wall(&mut world, &nalgebra::Isometry3::translation(0.0, -0.32, 0.0), 0.3);
+            sim.set_joint_velocity(&mut world, sim.joint_index("base_y").unwrap(), -0.4).unwrap();
+            sim.set_joint_velocity(&mut world, sim.joint_index("base_x").unwrap(), 0.3).unwrap();
+            let arm: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint_index(&j.name).unwrap()).collect();
+            let controller = CartesianImpedance {
+                gains: robot.config.gains.clone(),
+                neutral_q: robot.config.arm.neutral_q_rad.clone(),
+            };
+            let target = robot.base_from_shoulder.translation.vector + Vector3::new(0.05, -0.12, 0.0);
+            let command = CartesianCommand {
+                position_m: target,
+                velocity_mps: Vector3::zeros(),
+                acceleration_mps2: Vector3::zeros(),
+            };
+            let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+            let mut impulse = Vector3::zeros();
+            for _ in 0..800 {
+                clear_efforts(&mut world, &sim);
+                drive_arm(&mut world, &sim, &arm, &robot.arm, &controller, &command, &g).unwrap();
+                world.step();
+                impulse += wall_normal_impulse(&world, wall);
+            }
+            let mut bits: Vec<u64> = (0..sim.joints.len())
+                .flat_map(|i| {
+                    let (q, qd) = sim.joint_state(&world, i).unwrap();
+                    [q.to_bits(), qd.to_bits()]
+                })
+                .collect();
+            bits.extend(impulse.iter().map(|v| v.to_bits()));
+            (bits, impulse)
+        };
+        let (a, impulse) = run();
+        let (b, _) = run();
+        assert!(impulse.norm() > 0.01, "the scenario must touch the wall");
+        assert_eq!(a, b);
+    }
+
+    #[test]
     fn wall_impulse_equals_momentum_change_on_the_frictionless_floor() {
         // The PushBot drifts at the wall (0.4 m/s), its right arm held by the impedance
         // controller (Table II gains) pointing at the wall; the knob hits, the arm's spring
@@ -335,19 +379,8 @@ mod pushbot_contact {
         let mut impulse = Vector3::zeros();
         let mut peak = 0.0f64;
         for _ in 0..1500 {
-            for h in sim.links.values() {
-                if let Some(b) = world.bodies.get_mut(*h) {
-                    b.reset_forces(true);
-                    b.reset_torques(true);
-                }
-            }
-            let state: Vec<(f64, f64)> = arm.iter().map(|&i| sim.joint_state(&world, i).unwrap()).collect();
-            let q: Vec<f64> = state.iter().map(|s| s.0).collect();
-            let qd: Vec<f64> = state.iter().map(|s| s.1).collect();
-            let tau = controller.torque(&robot.arm, &q, &qd, &command, &g);
-            for (k, &i) in arm.iter().enumerate() {
-                sim.apply_joint_effort(&mut world, i, tau[k]).unwrap();
-            }
+            clear_efforts(&mut world, &sim);
+            drive_arm(&mut world, &sim, &arm, &robot.arm, &controller, &command, &g).unwrap();
             world.step();
             let j = wall_normal_impulse(&world, wall);
             peak = peak.max(j.norm() / 0.001);
