@@ -25,10 +25,12 @@
 
 mod condition;
 mod error;
+mod outcome;
 mod skill;
 
 pub use condition::{Condition, Sex, Speed, Subject};
 pub use error::ProtoError;
+pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, RolloutOutcome};
 pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,

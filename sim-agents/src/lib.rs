@@ -25,6 +25,7 @@
 mod control;
 mod dynamics;
 mod robot;
+mod rollout;
 mod world;
 
 pub use control::{CartesianCommand, CartesianImpedance};
@@ -44,3 +45,7 @@ pub use world::{
 pub fn robots_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")
 }
+pub use rollout::{
+    COST_RATE_HZ, DT_S, HORIZON_S, HUMAN_SPEED_MPS, MAX_WAIT_S, Reflex, ReflexMode, Retargeted, RolloutError,
+    TraceSample, rollout,
+};

@@ -93,8 +93,54 @@ pub struct Gains {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Locomotion {
-    /// `hovercraft` or `ballbot`.
+    /// `hovercraft` (planar base joints, no propulsion) or `ballbot`.
     pub model: String,
+    /// The URDF's root link as simulated (fixed for a hovercraft's virtual base).
+    pub root_link: String,
+    /// Hovercraft: the prismatic joints along the floor, x then y.
+    #[serde(default)]
+    pub planar_joints: Vec<String>,
+    /// The body's yaw joint.
+    pub yaw_joint: String,
+    /// The link whose pose is the body (heading, CoM frame of the skill).
+    pub body_link: String,
+}
+
+/// The optional `[hold]` table: joints held at a pose by joint-space PD (e.g. the other arm).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hold {
+    /// Joint names.
+    pub joints: Vec<String>,
+    /// Target positions, rad or m.
+    pub q: Vec<f64>,
+    /// Stiffness.
+    pub kp: f64,
+    /// Damping.
+    pub kd: f64,
+}
+
+/// The optional `[scenario]` table.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Approach speed at walking speed, m/s (default: 1.3 m/s x sqrt(s)).
+    pub walking_mps: Option<f64>,
+    /// Approach speed at jogging speed, m/s (default: 2.0 m/s x sqrt(s)).
+    pub jogging_mps: Option<f64>,
+    /// Friction coefficient of the robot's colliders against the wall.
+    #[serde(default = "default_friction")]
+    pub wall_friction: f64,
+}
+
+fn default_friction() -> f64 {
+    0.5
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        ScenarioConfig { walking_mps: None, jogging_mps: None, wall_friction: default_friction() }
+    }
 }
 
 /// The `[skill]` table.
@@ -121,6 +167,11 @@ pub struct RobotConfig {
     pub locomotion: Locomotion,
     /// Skill parameter bounds.
     pub skill: SkillBounds,
+    /// Joints held by PD control.
+    pub hold: Option<Hold>,
+    /// Scenario settings.
+    #[serde(default)]
+    pub scenario: ScenarioConfig,
 }
 
 /// A loaded robot: its description, the URDF and the pushing arm's control model.

@@ -1,6 +1,6 @@
 //! The rapier world: a URDF robot as a rapier3d-f64 multibody, built from the same urdf-rs parse
 //! as the control model. Rapier's defaults overridden here: gravity along -z, no default joint
-//! damping, links placed by forward kinematics before the first step.
+//! damping, links placed by forward kinematics before the first step, two solver iterations.
 //!
 //! rapier 0.36 keeps its geometry in glam types (`DVec3`, `DQuat`); this module converts to and
 //! from nalgebra, which the control model uses.
@@ -77,6 +77,9 @@ pub fn new_world(dt_s: f64) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -GRAVITY_MPS2);
     world.integration_parameters.dt = dt_s;
+    // Two solver iterations instead of rapier's four: 26 instead of 45 us per PushBot step, energy
+    // drift 0.15 % and impulse-momentum error 0.44 % (the tests bound them at 0.5 % and 2 %).
+    world.integration_parameters.num_solver_iterations = 2;
     world
 }
 
@@ -227,13 +230,14 @@ impl SimRobot {
 }
 
 /// Adds the URDF collision shapes (spheres, cylinders, boxes; meshes are skipped) of every link
-/// as colliders of zero density (masses come from the URDF inertials), with `friction`.
+/// as colliders of zero density (masses come from the URDF inertials), with `friction`. Returns
+/// each collider with its link's name.
 pub fn add_colliders(
     world: &mut PhysicsWorld,
     urdf: &urdf_rs::Robot,
     sim: &SimRobot,
     friction: f64,
-) -> Vec<ColliderHandle> {
+) -> Vec<(String, ColliderHandle)> {
     let mut out = Vec::new();
     for link in &urdf.links {
         let Some(&body) = sim.links.get(&link.name) else { continue };
@@ -252,7 +256,7 @@ pub fn add_colliders(
                 _ => continue,
             };
             let collider = builder.position(to_pose(&(pose * extra))).density(0.0).friction(friction).build();
-            out.push(world.colliders.insert_with_parent(collider, body, &mut world.bodies));
+            out.push((link.name.clone(), world.colliders.insert_with_parent(collider, body, &mut world.bodies)));
         }
     }
     out

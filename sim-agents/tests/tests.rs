@@ -395,3 +395,89 @@ mod pushbot_contact {
         assert!((impulse.x - dp.x).abs() < 0.02 * dp.y.abs(), "x: impulse {} vs momentum change {}", impulse.x, dp.x);
     }
 }
+
+mod rollouts {
+    use super::*;
+    use pushoff_proto::SkillLibrary;
+
+    fn library() -> SkillLibrary {
+        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
+        SkillLibrary::from_json(&text).unwrap()
+    }
+
+    fn pushbot() -> Robot {
+        Robot::load(&robots_dir().join("pushbot.toml")).unwrap()
+    }
+
+    #[test]
+    fn retargeting_scales_and_rotates_about_the_shoulder() {
+        let lib = library();
+        let skill = &lib.skills[1];
+        let robot = pushbot();
+        let a = Retargeted::new(skill, &robot, 0.0, 0.0);
+        let b = Retargeted::new(skill, &robot, 30.0, 0.0);
+        let s = robot.reach_m / skill.human.arm_reach_m;
+        assert!((a.scale - s).abs() < 1e-12);
+        assert!((a.duration_s - skill.duration_s.mean * s.sqrt()).abs() < 1e-12);
+        let human = Vector3::from(skill.hand_in_com.eval(0.5)) - Vector3::from(skill.human.shoulder_in_com_m);
+        assert!((a.push_m(0.5) - human * s).norm() < 1e-12);
+        // phi rotates about the vertical: same length, same height, 30 degrees apart.
+        let (pa, pb) = (a.push_m(0.5), b.push_m(0.5));
+        assert!((pa.norm() - pb.norm()).abs() < 1e-12 && (pa.z - pb.z).abs() < 1e-12);
+        let ang = (pb.y.atan2(pb.x) - pa.y.atan2(pa.x)).to_degrees();
+        assert!((ang - 30.0).abs() < 1e-9, "{ang}");
+        // 1/k adds the scaled force.
+        let c = Retargeted::new(skill, &robot, 0.0, 0.01);
+        let f = Vector3::from(skill.force_in_com.eval(0.5));
+        assert!((c.push_m(0.5) - a.push_m(0.5) - f * 0.01 * s).norm() < 1e-12);
+    }
+
+    #[test]
+    fn reflex_goes_freemotion_push_recovery_freemotion() {
+        let lib = library();
+        let mut reflex = Reflex::new(Retargeted::new(&lib.skills[0], &pushbot(), 0.0, 0.0));
+        let d = reflex.skill.duration_s;
+        assert_eq!(reflex.update(0.0, false), reflex.skill.freemotion_m);
+        assert_eq!(reflex.mode, ReflexMode::Freemotion);
+        reflex.update(0.1, true);
+        assert_eq!(reflex.mode, ReflexMode::Push { start_s: 0.1 });
+        assert!((reflex.target(0.1 + d / 2.0) - reflex.skill.push_m(0.5)).norm() < 1e-12);
+        reflex.update(0.1 + d, false);
+        assert!(matches!(reflex.mode, ReflexMode::Recovery { .. }));
+        reflex.update(0.1 + d + reflex.recovery_s, false);
+        assert_eq!(reflex.mode, ReflexMode::Freemotion);
+    }
+
+    #[test]
+    fn copy_and_scale_pushes_off_in_every_condition_and_repeats_exactly() {
+        let lib = library();
+        let robot = pushbot();
+        let inv_k = robot.config.skill.inv_k_max / 2.0;
+        for skill in &lib.skills {
+            let (o, trace) = rollout(&robot, skill, 0.0, inv_k).unwrap();
+            assert!(o.succeeded(), "{}: {o:?}", skill.condition);
+            assert!(o.impulse_ns > 0.05 && o.max_force_n > 1.0, "{}: {o:?}", skill.condition);
+            assert!(trace.last().unwrap().velocity_mps.y > 0.05, "{}: no push-off", skill.condition);
+            assert!(o.cost_total.is_finite() && o.cost_total < pushoff_proto::FAILED_ROLLOUT_COST);
+            // The run ends 2 s after first contact.
+            let tc = o.first_contact_s.unwrap();
+            assert!((trace.last().unwrap().t_s - (tc + HORIZON_S)).abs() < 2e-3);
+        }
+        let skill = &lib.skills[7];
+        let (a, _) = rollout(&robot, skill, 12.5, 0.004).unwrap();
+        let (b, _) = rollout(&robot, skill, 12.5, 0.004).unwrap();
+        assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+    }
+
+    #[test]
+    fn bad_parameters_and_unsupported_robots_are_named() {
+        let lib = library();
+        let robot = pushbot();
+        let err = rollout(&robot, &lib.skills[0], 0.0, 0.5).unwrap_err().to_string();
+        assert!(err.contains("inv_k") && err.contains("pushbot"), "{err}");
+        let err = rollout(&robot, &lib.skills[0], f64::NAN, 0.0).unwrap_err().to_string();
+        assert!(err.contains("phi_deg"), "{err}");
+        let err = rollout(&ballbot(), &lib.skills[0], 0.0, 0.001).unwrap_err().to_string();
+        assert!(err.contains("not simulated yet"), "{err}");
+    }
+}

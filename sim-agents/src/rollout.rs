@@ -1,0 +1,422 @@
+//! Retargeting (paper IV-D), the reflex controller (IV-C) and one rollout of a condition with its
+//! costs (`DESIGN.md` sections 5 and 6). Hovercraft robots (the PushBot) run today; the Ballbot
+//! needs its balancing controller first and is refused with a clear error.
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, RolloutOutcome, Speed};
+use rapier3d_f64::prelude::*;
+
+use crate::control::{CartesianCommand, CartesianImpedance};
+use crate::robot::Robot;
+use crate::world::{
+    GRAVITY_MPS2, add_colliders, add_robot, add_wall, clear_efforts, drive_arm, from_pose, from_vec, new_world,
+    wall_normal_impulse,
+};
+
+/// Simulation time step, s (1 kHz).
+pub const DT_S: f64 = 0.001;
+/// Rate of the c_a samples, Hz (the paper's simulator rate, so magnitudes compare with Table III).
+pub const COST_RATE_HZ: f64 = 240.0;
+/// Window of the costs after first contact, s.
+pub const HORIZON_S: f64 = 2.0;
+/// Longest wait for a first contact, s.
+pub const MAX_WAIT_S: f64 = 3.0;
+/// Human approach speeds used by default (scaled by sqrt(s)), m/s: walking, jogging.
+pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
+
+/// A skill retargeted to one robot: targets in the robot's shoulder frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Retargeted {
+    /// Scale s = robot reach / human reach.
+    pub scale: f64,
+    /// Push duration, s (human mean x sqrt(s)).
+    pub duration_s: f64,
+    /// Freemotion hand target, shoulder frame, m.
+    pub freemotion_m: Vector3<f64>,
+    skill: ConditionSkill,
+    inv_k: f64,
+    rotation: UnitQuaternion<f64>,
+}
+
+impl Retargeted {
+    /// Copies `skill`'s pushing trajectory into the robot's CoM (body) frame, expresses it in the
+    /// shoulder frame, scales it by s and rotates it by `phi_deg` about the vertical through the
+    /// shoulder; 1/k = `inv_k` scales the force term.
+    pub fn new(skill: &ConditionSkill, robot: &Robot, phi_deg: f64, inv_k: f64) -> Retargeted {
+        let scale = robot.reach_m / skill.human.arm_reach_m;
+        let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_deg.to_radians());
+        let sh = Vector3::from(skill.human.shoulder_in_com_m);
+        let freemotion_m = rotation * ((Vector3::from(skill.freemotion_hand_in_com_m) - sh) * scale);
+        Retargeted {
+            scale,
+            duration_s: skill.duration_s.mean * scale.sqrt(),
+            freemotion_m,
+            skill: skill.clone(),
+            inv_k,
+            rotation,
+        }
+    }
+
+    /// Push target at normalised time `t` in [0, 1], shoulder frame, m.
+    pub fn push_m(&self, t: f64) -> Vector3<f64> {
+        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
+        let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.inv_k));
+        self.rotation * ((xi - sh) * self.scale)
+    }
+}
+
+/// The reflex controller's modes (paper Fig. 7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReflexMode {
+    /// Hand held at the freemotion pose, waiting for contact.
+    Freemotion,
+    /// Executing the push since `start_s`.
+    Push {
+        /// When the push started, s.
+        start_s: f64,
+    },
+    /// Moving in a straight line from `from` back to freemotion since `start_s`.
+    Recovery {
+        /// When the recovery started, s.
+        start_s: f64,
+        /// Where it started, shoulder frame.
+        from: [f64; 3],
+    },
+}
+
+/// Reflex controller: freemotion -> push (on hand contact) -> recovery -> freemotion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reflex {
+    /// Current mode.
+    pub mode: ReflexMode,
+    /// The retargeted skill.
+    pub skill: Retargeted,
+    /// Recovery duration, s.
+    pub recovery_s: f64,
+}
+
+impl Reflex {
+    /// A controller in freemotion.
+    pub fn new(skill: Retargeted) -> Reflex {
+        let recovery_s = 0.5 * skill.duration_s;
+        Reflex { mode: ReflexMode::Freemotion, skill, recovery_s }
+    }
+
+    /// Advances the mode at time `t_s` given whether the hand touches an obstacle, and returns the
+    /// hand target in the shoulder frame.
+    pub fn update(&mut self, t_s: f64, hand_contact: bool) -> Vector3<f64> {
+        match self.mode {
+            ReflexMode::Freemotion if hand_contact => self.mode = ReflexMode::Push { start_s: t_s },
+            ReflexMode::Push { start_s } if t_s - start_s >= self.skill.duration_s => {
+                let from = self.skill.push_m(1.0);
+                self.mode = ReflexMode::Recovery { start_s: t_s, from: [from.x, from.y, from.z] };
+            }
+            ReflexMode::Recovery { start_s, .. } if t_s - start_s >= self.recovery_s => {
+                self.mode = ReflexMode::Freemotion;
+            }
+            _ => {}
+        }
+        self.target(t_s)
+    }
+
+    /// The hand target of the current mode at `t_s`, shoulder frame.
+    pub fn target(&self, t_s: f64) -> Vector3<f64> {
+        match self.mode {
+            ReflexMode::Freemotion => self.skill.freemotion_m,
+            ReflexMode::Push { start_s } => self.skill.push_m((t_s - start_s) / self.skill.duration_s),
+            ReflexMode::Recovery { start_s, from } => {
+                let f = ((t_s - start_s) / self.recovery_s).clamp(0.0, 1.0);
+                Vector3::from(from) * (1.0 - f) + self.skill.freemotion_m * f
+            }
+        }
+    }
+}
+
+/// Why a rollout cannot start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RolloutError {
+    /// A locomotion model this build cannot simulate yet.
+    #[error("robot {robot}: locomotion model {model:?} is not simulated yet (hovercraft only)")]
+    Unsupported {
+        /// Robot name.
+        robot: String,
+        /// Its model.
+        model: String,
+    },
+    /// Bad parameters.
+    #[error("{0}")]
+    Invalid(String),
+    /// The world could not be built.
+    #[error("robot {robot}: {why}")]
+    World {
+        /// Robot name.
+        robot: String,
+        /// What failed.
+        why: String,
+    },
+}
+
+/// One sample of a rollout trace (every simulation step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// Robot CoM, W, m.
+    pub com_m: Vector3<f64>,
+    /// Robot CoM velocity, W, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Body heading, rad.
+    pub heading_rad: f64,
+    /// Normal wall force on the robot, N.
+    pub wall_force_n: f64,
+    /// Commanded hand position, W, m.
+    pub hand_command_m: Vector3<f64>,
+    /// Actual hand position, W, m.
+    pub hand_m: Vector3<f64>,
+    /// Reflex mode: 0 freemotion, 1 push, 2 recovery.
+    pub mode: u8,
+}
+
+fn angle_diff_deg(a: f64, b: f64) -> f64 {
+    let mut d = (a - b) % 360.0;
+    if d > 180.0 {
+        d -= 360.0;
+    }
+    if d < -180.0 {
+        d += 360.0;
+    }
+    d.abs()
+}
+
+fn yaw_of(r: &UnitQuaternion<f64>) -> f64 {
+    let v = r * Vector3::x();
+    v.y.atan2(v.x)
+}
+
+/// Runs `skill` on `robot` with theta = (`phi_deg`, `inv_k`): the robot approaches the wall at
+/// the condition's entry angle, the reflex controller pushes on first contact, and the run ends
+/// 2 s after it. Returns the outcome and the trace (every step).
+pub fn rollout(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    phi_deg: f64,
+    inv_k: f64,
+) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
+    if !(phi_deg.is_finite() && (-90.0..=90.0).contains(&phi_deg)) {
+        return Err(RolloutError::Invalid(format!("phi_deg = {phi_deg} must be in [-90, 90]")));
+    }
+    let inv_k_max = robot.config.skill.inv_k_max;
+    if !(inv_k.is_finite() && (0.0..=inv_k_max).contains(&inv_k)) {
+        return Err(RolloutError::Invalid(format!(
+            "inv_k = {inv_k} must be in [0, {inv_k_max}] for {}",
+            robot.config.name
+        )));
+    }
+    let loco = &robot.config.locomotion;
+    if loco.model != "hovercraft" {
+        return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: loco.model.clone() });
+    }
+    let world_err = |why: String| RolloutError::World { robot: robot.config.name.clone(), why };
+    let condition = skill.condition;
+    let target = Retargeted::new(skill, robot, phi_deg, inv_k);
+    let s = target.scale;
+    let speed_ix = usize::from(condition.speed == Speed::Jogging);
+    let sc = &robot.config.scenario;
+    let speed = [sc.walking_mps, sc.jogging_mps][speed_ix].unwrap_or(HUMAN_SPEED_MPS[speed_ix] * s.sqrt());
+    let a_in = condition.entry_deg.to_radians();
+    let psi0 = -a_in;
+
+    // Place the robot so that its freemotion hand reaches the wall about 0.5 s after the start
+    // (at once, for a 0-degree entry, 1 cm into the wall so that it touches).
+    let knob_radius = 0.015;
+    let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
+    let body_z = 0.03;
+    let hand_normal = (UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0) * hand_in_body).y;
+    let y0 = knob_radius - hand_normal + speed * a_in.sin() * 0.5 - 0.01;
+    let root_pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, y0, body_z - 0.03),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0),
+    );
+    let mut world = new_world(DT_S);
+    let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
+    let colliders = add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
+    let wall = add_wall(&mut world, &Isometry3::identity(), sc.wall_friction);
+    let hand_collider = colliders
+        .iter()
+        .find(|(l, _)| *l == robot.config.arm.end_link)
+        .map(|c| c.1)
+        .ok_or_else(|| world_err(format!("end link {} has no collision shape", robot.config.arm.end_link)))?;
+    let joint = |name: &str| sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")));
+    // Approach velocity along the heading (the root frame is yawed by psi0).
+    let px = joint(&loco.planar_joints[0])?;
+    sim.set_joint_velocity(&mut world, px, speed)
+        .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
+    let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
+    let hold: Vec<(usize, f64)> = match &robot.config.hold {
+        Some(h) => h.joints.iter().zip(&h.q).map(|(j, q)| Ok((joint(j)?, *q))).collect::<Result<_, RolloutError>>()?,
+        None => Vec::new(),
+    };
+    let body = *sim.links.get(&loco.body_link).ok_or_else(|| world_err("no body link".into()))?;
+    let controller =
+        CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
+    let mut reflex = Reflex::new(target.clone());
+    let gravity = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+    // rapier computes body masses in the first step; the URDF knows them already.
+    let total_mass = robot.total_mass_kg;
+
+    let mut trace = Vec::new();
+    let mut first_contact: Option<f64> = None;
+    let mut impulse = 0.0;
+    let mut peak = 0.0f64;
+    let mut contact_steps = 0u64;
+    let mut hand_touching = false;
+    let mut blew_up = false;
+    let mut step = 0u64;
+    let mut prev_target = target.freemotion_m;
+    loop {
+        let t = step as f64 * DT_S;
+        let end = first_contact.map_or(MAX_WAIT_S, |tc| tc + HORIZON_S);
+        if t > end + 1e-9 {
+            break;
+        }
+        // Controller: reflex target -> impedance torques; held joints by PD.
+        let shoulder_target = reflex.update(t, hand_touching);
+        let velocity = (shoulder_target - prev_target) / DT_S;
+        prev_target = shoulder_target;
+        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let gravity_in_body = body_pose.rotation.inverse() * gravity;
+        let command = CartesianCommand {
+            position_m: robot.base_from_shoulder.translation.vector + shoulder_target,
+            velocity_mps: velocity,
+            acceleration_mps2: Vector3::zeros(),
+        };
+        clear_efforts(&mut world, &sim);
+        drive_arm(&mut world, &sim, &arm, &robot.arm, &controller, &command, &gravity_in_body)
+            .ok_or_else(|| world_err("arm joint state unavailable".into()))?;
+        if let Some(h) = &robot.config.hold {
+            for &(i, q_ref) in &hold {
+                if let Some((q, qd)) = sim.joint_state(&world, i) {
+                    sim.apply_joint_effort(&mut world, i, h.kp * (q_ref - q) - h.kd * qd);
+                }
+            }
+        }
+        world.step();
+        step += 1;
+
+        // Sensors: wall force, hand contact, CoM, heading.
+        let j = wall_normal_impulse(&world, wall);
+        let f = j.norm() / DT_S;
+        hand_touching =
+            world.narrow_phase.contact_pair(hand_collider, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
+        if f > 0.0 {
+            contact_steps += 1;
+            impulse += j.norm();
+            peak = peak.max(f);
+            if first_contact.is_none() {
+                first_contact = Some(t + DT_S);
+            }
+        }
+        let (mut com, mut mom) = (Vector3::zeros(), Vector3::zeros());
+        for h in sim.links.values() {
+            if let Some(b) = world.bodies.get(*h).filter(|b| b.mass() > 0.0) {
+                com += from_vec(b.center_of_mass()) * b.mass();
+                mom += from_vec(b.linvel()) * b.mass();
+            }
+        }
+        com /= total_mass;
+        let vel = mom / total_mass;
+        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let hand = robot.arm.forward_kinematics(
+            &arm.iter().map(|&i| sim.joint_state(&world, i).map_or(0.0, |s| s.0)).collect::<Vec<_>>(),
+        );
+        let arm_base = sim
+            .links
+            .get(&robot.config.arm.base_link)
+            .and_then(|h| world.bodies.get(*h))
+            .map(|b| from_pose(b.position()));
+        let arm_base = arm_base.unwrap_or(body_pose);
+        if !(com.iter().all(|v| f64::is_finite(*v)) && vel.norm() < 100.0) {
+            blew_up = true;
+            break;
+        }
+        trace.push(TraceSample {
+            t_s: t + DT_S,
+            com_m: com,
+            velocity_mps: vel,
+            heading_rad: yaw_of(&body_pose.rotation),
+            wall_force_n: f,
+            hand_command_m: arm_base * nalgebra::Point3::from(command.position_m).coords,
+            hand_m: (arm_base * hand).translation.vector,
+            mode: match reflex.mode {
+                ReflexMode::Freemotion => 0,
+                ReflexMode::Push { .. } => 1,
+                ReflexMode::Recovery { .. } => 2,
+            },
+        });
+    }
+    Ok((
+        outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, peak, contact_steps, blew_up, step),
+        trace,
+    ))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn outcome(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    phi_deg: f64,
+    inv_k: f64,
+    scale: f64,
+    trace: &[TraceSample],
+    first_contact: Option<f64>,
+    impulse: f64,
+    peak: f64,
+    contact_steps: u64,
+    blew_up: bool,
+    steps: u64,
+) -> RolloutOutcome {
+    let mut o = RolloutOutcome {
+        schema_version: OUTCOME_SCHEMA_VERSION,
+        robot: robot.config.name.clone(),
+        condition: skill.condition,
+        phi_deg,
+        inv_k,
+        cost_total: FAILED_ROLLOUT_COST,
+        cost_position: f64::NAN,
+        cost_angle: f64::NAN,
+        cost_heading: f64::NAN,
+        pos_error_m: f64::NAN,
+        impulse_ns: impulse,
+        max_force_n: peak,
+        contact_duration_s: contact_steps as f64 * DT_S,
+        contact: first_contact.is_some(),
+        fell: false,
+        blew_up,
+        first_contact_s: first_contact,
+        steps,
+    };
+    let Some(tc) = first_contact else { return o };
+    if blew_up {
+        return o;
+    }
+    let at = |t: f64| trace.iter().min_by(|a, b| (a.t_s - t).abs().total_cmp(&(b.t_s - t).abs()));
+    let (Some(start), Some(end)) = (at(tc), at(tc + HORIZON_S)) else { return o };
+    let d = Vector3::new(skill.targets.displacement_2s_m[0], skill.targets.displacement_2s_m[1], 0.0) * scale.sqrt();
+    let goal = start.com_m + d;
+    let c_p = ((end.com_m.x - goal.x).powi(2) + (end.com_m.y - goal.y).powi(2)).sqrt();
+    let n = (HORIZON_S * COST_RATE_HZ).round() as usize;
+    let c_a: f64 = (0..n)
+        .filter_map(|k| at(tc + k as f64 / COST_RATE_HZ))
+        .map(|s| {
+            angle_diff_deg(s.velocity_mps.y.atan2(s.velocity_mps.x).to_degrees(), skill.targets.push_off_angle_deg)
+        })
+        .sum();
+    let c_h = angle_diff_deg(end.heading_rad.to_degrees(), skill.targets.heading_deg);
+    o.cost_position = c_p;
+    o.cost_angle = c_a;
+    o.cost_heading = c_h;
+    o.pos_error_m = c_p;
+    o.cost_total = COST_WEIGHTS[0] * c_p + COST_WEIGHTS[1] * c_a + COST_WEIGHTS[2] * c_h;
+    o
+}
