@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Ballbot: a body balancing on a 0.1058 m ball, two 7-DoF arms, 94.952 kg in total (DESIGN.md section 5).
-     The ball drive (spherical joint) is two lean joints and a controllable yaw at the ball centre.
+     The ball drive is a spherical joint at the ball centre (lean and a controllable yaw).
      The ball is the root link; the simulator gives it a free joint on the floor. -->
 <robot name="ballbot">
   <link name="ball">
@@ -12,45 +12,15 @@
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.1058"/></geometry></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.1058"/></geometry></collision>
   </link>
-  <joint name="lean_x" type="continuous">
+  <joint name="ball_drive" type="spherical">
     <parent link="ball"/>
-    <child link="lean_x_link"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0" upper="0" effort="200" velocity="50"/>
-  </joint>
-  <link name="lean_x_link">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.001"/>
-      <inertia ixx="1e-06" ixy="0" ixz="0" iyy="1e-06" iyz="0" izz="1e-06"/>
-    </inertial>
-  </link>
-  <joint name="lean_y" type="continuous">
-    <parent link="lean_x_link"/>
-    <child link="lean_y_link"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0" effort="200" velocity="50"/>
-  </joint>
-  <link name="lean_y_link">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.001"/>
-      <inertia ixx="1e-06" ixy="0" ixz="0" iyy="1e-06" iyz="0" izz="1e-06"/>
-    </inertial>
-  </link>
-  <joint name="body_yaw" type="continuous">
-    <parent link="lean_y_link"/>
     <child link="body"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="0" effort="100" velocity="10"/>
   </joint>
   <link name="body">
     <inertial>
       <origin xyz="0 0 0.69" rpy="0 0 0"/>
-      <mass value="65.55"/>
+      <mass value="65.552"/>
       <inertia ixx="13.1646" ixy="0" ixz="0" iyy="13.1646" iyz="0" izz="1.748"/>
     </inertial>
     <visual><origin xyz="0 0 0.75" rpy="0 0 0"/><geometry><cylinder radius="0.2" length="1.3"/></geometry></visual>

@@ -22,12 +22,16 @@
 //! ```
 #![deny(missing_docs)]
 
+mod balance;
+mod ballbot;
 mod control;
 mod dynamics;
 mod robot;
 mod rollout;
 mod world;
 
+pub use balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
+pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
 pub use control::{CartesianCommand, CartesianImpedance};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
@@ -37,8 +41,8 @@ pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
 };
 pub use world::{
-    GRAVITY_MPS2, SimJoint, SimRobot, add_colliders, add_robot, add_wall, clear_efforts, drive_arm, from_pose,
-    from_vec, linear_momentum, new_world, to_pose, to_vec, wall_normal_impulse,
+    GRAVITY_MPS2, SimJoint, SimRobot, add_colliders, add_floor, add_robot, add_wall, clear_efforts, drive_arm,
+    from_pose, from_vec, linear_momentum, new_world, to_pose, to_vec, wall_normal_impulse,
 };
 
 /// The folder of the robots that ship with the crate.

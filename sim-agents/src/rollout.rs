@@ -346,7 +346,7 @@ pub fn rollout(
             velocity_mps: vel,
             heading_rad: yaw_of(&body_pose.rotation),
             wall_force_n: f,
-            hand_command_m: arm_base * nalgebra::Point3::from(command.position_m).coords,
+            hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
             hand_m: (arm_base * hand).translation.vector,
             mode: match reflex.mode {
                 ReflexMode::Freemotion => 0,

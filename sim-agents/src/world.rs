@@ -1,6 +1,7 @@
 //! The rapier world: a URDF robot as a rapier3d-f64 multibody, built from the same urdf-rs parse
 //! as the control model. Rapier's defaults overridden here: gravity along -z, no default joint
-//! damping, links placed by forward kinematics before the first step, two solver iterations.
+//! damping, no self-collision between the links of a robot, links placed by forward kinematics
+//! before the first step, two solver iterations.
 //!
 //! rapier 0.36 keeps its geometry in glam types (`DVec3`, `DQuat`); this module converts to and
 //! from nalgebra, which the control model uses.
@@ -70,6 +71,8 @@ pub struct SimRobot {
     pub joints: Vec<SimJoint>,
     /// The root link's body.
     pub root: RigidBodyHandle,
+    /// Pose of every link at the start (forward kinematics at q = 0), world frame.
+    pub initial_poses: BTreeMap<String, Isometry3<f64>>,
 }
 
 /// A physics world at 1 kHz with gravity along -z.
@@ -124,8 +127,10 @@ pub fn add_robot(
     };
     let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
     let root_handle = world.bodies.insert(make_body(root, world_from_root, root_fixed));
-    let mut out = SimRobot { links: BTreeMap::new(), joints: Vec::new(), root: root_handle };
+    let mut out =
+        SimRobot { links: BTreeMap::new(), joints: Vec::new(), root: root_handle, initial_poses: BTreeMap::new() };
     out.links.insert(root_link.to_owned(), root_handle);
+    out.initial_poses.insert(root_link.to_owned(), *world_from_root);
     let mut stack = vec![(root_link, *world_from_root, root_handle)];
     while let Some((link, pose, handle)) = stack.pop() {
         for j in children.get(link).map(Vec::as_slice).unwrap_or_default() {
@@ -141,6 +146,9 @@ pub fn add_robot(
                 }
                 urdf_rs::JointType::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, Some(JointKind::Prismatic)),
                 urdf_rs::JointType::Fixed => (JointAxesMask::LOCKED_FIXED_AXES, None),
+                // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
+                // by torques applied directly to the two bodies.
+                urdf_rs::JointType::Spherical => (JointAxesMask::LOCKED_SPHERICAL_AXES, None),
                 ref other => {
                     return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
                 }
@@ -161,12 +169,16 @@ pub fn add_robot(
                 out.joints.push(SimJoint { name: j.name.clone(), kind, handle: jh, child: child_handle });
             }
             out.links.insert(j.child.link.clone(), child_handle);
+            out.initial_poses.insert(j.child.link.clone(), child_pose);
             stack.push((j.child.link.as_str(), child_pose, child_handle));
         }
     }
     // rapier gives every multibody DoF a damping of 0.1 by default; a real joint here has none.
+    // rapier also lets the links of one multibody collide with each other by default; a robot's
+    // links overlap at their joints and hulls, so self-collision is off.
     if let Some((mb, _)) = out.joints.first().and_then(|j| world.multibody_joints.get_mut(j.handle)) {
         mb.damping_mut().fill(0.0);
+        mb.set_self_contacts_enabled(false);
     }
     Ok(out)
 }
@@ -184,6 +196,30 @@ impl SimRobot {
         let q = link.joint.coords()[axis];
         let qd = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
         Some((q, qd))
+    }
+
+    /// Moves joints (by index) to positions before a run, links following by forward kinematics.
+    pub fn set_joint_positions(&self, world: &mut PhysicsWorld, targets: &[(usize, f64)]) -> Option<()> {
+        let first = self.joints.first()?;
+        let mut moves = Vec::with_capacity(targets.len());
+        for &(i, q) in targets {
+            let (mb, link_id) = world.multibody_joints.get(self.joints[i].handle)?;
+            let link = mb.link(link_id)?;
+            let axis = match self.joints[i].kind {
+                JointKind::Revolute => 3,
+                JointKind::Prismatic => 0,
+            };
+            moves.push((link.assembly_id(), q - link.joint.coords()[axis]));
+        }
+        let (mb, _) = world.multibody_joints.get_mut(first.handle)?;
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (a, d) in moves {
+            disp[a] = d;
+        }
+        mb.apply_displacements(&disp);
+        mb.forward_kinematics(&world.bodies, true);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+        Some(())
     }
 
     /// Index of a movable joint by URDF name.
@@ -322,4 +358,12 @@ pub fn drive_arm(
         sim.apply_joint_effort(world, i, tau[k])?;
     }
     Some(tau)
+}
+
+/// Adds a fixed floor: a slab whose top is the plane z = 0, with `friction`.
+pub fn add_floor(world: &mut PhysicsWorld, friction: f64) -> ColliderHandle {
+    let body = world.bodies.insert(RigidBodyBuilder::fixed().build());
+    let slab =
+        ColliderBuilder::cuboid(50.0, 50.0, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(friction).build();
+    world.colliders.insert_with_parent(slab, body, &mut world.bodies)
 }

@@ -481,3 +481,111 @@ mod rollouts {
         assert!(err.contains("not simulated yet"), "{err}");
     }
 }
+
+mod ballbot_balance {
+    use super::*;
+
+    #[test]
+    fn lqr_gains_are_about_the_published_ones() {
+        // DESIGN.md: Q = diag(1, 100, 1, 100), R = 1 gives about [-1, -173, -2, -49].
+        let model = PlanarBallbot {
+            ball_mass_kg: 2.4,
+            ball_inertia_kgm2: 0.4 * 2.4 * 0.1058 * 0.1058,
+            ball_radius_m: 0.1058,
+            body_mass_kg: 92.55,
+            com_height_m: 0.69,
+            body_inertia_kgm2: 12.0,
+        };
+        let k = model.lqr(0.001, [1.0, 100.0, 1.0, 100.0], 1.0).unwrap();
+        eprintln!("K = {k:?}");
+        assert!((-1.1..-0.9).contains(&k[0]) && (-260.0..-150.0).contains(&k[1]), "{k:?}");
+        assert!((-2.5..-1.8).contains(&k[2]) && (-55.0..-43.0).contains(&k[3]), "{k:?}");
+        // Closed loop stable: all eigenvalues of A - B K inside the unit circle (discrete).
+        let (a, b) = model.linearised();
+        let closed = a - b * k.transpose();
+        let eig = closed.complex_eigenvalues();
+        assert!(eig.iter().all(|e| e.re < 0.0), "{eig:?}");
+    }
+}
+
+mod ballbot_world {
+    use super::*;
+
+    fn hold_command(robot: &Robot) -> CartesianCommand {
+        let p = robot.arm.forward_kinematics(&robot.config.arm.neutral_q_rad).translation.vector;
+        CartesianCommand { position_m: p, velocity_mps: Vector3::zeros(), acceleration_mps2: Vector3::zeros() }
+    }
+
+    #[test]
+    fn ballbot_balances_10_s_standing_and_recovers_from_a_push() {
+        let robot = ballbot();
+        let cmd = hold_command(&robot);
+        let goal = BalanceGoal { position_m: Some([0.0, 0.0]), velocity_mps: [0.0, 0.0], yaw_rad: Some(0.0) };
+        let mut bb = BallbotSim::new(&robot, 0.0, 0.0, 0.0, [0.0, 0.0]).unwrap();
+        let start = bb.state().com_m;
+        let mut drift = 0.0f64;
+        for _ in 0..10_000 {
+            bb.step(&goal, &cmd, &robot);
+            let c = bb.state().com_m;
+            drift = drift.max(((c.x - start.x).powi(2) + (c.y - start.y).powi(2)).sqrt());
+        }
+        eprintln!("standing 10 s: CoM drift {:.4} m", drift);
+        assert!(drift < 0.05, "standing: CoM drift {drift} m");
+
+        // Started at 0.3 m/s along x and 0.2 m/s along y: it stops, leans no more than 10
+        // degrees beyond its rest lean, and is back within 5 cm of where it started after 10 s.
+        let mut bb = BallbotSim::new(&robot, 0.0, 0.0, 0.0, [0.3, 0.2]).unwrap();
+        let rest_lean = bb.lean_rad();
+        let mut lean = 0.0f64;
+        let mut farthest = 0.0f64;
+        for _ in 0..10_000 {
+            bb.step(&goal, &cmd, &robot);
+            lean = lean.max(bb.lean_rad() - rest_lean);
+            let b = bb.state().ball_m;
+            farthest = farthest.max((b.x * b.x + b.y * b.y).sqrt());
+        }
+        let end = bb.state();
+        let home = (end.ball_m.x.powi(2) + end.ball_m.y.powi(2)).sqrt();
+        eprintln!(
+            "push recovery: farthest {farthest:.3} m, extra lean {:.2} deg, home error {home:.4} m",
+            lean.to_degrees()
+        );
+        assert!(farthest > 0.05, "the push must move it: {farthest}");
+        assert!(lean < 10f64.to_radians(), "lean {} deg", lean.to_degrees());
+        assert!(home < 0.05, "home error {home} m");
+    }
+
+    #[test]
+    fn ballbot_tracks_1_mps_for_3_s_without_falling() {
+        let robot = ballbot();
+        let cmd = hold_command(&robot);
+        let mut bb = BallbotSim::new(&robot, 0.0, 0.0, 0.0, [0.0, 0.0]).unwrap();
+        let rest_lean = bb.lean_rad();
+        // Velocity reference ramps to 1 m/s along x over 1 s, then holds for 3 s; the position
+        // reference integrates it.
+        let (mut x_ref, mut worst_lean, mut x_at_1s) = (0.0, 0.0f64, 0.0);
+        for i in 0..4000 {
+            let t = f64::from(i) * 0.001;
+            let v = t.min(1.0);
+            x_ref += v * 0.001;
+            let goal = BalanceGoal { position_m: Some([x_ref, 0.0]), velocity_mps: [v, 0.0], yaw_rad: Some(0.0) };
+            bb.step(&goal, &cmd, &robot);
+            worst_lean = worst_lean.max((bb.lean_rad() - rest_lean).abs());
+            if i == 1000 {
+                x_at_1s = bb.state().ball_m.x;
+            }
+        }
+        let s = bb.state();
+        let mean_speed = (s.ball_m.x - x_at_1s) / 3.0;
+        eprintln!(
+            "tracking: mean speed over the 3 s at 1 m/s: {mean_speed:.3} m/s, end velocity {:.3?} m/s, worst extra lean {:.2} deg",
+            s.ball_velocity_mps.as_slice(),
+            worst_lean.to_degrees()
+        );
+        assert!(worst_lean < 15f64.to_radians(), "lean {} deg", worst_lean.to_degrees());
+        // Measured 1.10 m/s: the position reference makes it catch up the distance lost while
+        // accelerating.
+        assert!((mean_speed - 1.0).abs() < 0.15, "mean speed {mean_speed}");
+        assert!(s.ball_velocity_mps.y.abs() < 0.05);
+    }
+}
