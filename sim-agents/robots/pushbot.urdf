@@ -54,7 +54,7 @@
     <child link="r_upper_arm"/>
     <origin xyz="0 -0.09 0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" effort="1.0" velocity="20"/>
+    <limit lower="-2.6" upper="2.6" effort="10.0" velocity="20"/>
   </joint>
   <link name="r_upper_arm">
     <inertial>
@@ -70,7 +70,7 @@
     <child link="r_forearm"/>
     <origin xyz="0.075 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" effort="1.0" velocity="20"/>
+    <limit lower="-2.6" upper="2.6" effort="10.0" velocity="20"/>
   </joint>
   <link name="r_forearm">
     <inertial>
@@ -100,7 +100,7 @@
     <child link="l_upper_arm"/>
     <origin xyz="0 0.09 0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" effort="1.0" velocity="20"/>
+    <limit lower="-2.6" upper="2.6" effort="10.0" velocity="20"/>
   </joint>
   <link name="l_upper_arm">
     <inertial>
@@ -116,7 +116,7 @@
     <child link="l_forearm"/>
     <origin xyz="0.075 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" effort="1.0" velocity="20"/>
+    <limit lower="-2.6" upper="2.6" effort="10.0" velocity="20"/>
   </joint>
   <link name="l_forearm">
     <inertial>

@@ -195,13 +195,21 @@ impl BallbotSim {
         if let Some(j) = self.sim.joints.first()
             && let Some((mb, _)) = self.world.multibody_joints.get_mut(j.handle)
         {
+            // The spherical joint's velocity is in the ball's frame.
+            let ball_rot = self
+                .world
+                .bodies
+                .get(self.ball)
+                .map_or_else(UnitQuaternion::identity, |b| from_pose(b.position()).rotation);
+            let rel = ball_rot.inverse() * (-roll);
             let mut gv = mb.generalized_velocity_mut();
             gv[0] = lin.x;
             gv[1] = lin.y;
             gv[3] = roll.x;
             gv[4] = roll.y;
-            gv[6] = -roll.x;
-            gv[7] = -roll.y;
+            gv[6] = rel.x;
+            gv[7] = rel.y;
+            gv[8] = rel.z;
         }
     }
 

@@ -21,6 +21,9 @@ pub const COST_RATE_HZ: f64 = 240.0;
 pub const HORIZON_S: f64 = 2.0;
 /// Longest wait for a first contact, s.
 pub const MAX_WAIT_S: f64 = 3.0;
+/// The freemotion hand is aimed this fraction of the robot's reach beyond the wall surface, so
+/// that a 0-degree entry (moving parallel to the wall) touches it.
+pub const CONTACT_MARGIN: f64 = 0.1;
 /// Human approach speeds used by default (scaled by sqrt(s)), m/s: walking, jogging.
 pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
 
@@ -214,8 +217,10 @@ pub fn rollout(
         )));
     }
     let loco = &robot.config.locomotion;
-    if loco.model != "hovercraft" {
-        return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: loco.model.clone() });
+    match loco.model.as_str() {
+        "hovercraft" => {}
+        "ballbot" => return rollout_ballbot(robot, skill, phi_deg, inv_k),
+        _ => return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: loco.model.clone() }),
     }
     let world_err = |why: String| RolloutError::World { robot: robot.config.name.clone(), why };
     let condition = skill.condition;
@@ -228,12 +233,12 @@ pub fn rollout(
     let psi0 = -a_in;
 
     // Place the robot so that its freemotion hand reaches the wall about 0.5 s after the start
-    // (at once, for a 0-degree entry, 1 cm into the wall so that it touches).
-    let knob_radius = 0.015;
+    // (at once, for a 0-degree entry, aimed CONTACT_MARGIN x reach into the wall so that it touches).
+    let knob_radius = hand_radius(robot);
     let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
     let body_z = 0.03;
     let hand_normal = (UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0) * hand_in_body).y;
-    let y0 = knob_radius - hand_normal + speed * a_in.sin() * 0.5 - 0.01;
+    let y0 = knob_radius - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
     let root_pose = Isometry3::from_parts(
         nalgebra::Translation3::new(0.0, y0, body_z - 0.03),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0),
@@ -359,6 +364,150 @@ pub fn rollout(
         outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, peak, contact_steps, blew_up, step),
         trace,
     ))
+}
+
+/// Radius of the end effector's collision sphere (the knob), m; 0 if it has none.
+fn hand_radius(robot: &Robot) -> f64 {
+    robot
+        .urdf
+        .links
+        .iter()
+        .find(|l| l.name == robot.config.arm.end_link)
+        .and_then(|l| {
+            l.collision.iter().find_map(|c| match c.geometry {
+                urdf_rs::Geometry::Sphere { radius } => Some(radius),
+                _ => None,
+            })
+        })
+        .unwrap_or(0.0)
+}
+
+/// Lean beyond which a Ballbot has fallen, rad.
+pub const FALL_LEAN_RAD: f64 = 0.7;
+
+/// The Ballbot version of [`rollout`]: the balancer tracks the approach velocity (heading held)
+/// until first contact, then only balances (no position hold, no velocity goal, passive damped
+/// yaw), so the push alone redirects it.
+fn rollout_ballbot(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    phi_deg: f64,
+    inv_k: f64,
+) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
+    use crate::balance::BalanceGoal;
+    use crate::ballbot::BallbotSim;
+    let world_err = |why: String| RolloutError::World { robot: robot.config.name.clone(), why };
+    let condition = skill.condition;
+    let target = Retargeted::new(skill, robot, phi_deg, inv_k);
+    let s = target.scale;
+    let speed_ix = usize::from(condition.speed == Speed::Jogging);
+    let sc = &robot.config.scenario;
+    let speed = [sc.walking_mps, sc.jogging_mps][speed_ix].unwrap_or(HUMAN_SPEED_MPS[speed_ix] * s.sqrt());
+    let a_in = condition.entry_deg.to_radians();
+    let psi0 = -a_in;
+    let dir = Vector3::new(psi0.cos(), psi0.sin(), 0.0);
+    let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
+    let hand_normal = (UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0) * hand_in_body).y;
+    let y0 = hand_radius(robot) - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
+    let mut bb = BallbotSim::new(robot, 0.0, y0, psi0, [dir.x * speed, dir.y * speed]).map_err(world_err)?;
+    let wall = add_wall(&mut bb.world, &Isometry3::identity(), sc.wall_friction);
+    let colliders: Vec<ColliderHandle> = bb
+        .sim
+        .links
+        .get(&robot.config.arm.end_link)
+        .and_then(|h| bb.world.bodies.get(*h))
+        .map(|b| b.colliders().to_vec())
+        .unwrap_or_default();
+    let hand_collider = *colliders.first().ok_or_else(|| world_err("the end link has no collider".into()))?;
+    let mut reflex = Reflex::new(target.clone());
+    let mut trace = Vec::new();
+    let mut first_contact: Option<f64> = None;
+    let (mut impulse, mut peak, mut contact_steps) = (0.0, 0.0f64, 0u64);
+    let (mut hand_touching, mut blew_up, mut fell) = (false, false, false);
+    let mut step = 0u64;
+    let mut prev_target = target.freemotion_m;
+    let start_ball = bb.state().ball_m;
+    let rest_lean = bb.lean_rad();
+    loop {
+        let t = step as f64 * DT_S;
+        let end = first_contact.map_or(MAX_WAIT_S, |tc| tc + HORIZON_S);
+        if t > end + 1e-9 {
+            break;
+        }
+        let shoulder_target = reflex.update(t, hand_touching);
+        let velocity = (shoulder_target - prev_target) / DT_S;
+        prev_target = shoulder_target;
+        let command = CartesianCommand {
+            position_m: robot.base_from_shoulder.translation.vector + shoulder_target,
+            velocity_mps: velocity,
+            acceleration_mps2: Vector3::zeros(),
+        };
+        let state = bb.state();
+        let goal = if first_contact.is_none() {
+            let p = start_ball + dir * (speed * t);
+            BalanceGoal {
+                position_m: Some([p.x, p.y]),
+                velocity_mps: [dir.x * speed, dir.y * speed],
+                yaw_rad: Some(psi0),
+            }
+        } else {
+            let v = state.ball_velocity_mps;
+            BalanceGoal { position_m: None, velocity_mps: [v.x, v.y], yaw_rad: None }
+        };
+        bb.step(&goal, &command, robot);
+        step += 1;
+        let j = wall_normal_impulse(&bb.world, wall);
+        let f = j.norm() / DT_S;
+        hand_touching =
+            bb.world.narrow_phase.contact_pair(hand_collider, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
+        if f > 0.0 {
+            contact_steps += 1;
+            impulse += j.norm();
+            peak = peak.max(f);
+            if first_contact.is_none() {
+                first_contact = Some(t + DT_S);
+            }
+        }
+        let state = bb.state();
+        let mut mom = Vector3::zeros();
+        for h in bb.sim.links.values() {
+            if let Some(b) = bb.world.bodies.get(*h) {
+                mom += from_vec(b.linvel()) * b.mass();
+            }
+        }
+        let vel = mom / robot.total_mass_kg;
+        if !(state.com_m.iter().all(|v| f64::is_finite(*v)) && vel.norm() < 100.0) {
+            blew_up = true;
+            break;
+        }
+        if bb.lean_rad() - rest_lean > FALL_LEAN_RAD {
+            fell = true;
+            break;
+        }
+        let body_pose = bb.world.bodies.get(bb.body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let q: Vec<f64> = bb.arm.iter().map(|&i| bb.sim.joint_state(&bb.world, i).map_or(0.0, |s| s.0)).collect();
+        trace.push(TraceSample {
+            t_s: t + DT_S,
+            com_m: state.com_m,
+            velocity_mps: vel,
+            heading_rad: state.yaw_rad,
+            wall_force_n: f,
+            hand_command_m: (body_pose * nalgebra::Point3::from(command.position_m)).coords,
+            hand_m: (body_pose * robot.arm.forward_kinematics(&q)).translation.vector,
+            mode: match reflex.mode {
+                ReflexMode::Freemotion => 0,
+                ReflexMode::Push { .. } => 1,
+                ReflexMode::Recovery { .. } => 2,
+            },
+        });
+    }
+    let mut o =
+        outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, peak, contact_steps, blew_up, step);
+    if fell {
+        o.fell = true;
+        o.cost_total = FAILED_ROLLOUT_COST;
+    }
+    Ok((o, trace))
 }
 
 #[allow(clippy::too_many_arguments)]

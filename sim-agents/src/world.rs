@@ -335,8 +335,8 @@ pub fn clear_efforts(world: &mut PhysicsWorld, sim: &SimRobot) {
 }
 
 /// One control tick of an arm: reads the arm's joint state (`arm_joints` are indices into
-/// `sim.joints`, in chain order), asks the impedance controller for torques and applies them as
-/// couples. Returns the torques.
+/// `sim.joints`, in chain order), asks the impedance controller for torques, saturates them at
+/// the joints' effort limits and applies them as couples. Returns the applied torques.
 pub fn drive_arm(
     world: &mut PhysicsWorld,
     sim: &SimRobot,
@@ -353,7 +353,13 @@ pub fn drive_arm(
         q.push(a);
         qd.push(b);
     }
-    let tau = controller.torque(chain, &q, &qd, command, gravity_in_base);
+    let mut tau = controller.torque(chain, &q, &qd, command, gravity_in_base);
+    // Actuators saturate at the URDF effort limit (a limit of 0 means none is given).
+    for (t, j) in tau.iter_mut().zip(&chain.joints) {
+        if j.effort > 0.0 {
+            *t = t.clamp(-j.effort, j.effort);
+        }
+    }
     for (k, &i) in arm_joints.iter().enumerate() {
         sim.apply_joint_effort(world, i, tau[k])?;
     }

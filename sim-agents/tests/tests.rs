@@ -477,8 +477,10 @@ mod rollouts {
         assert!(err.contains("inv_k") && err.contains("pushbot"), "{err}");
         let err = rollout(&robot, &lib.skills[0], f64::NAN, 0.0).unwrap_err().to_string();
         assert!(err.contains("phi_deg"), "{err}");
-        let err = rollout(&ballbot(), &lib.skills[0], 0.0, 0.001).unwrap_err().to_string();
-        assert!(err.contains("not simulated yet"), "{err}");
+        let mut odd = pushbot();
+        odd.config.locomotion.model = "legged".into();
+        let err = rollout(&odd, &lib.skills[0], 0.0, 0.001).unwrap_err().to_string();
+        assert!(err.contains("not simulated yet") && err.contains("legged"), "{err}");
     }
 }
 
@@ -587,5 +589,26 @@ mod ballbot_world {
         // accelerating.
         assert!((mean_speed - 1.0).abs() < 0.15, "mean speed {mean_speed}");
         assert!(s.ball_velocity_mps.y.abs() < 0.05);
+    }
+}
+
+mod ballbot_rollouts {
+    use super::*;
+    use pushoff_proto::SkillLibrary;
+
+    #[test]
+    fn ballbot_survives_jogging_45_90_at_the_parameter_bounds() {
+        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
+        let lib = SkillLibrary::from_json(&text).unwrap();
+        let robot = ballbot();
+        let skill = lib.get(&"jogging-45-90".parse().unwrap()).unwrap();
+        let k_max = robot.config.skill.inv_k_max;
+        for (phi, inv_k) in [(-90.0, 0.0), (-90.0, k_max), (90.0, 0.0), (90.0, k_max), (0.0, k_max / 2.0)] {
+            let (o, trace) = rollout(&robot, skill, phi, inv_k).unwrap();
+            assert!(!o.fell && !o.blew_up, "phi {phi}, 1/k {inv_k}: {o:?}");
+            assert!(o.contact, "phi {phi}, 1/k {inv_k}: no contact");
+            let last = trace.last().unwrap();
+            assert!(last.com_m.z > 0.7, "phi {phi}, 1/k {inv_k}: CoM at {:?}", last.com_m);
+        }
     }
 }
