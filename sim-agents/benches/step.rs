@@ -2,8 +2,6 @@
 //! the control model) and rollout cost, from copy-and-scale rollouts of all 18 conditions.
 //! Targets (DESIGN.md section 10): PushBot at most 10 us per step, Ballbot at most 60 us.
 //! Prints a table. Run with `cargo bench -p pushoff-sim --bench step`.
-//!
-//! The Ballbot row appears once its balancing controller exists (issue 3).
 
 use std::time::Instant;
 
