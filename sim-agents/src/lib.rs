@@ -26,6 +26,7 @@ mod balance;
 mod ballbot;
 mod control;
 mod dynamics;
+mod mcap_log;
 mod robot;
 mod rollout;
 mod world;
@@ -36,6 +37,7 @@ pub use control::{CartesianCommand, CartesianImpedance};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
 };
+pub use mcap_log::{LogError, RolloutStateMessage, write_rollout_mcap};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
@@ -51,5 +53,5 @@ pub fn robots_dir() -> std::path::PathBuf {
 }
 pub use rollout::{
     COST_RATE_HZ, DT_S, HORIZON_S, HUMAN_SPEED_MPS, MAX_WAIT_S, Reflex, ReflexMode, Retargeted, RolloutError,
-    TraceSample, rollout,
+    SCENE_EVERY_STEPS, TraceSample, rollout,
 };

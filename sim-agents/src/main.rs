@@ -39,6 +39,9 @@ enum Command {
         /// Print one JSON object instead of a summary.
         #[arg(long)]
         json: bool,
+        /// Also write the rollout as an MCAP file (opens in Foxglove).
+        #[arg(long)]
+        mcap: Option<PathBuf>,
     },
     /// Copy-and-scale rollouts (phi = 0, 1/k mid-range) for every condition and robot.
     CopyScale {
@@ -72,12 +75,15 @@ fn load_skills(path: Option<&Path>) -> anyhow::Result<SkillLibrary> {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Rollout { robot, condition, phi, inv_k, skills, json } => {
+        Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap } => {
             let robot = load_robot(&robot)?;
             let condition: Condition = condition.parse()?;
             let lib = load_skills(skills.as_deref())?;
             let skill = lib.get(&condition).with_context(|| format!("the skill library has no {condition}"))?;
-            let (outcome, _) = rollout(&robot, skill, phi, inv_k)?;
+            let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
+            if let Some(path) = &mcap {
+                pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
+            }
             if json {
                 println!("{}", serde_json::to_string(&outcome)?);
             } else {

@@ -161,7 +161,7 @@ pub enum RolloutError {
 }
 
 /// One sample of a rollout trace (every simulation step).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TraceSample {
     /// Time, s.
     pub t_s: f64,
@@ -179,6 +179,20 @@ pub struct TraceSample {
     pub hand_m: Vector3<f64>,
     /// Reflex mode: 0 freemotion, 1 push, 2 recovery.
     pub mode: u8,
+    /// World poses of every link in link-name order, every [`SCENE_EVERY_STEPS`] steps (empty
+    /// otherwise), for the MCAP scene.
+    pub link_poses: Vec<Isometry3<f64>>,
+}
+
+/// Link poses are kept every this many steps (about 60 Hz at 1 kHz).
+pub const SCENE_EVERY_STEPS: u64 = 16;
+
+/// World poses of every link of `sim`, in link-name order, every [`SCENE_EVERY_STEPS`].
+fn link_poses(world: &PhysicsWorld, sim: &crate::world::SimRobot, step: u64) -> Vec<Isometry3<f64>> {
+    if !step.is_multiple_of(SCENE_EVERY_STEPS) {
+        return Vec::new();
+    }
+    sim.links.values().filter_map(|h| world.bodies.get(*h)).map(|b| from_pose(b.position())).collect()
 }
 
 fn angle_diff_deg(a: f64, b: f64) -> f64 {
@@ -353,6 +367,7 @@ pub fn rollout(
             wall_force_n: f,
             hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
             hand_m: (arm_base * hand).translation.vector,
+            link_poses: link_poses(&world, &sim, step),
             mode: match reflex.mode {
                 ReflexMode::Freemotion => 0,
                 ReflexMode::Push { .. } => 1,
@@ -494,6 +509,7 @@ fn rollout_ballbot(
             wall_force_n: f,
             hand_command_m: (body_pose * nalgebra::Point3::from(command.position_m)).coords,
             hand_m: (body_pose * robot.arm.forward_kinematics(&q)).translation.vector,
+            link_poses: link_poses(&bb.world, &bb.sim, step),
             mode: match reflex.mode {
                 ReflexMode::Freemotion => 0,
                 ReflexMode::Push { .. } => 1,

@@ -612,3 +612,38 @@ mod ballbot_rollouts {
         }
     }
 }
+
+mod rollout_logs {
+    use super::*;
+    use pushoff_proto::{RolloutOutcome, SkillLibrary};
+
+    #[test]
+    fn rollout_mcap_holds_scene_frames_state_and_outcome() {
+        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
+        let lib = SkillLibrary::from_json(&text).unwrap();
+        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let (outcome, trace) = rollout(&robot, &lib.skills[5], 10.0, 0.005).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("r.mcap");
+        write_rollout_mcap(&path, &robot, &outcome, &trace).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut counts = std::collections::BTreeMap::<String, usize>::new();
+        let mut logged: Option<RolloutOutcome> = None;
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            *counts.entry(m.channel.topic.clone()).or_default() += 1;
+            if m.channel.topic == "/rollout/outcome" {
+                assert_eq!(m.channel.message_encoding, "json");
+                logged = Some(serde_json::from_slice(&m.data).unwrap());
+            }
+        }
+        let steps = trace.len();
+        assert!(counts["/scene"] >= steps / 17, "{counts:?}");
+        assert_eq!(counts["/scene"], counts["/tf"]);
+        assert!(counts["/rollout/state"] >= steps / 5, "{counts:?}");
+        assert_eq!(counts["/rollout/outcome"], 1);
+        let logged = logged.unwrap();
+        assert_eq!(logged.cost_total.to_bits(), outcome.cost_total.to_bits());
+        assert_eq!(logged.impulse_ns.to_bits(), outcome.impulse_ns.to_bits());
+    }
+}

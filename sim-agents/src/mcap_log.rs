@@ -1,0 +1,197 @@
+//! Rollout logs as MCAP files that open in Foxglove: the robot (its URDF visuals) and the wall as
+//! a `SceneUpdate` on `/scene`, the body frame on `/tf`, the commanded and actual hand path as
+//! lines, and the project's own JSON channels (schemas from schemars): `/rollout/state` at 240 Hz
+//! (CoM, velocity, heading, contact force, hand command and position, reflex mode) and
+//! `/rollout/outcome` once at the end.
+
+use std::path::Path;
+
+use foxglove::messages::{
+    Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3, Pose, Quaternion,
+    SceneEntity, SceneUpdate, SpherePrimitive, Vector3 as FgVector3,
+};
+use nalgebra::{Isometry3, Vector3};
+use pushoff_proto::RolloutOutcome;
+use schemars::JsonSchema;
+use serde::Serialize;
+
+use crate::robot::{Robot, urdf_pose};
+use crate::rollout::{COST_RATE_HZ, DT_S, TraceSample};
+
+/// A log that cannot be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot write the rollout MCAP: {why}")]
+pub struct LogError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// What failed.
+    pub why: String,
+}
+
+/// One sample on `/rollout/state`.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct RolloutStateMessage {
+    /// Time since the start, s.
+    pub t_s: f64,
+    /// Robot CoM in the wall frame, m.
+    pub com_m: [f64; 3],
+    /// CoM velocity, m/s.
+    pub velocity_mps: [f64; 3],
+    /// Body heading, degrees.
+    pub heading_deg: f64,
+    /// Normal wall force on the robot, N.
+    pub wall_force_n: f64,
+    /// Commanded hand position, m.
+    pub hand_command_m: [f64; 3],
+    /// Actual hand position, m.
+    pub hand_m: [f64; 3],
+    /// Reflex mode: freemotion, push or recovery.
+    pub mode: String,
+}
+
+fn vec3(v: &Vector3<f64>) -> FgVector3 {
+    FgVector3 { x: v.x, y: v.y, z: v.z }
+}
+
+fn pose(p: &Isometry3<f64>) -> Pose {
+    let q = p.rotation.quaternion();
+    Pose {
+        position: Some(vec3(&p.translation.vector)),
+        orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+    }
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+fn nanos(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e9).round() as u64
+}
+
+/// The robot's visual shapes at the given link poses (link-name order), plus the wall.
+fn scene(robot: &Robot, poses: &[Isometry3<f64>], t_s: f64) -> SceneUpdate {
+    let mut names: Vec<&urdf_rs::Link> = robot.urdf.links.iter().collect();
+    names.sort_by(|a, b| a.name.cmp(&b.name));
+    let mut robot_entity = SceneEntity {
+        frame_id: "world".into(),
+        id: robot.config.name.clone(),
+        timestamp: foxglove::messages::Timestamp::new_checked(t_s.floor() as u32, ((t_s.fract()) * 1e9) as u32),
+        ..Default::default()
+    };
+    for (link, link_pose) in names.iter().zip(poses) {
+        for v in &link.visual {
+            let p = pose(&(link_pose * urdf_pose(&v.origin)));
+            let c = color(0.55, 0.6, 0.7, 1.0);
+            match &v.geometry {
+                urdf_rs::Geometry::Sphere { radius } => robot_entity.spheres.push(SpherePrimitive {
+                    pose: Some(p),
+                    size: Some(FgVector3 { x: 2.0 * radius, y: 2.0 * radius, z: 2.0 * radius }),
+                    color: c,
+                }),
+                urdf_rs::Geometry::Cylinder { radius, length } => robot_entity.cylinders.push(CylinderPrimitive {
+                    pose: Some(p),
+                    size: Some(FgVector3 { x: 2.0 * radius, y: 2.0 * radius, z: *length }),
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: c,
+                }),
+                urdf_rs::Geometry::Box { size } => robot_entity.cubes.push(CubePrimitive {
+                    pose: Some(p),
+                    size: Some(FgVector3 { x: size[0], y: size[1], z: size[2] }),
+                    color: c,
+                }),
+                _ => {}
+            }
+        }
+    }
+    let wall = SceneEntity {
+        frame_id: "world".into(),
+        id: "wall".into(),
+        cubes: vec![CubePrimitive {
+            pose: Some(pose(&Isometry3::translation(0.0, -0.05, 1.0))),
+            size: Some(FgVector3 { x: 20.0, y: 0.1, z: 2.0 }),
+            color: color(0.8, 0.75, 0.65, 0.8),
+        }],
+        ..Default::default()
+    };
+    SceneUpdate { deletions: Vec::new(), entities: vec![robot_entity, wall] }
+}
+
+fn path_line(points: impl Iterator<Item = Vector3<f64>>, c: Option<Color>) -> LinePrimitive {
+    LinePrimitive {
+        r#type: foxglove::messages::line_primitive::Type::LineStrip as i32,
+        pose: Some(pose(&Isometry3::identity())),
+        thickness: 2.0,
+        scale_invariant: true,
+        points: points.map(|p| Point3 { x: p.x, y: p.y, z: p.z }).collect(),
+        color: c,
+        ..Default::default()
+    }
+}
+
+/// Writes a rollout (its trace and outcome) to an MCAP file at `path`.
+pub fn write_rollout_mcap(
+    path: &Path,
+    robot: &Robot,
+    outcome: &RolloutOutcome,
+    trace: &[TraceSample],
+) -> Result<(), LogError> {
+    let err = |why: String| LogError { path: path.to_owned(), why };
+    // A context of its own, so that rollouts in parallel never share channels.
+    let ctx = foxglove::Context::new();
+    let writer = ctx.mcap_writer().create_new_buffered_file(path).map_err(|e| err(e.to_string()))?;
+    let scene_ch = ctx.channel_builder("/scene").build::<SceneUpdate>();
+    let tf_ch = ctx.channel_builder("/tf").build::<FrameTransforms>();
+    let state_ch = ctx.channel_builder("/rollout/state").build::<RolloutStateMessage>();
+    let outcome_ch = ctx.channel_builder("/rollout/outcome").build::<RolloutOutcome>();
+    let paths_ch = ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>();
+    let every = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
+    for (i, s) in trace.iter().enumerate() {
+        let t = nanos(s.t_s);
+        if i % every == 0 {
+            let msg = RolloutStateMessage {
+                t_s: s.t_s,
+                com_m: [s.com_m.x, s.com_m.y, s.com_m.z],
+                velocity_mps: [s.velocity_mps.x, s.velocity_mps.y, s.velocity_mps.z],
+                heading_deg: s.heading_rad.to_degrees(),
+                wall_force_n: s.wall_force_n,
+                hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
+                hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
+                mode: ["freemotion", "push", "recovery"][usize::from(s.mode.min(2))].to_owned(),
+            };
+            state_ch.log_with_time(&msg, t);
+        }
+        if !s.link_poses.is_empty() {
+            scene_ch.log_with_time(&scene(robot, &s.link_poses, s.t_s), t);
+            let body = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();
+            if let Some(k) = body.iter().position(|n| *n == robot.config.locomotion.body_link) {
+                let p = &s.link_poses[k];
+                let q = p.rotation.quaternion();
+                let tf = FrameTransform {
+                    parent_frame_id: "world".into(),
+                    child_frame_id: "body".into(),
+                    translation: Some(vec3(&p.translation.vector)),
+                    rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+                    ..Default::default()
+                };
+                tf_ch.log_with_time(&FrameTransforms { transforms: vec![tf] }, t);
+            }
+            let paths = SceneEntity {
+                frame_id: "world".into(),
+                id: "hand_paths".into(),
+                lines: vec![
+                    path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_command_m), color(0.1, 0.4, 1.0, 1.0)),
+                    path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_m), color(1.0, 0.2, 0.1, 1.0)),
+                ],
+                ..Default::default()
+            };
+            paths_ch.log_with_time(&SceneUpdate { deletions: Vec::new(), entities: vec![paths] }, t);
+        }
+    }
+    if let Some(last) = trace.last() {
+        outcome_ch.log_with_time(outcome, nanos(last.t_s));
+    }
+    writer.close().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
