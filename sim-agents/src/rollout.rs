@@ -211,6 +211,131 @@ fn yaw_of(r: &UnitQuaternion<f64>) -> f64 {
     v.y.atan2(v.x)
 }
 
+/// Radius of the end effector's collision sphere (the knob), m; 0 if it has none.
+fn hand_radius(robot: &Robot) -> f64 {
+    robot
+        .urdf
+        .links
+        .iter()
+        .find(|l| l.name == robot.config.arm.end_link)
+        .and_then(|l| {
+            l.collision.iter().find_map(|c| match c.geometry {
+                urdf_rs::Geometry::Sphere { radius } => Some(radius),
+                _ => None,
+            })
+        })
+        .unwrap_or(0.0)
+}
+
+/// Lean beyond which a Ballbot has fallen, rad.
+pub const FALL_LEAN_RAD: f64 = 0.7;
+
+/// A robot body in its world, as a rollout drives it: body control plus the pushing arm.
+trait Platform {
+    /// The physics world.
+    fn world(&self) -> &PhysicsWorld;
+    /// Mutable physics world.
+    fn world_mut(&mut self) -> &mut PhysicsWorld;
+    /// The simulated robot.
+    fn sim(&self) -> &crate::world::SimRobot;
+    /// Pushing arm joints (indices into `sim().joints`).
+    fn arm(&self) -> &[usize];
+    /// One tick: body control (approach before contact, `after_contact` after), the arm towards
+    /// `command` (arm base frame), physics.
+    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, t_s: f64, after_contact: bool) -> Result<(), String>;
+    /// Whether the robot has fallen over.
+    fn fell(&self) -> bool;
+}
+
+/// The PushBot kind: planar base joints on a frictionless floor, passive yaw, no propulsion.
+struct Hovercraft {
+    world: PhysicsWorld,
+    sim: crate::world::SimRobot,
+    arm: Vec<usize>,
+    hold: Vec<(usize, f64)>,
+    controller: CartesianImpedance,
+}
+
+impl Platform for Hovercraft {
+    fn world(&self) -> &PhysicsWorld {
+        &self.world
+    }
+    fn world_mut(&mut self) -> &mut PhysicsWorld {
+        &mut self.world
+    }
+    fn sim(&self) -> &crate::world::SimRobot {
+        &self.sim
+    }
+    fn arm(&self) -> &[usize] {
+        &self.arm
+    }
+    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, _t_s: f64, _after: bool) -> Result<(), String> {
+        let base = self.sim.links.get(&robot.config.arm.base_link).and_then(|h| self.world.bodies.get(*h));
+        let base_pose = base.map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+        clear_efforts(&mut self.world, &self.sim);
+        drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
+            .ok_or("arm joint state unavailable")?;
+        if let Some(h) = &robot.config.hold {
+            for &(i, q_ref) in &self.hold {
+                if let Some((q, qd)) = self.sim.joint_state(&self.world, i) {
+                    self.sim.apply_joint_effort(&mut self.world, i, h.kp * (q_ref - q) - h.kd * qd);
+                }
+            }
+        }
+        self.world.step();
+        Ok(())
+    }
+    fn fell(&self) -> bool {
+        false
+    }
+}
+
+/// The Ballbot: the balancer tracks the approach velocity (heading held) until first contact,
+/// then only balances (no position hold, no velocity goal, passive damped yaw), so the push
+/// alone redirects it.
+struct BallbotRun {
+    bb: crate::ballbot::BallbotSim,
+    start_ball: Vector3<f64>,
+    velocity: Vector3<f64>,
+    heading: f64,
+    rest_lean: f64,
+}
+
+impl Platform for BallbotRun {
+    fn world(&self) -> &PhysicsWorld {
+        &self.bb.world
+    }
+    fn world_mut(&mut self) -> &mut PhysicsWorld {
+        &mut self.bb.world
+    }
+    fn sim(&self) -> &crate::world::SimRobot {
+        &self.bb.sim
+    }
+    fn arm(&self) -> &[usize] {
+        &self.bb.arm
+    }
+    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, t_s: f64, after_contact: bool) -> Result<(), String> {
+        use crate::balance::BalanceGoal;
+        let goal = if after_contact {
+            let v = self.bb.state().ball_velocity_mps;
+            BalanceGoal { position_m: None, velocity_mps: [v.x, v.y], yaw_rad: None }
+        } else {
+            let p = self.start_ball + self.velocity * t_s;
+            BalanceGoal {
+                position_m: Some([p.x, p.y]),
+                velocity_mps: [self.velocity.x, self.velocity.y],
+                yaw_rad: Some(self.heading),
+            }
+        };
+        self.bb.step(&goal, command, robot);
+        Ok(())
+    }
+    fn fell(&self) -> bool {
+        self.bb.lean_rad() - self.rest_lean > FALL_LEAN_RAD
+    }
+}
+
 /// Runs `skill` on `robot` with theta = (`phi_deg`, `inv_k`): the robot approaches the wall at
 /// the condition's entry angle, the reflex controller pushes on first contact, and the run ends
 /// 2 s after it. Returns the outcome and the trace (every step).
@@ -231,11 +356,6 @@ pub fn rollout(
         )));
     }
     let loco = &robot.config.locomotion;
-    match loco.model.as_str() {
-        "hovercraft" => {}
-        "ballbot" => return rollout_ballbot(robot, skill, phi_deg, inv_k),
-        _ => return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: loco.model.clone() }),
-    }
     let world_err = |why: String| RolloutError::World { robot: robot.config.name.clone(), why };
     let condition = skill.condition;
     let target = Retargeted::new(skill, robot, phi_deg, inv_k);
@@ -245,52 +365,63 @@ pub fn rollout(
     let speed = [sc.walking_mps, sc.jogging_mps][speed_ix].unwrap_or(HUMAN_SPEED_MPS[speed_ix] * s.sqrt());
     let a_in = condition.entry_deg.to_radians();
     let psi0 = -a_in;
+    let heading = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0);
 
     // Place the robot so that its freemotion hand reaches the wall about 0.5 s after the start
     // (at once, for a 0-degree entry, aimed CONTACT_MARGIN x reach into the wall so that it touches).
-    let knob_radius = hand_radius(robot);
     let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
-    let body_z = 0.03;
-    let hand_normal = (UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0) * hand_in_body).y;
-    let y0 = knob_radius - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
-    let root_pose = Isometry3::from_parts(
-        nalgebra::Translation3::new(0.0, y0, body_z - 0.03),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0),
-    );
-    let mut world = new_world(DT_S);
-    let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
-    let colliders = add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
-    let wall = add_wall(&mut world, &Isometry3::identity(), sc.wall_friction);
-    let hand_collider = colliders
-        .iter()
-        .find(|(l, _)| *l == robot.config.arm.end_link)
-        .map(|c| c.1)
-        .ok_or_else(|| world_err(format!("end link {} has no collision shape", robot.config.arm.end_link)))?;
-    let joint = |name: &str| sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")));
-    // Approach velocity along the heading (the root frame is yawed by psi0).
-    let px = joint(&loco.planar_joints[0])?;
-    sim.set_joint_velocity(&mut world, px, speed)
-        .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
-    let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
-    let hold: Vec<(usize, f64)> = match &robot.config.hold {
-        Some(h) => h.joints.iter().zip(&h.q).map(|(j, q)| Ok((joint(j)?, *q))).collect::<Result<_, RolloutError>>()?,
-        None => Vec::new(),
+    let hand_normal = (heading * hand_in_body).y;
+    let y0 = hand_radius(robot) - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
+    let mut platform: Box<dyn Platform> = match loco.model.as_str() {
+        "hovercraft" => {
+            let root_pose = Isometry3::from_parts(nalgebra::Translation3::new(0.0, y0, 0.0), heading);
+            let mut world = new_world(DT_S);
+            let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
+            add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
+            let joint =
+                |name: &str| sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")));
+            // Approach velocity along the heading (the root frame is yawed by psi0).
+            let px = joint(loco.planar_joints.first().map_or("", String::as_str))?;
+            sim.set_joint_velocity(&mut world, px, speed)
+                .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
+            let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
+            let hold: Vec<(usize, f64)> = match &robot.config.hold {
+                Some(h) => {
+                    h.joints.iter().zip(&h.q).map(|(j, q)| Ok((joint(j)?, *q))).collect::<Result<_, RolloutError>>()?
+                }
+                None => Vec::new(),
+            };
+            let controller = CartesianImpedance {
+                gains: robot.config.gains.clone(),
+                neutral_q: robot.config.arm.neutral_q_rad.clone(),
+            };
+            Box::new(Hovercraft { world, sim, arm, hold, controller })
+        }
+        "ballbot" => {
+            let dir = heading * Vector3::x();
+            let bb = crate::ballbot::BallbotSim::new(robot, 0.0, y0, psi0, [dir.x * speed, dir.y * speed])
+                .map_err(world_err)?;
+            let start_ball = bb.state().ball_m;
+            let rest_lean = bb.lean_rad();
+            Box::new(BallbotRun { bb, start_ball, velocity: dir * speed, heading: psi0, rest_lean })
+        }
+        other => return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: other.to_owned() }),
     };
-    let body = *sim.links.get(&loco.body_link).ok_or_else(|| world_err("no body link".into()))?;
-    let controller =
-        CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
-    let mut reflex = Reflex::new(target.clone());
-    let gravity = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
-    // rapier computes body masses in the first step; the URDF knows them already.
-    let total_mass = robot.total_mass_kg;
+    let wall = add_wall(platform.world_mut(), &Isometry3::identity(), sc.wall_friction);
+    let hand_collider = platform
+        .sim()
+        .links
+        .get(&robot.config.arm.end_link)
+        .and_then(|h| platform.world().bodies.get(*h))
+        .and_then(|b| b.colliders().first().copied())
+        .ok_or_else(|| world_err(format!("end link {} has no collision shape", robot.config.arm.end_link)))?;
+    let body = *platform.sim().links.get(&loco.body_link).ok_or_else(|| world_err("no body link".into()))?;
 
+    let mut reflex = Reflex::new(target.clone());
     let mut trace = Vec::new();
     let mut first_contact: Option<f64> = None;
-    let mut impulse = 0.0;
-    let mut peak = 0.0f64;
-    let mut contact_steps = 0u64;
-    let mut hand_touching = false;
-    let mut blew_up = false;
+    let (mut impulse, mut peak, mut contact_steps) = (0.0, 0.0f64, 0u64);
+    let (mut hand_touching, mut blew_up, mut fell) = (false, false, false);
     let mut step = 0u64;
     let mut prev_target = target.freemotion_m;
     loop {
@@ -299,32 +430,22 @@ pub fn rollout(
         if t > end + 1e-9 {
             break;
         }
-        // Controller: reflex target -> impedance torques; held joints by PD.
+        // Reflex target -> impedance command in the arm's base frame.
         let shoulder_target = reflex.update(t, hand_touching);
         let velocity = (shoulder_target - prev_target) / DT_S;
         prev_target = shoulder_target;
-        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
-        let gravity_in_body = body_pose.rotation.inverse() * gravity;
         let command = CartesianCommand {
             position_m: robot.base_from_shoulder.translation.vector + shoulder_target,
             velocity_mps: velocity,
             acceleration_mps2: Vector3::zeros(),
         };
-        clear_efforts(&mut world, &sim);
-        drive_arm(&mut world, &sim, &arm, &robot.arm, &controller, &command, &gravity_in_body)
-            .ok_or_else(|| world_err("arm joint state unavailable".into()))?;
-        if let Some(h) = &robot.config.hold {
-            for &(i, q_ref) in &hold {
-                if let Some((q, qd)) = sim.joint_state(&world, i) {
-                    sim.apply_joint_effort(&mut world, i, h.kp * (q_ref - q) - h.kd * qd);
-                }
-            }
-        }
-        world.step();
+        platform.tick(robot, &command, t, first_contact.is_some()).map_err(world_err)?;
         step += 1;
 
         // Sensors: wall force, hand contact, CoM, heading.
-        let j = wall_normal_impulse(&world, wall);
+        let world = platform.world();
+        let sim = platform.sim();
+        let j = wall_normal_impulse(world, wall);
         let f = j.norm() / DT_S;
         hand_touching =
             world.narrow_phase.contact_pair(hand_collider, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
@@ -343,22 +464,20 @@ pub fn rollout(
                 mom += from_vec(b.linvel()) * b.mass();
             }
         }
-        com /= total_mass;
-        let vel = mom / total_mass;
-        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
-        let hand = robot.arm.forward_kinematics(
-            &arm.iter().map(|&i| sim.joint_state(&world, i).map_or(0.0, |s| s.0)).collect::<Vec<_>>(),
-        );
-        let arm_base = sim
-            .links
-            .get(&robot.config.arm.base_link)
-            .and_then(|h| world.bodies.get(*h))
-            .map(|b| from_pose(b.position()));
-        let arm_base = arm_base.unwrap_or(body_pose);
+        com /= robot.total_mass_kg;
+        let vel = mom / robot.total_mass_kg;
         if !(com.iter().all(|v| f64::is_finite(*v)) && vel.norm() < 100.0) {
             blew_up = true;
             break;
         }
+        if platform.fell() {
+            fell = true;
+            break;
+        }
+        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let base = sim.links.get(&robot.config.arm.base_link).and_then(|h| world.bodies.get(*h));
+        let arm_base = base.map_or(body_pose, |b| from_pose(b.position()));
+        let q: Vec<f64> = platform.arm().iter().map(|&i| sim.joint_state(world, i).map_or(0.0, |s| s.0)).collect();
         trace.push(TraceSample {
             t_s: t + DT_S,
             com_m: com,
@@ -366,150 +485,8 @@ pub fn rollout(
             heading_rad: yaw_of(&body_pose.rotation),
             wall_force_n: f,
             hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
-            hand_m: (arm_base * hand).translation.vector,
-            link_poses: link_poses(&world, &sim, step),
-            mode: match reflex.mode {
-                ReflexMode::Freemotion => 0,
-                ReflexMode::Push { .. } => 1,
-                ReflexMode::Recovery { .. } => 2,
-            },
-        });
-    }
-    Ok((
-        outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, peak, contact_steps, blew_up, step),
-        trace,
-    ))
-}
-
-/// Radius of the end effector's collision sphere (the knob), m; 0 if it has none.
-fn hand_radius(robot: &Robot) -> f64 {
-    robot
-        .urdf
-        .links
-        .iter()
-        .find(|l| l.name == robot.config.arm.end_link)
-        .and_then(|l| {
-            l.collision.iter().find_map(|c| match c.geometry {
-                urdf_rs::Geometry::Sphere { radius } => Some(radius),
-                _ => None,
-            })
-        })
-        .unwrap_or(0.0)
-}
-
-/// Lean beyond which a Ballbot has fallen, rad.
-pub const FALL_LEAN_RAD: f64 = 0.7;
-
-/// The Ballbot version of [`rollout`]: the balancer tracks the approach velocity (heading held)
-/// until first contact, then only balances (no position hold, no velocity goal, passive damped
-/// yaw), so the push alone redirects it.
-fn rollout_ballbot(
-    robot: &Robot,
-    skill: &ConditionSkill,
-    phi_deg: f64,
-    inv_k: f64,
-) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
-    use crate::balance::BalanceGoal;
-    use crate::ballbot::BallbotSim;
-    let world_err = |why: String| RolloutError::World { robot: robot.config.name.clone(), why };
-    let condition = skill.condition;
-    let target = Retargeted::new(skill, robot, phi_deg, inv_k);
-    let s = target.scale;
-    let speed_ix = usize::from(condition.speed == Speed::Jogging);
-    let sc = &robot.config.scenario;
-    let speed = [sc.walking_mps, sc.jogging_mps][speed_ix].unwrap_or(HUMAN_SPEED_MPS[speed_ix] * s.sqrt());
-    let a_in = condition.entry_deg.to_radians();
-    let psi0 = -a_in;
-    let dir = Vector3::new(psi0.cos(), psi0.sin(), 0.0);
-    let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
-    let hand_normal = (UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi0) * hand_in_body).y;
-    let y0 = hand_radius(robot) - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
-    let mut bb = BallbotSim::new(robot, 0.0, y0, psi0, [dir.x * speed, dir.y * speed]).map_err(world_err)?;
-    let wall = add_wall(&mut bb.world, &Isometry3::identity(), sc.wall_friction);
-    let colliders: Vec<ColliderHandle> = bb
-        .sim
-        .links
-        .get(&robot.config.arm.end_link)
-        .and_then(|h| bb.world.bodies.get(*h))
-        .map(|b| b.colliders().to_vec())
-        .unwrap_or_default();
-    let hand_collider = *colliders.first().ok_or_else(|| world_err("the end link has no collider".into()))?;
-    let mut reflex = Reflex::new(target.clone());
-    let mut trace = Vec::new();
-    let mut first_contact: Option<f64> = None;
-    let (mut impulse, mut peak, mut contact_steps) = (0.0, 0.0f64, 0u64);
-    let (mut hand_touching, mut blew_up, mut fell) = (false, false, false);
-    let mut step = 0u64;
-    let mut prev_target = target.freemotion_m;
-    let start_ball = bb.state().ball_m;
-    let rest_lean = bb.lean_rad();
-    loop {
-        let t = step as f64 * DT_S;
-        let end = first_contact.map_or(MAX_WAIT_S, |tc| tc + HORIZON_S);
-        if t > end + 1e-9 {
-            break;
-        }
-        let shoulder_target = reflex.update(t, hand_touching);
-        let velocity = (shoulder_target - prev_target) / DT_S;
-        prev_target = shoulder_target;
-        let command = CartesianCommand {
-            position_m: robot.base_from_shoulder.translation.vector + shoulder_target,
-            velocity_mps: velocity,
-            acceleration_mps2: Vector3::zeros(),
-        };
-        let state = bb.state();
-        let goal = if first_contact.is_none() {
-            let p = start_ball + dir * (speed * t);
-            BalanceGoal {
-                position_m: Some([p.x, p.y]),
-                velocity_mps: [dir.x * speed, dir.y * speed],
-                yaw_rad: Some(psi0),
-            }
-        } else {
-            let v = state.ball_velocity_mps;
-            BalanceGoal { position_m: None, velocity_mps: [v.x, v.y], yaw_rad: None }
-        };
-        bb.step(&goal, &command, robot);
-        step += 1;
-        let j = wall_normal_impulse(&bb.world, wall);
-        let f = j.norm() / DT_S;
-        hand_touching =
-            bb.world.narrow_phase.contact_pair(hand_collider, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
-        if f > 0.0 {
-            contact_steps += 1;
-            impulse += j.norm();
-            peak = peak.max(f);
-            if first_contact.is_none() {
-                first_contact = Some(t + DT_S);
-            }
-        }
-        let state = bb.state();
-        let mut mom = Vector3::zeros();
-        for h in bb.sim.links.values() {
-            if let Some(b) = bb.world.bodies.get(*h) {
-                mom += from_vec(b.linvel()) * b.mass();
-            }
-        }
-        let vel = mom / robot.total_mass_kg;
-        if !(state.com_m.iter().all(|v| f64::is_finite(*v)) && vel.norm() < 100.0) {
-            blew_up = true;
-            break;
-        }
-        if bb.lean_rad() - rest_lean > FALL_LEAN_RAD {
-            fell = true;
-            break;
-        }
-        let body_pose = bb.world.bodies.get(bb.body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
-        let q: Vec<f64> = bb.arm.iter().map(|&i| bb.sim.joint_state(&bb.world, i).map_or(0.0, |s| s.0)).collect();
-        trace.push(TraceSample {
-            t_s: t + DT_S,
-            com_m: state.com_m,
-            velocity_mps: vel,
-            heading_rad: state.yaw_rad,
-            wall_force_n: f,
-            hand_command_m: (body_pose * nalgebra::Point3::from(command.position_m)).coords,
-            hand_m: (body_pose * robot.arm.forward_kinematics(&q)).translation.vector,
-            link_poses: link_poses(&bb.world, &bb.sim, step),
+            hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
+            link_poses: link_poses(world, sim, step),
             mode: match reflex.mode {
                 ReflexMode::Freemotion => 0,
                 ReflexMode::Push { .. } => 1,
