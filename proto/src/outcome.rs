@@ -40,7 +40,8 @@ pub struct RolloutOutcome {
     pub pos_error_m: f64,
     /// Impulse of the hand-wall contact, N s.
     pub impulse_ns: f64,
-    /// Peak contact force F+, N.
+    /// Peak contact force F+, N: the largest mean over 1/240 s windows (the paper's simulator
+    /// rate), so that one-step impact spikes of the 1 kHz rigid contact do not dominate it.
     pub max_force_n: f64,
     /// Total time in contact with the wall, s.
     pub contact_duration_s: f64,

@@ -420,7 +420,7 @@ pub fn rollout(
     let mut reflex = Reflex::new(target.clone());
     let mut trace = Vec::new();
     let mut first_contact: Option<f64> = None;
-    let (mut impulse, mut peak, mut contact_steps) = (0.0, 0.0f64, 0u64);
+    let (mut impulse, mut contact_steps) = (0.0, 0u64);
     let (mut hand_touching, mut blew_up, mut fell) = (false, false, false);
     let mut step = 0u64;
     let mut prev_target = target.freemotion_m;
@@ -452,7 +452,6 @@ pub fn rollout(
         if f > 0.0 {
             contact_steps += 1;
             impulse += j.norm();
-            peak = peak.max(f);
             if first_contact.is_none() {
                 first_contact = Some(t + DT_S);
             }
@@ -494,13 +493,20 @@ pub fn rollout(
             },
         });
     }
-    let mut o =
-        outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, peak, contact_steps, blew_up, step);
+    let mut o = outcome(robot, skill, phi_deg, inv_k, s, &trace, first_contact, impulse, contact_steps, blew_up, step);
     if fell {
         o.fell = true;
         o.cost_total = FAILED_ROLLOUT_COST;
     }
     Ok((o, trace))
+}
+
+/// Peak contact force as the paper's 240 Hz simulator sees it: the largest mean wall force over
+/// consecutive 1/240 s windows (a 1 kHz rigid contact shows one-step impact spikes that a
+/// 240 Hz step, or a force sensor, averages out).
+fn peak_at_cost_rate(trace: &[TraceSample]) -> f64 {
+    let n = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
+    trace.chunks(n).map(|c| c.iter().map(|s| s.wall_force_n).sum::<f64>() / c.len() as f64).fold(0.0, f64::max)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -513,7 +519,6 @@ fn outcome(
     trace: &[TraceSample],
     first_contact: Option<f64>,
     impulse: f64,
-    peak: f64,
     contact_steps: u64,
     blew_up: bool,
     steps: u64,
@@ -530,7 +535,7 @@ fn outcome(
         cost_heading: f64::NAN,
         pos_error_m: f64::NAN,
         impulse_ns: impulse,
-        max_force_n: peak,
+        max_force_n: peak_at_cost_rate(trace),
         contact_duration_s: contact_steps as f64 * DT_S,
         contact: first_contact.is_some(),
         fell: false,
