@@ -2,7 +2,7 @@
 //! dependency's version: xoshiro256** seeded through SplitMix64, with Box-Muller normals.
 
 /// Deterministic generator: the same seed gives the same stream on every platform and build.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rng {
     s: [u64; 4],
     spare_normal: Option<f64>,
