@@ -1,9 +1,11 @@
 //! `pushoff-server`: the skill server (in progress).
 //!
-//! Built so far: [`Cmaes`], the ask/tell CMA-ES that campaigns will run per (robot, condition)
-//! (issue 4): Hansen's default parameters, a bijective bound transform, candidate ids, early
-//! generation close, serialisable state. Still to come: campaigns, the Zenoh query service,
-//! leases and persistence, and the `pushoff-server` binary.
+//! Built so far (issue 4): [`Cmaes`], the ask/tell CMA-ES (Hansen's default parameters, a
+//! bijective bound transform, candidate ids, early generation close, serialisable state);
+//! [`run_campaign`], one campaign per (robot, condition) behind an [`Evaluator`]
+//! ([`LocalEvaluator`]: threads); Table III output ([`table3_csv`], [`table3_markdown`]); the
+//! `pushoff-server optimize` command. Still to come: the Zenoh query service, leases,
+//! persistence, plots and MCAP of the campaigns.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};
@@ -25,7 +27,11 @@
 //! ```
 #![deny(missing_docs)]
 
+mod campaign;
 mod cmaes;
+mod table3;
 
+pub use campaign::{CampaignResult, Evaluator, LocalEvaluator, Stopping, run_campaign, starting_inv_k};
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{Condition, SkillLibrary};
+pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

@@ -1,0 +1,165 @@
+//! One CMA-ES campaign per (robot, condition) on theta = (phi, 1/k), behind an [`Evaluator`].
+//!
+//! The optimiser works on normalised parameters u in [-1, 1]^2 (so one step size fits both
+//! phi in degrees and 1/k in m/N), mapped linearly onto the robot's bounds. Start: phi = 0 and
+//! 1/k from dynamic similarity (the robot pushes with the human's force scaled by the mass
+//! ratio: 1/k0 = (m_robot / m_human) / (s Kp_x)); sigma0 = 0.3 in u. Stopping: at most
+//! `max_evaluations`, or the best cost improved by less than `tol_cost` over the last
+//! `stall_generations`, or the search distribution's largest standard deviation in u below
+//! `tol_u`.
+
+use pushoff_proto::{ConditionSkill, RolloutOutcome};
+use pushoff_sim::{Robot, rollout};
+use serde::{Deserialize, Serialize};
+
+use crate::cmaes::{Cmaes, CmaesConfig};
+
+/// Runs trials; a local thread pool today, Zenoh agents next.
+pub trait Evaluator {
+    /// Outcomes of the trials `(phi_deg, inv_k)` on `skill`, in order.
+    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome>;
+}
+
+/// Evaluates on this machine's cores (rayon).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LocalEvaluator;
+
+impl Evaluator for LocalEvaluator {
+    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome> {
+        use rayon::prelude::*;
+        trials
+            .par_iter()
+            .map(|&(phi, inv_k)| match rollout(robot, skill, phi, inv_k) {
+                Ok((o, _)) => o,
+                Err(e) => failed_outcome(robot, skill, phi, inv_k, &e.to_string()),
+            })
+            .collect()
+    }
+}
+
+fn failed_outcome(robot: &Robot, skill: &ConditionSkill, phi: f64, inv_k: f64, why: &str) -> RolloutOutcome {
+    tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {why}");
+    RolloutOutcome {
+        schema_version: pushoff_proto::OUTCOME_SCHEMA_VERSION,
+        robot: robot.config.name.clone(),
+        condition: skill.condition,
+        phi_deg: phi,
+        inv_k,
+        cost_total: pushoff_proto::FAILED_ROLLOUT_COST,
+        cost_position: f64::NAN,
+        cost_angle: f64::NAN,
+        cost_heading: f64::NAN,
+        pos_error_m: f64::NAN,
+        impulse_ns: 0.0,
+        max_force_n: 0.0,
+        contact_duration_s: 0.0,
+        contact: false,
+        fell: false,
+        blew_up: true,
+        first_contact_s: None,
+        steps: 0,
+    }
+}
+
+/// Stopping rules.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stopping {
+    /// Evaluation budget.
+    pub max_evaluations: u64,
+    /// Smallest improvement of the best cost over `stall_generations` that keeps it going.
+    pub tol_cost: f64,
+    /// Generations over which `tol_cost` is measured.
+    pub stall_generations: usize,
+    /// Smallest largest standard deviation in normalised parameters.
+    pub tol_u: f64,
+}
+
+impl Default for Stopping {
+    fn default() -> Self {
+        Stopping { max_evaluations: 96, tol_cost: 0.5, stall_generations: 8, tol_u: 1e-3 }
+    }
+}
+
+/// What a campaign found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CampaignResult {
+    /// Campaign name `robot/condition`.
+    pub campaign: String,
+    /// Best outcome (its phi and 1/k are theta*).
+    pub best: RolloutOutcome,
+    /// The copy-and-scale outcome (phi = 0, the starting 1/k).
+    pub copy_and_scale: RolloutOutcome,
+    /// Best cost after each generation.
+    pub best_cost_per_generation: Vec<f64>,
+    /// Evaluations used.
+    pub evaluations: u64,
+    /// Why it stopped.
+    pub stopped_by: String,
+}
+
+/// Starting 1/k by dynamic similarity, clamped into the bounds.
+pub fn starting_inv_k(robot: &Robot, skill: &ConditionSkill) -> f64 {
+    let s = robot.reach_m / skill.human.arm_reach_m;
+    let v = (robot.total_mass_kg / skill.human.mass_kg) / (s * robot.config.gains.kp_x);
+    v.clamp(0.0, robot.config.skill.inv_k_max)
+}
+
+/// Runs one campaign.
+pub fn run_campaign(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    evaluator: &dyn Evaluator,
+    seed: u64,
+    stopping: &Stopping,
+) -> CampaignResult {
+    // u in [-1, 1]^2 -> phi in [-90, 90] deg, 1/k in [0, inv_k_max].
+    let k_max = robot.config.skill.inv_k_max;
+    let to_theta = |u: &[f64]| (90.0 * u[0], 0.5 * (u[1] + 1.0) * k_max);
+    let k0 = starting_inv_k(robot, skill);
+    let u0 = [0.0, 2.0 * k0 / k_max - 1.0];
+    let campaign = format!("{}/{}", robot.config.name, skill.condition);
+    let mut es = Cmaes::new(CmaesConfig {
+        campaign: campaign.clone(),
+        x0: u0.to_vec(),
+        sigma0: 0.3,
+        bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
+        lambda: None,
+        seed,
+    });
+    let copy_and_scale = evaluator.evaluate(robot, skill, &[(0.0, k0)]).remove(0);
+    let mut best = copy_and_scale.clone();
+    let mut history = Vec::new();
+    let stopped_by = loop {
+        let cands = es.ask();
+        let trials: Vec<(f64, f64)> = cands.iter().map(|c| to_theta(&c.x)).collect();
+        let outcomes = evaluator.evaluate(robot, skill, &trials);
+        for (c, o) in cands.iter().zip(outcomes) {
+            if o.cost_total < best.cost_total {
+                best = o.clone();
+            }
+            // Told values are always finite: failed rollouts carry FAILED_ROLLOUT_COST.
+            let _ = es.tell(&c.id, o.cost_total);
+        }
+        history.push(best.cost_total);
+        if es.evaluations() >= stopping.max_evaluations {
+            break "max_evaluations";
+        }
+        if history.len() > stopping.stall_generations {
+            let old = history[history.len() - 1 - stopping.stall_generations];
+            if old - best.cost_total < stopping.tol_cost {
+                break "tol_cost";
+            }
+        }
+        if es.max_std() < stopping.tol_u {
+            break "tol_u";
+        }
+    };
+    CampaignResult {
+        campaign,
+        best,
+        copy_and_scale,
+        best_cost_per_generation: history,
+        evaluations: es.evaluations() + 1,
+        stopped_by: stopped_by.to_owned(),
+    }
+}

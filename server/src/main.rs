@@ -1,0 +1,118 @@
+//! `pushoff-server`: today the offline optimisation (`optimize`); the Zenoh service comes next.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::{Parser, Subcommand};
+use pushoff_proto::SkillLibrary;
+use pushoff_server::{LocalEvaluator, Stopping, run_campaign, table3_csv, table3_markdown};
+use pushoff_sim::{Robot, robots_dir};
+
+/// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills.
+#[derive(Debug, Parser)]
+#[command(name = "pushoff-server", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json.
+    Optimize {
+        /// Skill library (default: the one shipped with pushoff-sim).
+        #[arg(long)]
+        skills: Option<PathBuf>,
+        /// Robots, comma separated.
+        #[arg(long, default_value = "pushbot,ballbot")]
+        robots: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Evaluation budget per campaign.
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
+        /// Only these conditions (comma separated), default all in the library.
+        #[arg(long)]
+        conditions: Option<String>,
+    },
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let Command::Optimize { skills, robots, out, seed, jobs, max_evals, conditions } = cli.command;
+    if let Some(j) = jobs {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(j.max(1))
+            .build_global()
+            .context("setting up the worker threads")?;
+    }
+    let path = skills.unwrap_or_else(|| robots_dir().join("../skills/default.json"));
+    let lib = SkillLibrary::from_json(
+        &std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .with_context(|| path.display().to_string())?;
+    let wanted: Option<Vec<String>> = conditions.map(|c| c.split(',').map(|s| s.trim().to_owned()).collect());
+    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let start = Instant::now();
+    let mut results = Vec::new();
+    for name in robots.split(',').map(str::trim) {
+        let robot = Robot::load(&robots_dir().join(format!("{name}.toml"))).with_context(|| format!("robot {name}"))?;
+        let skills: Vec<_> =
+            lib.skills.iter().filter(|s| wanted.as_ref().is_none_or(|w| w.contains(&s.condition.name()))).collect();
+        let bar = indicatif::ProgressBar::new(skills.len() as u64);
+        bar.set_prefix(name.to_owned());
+        for (k, skill) in skills.iter().enumerate() {
+            let r = run_campaign(&robot, skill, &LocalEvaluator, seed.wrapping_add(k as u64), &stopping);
+            bar.inc(1);
+            results.push(r);
+        }
+        bar.finish_and_clear();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
+    let settings = format!(
+        "{} campaigns, seed {seed}, at most {max_evals} evaluations each (CMA-ES, population 6, sigma0 0.3 in normalised theta), {secs:.0} s wall",
+        results.len()
+    );
+    std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
+    std::fs::write(out.join("campaigns.json"), serde_json::to_string_pretty(&results)?)?;
+    println!(
+        "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json",
+        results.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn verify_cli() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,144 @@
+//! Table III: our campaign results beside the paper's (`table3.csv`, `table3.md`).
+
+use std::fmt::Write as _;
+
+use crate::campaign::CampaignResult;
+
+/// The paper's Table III as shipped in `../shared/reference/table3.csv` (copied into the repo).
+pub const PAPER_TABLE3_CSV: &str = include_str!("../../skill/data/table3.csv");
+
+/// The columns of Table III, in order.
+pub const TABLE3_COLUMNS: [&str; 10] = [
+    "robot",
+    "speed",
+    "entry_deg",
+    "exit_deg",
+    "phi_deg",
+    "inv_k",
+    "cost_total",
+    "pos_error_m",
+    "impulse_Ns",
+    "max_force_N",
+];
+
+/// One row of the paper's table: robot, condition name, phi, 1/k, c_t, e_p, J, F+.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperRow {
+    /// Robot.
+    pub robot: String,
+    /// Condition name.
+    pub condition: String,
+    /// phi*, c_t, e_p, J, F+ and 1/k*.
+    pub values: [f64; 6],
+}
+
+/// The paper's rows.
+pub fn paper_table3() -> Vec<PaperRow> {
+    PAPER_TABLE3_CSV
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            if f.len() != 10 {
+                return None;
+            }
+            let num = |k: usize| f[k].trim().parse::<f64>().ok();
+            Some(PaperRow {
+                robot: f[0].to_owned(),
+                condition: format!("{}-{}-{}", f[1], f[2], f[3]),
+                values: [num(4)?, num(6)?, num(7)?, num(8)?, num(9)?, num(5)?],
+            })
+        })
+        .collect()
+}
+
+/// Our results as CSV with exactly [`TABLE3_COLUMNS`].
+pub fn table3_csv(results: &[CampaignResult]) -> String {
+    let mut s = TABLE3_COLUMNS.join(",");
+    s.push('\n');
+    for r in results {
+        let b = &r.best;
+        let c = b.condition;
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{:.2},{:.4},{:.1},{:.2},{:.2},{:.2}",
+            b.robot,
+            c.speed,
+            c.entry_deg,
+            c.exit_deg,
+            b.phi_deg,
+            b.inv_k,
+            b.cost_total,
+            b.pos_error_m,
+            b.impulse_ns,
+            b.max_force_n
+        );
+    }
+    s
+}
+
+/// Markdown: each case beside the paper's, the improvement over copy-and-scale, and a summary
+/// per robot (mean e_p and cases with e_p < 0.2 m).
+pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
+    let paper = paper_table3();
+    let mut s = String::new();
+    let _ = writeln!(s, "# Table III: ours beside the paper's\n");
+    let _ = writeln!(s, "{settings}\n");
+    let _ = writeln!(
+        s,
+        "Each cell is ours / paper. c_t gain = how much the optimisation lowered c_t against copy-and-scale (phi = 0, starting 1/k).\n"
+    );
+    let _ =
+        writeln!(s, "| robot | condition | phi* (deg) | 1/k* | c_t | e_p (m) | J (N s) | F+ (N) | c_t gain | evals |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for r in results {
+        let b = &r.best;
+        let name = b.condition.name();
+        let p = paper.iter().find(|p| p.robot == b.robot && p.condition == name);
+        let cell = |ours: f64, k: usize, prec: usize| match p {
+            Some(p) => format!("{ours:.prec$} / {:.prec$}", p.values[k]),
+            None => format!("{ours:.prec$}"),
+        };
+        let gain = r.copy_and_scale.cost_total - b.cost_total;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} ({:.0} %) | {} |",
+            b.robot,
+            name,
+            cell(b.phi_deg, 0, 1),
+            cell(b.inv_k, 5, 4),
+            cell(b.cost_total, 1, 1),
+            cell(b.pos_error_m, 2, 2),
+            cell(b.impulse_ns, 3, 2),
+            cell(b.max_force_n, 4, 1),
+            gain,
+            100.0 * gain / r.copy_and_scale.cost_total,
+            r.evaluations
+        );
+    }
+    let _ = writeln!(s, "\n## Summary per robot\n");
+    let _ = writeln!(
+        s,
+        "| robot | mean e_p ours (m) | cases e_p < 0.2 m ours | mean e_p paper (m) | cases e_p < 0.2 m paper |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    let mut robots: Vec<&str> = results.iter().map(|r| r.best.robot.as_str()).collect();
+    robots.dedup();
+    for robot in robots {
+        let ours: Vec<f64> = results.iter().filter(|r| r.best.robot == robot).map(|r| r.best.pos_error_m).collect();
+        let theirs: Vec<f64> = paper.iter().filter(|p| p.robot == robot).map(|p| p.values[2]).collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let below = |v: &[f64]| v.iter().filter(|e| **e < 0.2).count();
+        let _ = writeln!(
+            s,
+            "| {robot} | {:.2} | {} of {} | {:.2} | {} of {} |",
+            mean(&ours),
+            below(&ours),
+            ours.len(),
+            mean(&theirs),
+            below(&theirs),
+            theirs.len()
+        );
+    }
+    s
+}
