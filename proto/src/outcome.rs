@@ -58,6 +58,31 @@ pub struct RolloutOutcome {
 }
 
 impl RolloutOutcome {
+    /// The outcome of a rollout that produced nothing usable (costs NaN, total
+    /// [`FAILED_ROLLOUT_COST`], no contact); callers set what they did measure and the flags.
+    pub fn failed(robot: &str, condition: Condition, phi_deg: f64, inv_k: f64) -> RolloutOutcome {
+        RolloutOutcome {
+            schema_version: OUTCOME_SCHEMA_VERSION,
+            robot: robot.to_owned(),
+            condition,
+            phi_deg,
+            inv_k,
+            cost_total: FAILED_ROLLOUT_COST,
+            cost_position: f64::NAN,
+            cost_angle: f64::NAN,
+            cost_heading: f64::NAN,
+            pos_error_m: f64::NAN,
+            impulse_ns: 0.0,
+            max_force_n: 0.0,
+            contact_duration_s: 0.0,
+            contact: false,
+            fell: false,
+            blew_up: false,
+            first_contact_s: None,
+            steps: 0,
+        }
+    }
+
     /// True when none of the failure flags is set.
     pub fn succeeded(&self) -> bool {
         self.contact && !self.fell && !self.blew_up

@@ -39,26 +39,7 @@ impl Evaluator for LocalEvaluator {
 
 fn failed_outcome(robot: &Robot, skill: &ConditionSkill, phi: f64, inv_k: f64, why: &str) -> RolloutOutcome {
     tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {why}");
-    RolloutOutcome {
-        schema_version: pushoff_proto::OUTCOME_SCHEMA_VERSION,
-        robot: robot.config.name.clone(),
-        condition: skill.condition,
-        phi_deg: phi,
-        inv_k,
-        cost_total: pushoff_proto::FAILED_ROLLOUT_COST,
-        cost_position: f64::NAN,
-        cost_angle: f64::NAN,
-        cost_heading: f64::NAN,
-        pos_error_m: f64::NAN,
-        impulse_ns: 0.0,
-        max_force_n: 0.0,
-        contact_duration_s: 0.0,
-        contact: false,
-        fell: false,
-        blew_up: true,
-        first_contact_s: None,
-        steps: 0,
-    }
+    RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
 }
 
 /// Stopping rules.

@@ -18,24 +18,13 @@ impl Evaluator for Bowl {
             .map(|&(phi, inv_k)| {
                 let c = (phi - 30.0).powi(2) / 100.0 + (1e4 * (inv_k - 0.004)).powi(2);
                 RolloutOutcome {
-                    schema_version: pushoff_proto::OUTCOME_SCHEMA_VERSION,
-                    robot: robot.config.name.clone(),
-                    condition: skill.condition,
-                    phi_deg: phi,
-                    inv_k,
                     cost_total: c,
                     cost_position: c / 100.0,
-                    cost_angle: 0.0,
-                    cost_heading: 0.0,
                     pos_error_m: c / 100.0,
                     impulse_ns: 1.0,
                     max_force_n: 10.0,
-                    contact_duration_s: 0.1,
                     contact: true,
-                    fell: false,
-                    blew_up: false,
-                    first_contact_s: Some(0.5),
-                    steps: 2500,
+                    ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k)
                 }
             })
             .collect()

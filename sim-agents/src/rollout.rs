@@ -3,7 +3,7 @@
 //! needs its balancing controller first and is refused with a clear error.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, RolloutOutcome, Speed};
+use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, Speed};
 use rapier3d_f64::prelude::*;
 
 use crate::control::{CartesianCommand, CartesianImpedance};
@@ -524,24 +524,14 @@ fn outcome(
     steps: u64,
 ) -> RolloutOutcome {
     let mut o = RolloutOutcome {
-        schema_version: OUTCOME_SCHEMA_VERSION,
-        robot: robot.config.name.clone(),
-        condition: skill.condition,
-        phi_deg,
-        inv_k,
-        cost_total: FAILED_ROLLOUT_COST,
-        cost_position: f64::NAN,
-        cost_angle: f64::NAN,
-        cost_heading: f64::NAN,
-        pos_error_m: f64::NAN,
         impulse_ns: impulse,
         max_force_n: peak_at_cost_rate(trace),
         contact_duration_s: contact_steps as f64 * DT_S,
         contact: first_contact.is_some(),
-        fell: false,
         blew_up,
         first_contact_s: first_contact,
         steps,
+        ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi_deg, inv_k)
     };
     let Some(tc) = first_contact else { return o };
     if blew_up {
