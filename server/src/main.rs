@@ -20,7 +20,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json.
+    /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
+    /// OUT/plots/*.svg and OUT/mcap/*.mcap (the best rollout of each case).
     Optimize {
         /// Skill library (default: the one shipped with pushoff-sim).
         #[arg(long)]
@@ -64,6 +65,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let start = Instant::now();
     let mut results = Vec::new();
+    let mut loaded = Vec::new();
     for name in robots.split(',').map(str::trim) {
         let robot = Robot::load(&robots_dir().join(format!("{name}.toml"))).with_context(|| format!("robot {name}"))?;
         let skills: Vec<_> =
@@ -76,6 +78,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             results.push(r);
         }
         bar.finish_and_clear();
+        loaded.push(robot);
     }
     let secs = start.elapsed().as_secs_f64();
     std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
@@ -85,10 +88,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     );
     std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
     std::fs::write(out.join("campaigns.json"), serde_json::to_string_pretty(&results)?)?;
+    let files = pushoff_server::write_report(&results, &loaded, &lib, &out)?;
     println!(
-        "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json",
+        "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
         results.len(),
-        out.display()
+        out.display(),
+        files.len()
     );
     Ok(())
 }

@@ -55,3 +55,20 @@ fn campaign_finds_the_known_optimum_and_reports_it() {
     let md = table3_markdown(&[r], "test");
     assert!(md.contains("walking-0-45") && md.contains("/ -85.8") && md.contains("3 of 18"), "{md}");
 }
+
+#[test]
+fn report_writes_paths_convergence_and_best_rollout_mcaps() {
+    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
+        .unwrap();
+    let stop = Stopping { max_evaluations: 12, ..Stopping::default() };
+    let results: Vec<_> = [0, 6].iter().map(|&k| run_campaign(&robot, &lib.skills[k], &Bowl, 1, &stop)).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let files = pushoff_server::write_report(&results, std::slice::from_ref(&robot), &lib, dir.path()).unwrap();
+    assert_eq!(files.len(), 4, "{files:?}");
+    let fig = std::fs::read_to_string(dir.path().join("plots/fig_paths_pushbot.svg")).unwrap();
+    assert!(fig.contains("walking, entry 45 deg") && fig.contains("exit 45"));
+    assert!(dir.path().join("plots/convergence_pushbot.svg").exists());
+    let mcap = std::fs::read(dir.path().join("mcap/pushbot-walking-45-45.mcap")).unwrap();
+    assert!(mcap.len() > 1000 && mcap.starts_with(b"\x89MCAP"));
+}

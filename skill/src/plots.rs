@@ -291,3 +291,91 @@ pub fn write_all(analyses: &[PushAnalysis], skills: &[ConditionSkill], dir: &Pat
     }
     Ok(out)
 }
+
+/// One path on a top view: a label, a colour key (exit angle, degrees) and points (x, y).
+pub type TopViewPath = (String, f64, Vec<(f64, f64)>);
+
+/// One panel of a top view: title, paths, targets (x, y).
+pub type TopViewPanel = (String, Vec<TopViewPath>, Vec<(f64, f64)>);
+
+/// A top view of CoM paths with targets (the paper's Figs. 10 and 11): one panel per speed and
+/// entry angle, paths coloured by exit angle, targets as circles, the wall at y = 0.
+/// `panels` holds (title, paths, targets).
+pub fn top_view_panels(panels: &[TopViewPanel], path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let rows = panels.len().div_ceil(2).max(1);
+    let root = SVGBackend::new(path, (1200, 500 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let areas = root.split_evenly((rows, 2));
+    for ((title, paths, targets), area) in panels.iter().zip(areas.iter()) {
+        let xr = range_of(paths.iter().flat_map(|p| p.2.iter().map(|q| q.0)).chain(targets.iter().map(|t| t.0)), 0.05);
+        let yr = range_of(
+            paths.iter().flat_map(|p| p.2.iter().map(|q| q.1)).chain(targets.iter().map(|t| t.1)).chain([0.0]),
+            0.05,
+        );
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(xr.clone(), yr)
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("x along wall (m)")
+            .y_desc("y from wall (m)")
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .draw_series(LineSeries::new([(xr.start, 0.0), (xr.end, 0.0)], BLACK.stroke_width(3)))
+            .map_err(|x| e(x.to_string()))?
+            .label("wall")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+        for (label, key, pts) in paths {
+            let c = exit_colour(*key);
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+                .map_err(|x| e(x.to_string()))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        chart
+            .draw_series(targets.iter().map(|t| Circle::new(*t, 6, RED.stroke_width(2))))
+            .map_err(|x| e(x.to_string()))?
+            .label("target")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.stroke_width(2)));
+        draw_legend(&mut chart, path)?;
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Best cost per generation of several campaigns (log scale).
+pub fn convergence(title: &str, series: &[(String, Vec<f64>)], path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let gens = series.iter().map(|s| s.1.len()).max().unwrap_or(1).max(2);
+    let lo = series.iter().flat_map(|s| s.1.iter().copied()).filter(|v| *v > 0.0).fold(f64::INFINITY, f64::min);
+    let hi = series.iter().flat_map(|s| s.1.iter().copied()).fold(0.0, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo * 0.8, hi * 1.25) } else { (1.0, 10.0) };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0..gens, (lo..hi).log_scale())
+        .map_err(|x| e(x.to_string()))?;
+    chart.configure_mesh().x_desc("generation").y_desc("best c_t").draw().map_err(|x| e(x.to_string()))?;
+    for (k, (label, v)) in series.iter().enumerate() {
+        let c = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(v.iter().enumerate().map(|(g, c)| (g, c.max(lo))), c.stroke_width(2)))
+            .map_err(|x| e(x.to_string()))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    draw_legend(&mut chart, path)?;
+    root.present().map_err(|x| e(x.to_string()))
+}
