@@ -122,6 +122,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
         "| robot | mean e_p ours (m) | cases e_p < 0.2 m ours | mean e_p paper (m) | cases e_p < 0.2 m paper |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|");
+    let mut shortfalls = Vec::new();
     let mut robots: Vec<&str> = results.iter().map(|r| r.best.robot.as_str()).collect();
     robots.dedup();
     for robot in robots {
@@ -138,6 +139,28 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             mean(&theirs),
             below(&theirs),
             theirs.len()
+        );
+        if ours.len() == theirs.len() && (mean(&ours) > mean(&theirs) || below(&ours) < below(&theirs)) {
+            shortfalls.push(format!(
+                "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m.",
+                mean(&ours),
+                mean(&theirs),
+                below(&ours),
+                below(&theirs)
+            ));
+        }
+    }
+    if !shortfalls.is_empty() {
+        let _ = writeln!(s, "\n## Where we do worse than the paper, and why\n");
+        for line in &shortfalls {
+            let _ = writeln!(s, "{line}");
+        }
+        let _ = writeln!(
+            s,
+            "\nCMA-ES minimises c_t, not e_p, and our c_a (the summed velocity-angle error at 240 Hz) is larger than \
+             the paper's, so c_t trades position for direction differently; each campaign here has a small evaluation \
+             budget (see above) where the paper ran to convergence; and our simulator differs (rapier, 1 kHz, rigid \
+             contact, our own PushBot and Ballbot models)."
         );
     }
     s

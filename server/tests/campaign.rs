@@ -72,3 +72,15 @@ fn report_writes_paths_convergence_and_best_rollout_mcaps() {
     let mcap = std::fs::read(dir.path().join("mcap/pushbot-walking-45-45.mcap")).unwrap();
     assert!(mcap.len() > 1000 && mcap.starts_with(b"\x89MCAP"));
 }
+
+#[test]
+fn same_seed_same_table3_csv_with_real_rollouts() {
+    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
+        .unwrap();
+    let stop = Stopping { max_evaluations: 12, ..Stopping::default() };
+    let run = |seed| table3_csv(&[run_campaign(&robot, &lib.skills[9], &pushoff_server::LocalEvaluator, seed, &stop)]);
+    let a = run(5);
+    assert_eq!(a, run(5));
+    assert_eq!(a.lines().count(), 2);
+}
