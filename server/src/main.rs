@@ -1,5 +1,13 @@
 //! `pushoff-server`: today the offline optimisation (`optimize`); the Zenoh service comes next.
 
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -89,7 +97,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
     std::fs::write(out.join("campaigns.json"), serde_json::to_string_pretty(&results)?)?;
     let files = pushoff_server::write_report(&results, &loaded, &lib, &out)?;
-    println!(
+    outln!(
         "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
         results.len(),
         out.display(),

@@ -1,6 +1,14 @@
 //! `pushoff-agent`: runs robot rollouts. Today: one rollout (`rollout`) and the copy-and-scale
 //! table (`copy-scale`); the Zenoh worker comes with the server.
 
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -85,9 +93,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
             }
             if json {
-                println!("{}", serde_json::to_string(&outcome)?);
+                outln!("{}", serde_json::to_string(&outcome)?);
             } else {
-                println!(
+                outln!(
                     "{} {}: phi {phi} deg, 1/k {inv_k}: c_t {:.1} (c_p {:.3} m, c_a {:.0} deg, c_h {:.1} deg), J {:.3} N s, F+ {:.2} N, contact {:.3} s{}",
                     robot.config.name,
                     condition,
@@ -105,8 +113,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::CopyScale { robots, skills } => {
             use rayon::prelude::*;
             let lib = load_skills(skills.as_deref())?;
-            println!("| robot | condition | phi | 1/k | c_t | e_p (m) | J (N s) | F+ (N) | contact (s) | push-off |");
-            println!("|---|---|---|---|---|---|---|---|---|---|");
+            outln!("| robot | condition | phi | 1/k | c_t | e_p (m) | J (N s) | F+ (N) | contact (s) | push-off |");
+            outln!("|---|---|---|---|---|---|---|---|---|---|");
             for name in robots.split(',').map(str::trim) {
                 let robot = load_robot(name)?;
                 let inv_k = robot.config.skill.inv_k_max / 2.0;
@@ -115,7 +123,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     let (o, trace) = r?;
                     // A push-off: the robot moves away from the wall after the contact.
                     let away = trace.last().is_some_and(|t| t.velocity_mps.y > 0.0);
-                    println!(
+                    outln!(
                         "| {} | {} | 0 | {inv_k} | {:.1} | {:.2} | {:.3} | {:.2} | {:.3} | {} |",
                         robot.config.name,
                         s.condition,

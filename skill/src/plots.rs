@@ -72,67 +72,31 @@ fn frame_at(a: &PushAnalysis, t: f64) -> usize {
 /// speed and entry angle, coloured by exit angle. The wall is the line y = 0; each path is
 /// shifted along the wall so its contact lies at x = 0.
 pub fn fig3_com_paths(analyses: &[PushAnalysis], path: &Path) -> Result<(), FileError> {
-    register_font();
-    let e = plot_err(path);
-    let root = SVGBackend::new(path, (1200, 1000)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-    let panels = root.split_evenly((2, 2));
-    for (k, area) in panels.iter().enumerate() {
-        let speed = if k < 2 { Speed::Walking } else { Speed::Jogging };
-        let entry = if k % 2 == 0 { 0.0 } else { 45.0 };
-        let group: Vec<&PushAnalysis> = analyses
-            .iter()
-            .filter(|a| a.condition.speed == speed && (a.condition.entry_deg - entry).abs() < 1e-9)
-            .collect();
-        let paths: Vec<(f64, Vec<(f64, f64)>)> = group
-            .iter()
-            .map(|a| {
-                let (i0, i1, ic) =
-                    (frame_at(a, a.contact_s[0] - 1.0), frame_at(a, a.contact_s[0] + 2.0), frame_at(a, a.contact_s[0]));
+    let mut panels = Vec::new();
+    for speed in Speed::ALL {
+        for entry in [0.0, 45.0] {
+            let mut paths: Vec<TopViewPath> = Vec::new();
+            let mut labelled: Vec<f64> = Vec::new();
+            for a in
+                analyses.iter().filter(|a| a.condition.speed == speed && (a.condition.entry_deg - entry).abs() < 1e-9)
+            {
+                let t0 = a.contact_s[0];
+                let (i0, i1, ic) = (frame_at(a, t0 - 1.0), frame_at(a, t0 + 2.0), frame_at(a, t0));
                 let x0 = a.com_m[ic][0];
-                (a.condition.exit_deg, a.com_m[i0..=i1].iter().map(|p| (p[0] - x0, p[1])).collect())
-            })
-            .collect();
-        let xr = range_of(paths.iter().flat_map(|p| p.1.iter().map(|q| q.0)), 0.05);
-        let yr = range_of(paths.iter().flat_map(|p| p.1.iter().map(|q| q.1)).chain([0.0]), 0.05);
-        let mut chart = ChartBuilder::on(area)
-            .caption(format!("{speed}, entry {entry} deg: CoM top view (W)"), ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(xr.clone(), yr)
-            .map_err(|x| e(x.to_string()))?;
-        chart
-            .configure_mesh()
-            .x_desc("x along wall (m)")
-            .y_desc("y from wall (m)")
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
-        chart
-            .draw_series(LineSeries::new([(xr.start, 0.0), (xr.end, 0.0)], BLACK.stroke_width(3)))
-            .map_err(|x| e(x.to_string()))?
-            .label("wall")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
-        let mut exits: Vec<f64> = paths.iter().map(|p| p.0).collect();
-        exits.sort_by(f64::total_cmp);
-        exits.dedup();
-        for exit in exits {
-            let c = exit_colour(exit);
-            let mut first = true;
-            for (_, pts) in paths.iter().filter(|p| p.0.total_cmp(&exit).is_eq()) {
-                let s = chart
-                    .draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.6)))
-                    .map_err(|x| e(x.to_string()))?;
-                if first {
-                    s.label(format!("exit {exit} deg"))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-                    first = false;
-                }
+                let exit = a.condition.exit_deg;
+                // One legend entry per exit angle.
+                let label = if labelled.contains(&exit) {
+                    String::new()
+                } else {
+                    labelled.push(exit);
+                    format!("exit {exit} deg")
+                };
+                paths.push((label, exit, a.com_m[i0..=i1].iter().map(|p| (p[0] - x0, p[1])).collect()));
             }
+            panels.push((format!("{speed}, entry {entry} deg: CoM top view (W)"), paths, Vec::new()));
         }
-        draw_legend(&mut chart, path)?;
     }
-    root.present().map_err(|x| e(x.to_string()))
+    top_view_panels(&panels, path)
 }
 
 /// Fig. 5: linear momentum over time (along the wall, normal to it, magnitude) of each example
@@ -292,7 +256,8 @@ pub fn write_all(analyses: &[PushAnalysis], skills: &[ConditionSkill], dir: &Pat
     Ok(out)
 }
 
-/// One path on a top view: a label, a colour key (exit angle, degrees) and points (x, y).
+/// One path on a top view: a label (empty: no legend entry), a colour key (exit angle,
+/// degrees) and points (x, y).
 pub type TopViewPath = (String, f64, Vec<(f64, f64)>);
 
 /// One panel of a top view: title, paths, targets (x, y).
@@ -334,17 +299,22 @@ pub fn top_view_panels(panels: &[TopViewPanel], path: &Path) -> Result<(), FileE
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
         for (label, key, pts) in paths {
             let c = exit_colour(*key);
-            chart
+            let series = chart
                 .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-                .map_err(|x| e(x.to_string()))?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .map_err(|x| e(x.to_string()))?;
+            if !label.is_empty() {
+                series
+                    .label(label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            }
         }
-        chart
-            .draw_series(targets.iter().map(|t| Circle::new(*t, 6, RED.stroke_width(2))))
-            .map_err(|x| e(x.to_string()))?
-            .label("target")
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.stroke_width(2)));
+        if !targets.is_empty() {
+            chart
+                .draw_series(targets.iter().map(|t| Circle::new(*t, 6, RED.stroke_width(2))))
+                .map_err(|x| e(x.to_string()))?
+                .label("target")
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.stroke_width(2)));
+        }
         draw_legend(&mut chart, path)?;
     }
     root.present().map_err(|x| e(x.to_string()))

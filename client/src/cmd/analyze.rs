@@ -53,7 +53,7 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<Vec<Pu
     write("pushes.csv", pushes_csv(&analyses))?;
     let library = fit_library(&analyses, &dir.display().to_string(), settings.describe())?;
     let figures = plots::write_all(&analyses, &library.skills, &out.join("plots"))?;
-    println!(
+    outln!(
         "analyze: {} recordings, {} conditions -> {}/table1.csv, table1.md, pushes.csv and {} figures in plots/ ({:.1} s)",
         analyses.len(),
         rows.len(),
@@ -66,7 +66,7 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<Vec<Pu
         let rel = |ours: f64, p: Option<f64>| {
             p.map_or(String::new(), |p| format!(" ({:+.1} %)", pushoff_skill::rel_diff_pct(ours, p)))
         };
-        println!(
+        outln!(
             "  {:<14} F {:6.1} N{}  J_n {:5.1} N s{}  Dp_tn {:6.1} N s{}",
             r.condition.name(),
             r.fw_max_mean_n,

@@ -17,7 +17,7 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<()> {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
     }
     std::fs::write(out, library.to_json()).with_context(|| format!("writing {}", out.display()))?;
-    println!(
+    outln!(
         "fit: {} skills from {} recordings -> {} (schema version {}, {:.1} s)",
         library.skills.len(),
         library.n_recordings,
@@ -26,7 +26,7 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<()> {
         start.elapsed().as_secs_f64()
     );
     for s in &library.skills {
-        println!(
+        outln!(
             "  {:<14} {:2} pushes, {:2} subjects, contact {:.3} +- {:.3} s, hand rms {:.3} m, force rms {:.1} N, push-off {:5.1} deg, heading {:5.1} deg",
             s.condition.name(),
             s.n_pushes,

@@ -14,7 +14,7 @@ pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
         .iter()
         .map(|w| (w.force_n[0].powi(2) + w.force_n[1].powi(2) + w.force_n[2].powi(2)).sqrt())
         .fold(0.0, f64::max);
-    println!(
+    outln!(
         "import-c3d: {} -> {}: {} frames at {} Hz, {} joints, {} wall samples at {} Hz (peak |F| {:.1} N), subject {}, condition {}",
         file.display(),
         out.display(),

@@ -9,6 +9,6 @@ pub fn run(out: &Path, seed: u64) -> anyhow::Result<()> {
     let opts = super::AnalysisOpts { cutoff_hz: 6.0, de_leva_com: false, threshold_n: 10.0, strict: true };
     super::analyze::run(&recordings, &out.join("analysis"), &opts)?;
     super::fit::run(&recordings, &out.join("skills.json"), &opts)?;
-    println!("study: done; see {}/analysis/table1.md and {}/skills.json", out.display(), out.display());
+    outln!("study: done; see {}/analysis/table1.md and {}/skills.json", out.display(), out.display());
     Ok(())
 }

@@ -30,7 +30,7 @@ pub fn run(out: &Path, seed: u64) -> anyhow::Result<usize> {
         .sum::<anyhow::Result<u64>>()?;
     bar.finish_and_clear();
     let males = subjects.iter().filter(|s| s.subject.sex == pushoff_proto::Sex::Male).count();
-    println!(
+    outln!(
         "synth: wrote {} recordings ({} subjects: {} male, {} female; {} conditions x {} repetitions; seed {seed}) to {} ({:.1} MB) in {:.1} s",
         jobs.len(),
         subjects.len(),
