@@ -13,7 +13,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("copy-and-scale rollouts of {} conditions, 1 thread", lib.skills.len());
     println!("| robot | rollouts | steps | us/step | ms/rollout | real-time factor | target us/step |");
     println!("|---|---|---|---|---|---|---|");
+    // `cargo bench --bench step -- ballbot` measures one robot only (for profiling).
+    let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     for (name, target) in [("pushbot", 10.0), ("ballbot", 60.0)] {
+        if !only.is_empty() && !only.iter().any(|o| o == name) {
+            continue;
+        }
         let robot = Robot::load(&robots_dir().join(format!("{name}.toml")))?;
         let inv_k = robot.config.skill.inv_k_max / 2.0;
         let (mut steps, mut secs, mut runs) = (0u64, 0.0, 0u32);

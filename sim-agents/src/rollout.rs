@@ -24,6 +24,9 @@ pub const MAX_WAIT_S: f64 = 3.0;
 /// The freemotion hand is aimed this fraction of the robot's reach beyond the wall surface, so
 /// that a 0-degree entry (moving parallel to the wall) touches it.
 pub const CONTACT_MARGIN: f64 = 0.1;
+/// Smallest distance between the wall and any part of the robot other than the pushing arm at
+/// the start of a rollout, m.
+pub const WALL_CLEARANCE_M: f64 = 0.02;
 /// Human approach speeds used by default (scaled by sqrt(s)), m/s: walking, jogging.
 pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
 
@@ -372,41 +375,60 @@ pub fn rollout(
     let hand_in_body = robot.base_from_shoulder.translation.vector + target.freemotion_m;
     let hand_normal = (heading * hand_in_body).y;
     let y0 = hand_radius(robot) - hand_normal + speed * a_in.sin() * 0.5 - CONTACT_MARGIN * robot.reach_m;
-    let mut platform: Box<dyn Platform> = match loco.model.as_str() {
-        "hovercraft" => {
-            let root_pose = Isometry3::from_parts(nalgebra::Translation3::new(0.0, y0, 0.0), heading);
-            let mut world = new_world(DT_S);
-            let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
-            add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
-            let joint =
-                |name: &str| sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")));
-            // Approach velocity along the heading (the root frame is yawed by psi0).
-            let px = joint(loco.planar_joints.first().map_or("", String::as_str))?;
-            sim.set_joint_velocity(&mut world, px, speed)
-                .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
-            let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
-            let hold: Vec<(usize, f64)> = match &robot.config.hold {
-                Some(h) => {
-                    h.joints.iter().zip(&h.q).map(|(j, q)| Ok((joint(j)?, *q))).collect::<Result<_, RolloutError>>()?
-                }
-                None => Vec::new(),
-            };
-            let controller = CartesianImpedance {
-                gains: robot.config.gains.clone(),
-                neutral_q: robot.config.arm.neutral_q_rad.clone(),
-            };
-            Box::new(Hovercraft { world, sim, arm, hold, controller })
-        }
-        "ballbot" => {
-            let dir = heading * Vector3::x();
-            let bb = crate::ballbot::BallbotSim::new(robot, 0.0, y0, psi0, [dir.x * speed, dir.y * speed])
-                .map_err(world_err)?;
-            let start_ball = bb.state().ball_m;
-            let rest_lean = bb.lean_rad();
-            Box::new(BallbotRun { bb, start_ball, velocity: dir * speed, heading: psi0, rest_lean })
-        }
-        other => return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: other.to_owned() }),
+    let build = |y0: f64| -> Result<Box<dyn Platform>, RolloutError> {
+        Ok(match loco.model.as_str() {
+            "hovercraft" => {
+                let root_pose = Isometry3::from_parts(nalgebra::Translation3::new(0.0, y0, 0.0), heading);
+                let mut world = new_world(DT_S);
+                let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
+                add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
+                let joint = |name: &str| {
+                    sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")))
+                };
+                // Approach velocity along the heading (the root frame is yawed by psi0).
+                let px = joint(loco.planar_joints.first().map_or("", String::as_str))?;
+                sim.set_joint_velocity(&mut world, px, speed)
+                    .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
+                let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
+                let hold: Vec<(usize, f64)> = match &robot.config.hold {
+                    Some(h) => h
+                        .joints
+                        .iter()
+                        .zip(&h.q)
+                        .map(|(j, q)| Ok((joint(j)?, *q)))
+                        .collect::<Result<_, RolloutError>>()?,
+                    None => Vec::new(),
+                };
+                let controller = CartesianImpedance {
+                    gains: robot.config.gains.clone(),
+                    neutral_q: robot.config.arm.neutral_q_rad.clone(),
+                };
+                Box::new(Hovercraft { world, sim, arm, hold, controller })
+            }
+            "ballbot" => {
+                let dir = heading * Vector3::x();
+                let bb = crate::ballbot::BallbotSim::new(robot, 0.0, y0, psi0, [dir.x * speed, dir.y * speed])
+                    .map_err(world_err)?;
+                let start_ball = bb.state().ball_m;
+                let rest_lean = bb.lean_rad();
+                Box::new(BallbotRun { bb, start_ball, velocity: dir * speed, heading: psi0, rest_lean })
+            }
+            other => {
+                return Err(RolloutError::Unsupported { robot: robot.config.name.clone(), model: other.to_owned() });
+            }
+        })
     };
+    // The freemotion hand aims at the wall, but the robot must start clear of it: the arm starts
+    // in its neutral pose, which can be nearer the wall than the freemotion target, and a phi of
+    // 90 degrees can swing the target behind the shoulder. If it does not start clear, the robot
+    // starts further away, and a hand that then cannot reach the wall gives a rollout without
+    // contact.
+    let mut platform = build(y0)?;
+    let (body_gap, arm_gap) = start_clearance(platform.as_ref());
+    let shift = (WALL_CLEARANCE_M - body_gap).max(WALL_CLEARANCE_M - arm_gap).max(0.0);
+    if shift > 0.0 {
+        platform = build(y0 + shift)?;
+    }
     let wall = add_wall(platform.world_mut(), &Isometry3::identity(), sc.wall_friction);
     let hand_collider = platform
         .sim()
@@ -452,9 +474,10 @@ pub fn rollout(
         if f > 0.0 {
             contact_steps += 1;
             impulse += j.norm();
-            if first_contact.is_none() {
-                first_contact = Some(t + DT_S);
-            }
+        }
+        // The push starts when the hand touches (the body bumping into the wall is not a push).
+        if hand_touching && first_contact.is_none() {
+            first_contact = Some(t + DT_S);
         }
         let (mut com, mut mom) = (Vector3::zeros(), Vector3::zeros());
         for h in sim.links.values() {
@@ -499,6 +522,41 @@ pub fn rollout(
         o.cost_total = FAILED_ROLLOUT_COST;
     }
     Ok((o, trace))
+}
+
+/// Distances from the wall surface (the plane y = 0, room at y > 0) to the nearest collider of
+/// the robot that the pushing arm does not move, and to the nearest one it moves, m (negative
+/// when inside the wall).
+fn start_clearance(platform: &dyn Platform) -> (f64, f64) {
+    let world = platform.world();
+    let moved_by_arm = |body: RigidBodyHandle| {
+        platform.arm().iter().any(|&i| {
+            let sim = platform.sim();
+            // A link the arm moves is the child of an arm joint or below one.
+            let mut h = body;
+            loop {
+                if sim.joints[i].child == h {
+                    return true;
+                }
+                match sim.parent_of(world, h) {
+                    Some(p) => h = p,
+                    None => return false,
+                }
+            }
+        })
+    };
+    let (mut body, mut arm) = (f64::INFINITY, f64::INFINITY);
+    for &h in platform.sim().links.values() {
+        let Some(b) = world.bodies.get(h) else { continue };
+        let gap = b
+            .colliders()
+            .iter()
+            .filter_map(|c| world.colliders.get(*c))
+            .map(|c| c.compute_aabb().mins.y)
+            .fold(f64::INFINITY, f64::min);
+        if moved_by_arm(h) { arm = arm.min(gap) } else { body = body.min(gap) }
+    }
+    (body, arm)
 }
 
 /// Peak contact force as the paper's 240 Hz simulator sees it: the largest mean wall force over

@@ -1,7 +1,7 @@
 //! The rapier world: a URDF robot as a rapier3d-f64 multibody, built from the same urdf-rs parse
 //! as the control model. Rapier's defaults overridden here: gravity along -z, no default joint
 //! damping, no self-collision between the links of a robot, links placed by forward kinematics
-//! before the first step, two solver iterations.
+//! before the first step, one solver substep with two PGS iterations.
 //!
 //! rapier 0.36 keeps its geometry in glam types (`DVec3`, `DQuat`); this module converts to and
 //! from nalgebra, which the control model uses.
@@ -80,9 +80,11 @@ pub fn new_world(dt_s: f64) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -GRAVITY_MPS2);
     world.integration_parameters.dt = dt_s;
-    // Two solver iterations instead of rapier's four: 26 instead of 45 us per PushBot step, energy
-    // drift 0.15 % and impulse-momentum error 0.44 % (the tests bound them at 0.5 % and 2 %).
-    world.integration_parameters.num_solver_iterations = 2;
+    // One solver substep (rapier's default is four) with two PGS iterations inside it: rapier
+    // rebuilds every multibody's mass matrix once per substep, the largest cost of a step. Energy
+    // drift 0.30 % and impulse-momentum error 0.9 % (the tests bound them at 0.5 % and 2 %).
+    world.integration_parameters.num_solver_iterations = 1;
+    world.integration_parameters.num_internal_pgs_iterations = 2;
     world
 }
 
@@ -220,6 +222,14 @@ impl SimRobot {
         mb.forward_kinematics(&world.bodies, true);
         mb.update_rigid_bodies(&mut world.bodies, true);
         Some(())
+    }
+
+    /// The body of a link's parent link in the multibody, if it has one.
+    pub fn parent_of(&self, world: &PhysicsWorld, body: RigidBodyHandle) -> Option<RigidBodyHandle> {
+        let (mb, id) = world.multibody_joints.rigid_body_link(body).map(|l| (l.multibody, l.id))?;
+        let mb = world.multibody_joints.get_multibody(mb)?;
+        let parent = mb.link(id)?.parent_id()?;
+        Some(mb.link(parent)?.rigid_body_handle())
     }
 
     /// Index of a movable joint by URDF name.

@@ -606,7 +606,17 @@ mod ballbot_rollouts {
         for (phi, inv_k) in [(-90.0, 0.0), (-90.0, k_max), (90.0, 0.0), (90.0, k_max), (0.0, k_max / 2.0)] {
             let (o, trace) = rollout(&robot, skill, phi, inv_k).unwrap();
             assert!(!o.fell && !o.blew_up, "phi {phi}, 1/k {inv_k}: {o:?}");
-            assert!(o.contact, "phi {phi}, 1/k {inv_k}: no contact");
+            if phi > 45.0 {
+                // Rotated 90 degrees away, the freemotion hand points along the wall and cannot
+                // reach it: a documented failure, not a push from a hand that started in the wall.
+                assert!(!o.contact, "phi {phi}, 1/k {inv_k}: {o:?}");
+                assert_eq!(o.cost_total, pushoff_proto::FAILED_ROLLOUT_COST);
+            } else {
+                assert!(o.contact, "phi {phi}, 1/k {inv_k}: no contact");
+                // The hand arrives during the approach, not from a start inside the wall.
+                let tc = o.first_contact_s.unwrap();
+                assert!(tc > 0.2, "phi {phi}, 1/k {inv_k}: first contact at {tc} s");
+            }
             let last = trace.last().unwrap();
             assert!(last.com_m.z > 0.7, "phi {phi}, 1/k {inv_k}: CoM at {:?}", last.com_m);
         }
