@@ -87,8 +87,8 @@ impl BallbotSim {
             nalgebra::Translation3::new(x, y, radius),
             tilt * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad),
         );
-        let sim = add_robot(&mut world, urdf, &loco.root_link, &start, false)?;
-        add_colliders(&mut world, urdf, &sim, robot.config.scenario.wall_friction);
+        let mut sim = add_robot(&mut world, urdf, &loco.root_link, &start, false)?;
+        add_colliders(&mut world, urdf, &mut sim, robot.config.scenario.wall_friction);
         let ball = *sim.links.get(&loco.root_link).ok_or("no ball body")?;
         let body = *sim.links.get(&loco.body_link).ok_or("no body link")?;
 
@@ -182,7 +182,7 @@ impl BallbotSim {
         let r = self.model.ball_radius_m;
         let lin = Vector3::new(v[0], v[1], 0.0);
         let roll = Vector3::new(-v[1] / r, v[0] / r, 0.0);
-        for h in self.sim.links.values() {
+        for h in &self.sim.bodies {
             if let Some(b) = self.world.bodies.get_mut(*h) {
                 b.set_linvel(to_vec(&lin), true);
             }
@@ -218,7 +218,7 @@ impl BallbotSim {
         let ball = self.world.bodies.get(self.ball);
         let body = self.world.bodies.get(self.body);
         let mut com = Vector3::zeros();
-        for h in self.sim.links.values() {
+        for h in &self.sim.bodies {
             if let Some(b) = self.world.bodies.get(*h).filter(|b| b.mass() > 0.0) {
                 com += from_vec(b.center_of_mass()) * b.mass();
             }

@@ -9,7 +9,7 @@ use rapier3d_f64::prelude::*;
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::robot::Robot;
 use crate::world::{
-    GRAVITY_MPS2, add_colliders, add_robot, add_wall, clear_efforts, drive_arm, from_pose, from_vec, new_world,
+    GRAVITY_MPS2, add_colliders, add_robot, add_wall, clear_efforts, drive_arm, from_vec, new_world,
     wall_normal_impulse,
 };
 
@@ -195,7 +195,7 @@ fn link_poses(world: &PhysicsWorld, sim: &crate::world::SimRobot, step: u64) -> 
     if !step.is_multiple_of(SCENE_EVERY_STEPS) {
         return Vec::new();
     }
-    sim.links.values().filter_map(|h| world.bodies.get(*h)).map(|b| from_pose(b.position())).collect()
+    sim.links.keys().filter_map(|l| sim.link_pose(world, l)).collect()
 }
 
 fn angle_diff_deg(a: f64, b: f64) -> f64 {
@@ -273,8 +273,8 @@ impl Platform for Hovercraft {
         &self.arm
     }
     fn tick(&mut self, robot: &Robot, command: &CartesianCommand, _t_s: f64, _after: bool) -> Result<(), String> {
-        let base = self.sim.links.get(&robot.config.arm.base_link).and_then(|h| self.world.bodies.get(*h));
-        let base_pose = base.map_or_else(Isometry3::identity, |b| from_pose(b.position()));
+        let base_pose =
+            self.sim.link_pose(&self.world, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
         let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
         clear_efforts(&mut self.world, &self.sim);
         drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
@@ -380,8 +380,9 @@ pub fn rollout(
             "hovercraft" => {
                 let root_pose = Isometry3::from_parts(nalgebra::Translation3::new(0.0, y0, 0.0), heading);
                 let mut world = new_world(DT_S);
-                let sim = add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
-                add_colliders(&mut world, &robot.urdf, &sim, sc.wall_friction);
+                let mut sim =
+                    add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
+                add_colliders(&mut world, &robot.urdf, &mut sim, sc.wall_friction);
                 let joint = |name: &str| {
                     sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")))
                 };
@@ -432,12 +433,11 @@ pub fn rollout(
     let wall = add_wall(platform.world_mut(), &Isometry3::identity(), sc.wall_friction);
     let hand_collider = platform
         .sim()
-        .links
-        .get(&robot.config.arm.end_link)
-        .and_then(|h| platform.world().bodies.get(*h))
-        .and_then(|b| b.colliders().first().copied())
+        .collider_of(&robot.config.arm.end_link)
         .ok_or_else(|| world_err(format!("end link {} has no collision shape", robot.config.arm.end_link)))?;
-    let body = *platform.sim().links.get(&loco.body_link).ok_or_else(|| world_err("no body link".into()))?;
+    if !platform.sim().links.contains_key(&loco.body_link) {
+        return Err(world_err(format!("body link {} is not simulated", loco.body_link)));
+    }
 
     let mut reflex = Reflex::new(target.clone());
     let mut trace = Vec::new();
@@ -480,7 +480,7 @@ pub fn rollout(
             first_contact = Some(t + DT_S);
         }
         let (mut com, mut mom) = (Vector3::zeros(), Vector3::zeros());
-        for h in sim.links.values() {
+        for h in &sim.bodies {
             if let Some(b) = world.bodies.get(*h).filter(|b| b.mass() > 0.0) {
                 com += from_vec(b.center_of_mass()) * b.mass();
                 mom += from_vec(b.linvel()) * b.mass();
@@ -496,9 +496,8 @@ pub fn rollout(
             fell = true;
             break;
         }
-        let body_pose = world.bodies.get(body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
-        let base = sim.links.get(&robot.config.arm.base_link).and_then(|h| world.bodies.get(*h));
-        let arm_base = base.map_or(body_pose, |b| from_pose(b.position()));
+        let body_pose = sim.link_pose(world, &loco.body_link).unwrap_or_else(Isometry3::identity);
+        let arm_base = sim.link_pose(world, &robot.config.arm.base_link).unwrap_or(body_pose);
         let q: Vec<f64> = platform.arm().iter().map(|&i| sim.joint_state(world, i).map_or(0.0, |s| s.0)).collect();
         trace.push(TraceSample {
             t_s: t + DT_S,
@@ -546,7 +545,7 @@ fn start_clearance(platform: &dyn Platform) -> (f64, f64) {
         })
     };
     let (mut body, mut arm) = (f64::INFINITY, f64::INFINITY);
-    for &h in platform.sim().links.values() {
+    for &h in &platform.sim().bodies {
         let Some(b) = world.bodies.get(h) else { continue };
         let gap = b
             .colliders()

@@ -58,21 +58,31 @@ pub struct SimJoint {
     pub kind: JointKind,
     /// rapier's handle.
     pub handle: MultibodyJointHandle,
-    /// The moved link.
+    /// The moved link's body.
     pub child: RigidBodyHandle,
 }
 
 /// A URDF robot inside a rapier world.
+///
+/// Links on fixed joints are merged into their parent's rigid body (inertia added, colliders
+/// attached with their offset): a fixed link costs rapier a multibody link and its share of the
+/// mass matrix every step, and moves exactly like its parent anyway.
 #[derive(Debug)]
 pub struct SimRobot {
-    /// Rigid body of every link, by link name (ordered, so sums over links are deterministic).
+    /// Rigid body of every link, by link name; a merged link names its parent's body.
     pub links: BTreeMap<String, RigidBodyHandle>,
+    /// Pose of each link in its rigid body's frame (identity unless the link is merged).
+    pub body_from_link: BTreeMap<String, Isometry3<f64>>,
+    /// The distinct rigid bodies, in creation order (sums over the robot go over these).
+    pub bodies: Vec<RigidBodyHandle>,
     /// Movable joints, in URDF tree order (parents before children).
     pub joints: Vec<SimJoint>,
     /// The root link's body.
     pub root: RigidBodyHandle,
     /// Pose of every link at the start (forward kinematics at q = 0), world frame.
     pub initial_poses: BTreeMap<String, Isometry3<f64>>,
+    /// Colliders of every link, from [`add_colliders`].
+    pub colliders: Vec<(String, ColliderHandle)>,
 }
 
 /// A physics world at 1 kHz with gravity along -z.
@@ -91,7 +101,7 @@ pub fn new_world(dt_s: f64) -> PhysicsWorld {
 /// Adds `urdf` below `root_link` to `world`, the root placed at `world_from_root` (fixed in
 /// place when `root_fixed`). Links get the URDF's inertial properties; joints are rapier
 /// multibody joints with the URDF origins and axes, no damping, and links start where forward
-/// kinematics at q = 0 puts them.
+/// kinematics at q = 0 puts them. Links on fixed joints are merged into their parent's body.
 pub fn add_robot(
     world: &mut PhysicsWorld,
     urdf: &urdf_rs::Robot,
@@ -104,9 +114,22 @@ pub fn add_robot(
     for j in &urdf.joints {
         children.entry(j.parent.link.as_str()).or_default().push(j);
     }
-    let make_body = |link: &urdf_rs::Link, pose: &Isometry3<f64>, fixed: bool| {
+    let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
+
+    // Pass 1: which body each link belongs to (its own, or the nearest ancestor reached over
+    // fixed joints), where it sits in that body, and each body's summed inertia.
+    struct Body<'a> {
+        joint: Option<&'a urdf_rs::Joint>,
+        parent: Option<usize>,
+        pose: Isometry3<f64>,
+        mass: MassProperties,
+    }
+    let link_mass = |link: &urdf_rs::Link, body_from_link: &Isometry3<f64>| {
         let i = &link.inertial;
-        let com_pose = urdf_pose(&i.origin);
+        if i.mass.value <= 0.0 {
+            return MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO);
+        }
+        let com_pose = body_from_link * urdf_pose(&i.origin);
         let n = &i.inertia;
         let local = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
         let r = com_pose.rotation.to_rotation_matrix();
@@ -116,64 +139,97 @@ pub fn add_robot(
             to_vec(&inertia.column(1).into_owned()),
             to_vec(&inertia.column(2).into_owned()),
         );
-        let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
-        let mut b = builder.pose(to_pose(pose)).linear_damping(0.0).angular_damping(0.0);
-        if i.mass.value > 0.0 {
-            b = b.additional_mass_properties(MassProperties::with_inertia_matrix(
-                to_vec(&com_pose.translation.vector),
-                i.mass.value,
-                m,
-            ));
-        }
-        b.build()
+        MassProperties::with_inertia_matrix(to_vec(&com_pose.translation.vector), i.mass.value, m)
     };
-    let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
-    let root_handle = world.bodies.insert(make_body(root, world_from_root, root_fixed));
-    let mut out =
-        SimRobot { links: BTreeMap::new(), joints: Vec::new(), root: root_handle, initial_poses: BTreeMap::new() };
-    out.links.insert(root_link.to_owned(), root_handle);
-    out.initial_poses.insert(root_link.to_owned(), *world_from_root);
-    let mut stack = vec![(root_link, *world_from_root, root_handle)];
-    while let Some((link, pose, handle)) = stack.pop() {
+    let mut bodies =
+        vec![Body { joint: None, parent: None, pose: *world_from_root, mass: link_mass(root, &Isometry3::identity()) }];
+    let mut owner: BTreeMap<String, (usize, Isometry3<f64>)> = BTreeMap::new();
+    let mut initial_poses = BTreeMap::new();
+    owner.insert(root_link.to_owned(), (0, Isometry3::identity()));
+    initial_poses.insert(root_link.to_owned(), *world_from_root);
+    let mut stack = vec![root_link];
+    while let Some(link) = stack.pop() {
+        let (parent_body, body_from_parent) = owner[link];
+        let parent_pose = initial_poses[link];
         for j in children.get(link).map(Vec::as_slice).unwrap_or_default() {
             let child =
                 links.get(j.child.link.as_str()).ok_or_else(|| format!("joint {:?} names missing link", j.name))?;
             let origin = urdf_pose(&j.origin);
-            let child_pose = pose * origin;
-            let child_handle = world.bodies.insert(make_body(child, &child_pose, false));
-            let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-            let (mask, kind) = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                    (JointAxesMask::LOCKED_REVOLUTE_AXES, Some(JointKind::Revolute))
-                }
-                urdf_rs::JointType::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, Some(JointKind::Prismatic)),
-                urdf_rs::JointType::Fixed => (JointAxesMask::LOCKED_FIXED_AXES, None),
-                // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
-                // by torques applied directly to the two bodies.
-                urdf_rs::JointType::Spherical => (JointAxesMask::LOCKED_SPHERICAL_AXES, None),
-                ref other => {
-                    return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
-                }
-            };
-            let align = if kind.is_some() { align_x(&axis.normalize()) } else { UnitQuaternion::identity() };
-            let frame1 = origin * Isometry3::from_parts(nalgebra::Translation3::identity(), align);
-            let frame2 = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
-            let joint = GenericJointBuilder::new(mask)
-                .local_frame1(to_pose(&frame1))
-                .local_frame2(to_pose(&frame2))
-                .contacts_enabled(false)
-                .build();
-            let jh = world
-                .multibody_joints
-                .insert(handle, child_handle, joint, true)
-                .ok_or_else(|| format!("rapier refused joint {:?} (a loop in the URDF?)", j.name))?;
-            if let Some(kind) = kind {
-                out.joints.push(SimJoint { name: j.name.clone(), kind, handle: jh, child: child_handle });
+            let child_pose = parent_pose * origin;
+            if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+                let body_from_child = body_from_parent * origin;
+                bodies[parent_body].mass += link_mass(child, &body_from_child);
+                owner.insert(j.child.link.clone(), (parent_body, body_from_child));
+            } else {
+                bodies.push(Body {
+                    joint: Some(j),
+                    parent: Some(parent_body),
+                    pose: child_pose,
+                    mass: link_mass(child, &Isometry3::identity()),
+                });
+                owner.insert(j.child.link.clone(), (bodies.len() - 1, Isometry3::identity()));
             }
-            out.links.insert(j.child.link.clone(), child_handle);
-            out.initial_poses.insert(j.child.link.clone(), child_pose);
-            stack.push((j.child.link.as_str(), child_pose, child_handle));
+            initial_poses.insert(j.child.link.clone(), child_pose);
+            stack.push(j.child.link.as_str());
         }
+    }
+
+    // Pass 2: rigid bodies and multibody joints.
+    let mut handles = Vec::with_capacity(bodies.len());
+    let mut out = SimRobot {
+        links: BTreeMap::new(),
+        body_from_link: BTreeMap::new(),
+        bodies: Vec::new(),
+        joints: Vec::new(),
+        root: RigidBodyHandle::invalid(),
+        initial_poses,
+        colliders: Vec::new(),
+    };
+    for (k, b) in bodies.iter().enumerate() {
+        let fixed = k == 0 && root_fixed;
+        let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+        let mut rb = builder.pose(to_pose(&b.pose)).linear_damping(0.0).angular_damping(0.0);
+        if b.mass.mass() > 0.0 {
+            rb = rb.additional_mass_properties(b.mass);
+        }
+        let handle = world.bodies.insert(rb.build());
+        handles.push(handle);
+        out.bodies.push(handle);
+        let (Some(j), Some(parent)) = (b.joint, b.parent) else { continue };
+        let parent_from_joint = owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin);
+        let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+        let (mask, kind) = match j.joint_type {
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                (JointAxesMask::LOCKED_REVOLUTE_AXES, Some(JointKind::Revolute))
+            }
+            urdf_rs::JointType::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, Some(JointKind::Prismatic)),
+            // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
+            // by torques applied directly to the two bodies.
+            urdf_rs::JointType::Spherical => (JointAxesMask::LOCKED_SPHERICAL_AXES, None),
+            ref other => {
+                return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
+            }
+        };
+        let align = if kind.is_some() { align_x(&axis.normalize()) } else { UnitQuaternion::identity() };
+        let frame1 = parent_from_joint * Isometry3::from_parts(nalgebra::Translation3::identity(), align);
+        let frame2 = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
+        let joint = GenericJointBuilder::new(mask)
+            .local_frame1(to_pose(&frame1))
+            .local_frame2(to_pose(&frame2))
+            .contacts_enabled(false)
+            .build();
+        let jh = world
+            .multibody_joints
+            .insert(handles[parent], handle, joint, true)
+            .ok_or_else(|| format!("rapier refused joint {:?} (a loop in the URDF?)", j.name))?;
+        if let Some(kind) = kind {
+            out.joints.push(SimJoint { name: j.name.clone(), kind, handle: jh, child: handle });
+        }
+    }
+    out.root = handles[0];
+    for (name, (k, body_from_link)) in owner {
+        out.links.insert(name.clone(), handles[k]);
+        out.body_from_link.insert(name, body_from_link);
     }
     // rapier gives every multibody DoF a damping of 0.1 by default; a real joint here has none.
     // rapier also lets the links of one multibody collide with each other by default; a robot's
@@ -232,6 +288,17 @@ impl SimRobot {
         Some(mb.link(parent)?.rigid_body_handle())
     }
 
+    /// World pose of a link (merged links included).
+    pub fn link_pose(&self, world: &PhysicsWorld, link: &str) -> Option<Isometry3<f64>> {
+        let body = world.bodies.get(*self.links.get(link)?)?;
+        Some(from_pose(body.position()) * self.body_from_link.get(link).copied().unwrap_or_else(Isometry3::identity))
+    }
+
+    /// The first collider of a link (after [`add_colliders`]).
+    pub fn collider_of(&self, link: &str) -> Option<ColliderHandle> {
+        self.colliders.iter().find(|(l, _)| l == link).map(|(_, c)| *c)
+    }
+
     /// Index of a movable joint by URDF name.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
@@ -276,19 +343,15 @@ impl SimRobot {
 }
 
 /// Adds the URDF collision shapes (spheres, cylinders, boxes; meshes are skipped) of every link
-/// as colliders of zero density (masses come from the URDF inertials), with `friction`. Returns
-/// each collider with its link's name.
-pub fn add_colliders(
-    world: &mut PhysicsWorld,
-    urdf: &urdf_rs::Robot,
-    sim: &SimRobot,
-    friction: f64,
-) -> Vec<(String, ColliderHandle)> {
+/// as colliders of zero density (masses come from the URDF inertials), with `friction`, and
+/// records each with its link's name in `sim.colliders`.
+pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut SimRobot, friction: f64) {
     let mut out = Vec::new();
     for link in &urdf.links {
         let Some(&body) = sim.links.get(&link.name) else { continue };
+        let body_from_link = sim.body_from_link.get(&link.name).copied().unwrap_or_else(Isometry3::identity);
         for c in &link.collision {
-            let pose = urdf_pose(&c.origin);
+            let pose = body_from_link * urdf_pose(&c.origin);
             let (builder, extra) = match &c.geometry {
                 urdf_rs::Geometry::Sphere { radius } => (ColliderBuilder::ball(*radius), Isometry3::identity()),
                 urdf_rs::Geometry::Cylinder { radius, length } => (
@@ -305,7 +368,7 @@ pub fn add_colliders(
             out.push((link.name.clone(), world.colliders.insert_with_parent(collider, body, &mut world.bodies)));
         }
     }
-    out
+    sim.colliders.extend(out);
 }
 
 /// Adds the wall: a fixed slab whose surface is the plane y = 0 of the wall frame W (the room is
@@ -331,12 +394,12 @@ pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector
 
 /// Total linear momentum of a robot's links, N s, world frame.
 pub fn linear_momentum(world: &PhysicsWorld, sim: &SimRobot) -> Vector3<f64> {
-    sim.links.values().filter_map(|h| world.bodies.get(*h)).map(|b| from_vec(b.linvel()) * b.mass()).sum()
+    sim.bodies.iter().filter_map(|h| world.bodies.get(*h)).map(|b| from_vec(b.linvel()) * b.mass()).sum()
 }
 
 /// Clears the user forces and torques of every link (rapier keeps them across steps).
 pub fn clear_efforts(world: &mut PhysicsWorld, sim: &SimRobot) {
-    for h in sim.links.values() {
+    for h in &sim.bodies {
         if let Some(b) = world.bodies.get_mut(*h) {
             b.reset_forces(true);
             b.reset_torques(true);

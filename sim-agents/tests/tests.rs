@@ -257,6 +257,41 @@ mod rapier_world {
     use super::*;
 
     #[test]
+    fn fixed_links_merge_into_their_parents_keeping_mass_centre_and_poses() {
+        for (name, root) in [("pushbot", "world"), ("ballbot", "ball")] {
+            let robot = Robot::load(&robots_dir().join(format!("{name}.toml"))).unwrap();
+            let mut world = new_world(0.001);
+            world.gravity = rapier3d_f64::math::Vector::ZERO;
+            let start = nalgebra::Isometry3::translation(0.3, 0.2, 0.1);
+            let sim = add_robot(&mut world, &robot.urdf, root, &start, true).unwrap();
+            let fixed = robot.urdf.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Fixed)).count();
+            assert!(fixed > 0);
+            assert_eq!(sim.bodies.len(), robot.urdf.links.len() - fixed, "{name}");
+            world.step(); // rapier fills in the mass properties on the first step
+            // Mass and centre of mass of the moving links: rapier's bodies vs the URDF at q = 0.
+            let (mut m_sim, mut c_sim, mut m_urdf, mut c_urdf) = (0.0, Vector3::zeros(), 0.0, Vector3::zeros());
+            for h in sim.bodies.iter().filter(|h| **h != sim.root) {
+                let b = &world.bodies[*h];
+                m_sim += b.mass();
+                c_sim += from_vec(b.center_of_mass()) * b.mass();
+            }
+            for l in robot.urdf.links.iter().filter(|l| l.name != root) {
+                let pose = sim.initial_poses[&l.name];
+                let o = &l.inertial.origin.xyz;
+                m_urdf += l.inertial.mass.value;
+                c_urdf += (pose * nalgebra::Point3::new(o[0], o[1], o[2])).coords * l.inertial.mass.value;
+            }
+            assert!((m_sim - m_urdf).abs() < 1e-9, "{name}: mass {m_sim} vs {m_urdf}");
+            assert!((c_sim / m_sim - c_urdf / m_urdf).norm() < 1e-6, "{name}: centre of mass");
+            // A merged link (the knob) is where forward kinematics puts it.
+            let end = &robot.config.arm.end_link;
+            let p = sim.link_pose(&world, end).unwrap();
+            assert!((p.translation.vector - sim.initial_poses[end].translation.vector).norm() < 1e-6, "{name}: {end}");
+            assert!(sim.collider_of(end).is_none(), "colliders come with add_colliders");
+        }
+    }
+
+    #[test]
     fn unactuated_arm_in_rapier_keeps_the_model_energy() {
         // The Ballbot's body fixed in the world, both arms free: the right arm starts hanging
         // with joint velocities and swings under gravity alone. The control model's energy of
@@ -307,8 +342,8 @@ mod pushbot_contact {
         let run = || {
             let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
             let mut world = new_world(0.001);
-            let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
-            add_colliders(&mut world, &robot.urdf, &sim, 0.3);
+            let mut sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
+            add_colliders(&mut world, &robot.urdf, &mut sim, 0.3);
             let wall = add_wall(&mut world, &nalgebra::Isometry3::translation(0.0, -0.32, 0.0), 0.3);
             sim.set_joint_velocity(&mut world, sim.joint_index("base_y").unwrap(), -0.4).unwrap();
             sim.set_joint_velocity(&mut world, sim.joint_index("base_x").unwrap(), 0.3).unwrap();
@@ -355,8 +390,8 @@ mod pushbot_contact {
         // within 2 %. Frictionless contact here, so the normal impulse is the whole impulse.
         let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
         let mut world = new_world(0.001);
-        let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
-        add_colliders(&mut world, &robot.urdf, &sim, 0.0);
+        let mut sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
+        add_colliders(&mut world, &robot.urdf, &mut sim, 0.0);
         let wall_pose = nalgebra::Isometry3::translation(0.0, -0.32, 0.0);
         let wall = add_wall(&mut world, &wall_pose, 0.0);
         let by = sim.joint_index("base_y").unwrap();
