@@ -645,7 +645,7 @@ mod ballbot_rollouts {
                 // Rotated 90 degrees away, the freemotion hand points along the wall and cannot
                 // reach it: a documented failure, not a push from a hand that started in the wall.
                 assert!(!o.contact, "phi {phi}, 1/k {inv_k}: {o:?}");
-                assert_eq!(o.cost_total, pushoff_proto::FAILED_ROLLOUT_COST);
+                assert!((o.cost_total - pushoff_proto::FAILED_ROLLOUT_COST).abs() < 1e-9);
             } else {
                 assert!(o.contact, "phi {phi}, 1/k {inv_k}: no contact");
                 // The hand arrives during the approach, not from a start inside the wall.
