@@ -60,13 +60,24 @@ pub struct SimJoint {
     pub handle: MultibodyJointHandle,
     /// The moved link's body.
     pub child: RigidBodyHandle,
+    /// Which of rapier's joint coordinates is this joint's (0-2 translations, 3-5 rotations about
+    /// the joint frame's axes).
+    pub coord: usize,
+    /// Index of this joint's DoF among its rapier joint's DoFs.
+    pub dof: usize,
+    /// +1 or -1: the URDF joint coordinate is `sign` x rapier's.
+    pub sign: f64,
 }
 
 /// A URDF robot inside a rapier world.
 ///
 /// Links on fixed joints are merged into their parent's rigid body (inertia added, colliders
 /// attached with their offset): a fixed link costs rapier a multibody link and its share of the
-/// mass matrix every step, and moves exactly like its parent anyway.
+/// mass matrix every step, and moves exactly like its parent anyway. A run of single-DoF joints
+/// through *virtual* links (no visual, no collision, at most [`VIRTUAL_LINK_MAX_KG`]) with
+/// orthogonal axes, such as a planar base written as prismatic x, prismatic y and yaw, becomes
+/// one rapier joint with several DoFs (each URDF joint keeps its name and coordinate); the
+/// virtual links' inertia goes to the link at the end of the run.
 #[derive(Debug)]
 pub struct SimRobot {
     /// Rigid body of every link, by link name; a merged link names its parent's body.
@@ -83,6 +94,77 @@ pub struct SimRobot {
     pub initial_poses: BTreeMap<String, Isometry3<f64>>,
     /// Colliders of every link, from [`add_colliders`].
     pub colliders: Vec<(String, ColliderHandle)>,
+}
+
+/// Heaviest link treated as virtual (a placeholder between joints of a multi-DoF base), kg.
+pub const VIRTUAL_LINK_MAX_KG: f64 = 1e-3;
+
+/// Whether a link is a placeholder between joints (see [`SimRobot`]).
+fn is_virtual(link: &urdf_rs::Link) -> bool {
+    link.visual.is_empty() && link.collision.is_empty() && link.inertial.mass.value <= VIRTUAL_LINK_MAX_KG
+}
+
+fn single_dof(j: &urdf_rs::Joint) -> Option<JointKind> {
+    match j.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
+        urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+        _ => None,
+    }
+}
+
+fn urdf_axis(j: &urdf_rs::Joint) -> Vector3<f64> {
+    Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize()
+}
+
+/// Where a URDF joint sits in a rapier joint: (coordinate, DoF index, sign), see [`SimJoint`].
+type DofMap = (usize, usize, f64);
+
+/// How a run of single-DoF joints (axes in the first joint's frame; a revolute joint only last,
+/// axes orthogonal) maps onto one rapier joint: the joint frame's rotation, the locked axes and
+/// (coord, dof, sign) of each joint. `None` if the run does not fit.
+fn multi_dof_frame(run: &[(JointKind, Vector3<f64>)]) -> Option<(UnitQuaternion<f64>, JointAxesMask, Vec<DofMap>)> {
+    let lin: Vec<Vector3<f64>> = run.iter().filter(|(k, _)| *k == JointKind::Prismatic).map(|(_, a)| *a).collect();
+    let ang: Vec<Vector3<f64>> = run.iter().filter(|(k, _)| *k == JointKind::Revolute).map(|(_, a)| *a).collect();
+    if ang.len() > 1 || lin.is_empty() || lin.len() > 3 || (ang.len() == 1 && run.last()?.0 != JointKind::Revolute) {
+        return None;
+    }
+    let (f0, f2) = match ang.first() {
+        Some(a) => (lin[0], *a),
+        None => (lin[0], lin.get(1).map(|b| lin[0].cross(b))?),
+    };
+    let f1 = f2.cross(&f0);
+    if (f1.norm() - 1.0).abs() > 1e-9 {
+        return None; // not orthogonal
+    }
+    let frame = [f0, f1, f2];
+    let mut used = [false; 6];
+    let mut coords = Vec::with_capacity(run.len());
+    for (kind, a) in run {
+        let i = frame.iter().position(|f| (f.dot(a).abs() - 1.0).abs() < 1e-9)?;
+        let c = if *kind == JointKind::Prismatic { i } else { 3 + i };
+        if std::mem::replace(&mut used[c], true) {
+            return None;
+        }
+        coords.push((c, frame[i].dot(a).signum()));
+    }
+    let bits = [
+        JointAxesMask::LIN_X,
+        JointAxesMask::LIN_Y,
+        JointAxesMask::LIN_Z,
+        JointAxesMask::ANG_X,
+        JointAxesMask::ANG_Y,
+        JointAxesMask::ANG_Z,
+    ];
+    let mut mask = JointAxesMask::LOCKED_FIXED_AXES;
+    for (c, b) in bits.iter().enumerate() {
+        if used[c] {
+            mask.remove(*b);
+        }
+    }
+    // rapier orders a joint's DoFs: free translations by axis, then free rotations by axis.
+    let out = coords.iter().map(|&(c, sign)| (c, (0..c).filter(|k| used[*k]).count(), sign)).collect();
+    let r = nalgebra::Rotation3::from_basis_unchecked(&frame);
+    Some((UnitQuaternion::from_rotation_matrix(&r), mask, out))
 }
 
 /// A physics world at 1 kHz with gravity along -z.
@@ -119,9 +201,12 @@ pub fn add_robot(
     // Pass 1: which body each link belongs to (its own, or the nearest ancestor reached over
     // fixed joints), where it sits in that body, and each body's summed inertia.
     struct Body<'a> {
-        joint: Option<&'a urdf_rs::Joint>,
+        /// The joints from the parent body (more than one when a run through virtual links).
+        joint: Vec<&'a urdf_rs::Joint>,
         parent: Option<usize>,
         pose: Isometry3<f64>,
+        /// Sum of the origins of the run's joints after the first (first joint's frame).
+        shift: Vector3<f64>,
         mass: MassProperties,
     }
     let link_mass = |link: &urdf_rs::Link, body_from_link: &Isometry3<f64>| {
@@ -141,8 +226,13 @@ pub fn add_robot(
         );
         MassProperties::with_inertia_matrix(to_vec(&com_pose.translation.vector), i.mass.value, m)
     };
-    let mut bodies =
-        vec![Body { joint: None, parent: None, pose: *world_from_root, mass: link_mass(root, &Isometry3::identity()) }];
+    let mut bodies = vec![Body {
+        joint: Vec::new(),
+        parent: None,
+        pose: *world_from_root,
+        shift: Vector3::zeros(),
+        mass: link_mass(root, &Isometry3::identity()),
+    }];
     let mut owner: BTreeMap<String, (usize, Isometry3<f64>)> = BTreeMap::new();
     let mut initial_poses = BTreeMap::new();
     owner.insert(root_link.to_owned(), (0, Isometry3::identity()));
@@ -161,13 +251,46 @@ pub fn add_robot(
                 bodies[parent_body].mass += link_mass(child, &body_from_child);
                 owner.insert(j.child.link.clone(), (parent_body, body_from_child));
             } else {
-                bodies.push(Body {
-                    joint: Some(j),
-                    parent: Some(parent_body),
-                    pose: child_pose,
-                    mass: link_mass(child, &Isometry3::identity()),
-                });
-                owner.insert(j.child.link.clone(), (bodies.len() - 1, Isometry3::identity()));
+                // Extend through virtual links while the joints still make one rapier joint.
+                let mut run = vec![*j];
+                let mut shift = Vector3::zeros();
+                let mut end = *child;
+                let mut virtuals = Vec::new();
+                while single_dof(j).is_some() && is_virtual(end) {
+                    let Some([next]) = children.get(end.name.as_str()).map(Vec::as_slice) else { break };
+                    let next_link = links.get(next.child.link.as_str());
+                    let pure_shift = next.origin.rpy.iter().all(|v| *v == 0.0);
+                    let mut trial: Vec<(JointKind, Vector3<f64>)> =
+                        run.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
+                    let Some(kind) = single_dof(next) else { break };
+                    trial.push((kind, urdf_axis(next)));
+                    let (Some(next_link), true, Some(_)) = (next_link, pure_shift, multi_dof_frame(&trial)) else {
+                        break;
+                    };
+                    virtuals.push((end, shift));
+                    let o = &next.origin.xyz;
+                    shift += Vector3::new(o[0], o[1], o[2]);
+                    run.push(*next);
+                    end = next_link;
+                }
+                let end_pose = child_pose * nalgebra::Translation3::from(shift);
+                let mut mass = link_mass(end, &Isometry3::identity());
+                bodies.push(Body { joint: run.clone(), parent: Some(parent_body), pose: end_pose, shift, mass });
+                let k = bodies.len() - 1;
+                for (v, at) in virtuals {
+                    // At q = 0 a virtual link sits `shift - at` behind the end link.
+                    let body_from_v = Isometry3::translation(at.x - shift.x, at.y - shift.y, at.z - shift.z);
+                    mass += link_mass(v, &body_from_v);
+                    owner.insert(v.name.clone(), (k, body_from_v));
+                    initial_poses.insert(v.name.clone(), child_pose * nalgebra::Translation3::from(at));
+                }
+                bodies[k].mass = mass;
+                owner.insert(end.name.clone(), (k, Isometry3::identity()));
+                if end.name != child.name {
+                    initial_poses.insert(end.name.clone(), end_pose);
+                    stack.push(end.name.as_str());
+                    continue;
+                }
             }
             initial_poses.insert(j.child.link.clone(), child_pose);
             stack.push(j.child.link.as_str());
@@ -195,22 +318,33 @@ pub fn add_robot(
         let handle = world.bodies.insert(rb.build());
         handles.push(handle);
         out.bodies.push(handle);
-        let (Some(j), Some(parent)) = (b.joint, b.parent) else { continue };
-        let parent_from_joint = owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin);
-        let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-        let (mask, kind) = match j.joint_type {
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                (JointAxesMask::LOCKED_REVOLUTE_AXES, Some(JointKind::Revolute))
+        let (Some(j), Some(parent)) = (b.joint.first(), b.parent) else { continue };
+        let parent_from_joint =
+            owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin) * nalgebra::Translation3::from(b.shift);
+        let single = b.joint.len() == 1;
+        let (mask, align, dofs): (JointAxesMask, UnitQuaternion<f64>, Vec<DofMap>) = if single {
+            match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    (JointAxesMask::LOCKED_REVOLUTE_AXES, align_x(&urdf_axis(j)), vec![(3, 0, 1.0)])
+                }
+                urdf_rs::JointType::Prismatic => {
+                    (JointAxesMask::LOCKED_PRISMATIC_AXES, align_x(&urdf_axis(j)), vec![(0, 0, 1.0)])
+                }
+                // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
+                // by torques applied directly to the two bodies.
+                urdf_rs::JointType::Spherical => {
+                    (JointAxesMask::LOCKED_SPHERICAL_AXES, UnitQuaternion::identity(), vec![])
+                }
+                ref other => {
+                    return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
+                }
             }
-            urdf_rs::JointType::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, Some(JointKind::Prismatic)),
-            // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
-            // by torques applied directly to the two bodies.
-            urdf_rs::JointType::Spherical => (JointAxesMask::LOCKED_SPHERICAL_AXES, None),
-            ref other => {
-                return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
-            }
+        } else {
+            let run: Vec<(JointKind, Vector3<f64>)> =
+                b.joint.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
+            let (rot, mask, dofs) = multi_dof_frame(&run).ok_or_else(|| format!("joint {:?}: bad run", j.name))?;
+            (mask, rot, dofs)
         };
-        let align = if kind.is_some() { align_x(&axis.normalize()) } else { UnitQuaternion::identity() };
         let frame1 = parent_from_joint * Isometry3::from_parts(nalgebra::Translation3::identity(), align);
         let frame2 = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
         let joint = GenericJointBuilder::new(mask)
@@ -222,8 +356,9 @@ pub fn add_robot(
             .multibody_joints
             .insert(handles[parent], handle, joint, true)
             .ok_or_else(|| format!("rapier refused joint {:?} (a loop in the URDF?)", j.name))?;
-        if let Some(kind) = kind {
-            out.joints.push(SimJoint { name: j.name.clone(), kind, handle: jh, child: handle });
+        for (r, (coord, dof, sign)) in b.joint.iter().zip(dofs) {
+            let Some(kind) = single_dof(r) else { continue };
+            out.joints.push(SimJoint { name: r.name.clone(), kind, handle: jh, child: handle, coord, dof, sign });
         }
     }
     out.root = handles[0];
@@ -247,12 +382,8 @@ impl SimRobot {
         let j = &self.joints[index];
         let (mb, link_id) = world.multibody_joints.get(j.handle)?;
         let link = mb.link(link_id)?;
-        let axis = match j.kind {
-            JointKind::Revolute => 3,
-            JointKind::Prismatic => 0,
-        };
-        let q = link.joint.coords()[axis];
-        let qd = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
+        let q = j.sign * link.joint.coords()[j.coord];
+        let qd = j.sign * mb.joint_velocity(link).get(j.dof).copied().unwrap_or(0.0);
         Some((q, qd))
     }
 
@@ -263,11 +394,8 @@ impl SimRobot {
         for &(i, q) in targets {
             let (mb, link_id) = world.multibody_joints.get(self.joints[i].handle)?;
             let link = mb.link(link_id)?;
-            let axis = match self.joints[i].kind {
-                JointKind::Revolute => 3,
-                JointKind::Prismatic => 0,
-            };
-            moves.push((link.assembly_id(), q - link.joint.coords()[axis]));
+            let j = &self.joints[i];
+            moves.push((link.assembly_id() + j.dof, j.sign * q - link.joint.coords()[j.coord]));
         }
         let (mb, _) = world.multibody_joints.get_mut(first.handle)?;
         let mut disp = vec![0.0; mb.ndofs()];
@@ -309,7 +437,7 @@ impl SimRobot {
         let j = &self.joints[index];
         let (mb, link_id) = world.multibody_joints.get_mut(j.handle)?;
         let assembly = mb.link(link_id)?.assembly_id();
-        mb.generalized_velocity_mut()[assembly] = qd;
+        mb.generalized_velocity_mut()[assembly + j.dof] = j.sign * qd;
         Some(())
     }
 
@@ -322,9 +450,15 @@ impl SimRobot {
         let link = mb.link(link_id)?;
         let parent_id = link.parent_id()?;
         let parent = mb.link(parent_id)?.rigid_body_handle();
+        let frame1 = link.joint.data.local_frame1;
         let frame2 = link.joint.data.local_frame2;
+        let parent_pose = *world.bodies.get(parent)?.position();
         let child_pose = *world.bodies.get(j.child)?.position();
-        let axis_world = (child_pose * frame2).rotation * Vector::X;
+        // The joint's axis in the parent's joint frame (a multi-DoF joint translates along its
+        // parent-side axes, then rotates).
+        let mut unit = Vector::ZERO;
+        unit[j.coord % 3] = j.sign;
+        let axis_world = (parent_pose * frame1).rotation * unit;
         let anchor_world = (child_pose * frame2).translation;
         match j.kind {
             JointKind::Revolute => {

@@ -266,7 +266,10 @@ mod rapier_world {
             let sim = add_robot(&mut world, &robot.urdf, root, &start, true).unwrap();
             let fixed = robot.urdf.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Fixed)).count();
             assert!(fixed > 0);
-            assert_eq!(sim.bodies.len(), robot.urdf.links.len() - fixed, "{name}");
+            // The PushBot's planar base (prismatic x, prismatic y, yaw) runs through two virtual
+            // links, which become part of one three-DoF rapier joint.
+            let virtual_links = if name == "pushbot" { 2 } else { 0 };
+            assert_eq!(sim.bodies.len(), robot.urdf.links.len() - fixed - virtual_links, "{name}");
             world.step(); // rapier fills in the mass properties on the first step
             // Mass and centre of mass of the moving links: rapier's bodies vs the URDF at q = 0.
             let (mut m_sim, mut c_sim, mut m_urdf, mut c_urdf) = (0.0, Vector3::zeros(), 0.0, Vector3::zeros());
@@ -289,6 +292,38 @@ mod rapier_world {
             assert!((p.translation.vector - sim.initial_poses[end].translation.vector).norm() < 1e-6, "{name}: {end}");
             assert!(sim.collider_of(end).is_none(), "colliders come with add_colliders");
         }
+    }
+
+    #[test]
+    fn planar_base_joints_keep_their_urdf_coordinates() {
+        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let mut world = new_world(0.001);
+        world.gravity = rapier3d_f64::math::Vector::ZERO;
+        let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
+        let [bx, by, yaw, sh] = ["base_x", "base_y", "base_yaw", "r_shoulder"].map(|n| sim.joint_index(n).unwrap());
+        assert_eq!(sim.joints[bx].handle, sim.joints[yaw].handle, "one rapier joint for the base");
+        sim.set_joint_positions(&mut world, &[(bx, 0.2), (by, -0.1), (yaw, 0.5), (sh, 0.3)]).unwrap();
+        for (i, q) in [(bx, 0.2), (by, -0.1), (yaw, 0.5), (sh, 0.3)] {
+            assert!((sim.joint_state(&world, i).unwrap().0 - q).abs() < 1e-12, "{}", sim.joints[i].name);
+        }
+        let body = sim.link_pose(&world, "body").unwrap();
+        let expected = nalgebra::Isometry3::new(Vector3::new(0.2, -0.1, 0.03), Vector3::z() * 0.5);
+        assert!((body.translation.vector - expected.translation.vector).norm() < 1e-12);
+        assert!(body.rotation.angle_to(&expected.rotation) < 1e-12);
+        // Velocities and efforts along the URDF axes: a force on base_y moves the robot along y.
+        sim.set_joint_velocity(&mut world, bx, 0.4).unwrap();
+        sim.apply_joint_effort(&mut world, by, 1.0).unwrap();
+        world.step();
+        clear_efforts(&mut world, &sim);
+        world.step(); // rapier copies joint velocities to the bodies during the next step
+        let (_, vx) = sim.joint_state(&world, bx).unwrap();
+        assert!((vx - 0.4).abs() < 1e-3, "vx {vx}");
+        // No other external force: the robot's momentum is the start momentum plus the 1 mN s
+        // impulse along the world's y axis (the URDF axis of base_y), none along x.
+        let p = linear_momentum(&world, &sim);
+        let m = robot.total_mass_kg;
+        assert!((p.x - 0.4 * m).abs() < 1e-6, "p {p:?}");
+        assert!((p.y - 0.001).abs() < 1e-6, "p {p:?}");
     }
 
     #[test]
