@@ -8,9 +8,12 @@ use std::time::Instant;
 use pushoff_proto::SkillLibrary;
 use pushoff_sim::{DT_S, Robot, robots_dir, rollout};
 
+const PASSES: usize = 3;
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json"))?)?;
-    println!("copy-and-scale rollouts of {} conditions, 1 thread", lib.skills.len());
+    println!("copy-and-scale rollouts of {} conditions, 1 thread, best of {PASSES} passes", lib.skills.len());
+    let mut spreads = Vec::new();
     println!("| robot | rollouts | steps | us/step | ms/rollout | real-time factor | target us/step |");
     println!("|---|---|---|---|---|---|---|");
     // `cargo bench --bench step -- ballbot` measures one robot only (for profiling).
@@ -21,20 +24,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let robot = Robot::load(&robots_dir().join(format!("{name}.toml")))?;
         let inv_k = robot.config.skill.inv_k_max / 2.0;
-        let (mut steps, mut secs, mut runs) = (0u64, 0.0, 0u32);
-        for skill in &lib.skills {
-            let t = Instant::now();
-            let Ok((o, _)) = rollout(&robot, skill, 0.0, inv_k) else {
-                continue;
-            };
-            secs += t.elapsed().as_secs_f64();
-            steps += o.steps;
-            runs += 1;
+        // Three passes over the 18 conditions; the table shows the fastest (a shared VM's
+        // noise only ever adds time), the spread is printed below it.
+        let mut passes = Vec::new();
+        let (mut steps, mut runs) = (0u64, 0u32);
+        for _ in 0..PASSES {
+            let (mut pass_steps, mut secs, mut pass_runs) = (0u64, 0.0, 0u32);
+            for skill in &lib.skills {
+                let t = Instant::now();
+                let Ok((o, _)) = rollout(&robot, skill, 0.0, inv_k) else {
+                    continue;
+                };
+                secs += t.elapsed().as_secs_f64();
+                pass_steps += o.steps;
+                pass_runs += 1;
+            }
+            passes.push(secs);
+            (steps, runs) = (pass_steps, pass_runs);
         }
         if runs == 0 {
             println!("| {name} | 0 | - | - | - | - | {target} (not simulated yet) |");
             continue;
         }
+        passes.sort_by(f64::total_cmp);
+        spreads.push(format!(
+            "{name}: us/step per pass {}",
+            passes.iter().map(|s| format!("{:.1}", 1e6 * s / steps as f64)).collect::<Vec<_>>().join(", ")
+        ));
+        let secs = passes[0];
         let us = 1e6 * secs / steps as f64;
         println!(
             "| {name} | {runs} | {steps} | {us:.1} | {:.1} | {:.0}x | {target} ({}) |",
@@ -42,6 +59,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             1e6 * DT_S / us,
             if us <= target { "met" } else { "MISSED" }
         );
+    }
+    for line in spreads {
+        println!("{line}");
     }
     Ok(())
 }

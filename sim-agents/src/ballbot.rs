@@ -11,7 +11,7 @@ use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::dynamics::Chain;
 use crate::robot::{Robot, build_chain, urdf_pose};
 use crate::world::{
-    GRAVITY_MPS2, SimRobot, add_colliders, add_floor, add_robot, clear_efforts, drive_arm, from_pose, from_vec,
+    GRAVITY_MPS2, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts, drive_arm, from_pose, from_vec,
     new_world, to_vec,
 };
 
@@ -87,7 +87,8 @@ impl BallbotSim {
             nalgebra::Translation3::new(x, y, radius),
             tilt * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad),
         );
-        let mut sim = add_robot(&mut world, urdf, &loco.root_link, &start, false)?;
+        // A rigid hold locks the held joints at their pose in rapier (no PD below).
+        let mut sim = add_robot_locked(&mut world, urdf, &loco.root_link, &start, false, &robot.locked_joints())?;
         add_colliders(&mut world, urdf, &mut sim, robot.config.scenario.wall_friction);
         let ball = *sim.links.get(&loco.root_link).ok_or("no ball body")?;
         let body = *sim.links.get(&loco.body_link).ok_or("no body link")?;
@@ -127,7 +128,7 @@ impl BallbotSim {
             .map(|j| sim.joint_index(&j.name).ok_or_else(|| format!("joint {} is not simulated", j.name)))
             .collect::<Result<_, _>>()?;
         let held = match &robot.config.hold {
-            Some(h) => {
+            Some(h) if !h.rigid => {
                 let idx: Vec<(usize, f64)> = h
                     .joints
                     .iter()
@@ -147,7 +148,7 @@ impl BallbotSim {
                 let chain = build_chain(urdf, &robot.config.arm.base_link, &end)?;
                 Some((chain, idx))
             }
-            None => None,
+            _ => None,
         };
         let controller =
             CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };

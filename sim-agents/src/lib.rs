@@ -43,8 +43,8 @@ pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,
 };
 pub use world::{
-    GRAVITY_MPS2, SimJoint, SimRobot, add_colliders, add_floor, add_robot, add_wall, clear_efforts, drive_arm,
-    from_pose, from_vec, linear_momentum, new_world, to_pose, to_vec, wall_normal_impulse,
+    GRAVITY_MPS2, SimJoint, SimRobot, add_colliders, add_floor, add_robot, add_robot_locked, add_wall, clear_efforts,
+    drive_arm, from_pose, from_vec, linear_momentum, new_world, to_pose, to_vec, wall_normal_impulse,
 };
 
 /// The folder of the robots that ship with the crate.

@@ -118,6 +118,10 @@ pub struct Hold {
     pub kp: f64,
     /// Damping.
     pub kd: f64,
+    /// Lock the joints at `q` in simulation instead of holding them by PD (default false): a
+    /// rigid hold removes their DoFs from rapier's multibody, which makes each step cheaper.
+    #[serde(default)]
+    pub rigid: bool,
 }
 
 /// The optional `[scenario]` table.
@@ -213,6 +217,14 @@ pub fn link_inertia(link: &urdf_rs::Link) -> SpatialInertia {
 }
 
 impl Robot {
+    /// Joints locked in simulation at their positions: the held joints when `hold.rigid`.
+    pub fn locked_joints(&self) -> std::collections::BTreeMap<String, f64> {
+        match &self.config.hold {
+            Some(h) if h.rigid => h.joints.iter().cloned().zip(h.q.iter().copied()).collect(),
+            _ => Default::default(),
+        }
+    }
+
     /// Loads a robot from its TOML (the URDF path inside is relative to the TOML).
     pub fn load(toml_path: &Path) -> Result<Robot, RobotError> {
         let text = std::fs::read_to_string(toml_path)

@@ -9,7 +9,7 @@ use rapier3d_f64::prelude::*;
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::robot::Robot;
 use crate::world::{
-    GRAVITY_MPS2, add_colliders, add_robot, add_wall, clear_efforts, drive_arm, from_vec, new_world,
+    GRAVITY_MPS2, add_colliders, add_robot_locked, add_wall, clear_efforts, drive_arm, from_vec, new_world,
     wall_normal_impulse,
 };
 
@@ -380,8 +380,15 @@ pub fn rollout(
             "hovercraft" => {
                 let root_pose = Isometry3::from_parts(nalgebra::Translation3::new(0.0, y0, 0.0), heading);
                 let mut world = new_world(DT_S);
-                let mut sim =
-                    add_robot(&mut world, &robot.urdf, &loco.root_link, &root_pose, true).map_err(world_err)?;
+                let mut sim = add_robot_locked(
+                    &mut world,
+                    &robot.urdf,
+                    &loco.root_link,
+                    &root_pose,
+                    true,
+                    &robot.locked_joints(),
+                )
+                .map_err(world_err)?;
                 add_colliders(&mut world, &robot.urdf, &mut sim, sc.wall_friction);
                 let joint = |name: &str| {
                     sim.joint_index(name).ok_or_else(|| world_err(format!("joint {name} is not simulated")))
@@ -392,13 +399,13 @@ pub fn rollout(
                     .ok_or_else(|| world_err("cannot set the approach velocity".into()))?;
                 let arm: Vec<usize> = robot.arm.joints.iter().map(|j| joint(&j.name)).collect::<Result<_, _>>()?;
                 let hold: Vec<(usize, f64)> = match &robot.config.hold {
-                    Some(h) => h
+                    Some(h) if !h.rigid => h
                         .joints
                         .iter()
                         .zip(&h.q)
                         .map(|(j, q)| Ok((joint(j)?, *q)))
                         .collect::<Result<_, RolloutError>>()?,
-                    None => Vec::new(),
+                    _ => Vec::new(),
                 };
                 let controller = CartesianImpedance {
                     gains: robot.config.gains.clone(),
@@ -594,7 +601,11 @@ fn outcome(
     if blew_up {
         return o;
     }
-    let at = |t: f64| trace.iter().min_by(|a, b| (a.t_s - t).abs().total_cmp(&(b.t_s - t).abs()));
+    // The sample nearest to t (the earlier one on a tie); samples are DT_S apart from DT_S on.
+    let at = |t: f64| {
+        let k = ((t / DT_S).floor() as i64 - 2).clamp(0, trace.len() as i64) as usize;
+        trace[k..(k + 4).min(trace.len())].iter().min_by(|a, b| (a.t_s - t).abs().total_cmp(&(b.t_s - t).abs()))
+    };
     let (Some(start), Some(end)) = (at(tc), at(tc + HORIZON_S)) else { return o };
     let d = Vector3::new(skill.targets.displacement_2s_m[0], skill.targets.displacement_2s_m[1], 0.0) * scale.sqrt();
     let goal = start.com_m + d;

@@ -191,6 +191,29 @@ pub fn add_robot(
     world_from_root: &Isometry3<f64>,
     root_fixed: bool,
 ) -> Result<SimRobot, String> {
+    add_robot_locked(world, urdf, root_link, world_from_root, root_fixed, &BTreeMap::new())
+}
+
+/// [`add_robot`] with some single-DoF joints locked at given positions (rad or m): they become
+/// fixed joints, their child links merged into the parent body.
+pub fn add_robot_locked(
+    world: &mut PhysicsWorld,
+    urdf: &urdf_rs::Robot,
+    root_link: &str,
+    world_from_root: &Isometry3<f64>,
+    root_fixed: bool,
+    locked: &BTreeMap<String, f64>,
+) -> Result<SimRobot, String> {
+    for name in locked.keys() {
+        let j = urdf
+            .joints
+            .iter()
+            .find(|j| &j.name == name)
+            .ok_or_else(|| format!("locked joint {name:?} is not in the URDF"))?;
+        if single_dof(j).is_none() {
+            return Err(format!("locked joint {name:?} is not revolute or prismatic"));
+        }
+    }
     let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
     for j in &urdf.joints {
@@ -244,9 +267,15 @@ pub fn add_robot(
         for j in children.get(link).map(Vec::as_slice).unwrap_or_default() {
             let child =
                 links.get(j.child.link.as_str()).ok_or_else(|| format!("joint {:?} names missing link", j.name))?;
-            let origin = urdf_pose(&j.origin);
+            let mut origin = urdf_pose(&j.origin);
+            if let Some(q) = locked.get(&j.name) {
+                origin *= match single_dof(j) {
+                    Some(JointKind::Prismatic) => Isometry3::from(nalgebra::Translation3::from(urdf_axis(j) * *q)),
+                    _ => Isometry3::rotation(urdf_axis(j) * *q),
+                };
+            }
             let child_pose = parent_pose * origin;
-            if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+            if matches!(j.joint_type, urdf_rs::JointType::Fixed) || locked.contains_key(&j.name) {
                 let body_from_child = body_from_parent * origin;
                 bodies[parent_body].mass += link_mass(child, &body_from_child);
                 owner.insert(j.child.link.clone(), (parent_body, body_from_child));
@@ -258,6 +287,9 @@ pub fn add_robot(
                 let mut virtuals = Vec::new();
                 while single_dof(j).is_some() && is_virtual(end) {
                     let Some([next]) = children.get(end.name.as_str()).map(Vec::as_slice) else { break };
+                    if locked.contains_key(&next.name) {
+                        break;
+                    }
                     let next_link = links.get(next.child.link.as_str());
                     let pure_shift = next.origin.rpy.iter().all(|v| *v == 0.0);
                     let mut trial: Vec<(JointKind, Vector3<f64>)> =
@@ -319,6 +351,7 @@ pub fn add_robot(
         handles.push(handle);
         out.bodies.push(handle);
         let (Some(j), Some(parent)) = (b.joint.first(), b.parent) else { continue };
+        // (A locked joint never starts a body, so the URDF origin is the joint's placement.)
         let parent_from_joint =
             owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin) * nalgebra::Translation3::from(b.shift);
         let single = b.joint.len() == 1;

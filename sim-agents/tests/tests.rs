@@ -295,6 +295,34 @@ mod rapier_world {
     }
 
     #[test]
+    fn a_rigid_hold_locks_the_held_arm_at_its_pose() {
+        let robot = ballbot();
+        let locked = robot.locked_joints();
+        assert_eq!(locked.len(), 7, "ballbot.toml holds the left arm rigidly");
+        let mut world = new_world(0.001);
+        world.gravity = rapier3d_f64::math::Vector::ZERO;
+        let start = nalgebra::Isometry3::translation(0.0, 0.0, 0.1);
+        let free = add_robot(&mut world, &robot.urdf, "body", &start, true).unwrap();
+        let sim = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &locked).unwrap();
+        assert_eq!(sim.bodies.len(), free.bodies.len() - 7);
+        assert!(sim.joint_index("l_elbow").is_none() && sim.joint_index("r_elbow").is_some());
+        // The left knob sits where the control model puts the held pose.
+        let hold = robot.config.hold.as_ref().unwrap();
+        let chain = build_chain(&robot.urdf, "body", "l_knob").unwrap();
+        let expected = start * chain.forward_kinematics(&hold.q);
+        let got = sim.link_pose(&world, "l_knob").unwrap();
+        assert!((got.translation.vector - expected.translation.vector).norm() < 1e-9);
+        assert!(got.rotation.angle_to(&expected.rotation) < 1e-9);
+        // Locking a joint that does not exist, or is fixed, is an error naming it.
+        let bad = std::collections::BTreeMap::from([("l_elbw".to_owned(), 0.0)]);
+        let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
+        assert!(e.contains("l_elbw"), "{e}");
+        let bad = std::collections::BTreeMap::from([("l_knob_mount".to_owned(), 0.0)]);
+        let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
+        assert!(e.contains("l_knob_mount"), "{e}");
+    }
+
+    #[test]
     fn planar_base_joints_keep_their_urdf_coordinates() {
         let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
         let mut world = new_world(0.001);
