@@ -3,10 +3,11 @@
 //! The optimiser works on normalised parameters u in [-1, 1]^2 (so one step size fits both
 //! phi in degrees and 1/k in m/N), mapped linearly onto the robot's bounds. Start: phi = 0 and
 //! 1/k from dynamic similarity (the robot pushes with the human's force scaled by the mass
-//! ratio: 1/k0 = (m_robot / m_human) / (s Kp_x)); sigma0 = 0.3 in u. Stopping: at most
-//! `max_evaluations`, or the best cost improved by less than `tol_cost` over the last
-//! `stall_generations`, or the search distribution's largest standard deviation in u below
-//! `tol_u`.
+//! ratio: 1/k0 = (m_robot / m_human) / (s Kp_x)); sigma0 = 0.3 in u. A run stops when the best
+//! cost of that run improved by less than `tol_cost` over its last `stall_generations`, or its
+//! largest standard deviation in u falls below `tol_u`; the campaign then restarts from a seeded
+//! uniform point in u with sigma0 again (the cost over phi has several basins, e.g. near -90 and
+//! +90 degrees), until `max_evaluations` are spent or `max_restarts` are done. The campaign's result is the best rollout of all its runs.
 
 use pushoff_proto::{ConditionSkill, RolloutOutcome};
 use pushoff_sim::{Robot, rollout};
@@ -53,12 +54,29 @@ pub struct Stopping {
     pub stall_generations: usize,
     /// Smallest largest standard deviation in normalised parameters.
     pub tol_u: f64,
+    /// Restarts after the first run.
+    pub max_restarts: u32,
 }
 
 impl Default for Stopping {
     fn default() -> Self {
-        Stopping { max_evaluations: 96, tol_cost: 0.5, stall_generations: 8, tol_u: 1e-3 }
+        Stopping { max_evaluations: 240, tol_cost: 0.5, stall_generations: 6, tol_u: 1e-3, max_restarts: 6 }
     }
+}
+
+/// A seeded uniform point in [-0.9, 0.9]^2 for restart `k` of the campaign seeded `seed`
+/// (splitmix64), so that restarts are reproducible.
+fn restart_point(seed: u64, k: u32) -> [f64; 2] {
+    let mut z = seed ^ (u64::from(k).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut next = || {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut x = z;
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        x ^= x >> 31;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    [1.8 * next() - 0.9, 1.8 * next() - 0.9]
 }
 
 /// What a campaign found.
@@ -74,7 +92,7 @@ pub struct CampaignResult {
     pub best_cost_per_generation: Vec<f64>,
     /// Evaluations used.
     pub evaluations: u64,
-    /// Why it stopped.
+    /// Why each run stopped (the first run, then each restart), comma-separated.
     pub stopped_by: String,
 }
 
@@ -99,48 +117,63 @@ pub fn run_campaign(
     let k0 = starting_inv_k(robot, skill);
     let u0 = [0.0, 2.0 * k0 / k_max - 1.0];
     let campaign = format!("{}/{}", robot.config.name, skill.condition);
-    let mut es = Cmaes::new(CmaesConfig {
-        campaign: campaign.clone(),
-        x0: u0.to_vec(),
-        sigma0: 0.3,
-        bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
-        lambda: None,
-        seed,
-    });
     let copy_and_scale = evaluator.evaluate(robot, skill, &[(0.0, k0)]).remove(0);
     let mut best = copy_and_scale.clone();
     let mut history = Vec::new();
-    let stopped_by = loop {
-        let cands = es.ask();
-        let trials: Vec<(f64, f64)> = cands.iter().map(|c| to_theta(&c.x)).collect();
-        let outcomes = evaluator.evaluate(robot, skill, &trials);
-        for (c, o) in cands.iter().zip(outcomes) {
-            if o.cost_total < best.cost_total {
-                best = o.clone();
+    let (mut used, mut restarts) = (1u64, 0u32);
+    let mut reasons = Vec::new();
+    loop {
+        let x0 = if restarts == 0 { u0.to_vec() } else { restart_point(seed, restarts).to_vec() };
+        let mut es = Cmaes::new(CmaesConfig {
+            // Each run names its candidates apart: (campaign/run, generation, index).
+            campaign: format!("{campaign}/run{restarts}"),
+            x0,
+            sigma0: 0.3,
+            bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
+            lambda: None,
+            seed: seed.wrapping_add(u64::from(restarts)),
+        });
+        let mut run_best = f64::INFINITY;
+        let mut run_history = Vec::new();
+        let reason = loop {
+            let cands = es.ask();
+            let trials: Vec<(f64, f64)> = cands.iter().map(|c| to_theta(&c.x)).collect();
+            let outcomes = evaluator.evaluate(robot, skill, &trials);
+            used += trials.len() as u64;
+            for (c, o) in cands.iter().zip(outcomes) {
+                run_best = run_best.min(o.cost_total);
+                if o.cost_total < best.cost_total {
+                    best = o.clone();
+                }
+                // Told values are always finite: failed rollouts carry FAILED_ROLLOUT_COST.
+                let _ = es.tell(&c.id, o.cost_total);
             }
-            // Told values are always finite: failed rollouts carry FAILED_ROLLOUT_COST.
-            let _ = es.tell(&c.id, o.cost_total);
-        }
-        history.push(best.cost_total);
-        if es.evaluations() >= stopping.max_evaluations {
-            break "max_evaluations";
-        }
-        if history.len() > stopping.stall_generations {
-            let old = history[history.len() - 1 - stopping.stall_generations];
-            if old - best.cost_total < stopping.tol_cost {
-                break "tol_cost";
+            history.push(best.cost_total);
+            run_history.push(run_best);
+            if used >= stopping.max_evaluations {
+                break "max_evaluations";
             }
+            if run_history.len() > stopping.stall_generations {
+                let old = run_history[run_history.len() - 1 - stopping.stall_generations];
+                if old - run_best < stopping.tol_cost {
+                    break "tol_cost";
+                }
+            }
+            if es.max_std() < stopping.tol_u {
+                break "tol_u";
+            }
+        };
+        reasons.push(reason);
+        // A restart needs room for a few generations.
+        let next_lambda = es.lambda();
+        if reason == "max_evaluations"
+            || restarts >= stopping.max_restarts
+            || used + 3 * next_lambda as u64 > stopping.max_evaluations
+        {
+            break;
         }
-        if es.max_std() < stopping.tol_u {
-            break "tol_u";
-        }
-    };
-    CampaignResult {
-        campaign,
-        best,
-        copy_and_scale,
-        best_cost_per_generation: history,
-        evaluations: es.evaluations() + 1,
-        stopped_by: stopped_by.to_owned(),
+        restarts += 1;
     }
+    let stopped_by = reasons.join(", ");
+    CampaignResult { campaign, best, copy_and_scale, best_cost_per_generation: history, evaluations: used, stopped_by }
 }

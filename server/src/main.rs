@@ -29,7 +29,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
-    /// OUT/plots/*.svg and OUT/mcap/*.mcap (the best rollout of each case).
+    /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
     Optimize {
         /// Skill library (default: the one shipped with pushoff-sim).
         #[arg(long)]
@@ -46,7 +46,7 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
-        /// Evaluation budget per campaign.
+        /// Evaluation budget per campaign (all its restarts together).
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
         /// Only these conditions (comma separated), default all in the library.

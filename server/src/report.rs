@@ -1,11 +1,11 @@
 //! Pictures and logs of a finished optimisation: the paper's Figs. 10 and 11 (top-view CoM paths
-//! of the optimised skills with their targets), CMA-ES convergence per robot, and an MCAP of the
-//! best rollout of every case.
+//! of the optimised skills with their targets), CMA-ES convergence per robot, and one MCAP per
+//! robot holding the best rollout of every case.
 
 use std::path::{Path, PathBuf};
 
 use pushoff_proto::{SkillLibrary, Speed};
-use pushoff_sim::{Robot, rollout, write_rollout_mcap};
+use pushoff_sim::{Robot, rollout, write_rollouts_mcap};
 use rayon::prelude::*;
 
 use crate::campaign::CampaignResult;
@@ -16,7 +16,8 @@ use crate::campaign::CampaignResult;
 pub struct ReportError(pub String);
 
 /// Writes `out/plots/fig10_ballbot.svg`-style top views (`fig_paths_<robot>.svg`), convergence
-/// plots (`convergence_<robot>.svg`) and `out/mcap/<robot>-<condition>.mcap`; returns the files.
+/// plots (`convergence_<robot>.svg`) and `out/mcap/<robot>.mcap` (the best rollout of each case,
+/// in condition order, see [`write_rollouts_mcap`]); returns the files.
 pub fn write_report(
     results: &[CampaignResult],
     robots: &[Robot],
@@ -62,13 +63,16 @@ pub fn write_report(
                         let d = skill.targets.displacement_2s_m;
                         targets.push((at.com_m.x + s * d[0], at.com_m.y + s * d[1]));
                     }
-                    let file = mcaps.join(format!("{name}-{}.mcap", skill.condition));
-                    write_rollout_mcap(&file, robot, o, trace).map_err(|e| err(&e))?;
-                    files.push(file);
                 }
                 panels.push((format!("{name}, {speed}, entry {entry} deg: optimised CoM paths"), paths, targets));
             }
         }
+        // One MCAP per robot: the best rollout of every case, one after another.
+        let cases: Vec<(String, &pushoff_proto::RolloutOutcome, &[pushoff_sim::TraceSample])> =
+            runs.iter().map(|(skill, o, trace)| (skill.condition.name(), o, trace.as_slice())).collect();
+        let file = mcaps.join(format!("{name}.mcap"));
+        write_rollouts_mcap(&file, robot, &cases).map_err(|e| err(&e))?;
+        files.push(file);
         let fig = plots.join(format!("fig_paths_{name}.svg"));
         pushoff_skill::plots::top_view_panels(&panels, &fig).map_err(|e| err(&e))?;
         files.push(fig);

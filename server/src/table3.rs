@@ -141,12 +141,30 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             theirs.len()
         );
         if ours.len() == theirs.len() && (mean(&ours) > mean(&theirs) || below(&ours) < below(&theirs)) {
+            let mine: Vec<&CampaignResult> = results.iter().filter(|r| r.best.robot == robot).collect();
+            let w = pushoff_proto::COST_WEIGHTS;
+            // What c_t spends besides position: w_a c_a + w_h c_h = c_t - w_p e_p.
+            let rest_ours: Vec<f64> = mine.iter().map(|r| r.best.cost_total - w[0] * r.best.pos_error_m).collect();
+            let rest_paper: Vec<f64> =
+                paper.iter().filter(|p| p.robot == robot).map(|p| p.values[1] - w[0] * p.values[2]).collect();
+            let heading: Vec<f64> = mine.iter().map(|r| r.best.cost_heading).filter(|h| h.is_finite()).collect();
+            let near = ours.iter().filter(|e| (0.2..0.3).contains(*e)).count();
+            let out_of_budget = mine.iter().filter(|r| r.stopped_by.ends_with("max_evaluations")).count();
             shortfalls.push(format!(
-                "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m.",
+                "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m. \
+                 Of c_t, the angle and heading terms (c_t - {} e_p) average {:.1} here against {:.1} in the paper \
+                 (our mean heading error c_h: {:.1} deg), so CMA-ES, which minimises c_t, gives up position for \
+                 them; {near} of our cases are just above the line (0.2 m <= e_p < 0.3 m); {out_of_budget} of {} \
+                 campaigns ended on the evaluation budget rather than converging.",
                 mean(&ours),
                 mean(&theirs),
                 below(&ours),
-                below(&theirs)
+                below(&theirs),
+                w[0],
+                mean(&rest_ours),
+                mean(&rest_paper),
+                mean(&heading),
+                mine.len(),
             ));
         }
     }
@@ -157,10 +175,8 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
         }
         let _ = writeln!(
             s,
-            "\nCMA-ES minimises c_t, not e_p, and our c_a (the summed velocity-angle error at 240 Hz) is larger than \
-             the paper's, so c_t trades position for direction differently; each campaign here has a small evaluation \
-             budget (see above) where the paper ran to convergence; and our simulator differs (rapier, 1 kHz, rigid \
-             contact, our own PushBot and Ballbot models)."
+            "\nAlso: our simulator differs from the paper's (rapier at 1 kHz with rigid contact against PyBullet at \
+             240 Hz; our own PushBot and Ballbot models from the paper's description)."
         );
     }
     s

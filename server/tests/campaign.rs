@@ -31,12 +31,60 @@ impl Evaluator for Bowl {
     }
 }
 
+/// Two basins in phi: a wide, shallow one at phi = +40 deg (cost 20 at its bottom) around the
+/// start, and a narrower one at phi = -70 deg (cost 0), as a push off the wall can work turning
+/// either way.
+struct TwoBasins;
+
+impl Evaluator for TwoBasins {
+    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome> {
+        trials
+            .iter()
+            .map(|&(phi, inv_k)| {
+                let k = (1e4 * (inv_k - 0.004)).powi(2);
+                let wide = 20.0 + (phi - 40.0).powi(2) / 50.0;
+                let narrow = (phi + 70.0).powi(2) / 10.0;
+                let c = wide.min(narrow) + k;
+                RolloutOutcome {
+                    cost_total: c,
+                    pos_error_m: c / 100.0,
+                    contact: true,
+                    ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k)
+                }
+            })
+            .collect()
+    }
+}
+
+#[test]
+fn restarts_find_the_other_basin_within_the_budget() {
+    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
+        .unwrap();
+    let (mut single_found, mut restart_found) = (0, 0);
+    for seed in 0..8 {
+        let once = Stopping { max_restarts: 0, ..Stopping::default() };
+        let a = run_campaign(&robot, &lib.skills[0], &TwoBasins, seed, &once);
+        let b = run_campaign(&robot, &lib.skills[0], &TwoBasins, seed, &Stopping::default());
+        assert!(b.evaluations <= Stopping::default().max_evaluations + 24, "{}", b.evaluations);
+        assert!(b.best.cost_total <= a.best.cost_total);
+        single_found += usize::from(a.best.cost_total < 5.0);
+        restart_found += usize::from(b.best.cost_total < 5.0);
+        if b.best.cost_total < 5.0 {
+            assert!((b.best.phi_deg + 70.0).abs() < 7.0, "{:?}", b.best);
+        }
+    }
+    eprintln!("narrow basin found: {single_found} of 8 seeds by one run, {restart_found} of 8 with restarts");
+    assert!(restart_found >= 4, "{restart_found} of 8");
+    assert!(restart_found > single_found, "restarts must add something: {single_found} vs {restart_found}");
+}
+
 #[test]
 fn campaign_finds_the_known_optimum_and_reports_it() {
     let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
     let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
         .unwrap();
-    let stop = Stopping { max_evaluations: 600, tol_cost: 1e-9, stall_generations: 30, tol_u: 1e-7 };
+    let stop = Stopping { max_evaluations: 600, tol_cost: 1e-9, stall_generations: 30, tol_u: 1e-7, max_restarts: 0 };
     let r = run_campaign(&robot, &lib.skills[1], &Bowl, 3, &stop);
     assert!((r.best.phi_deg - 30.0).abs() < 0.5, "{:?}", r.best);
     assert!((r.best.inv_k - 0.004).abs() < 1e-4, "{:?}", r.best);
@@ -65,12 +113,30 @@ fn report_writes_paths_convergence_and_best_rollout_mcaps() {
     let results: Vec<_> = [0, 6].iter().map(|&k| run_campaign(&robot, &lib.skills[k], &Bowl, 1, &stop)).collect();
     let dir = tempfile::tempdir().unwrap();
     let files = pushoff_server::write_report(&results, std::slice::from_ref(&robot), &lib, dir.path()).unwrap();
-    assert_eq!(files.len(), 4, "{files:?}");
+    assert_eq!(files.len(), 3, "{files:?}");
     let fig = std::fs::read_to_string(dir.path().join("plots/fig_paths_pushbot.svg")).unwrap();
     assert!(fig.contains("walking, entry 45 deg") && fig.contains("exit 45"));
     assert!(dir.path().join("plots/convergence_pushbot.svg").exists());
-    let mcap = std::fs::read(dir.path().join("mcap/pushbot-walking-45-45.mcap")).unwrap();
-    assert!(mcap.len() > 1000 && mcap.starts_with(b"\x89MCAP"));
+    // One MCAP for the robot, holding both cases one after the other.
+    let bytes = std::fs::read(dir.path().join("mcap/pushbot.mcap")).unwrap();
+    let (mut cases, mut outcomes, mut last_time) = (Vec::new(), 0, 0);
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert!(m.log_time >= last_time, "one clock across the cases");
+        last_time = m.log_time;
+        match m.channel.topic.as_str() {
+            "/rollout/case" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                cases.push((v["case"].as_str().unwrap().to_owned(), v["start_s"].as_f64().unwrap()));
+            }
+            "/rollout/outcome" => outcomes += 1,
+            _ => {}
+        }
+    }
+    let names: Vec<&str> = cases.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(names, [lib.skills[0].condition.name(), lib.skills[6].condition.name()]);
+    assert!(cases[1].1 > 2.0, "the second case starts after the first: {cases:?}");
+    assert_eq!(outcomes, 2);
 }
 
 #[test]
@@ -83,4 +149,40 @@ fn same_seed_same_table3_csv_with_real_rollouts() {
     let a = run(5);
     assert_eq!(a, run(5));
     assert_eq!(a.lines().count(), 2);
+}
+
+#[test]
+fn table3_md_says_where_and_why_we_fall_short() {
+    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
+        .unwrap();
+    // 18 PushBot cases, every one 0.5 m off with 30 deg of heading error: worse than the paper.
+    let results: Vec<pushoff_server::CampaignResult> = lib
+        .skills
+        .iter()
+        .map(|s| {
+            let best = RolloutOutcome {
+                cost_total: 100.0 * 0.5 + 30.0 + 20.0,
+                cost_position: 0.5,
+                cost_angle: 2000.0,
+                cost_heading: 30.0,
+                pos_error_m: 0.5,
+                contact: true,
+                ..RolloutOutcome::failed("pushbot", s.condition, 0.0, 0.001)
+            };
+            pushoff_server::CampaignResult {
+                campaign: format!("pushbot/{}", s.condition),
+                copy_and_scale: best.clone(),
+                best,
+                best_cost_per_generation: vec![100.0],
+                evaluations: 240,
+                stopped_by: "tol_cost, max_evaluations".into(),
+            }
+        })
+        .collect();
+    let md = table3_markdown(&results, "test");
+    let why = md.split("## Where we do worse than the paper, and why").nth(1).expect("a shortfall section");
+    assert!(why.contains("pushbot: mean e_p 0.50 m against the paper's 0.56 m, 0 against 3 cases"), "{why}");
+    assert!(why.contains("average 50.0 here"), "{why}");
+    assert!(why.contains("mean heading error c_h: 30.0 deg"), "{why}");
+    assert!(why.contains("18 of 18 campaigns ended on the evaluation budget"), "{why}");
 }

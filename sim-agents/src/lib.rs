@@ -37,7 +37,9 @@ pub use control::{CartesianCommand, CartesianImpedance};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
 };
-pub use mcap_log::{LogError, RolloutStateMessage, write_rollout_mcap};
+pub use mcap_log::{
+    CASE_GAP_S, LogError, RolloutCaseMessage, RolloutStateMessage, write_rollout_mcap, write_rollouts_mcap,
+};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use robot::{
     ArmConfig, Gains, Locomotion, Robot, RobotConfig, RobotError, SkillBounds, build_chain, link_inertia, urdf_pose,

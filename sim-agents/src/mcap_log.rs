@@ -2,7 +2,8 @@
 //! a `SceneUpdate` on `/scene`, the body frame on `/tf`, the commanded and actual hand path as
 //! lines, and the project's own JSON channels (schemas from schemars): `/rollout/state` at 240 Hz
 //! (CoM, velocity, heading, contact force, hand command and position, reflex mode) and
-//! `/rollout/outcome` once at the end.
+//! `/rollout/outcome` once at the end. A file may hold several rollouts of one robot one after
+//! another, each announced on `/rollout/case`.
 
 use std::path::Path;
 
@@ -130,12 +131,39 @@ fn path_line(points: impl Iterator<Item = Vector3<f64>>, c: Option<Color>) -> Li
     }
 }
 
+/// Marks the start of a case on `/rollout/case` in a file of several rollouts.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct RolloutCaseMessage {
+    /// Index of the case in the file.
+    pub index: usize,
+    /// The case's label (e.g. the condition).
+    pub case: String,
+    /// Where its rollout starts on the file's clock, s.
+    pub start_s: f64,
+    /// Its outcome.
+    pub outcome: RolloutOutcome,
+}
+
+/// Pause between two rollouts in a file of several, s.
+pub const CASE_GAP_S: f64 = 1.0;
+
 /// Writes a rollout (its trace and outcome) to an MCAP file at `path`.
 pub fn write_rollout_mcap(
     path: &Path,
     robot: &Robot,
     outcome: &RolloutOutcome,
     trace: &[TraceSample],
+) -> Result<(), LogError> {
+    write_rollouts_mcap(path, robot, &[(outcome.condition.to_string(), outcome, trace)])
+}
+
+/// Writes several rollouts of one robot to one MCAP file at `path`, one after another on the same
+/// channels (each case starts [`CASE_GAP_S`] after the previous one ended), each announced on
+/// `/rollout/case` with its label and outcome.
+pub fn write_rollouts_mcap(
+    path: &Path,
+    robot: &Robot,
+    cases: &[(String, &RolloutOutcome, &[TraceSample])],
 ) -> Result<(), LogError> {
     let err = |why: String| LogError { path: path.to_owned(), why };
     // A context of its own, so that rollouts in parallel never share channels.
@@ -145,52 +173,55 @@ pub fn write_rollout_mcap(
     let tf_ch = ctx.channel_builder("/tf").build::<FrameTransforms>();
     let state_ch = ctx.channel_builder("/rollout/state").build::<RolloutStateMessage>();
     let outcome_ch = ctx.channel_builder("/rollout/outcome").build::<RolloutOutcome>();
+    let case_ch = ctx.channel_builder("/rollout/case").build::<RolloutCaseMessage>();
     let paths_ch = ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>();
     let every = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
-    for (i, s) in trace.iter().enumerate() {
-        let t = nanos(s.t_s);
-        if i % every == 0 {
-            let msg = RolloutStateMessage {
-                t_s: s.t_s,
-                com_m: [s.com_m.x, s.com_m.y, s.com_m.z],
-                velocity_mps: [s.velocity_mps.x, s.velocity_mps.y, s.velocity_mps.z],
-                heading_deg: s.heading_rad.to_degrees(),
-                wall_force_n: s.wall_force_n,
-                hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
-                hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
-                mode: ["freemotion", "push", "recovery"][usize::from(s.mode.min(2))].to_owned(),
-            };
-            state_ch.log_with_time(&msg, t);
-        }
-        if !s.link_poses.is_empty() {
-            scene_ch.log_with_time(&scene(robot, &s.link_poses, s.t_s), t);
-            let body = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();
-            if let Some(k) = body.iter().position(|n| *n == robot.config.locomotion.body_link) {
-                let p = &s.link_poses[k];
-                let q = p.rotation.quaternion();
-                let tf = FrameTransform {
-                    parent_frame_id: "world".into(),
-                    child_frame_id: "body".into(),
-                    translation: Some(vec3(&p.translation.vector)),
-                    rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
-                    ..Default::default()
+    let link_names = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();
+    let body_index = link_names.iter().position(|n| *n == robot.config.locomotion.body_link);
+    let mut offset = 0.0;
+    for (index, (label, outcome, trace)) in cases.iter().enumerate() {
+        let case = RolloutCaseMessage { index, case: label.clone(), start_s: offset, outcome: (*outcome).clone() };
+        case_ch.log_with_time(&case, nanos(offset));
+        for (i, s) in trace.iter().enumerate() {
+            let t = nanos(offset + s.t_s);
+            if i % every == 0 {
+                let msg = RolloutStateMessage {
+                    t_s: s.t_s,
+                    com_m: [s.com_m.x, s.com_m.y, s.com_m.z],
+                    velocity_mps: [s.velocity_mps.x, s.velocity_mps.y, s.velocity_mps.z],
+                    heading_deg: s.heading_rad.to_degrees(),
+                    wall_force_n: s.wall_force_n,
+                    hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
+                    hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
+                    mode: ["freemotion", "push", "recovery"][usize::from(s.mode.min(2))].to_owned(),
                 };
-                tf_ch.log_with_time(&FrameTransforms { transforms: vec![tf] }, t);
+                state_ch.log_with_time(&msg, t);
             }
-            let paths = SceneEntity {
-                frame_id: "world".into(),
-                id: "hand_paths".into(),
-                lines: vec![
+            if !s.link_poses.is_empty() {
+                scene_ch.log_with_time(&scene(robot, &s.link_poses, offset + s.t_s), t);
+                if let Some(p) = body_index.and_then(|k| s.link_poses.get(k)) {
+                    let q = p.rotation.quaternion();
+                    let tf = FrameTransform {
+                        parent_frame_id: "world".into(),
+                        child_frame_id: "body".into(),
+                        translation: Some(vec3(&p.translation.vector)),
+                        rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+                        ..Default::default()
+                    };
+                    tf_ch.log_with_time(&FrameTransforms { transforms: vec![tf] }, t);
+                }
+                let lines = vec![
                     path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_command_m), color(0.1, 0.4, 1.0, 1.0)),
                     path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_m), color(1.0, 0.2, 0.1, 1.0)),
-                ],
-                ..Default::default()
-            };
-            paths_ch.log_with_time(&SceneUpdate { deletions: Vec::new(), entities: vec![paths] }, t);
+                ];
+                let paths =
+                    SceneEntity { frame_id: "world".into(), id: "hand_paths".into(), lines, ..Default::default() };
+                paths_ch.log_with_time(&SceneUpdate { deletions: Vec::new(), entities: vec![paths] }, t);
+            }
         }
-    }
-    if let Some(last) = trace.last() {
-        outcome_ch.log_with_time(outcome, nanos(last.t_s));
+        let end = offset + trace.last().map_or(0.0, |l| l.t_s);
+        outcome_ch.log_with_time(*outcome, nanos(end));
+        offset = end + CASE_GAP_S;
     }
     writer.close().map_err(|e| err(e.to_string()))?;
     Ok(())
