@@ -1,11 +1,11 @@
 //! `pushoff-server`: the skill server (in progress).
 //!
-//! Built so far (issue 4): [`Cmaes`], the ask/tell CMA-ES (Hansen's default parameters, a
-//! bijective bound transform, candidate ids, early generation close, serialisable state);
-//! [`run_campaign`], one campaign per (robot, condition) behind an [`Evaluator`]
-//! ([`LocalEvaluator`]: threads); Table III output ([`table3_csv`], [`table3_markdown`]); the
-//! `pushoff-server optimize` command. Still to come: the Zenoh query service, leases,
-//! persistence, plots and MCAP of the campaigns.
+//! Built so far: [`Cmaes`], the ask/tell CMA-ES (Hansen's default parameters, a bijective bound
+//! transform, candidate ids, early generation close, serialisable state); [`run_campaign`], one
+//! campaign per (robot, condition) with seeded restarts behind an [`Evaluator`]
+//! ([`LocalEvaluator`]: threads); Table III output ([`table3_csv`], [`table3_markdown`]), plots and
+//! one MCAP per robot ([`write_report`]); the `pushoff-server optimize` command. Still to come:
+//! the Zenoh query service, leases and persistence.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};

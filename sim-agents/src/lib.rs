@@ -1,14 +1,19 @@
 //! `pushoff-sim`: the robot side of pushoff.
 //!
-//! Built so far (issue 3, in progress):
 //! - [`Robot`]: a URDF plus a robot TOML (`sim-agents/robots/*.toml`): the pushing arm chain,
-//!   Cartesian impedance gains (Table II), locomotion model and skill bounds. Broken URDFs and
-//!   TOMLs naming links that do not exist are errors that say so.
+//!   Cartesian impedance gains (Table II), locomotion model, held joints and skill bounds. Broken
+//!   URDFs and TOMLs naming links that do not exist are errors that say so.
 //! - [`Chain`]: the control model of an arm from the same URDF parse: forward kinematics,
 //!   geometric Jacobians, RNEA (inverse dynamics, gravity, Coriolis) and CRBA (mass matrix).
-//!
-//! Still to come: the rapier world, the impedance, balance and reflex controllers, retargeting,
-//! rollouts with costs, and the `pushoff-agent` binary.
+//! - The rapier world ([`add_robot`], [`add_colliders`], [`add_wall`]): the URDF as a rapier3d-f64
+//!   multibody at 1 kHz (fixed links merged, virtual-link runs collapsed, rigid holds locked).
+//! - Controllers: [`CartesianImpedance`], the Ballbot's [`Balancer`] (LQR on [`PlanarBallbot`]) in
+//!   [`BallbotSim`], and the [`Reflex`] state machine.
+//! - [`rollout`]: a retargeted skill ([`Retargeted`]) run on a robot for one condition, with the
+//!   paper's costs in a [`pushoff_proto::RolloutOutcome`]; [`write_rollout_mcap`] and
+//!   [`write_rollouts_mcap`] log rollouts for Foxglove.
+//! - The `pushoff-agent` binary: `rollout` (one push, optionally `--json` and `--mcap`) and
+//!   `copy-scale` (the copy-and-scale table).
 //!
 //! ```
 //! use pushoff_sim::Robot;

@@ -1,6 +1,6 @@
 //! Retargeting (paper IV-D), the reflex controller (IV-C) and one rollout of a condition with its
-//! costs (`DESIGN.md` sections 5 and 6). Hovercraft robots (the PushBot) run today; the Ballbot
-//! needs its balancing controller first and is refused with a clear error.
+//! costs (`DESIGN.md` sections 5 and 6), for hovercraft robots (the PushBot) and ballbots; another
+//! locomotion model is refused with an error naming it.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, Speed};
