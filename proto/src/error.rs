@@ -62,6 +62,14 @@ pub enum ProtoError {
         /// The decoder's message (line and column included).
         message: String,
     },
+    /// A Zenoh key that does not follow the protocol.
+    #[error("bad key {key:?}: {why}")]
+    BadKey {
+        /// The key (or key part) received.
+        key: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
     /// A skill library entry that is inconsistent.
     #[error("skill {condition}: {why}")]
     BadSkill {

@@ -8,6 +8,8 @@
 //! - [`Subject`] and [`Sex`]: who made a recording.
 //! - [`SkillLibrary`] and [`ConditionSkill`]: the fitted pushing skills (`skills.json`), with
 //!   [`Cubic`] hand paths and [`Fourier3`] force profiles that evaluate themselves.
+//! - [`keys`]: the Zenoh key expressions; [`SkillAnswer`] and [`ErrorAnswer`]: what a skill
+//!   query gets back.
 //! - [`ProtoError`]: what is wrong with an untrusted value, naming the field.
 //!
 //! Untrusted input is validated here and nowhere else: [`Condition::validate`],
@@ -23,11 +25,14 @@
 //! ```
 #![deny(missing_docs)]
 
+mod answer;
 mod condition;
 mod error;
+pub mod keys;
 mod outcome;
 mod skill;
 
+pub use answer::{ANSWER_SCHEMA_VERSION, BlendPart, ErrorAnswer, SkillAnswer, Theta};
 pub use condition::{Condition, Sex, Speed, Subject};
 pub use error::ProtoError;
 pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, RolloutOutcome};

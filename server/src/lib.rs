@@ -30,10 +30,12 @@
 mod campaign;
 mod cmaes;
 mod report;
+mod store;
 mod table3;
 
 pub use campaign::{CampaignResult, Evaluator, LocalEvaluator, Stopping, run_campaign, starting_inv_k};
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
+pub use store::{AnswerError, SkillStore, blend_skills, blend_weights};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

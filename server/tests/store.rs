@@ -1,0 +1,106 @@
+//! The skill store: answers on the grid, interpolation off it, thetas from campaigns.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use pushoff_proto::{Condition, SkillLibrary};
+use pushoff_server::{AnswerError, SkillStore, blend_weights};
+use pushoff_sim::{Robot, robots_dir};
+
+fn setup() -> (SkillLibrary, Vec<Robot>) {
+    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
+        .unwrap();
+    let robots = ["pushbot", "ballbot"].map(|n| Robot::load(&robots_dir().join(format!("{n}.toml"))).unwrap());
+    (lib, robots.into())
+}
+
+#[test]
+fn grid_conditions_answer_the_library_and_copy_and_scale() {
+    let (lib, robots) = setup();
+    let store = SkillStore::new(lib.clone(), &robots);
+    assert_eq!(store.robots(), ["ballbot", "human", "pushbot"]);
+    for skill in &lib.skills {
+        let a = store.answer("ballbot", &skill.condition).unwrap();
+        assert!(!a.interpolated);
+        assert_eq!(&a.skill, skill);
+        let t = a.theta.unwrap();
+        assert_eq!((t.phi_deg, t.source.as_str()), (0.0, "copy-and-scale"));
+        assert!(t.inv_k > 0.0 && t.inv_k <= robots[1].config.skill.inv_k_max);
+        assert!(store.answer("human", &skill.condition).unwrap().theta.is_none());
+    }
+    let e = store.answer("ballbotx", &lib.skills[0].condition).unwrap_err();
+    assert_eq!(e, AnswerError::UnknownRobot { robot: "ballbotx".into(), known: "ballbot, human, pushbot".into() });
+}
+
+#[test]
+fn off_grid_conditions_blend_their_neighbours() {
+    let (lib, robots) = setup();
+    let store = SkillStore::new(lib.clone(), &robots);
+    let at = |s: &str| lib.get(&s.parse().unwrap()).unwrap();
+    // Halfway between exits 30 and 45 at entry 0.
+    let c = Condition::new(pushoff_proto::Speed::Walking, 0.0, 37.5).unwrap();
+    let a = store.answer("pushbot", &c).unwrap();
+    assert!(a.interpolated);
+    assert_eq!(a.blend.len(), 2);
+    assert!(a.blend.iter().all(|b| (b.weight - 0.5).abs() < 1e-12));
+    let (p, q) = (at("walking-0-30"), at("walking-0-45"));
+    for t in [0.0, 0.3, 0.7, 1.0] {
+        let hand = a.skill.hand_in_com.eval(t);
+        let (hp, hq) = (p.hand_in_com.eval(t), q.hand_in_com.eval(t));
+        for k in 0..3 {
+            assert!((hand[k] - 0.5 * (hp[k] + hq[k])).abs() < 1e-12, "hand paths blend exactly");
+        }
+    }
+    // The force is the mean of the two curves, refitted: within 2 % of the larger peak of it at
+    // every time.
+    let peak = (0..=100)
+        .map(|i| {
+            let t = f64::from(i) / 100.0;
+            let (fp, fq) = (p.force_in_com.eval(t), q.force_in_com.eval(t));
+            (0..3).map(|k| fp[k].abs().max(fq[k].abs())).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    for i in 0..=100 {
+        let t = f64::from(i) / 100.0;
+        let (f, fp, fq) = (a.skill.force_in_com.eval(t), p.force_in_com.eval(t), q.force_in_com.eval(t));
+        for k in 0..3 {
+            let mean = 0.5 * (fp[k] + fq[k]);
+            assert!((f[k] - mean).abs() < 0.02 * peak, "t {t} axis {k}: {} vs {mean} (peak {peak})", f[k]);
+        }
+    }
+    assert!(
+        (a.skill.targets.push_off_angle_deg - 0.5 * (p.targets.push_off_angle_deg + q.targets.push_off_angle_deg))
+            .abs()
+            < 1e-12
+    );
+    let theta = a.theta.unwrap();
+    assert_eq!(theta.source, "interpolated");
+    // Entry 22.5, exit 30: the two rows, each at its exit-30 neighbour(s).
+    let w = blend_weights(&lib, &Condition::new(pushoff_proto::Speed::Jogging, 22.5, 30.0).unwrap());
+    let names: Vec<String> = w.iter().map(|(i, _)| lib.skills[*i].condition.name()).collect();
+    assert_eq!(names, ["jogging-0-30", "jogging-45-30"]);
+    assert!((w.iter().map(|x| x.1).sum::<f64>() - 1.0).abs() < 1e-12);
+    // Entry 0, exit 10: below the row's first exit, clamped to it (no extrapolation) and said so.
+    let a = store.answer("human", &Condition::new(pushoff_proto::Speed::Walking, 0.0, 10.0).unwrap()).unwrap();
+    assert!(a.interpolated && a.blend.len() == 1 && a.blend[0].condition.name() == "walking-0-30");
+}
+
+#[test]
+fn better_campaign_thetas_replace_held_ones_and_bump_the_revision() {
+    let (lib, robots) = setup();
+    let mut store = SkillStore::new(lib.clone(), &robots);
+    let c = lib.skills[3].condition;
+    let theta = |cost| pushoff_proto::Theta {
+        phi_deg: -20.0,
+        inv_k: 0.001,
+        cost_total: Some(cost),
+        evaluations: 50,
+        source: "optimised".into(),
+    };
+    assert!(store.set_theta("ballbot", &c, theta(80.0)));
+    assert!(!store.set_theta("ballbot", &c, theta(90.0)), "a worse theta is ignored");
+    assert!(!store.set_theta("nobot", &c, theta(1.0)));
+    let a = store.answer("ballbot", &c).unwrap();
+    assert_eq!(a.revision, 1);
+    assert_eq!(a.theta.unwrap(), theta(80.0));
+    assert_eq!(store.answer("pushbot", &c).unwrap().revision, 0);
+}
