@@ -11,6 +11,7 @@
 //! - [`keys`]: the Zenoh key expressions; [`SkillAnswer`] and [`ErrorAnswer`]: what a skill
 //!   query gets back.
 //! - [`ProtoError`]: what is wrong with an untrusted value, naming the field.
+//! - `net` (feature `net`): Zenoh sessions from the connection options all binaries share.
 //!
 //! Untrusted input is validated here and nowhere else: [`Condition::validate`],
 //! [`Subject::validate`], [`SkillLibrary::from_json`].
@@ -29,6 +30,8 @@ mod answer;
 mod condition;
 mod error;
 pub mod keys;
+#[cfg(feature = "net")]
+pub mod net;
 mod outcome;
 mod skill;
 

@@ -30,6 +30,7 @@
 mod campaign;
 mod cmaes;
 mod report;
+mod service;
 mod store;
 mod table3;
 
@@ -37,5 +38,6 @@ pub use campaign::{CampaignResult, Evaluator, LocalEvaluator, Stopping, run_camp
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
+pub use service::{ServiceStats, SkillService, answer_key, serve_skills};
 pub use store::{AnswerError, SkillStore, blend_skills, blend_weights};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

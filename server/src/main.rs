@@ -1,4 +1,5 @@
-//! `pushoff-server`: today the offline optimisation (`optimize`); the Zenoh service comes next.
+//! `pushoff-server`: the skill server over Zenoh (`serve`) and the offline optimisation
+//! (`optimize`).
 
 /// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
 macro_rules! outln {
@@ -15,7 +16,8 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::SkillLibrary;
-use pushoff_server::{LocalEvaluator, Stopping, run_campaign, table3_csv, table3_markdown};
+use pushoff_proto::net::CommonArgs;
+use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills, table3_csv, table3_markdown};
 use pushoff_sim::{Robot, robots_dir};
 
 /// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills.
@@ -28,13 +30,31 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Serves skills over Zenoh: a router session (default: listening on tcp/127.0.0.1:7447) with
+    /// a queryable on PREFIX/skill/ROBOT/SPEED/ENTRY/EXIT answering JSON.
+    Serve {
+        #[command(flatten)]
+        net: CommonArgs,
+        /// Skill library (default: the one shipped with pushoff-sim).
+        #[arg(long)]
+        skills: Option<PathBuf>,
+        /// Robots served besides `human`: names of shipped robots or paths to robot TOMLs.
+        #[arg(long, default_value = "pushbot,ballbot")]
+        robots: String,
+        /// campaigns.json of an `optimize` run, whose best thetas are served.
+        #[arg(long)]
+        campaigns: Option<PathBuf>,
+        /// Stop after this many seconds (default: serve until killed).
+        #[arg(long)]
+        for_s: Option<f64>,
+    },
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
     /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
     Optimize {
         /// Skill library (default: the one shipped with pushoff-sim).
         #[arg(long)]
         skills: Option<PathBuf>,
-        /// Robots, comma separated.
+        /// Robots, comma separated: names of shipped robots or paths to robot TOMLs.
         #[arg(long, default_value = "pushbot,ballbot")]
         robots: String,
         /// Output folder.
@@ -55,19 +75,77 @@ enum Command {
     },
 }
 
+/// A robot by shipped name (`pushbot`) or by the path of its TOML.
+fn load_robot(name: &str) -> anyhow::Result<Robot> {
+    let path = if name.ends_with(".toml") { PathBuf::from(name) } else { robots_dir().join(format!("{name}.toml")) };
+    Robot::load(&path).with_context(|| format!("robot {name}"))
+}
+
+fn load_library(skills: Option<PathBuf>) -> anyhow::Result<SkillLibrary> {
+    let path = skills.unwrap_or_else(|| robots_dir().join("../skills/default.json"));
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    SkillLibrary::from_json(&text).with_context(|| path.display().to_string())
+}
+
+fn serve(
+    net: CommonArgs,
+    skills: Option<PathBuf>,
+    robots: &str,
+    campaigns: Option<PathBuf>,
+    for_s: Option<f64>,
+) -> anyhow::Result<()> {
+    let lib = load_library(skills)?;
+    let robots: Vec<Robot> =
+        robots.split(',').map(str::trim).filter(|s| !s.is_empty()).map(load_robot).collect::<Result<_, _>>()?;
+    let mut store = SkillStore::new(lib, &robots);
+    if let Some(path) = campaigns {
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let results: Vec<pushoff_server::CampaignResult> =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a campaigns.json", path.display()))?;
+        let n = store.apply_campaigns(&results);
+        outln!("serve: {n} optimised thetas from {}", path.display());
+    }
+    let net = net.with_defaults("router");
+    let session = net.open()?;
+    let names = store.robots().join(", ");
+    let store = std::sync::Arc::new(std::sync::RwLock::new(store));
+    let service = serve_skills(&session, store, &net.prefix)?;
+    outln!(
+        "serve: skills of {names} on {}/skill/ROBOT/SPEED/ENTRY/EXIT, listening on {}",
+        net.prefix,
+        if net.listen.is_empty() { "the configured endpoints".to_owned() } else { net.listen.join(", ") }
+    );
+    match for_s {
+        Some(s) => std::thread::sleep(std::time::Duration::from_secs_f64(s.max(0.0))),
+        None => loop {
+            std::thread::sleep(std::time::Duration::from_secs(3600));
+        },
+    }
+    use std::sync::atomic::Ordering;
+    outln!(
+        "serve: answered {} queries, refused {}",
+        service.stats.answered.load(Ordering::Relaxed),
+        service.stats.refused.load(Ordering::Relaxed)
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
-    let Command::Optimize { skills, robots, out, seed, jobs, max_evals, conditions } = cli.command;
+    let (skills, robots, out, seed, jobs, max_evals, conditions) = match cli.command {
+        Command::Serve { net, skills, robots, campaigns, for_s } => {
+            return serve(net, skills, &robots, campaigns, for_s);
+        }
+        Command::Optimize { skills, robots, out, seed, jobs, max_evals, conditions } => {
+            (skills, robots, out, seed, jobs, max_evals, conditions)
+        }
+    };
     if let Some(j) = jobs {
         rayon::ThreadPoolBuilder::new()
             .num_threads(j.max(1))
             .build_global()
             .context("setting up the worker threads")?;
     }
-    let path = skills.unwrap_or_else(|| robots_dir().join("../skills/default.json"));
-    let lib = SkillLibrary::from_json(
-        &std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?,
-    )
-    .with_context(|| path.display().to_string())?;
+    let lib = load_library(skills)?;
     let wanted: Option<Vec<String>> = conditions.map(|c| c.split(',').map(|s| s.trim().to_owned()).collect());
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -75,7 +153,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let mut results = Vec::new();
     let mut loaded = Vec::new();
     for name in robots.split(',').map(str::trim) {
-        let robot = Robot::load(&robots_dir().join(format!("{name}.toml"))).with_context(|| format!("robot {name}"))?;
+        let robot = load_robot(name)?;
         let skills: Vec<_> =
             lib.skills.iter().filter(|s| wanted.as_ref().is_none_or(|w| w.contains(&s.condition.name()))).collect();
         let bar = indicatif::ProgressBar::new(skills.len() as u64);
@@ -91,7 +169,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let secs = start.elapsed().as_secs_f64();
     std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
     let settings = format!(
-        "{} campaigns, seed {seed}, at most {max_evals} evaluations each (CMA-ES, population 6, sigma0 0.3 in normalised theta), {secs:.0} s wall",
+        "{} campaigns, seed {seed}, at most {max_evals} evaluations each (CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall",
         results.len()
     );
     std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;

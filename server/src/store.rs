@@ -30,10 +30,18 @@ pub enum AnswerError {
     },
 }
 
+/// Blended skills kept for repeated off-grid queries (the force refit costs milliseconds).
+const BLEND_CACHE_MAX: usize = 4096;
+
+type BlendKey = (u8, u64, u64);
+
 /// Skills and thetas, answered by robot and condition.
 #[derive(Debug, Clone)]
 pub struct SkillStore {
     library: SkillLibrary,
+    /// Off-grid blends by (speed, entry bits, exit bits); the library never changes, so neither
+    /// do they.
+    blends: std::sync::Arc<std::sync::Mutex<std::collections::HashMap<BlendKey, ConditionSkill>>>,
     /// Theta per robot, per condition name.
     thetas: BTreeMap<String, BTreeMap<String, Theta>>,
     revisions: BTreeMap<String, u64>,
@@ -193,7 +201,7 @@ impl SkillStore {
             thetas.insert(robot.config.name.clone(), per);
         }
         let revisions = thetas.keys().map(|k| (k.clone(), 0)).chain([(HUMAN.to_owned(), 0)]).collect();
-        SkillStore { library, thetas, revisions }
+        SkillStore { library, blends: Default::default(), thetas, revisions }
     }
 
     /// The robots served, `human` included, sorted.
@@ -239,6 +247,28 @@ impl SkillStore {
         better
     }
 
+    fn blend_cached(&self, parts: &[(&ConditionSkill, f64)], condition: &Condition) -> Option<ConditionSkill> {
+        if parts.len() == 1 {
+            return blend_skills(parts, *condition);
+        }
+        let key = (
+            u8::from(condition.speed == pushoff_proto::Speed::Jogging),
+            condition.entry_deg.to_bits(),
+            condition.exit_deg.to_bits(),
+        );
+        let mut cache = self.blends.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(s) = cache.get(&key) {
+            return Some(s.clone());
+        }
+        // Computed under the lock: concurrent queries of one new condition refit it once.
+        let s = blend_skills(parts, *condition)?;
+        if cache.len() >= BLEND_CACHE_MAX {
+            cache.clear();
+        }
+        cache.insert(key, s.clone());
+        Some(s)
+    }
+
     /// The answer for `robot` at `condition` (any angles in [0, 90]).
     pub fn answer(&self, robot: &str, condition: &Condition) -> Result<SkillAnswer, AnswerError> {
         let thetas = if robot == HUMAN {
@@ -255,7 +285,8 @@ impl SkillStore {
         }
         let parts: Vec<(&ConditionSkill, f64)> = weights.iter().map(|&(i, w)| (&self.library.skills[i], w)).collect();
         let on_grid = parts.len() == 1 && parts[0].0.condition.same_as(condition, 1e-9);
-        let skill = blend_skills(&parts, *condition)
+        let skill = self
+            .blend_cached(&parts, condition)
             .ok_or_else(|| AnswerError::NoConditions { speed: condition.speed.to_string() })?;
         let theta = thetas.map(|per| {
             let mut t = Theta { phi_deg: 0.0, inv_k: 0.0, cost_total: None, evaluations: 0, source: String::new() };

@@ -152,9 +152,9 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             let out_of_budget = mine.iter().filter(|r| r.stopped_by.ends_with("max_evaluations")).count();
             shortfalls.push(format!(
                 "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m. \
-                 Of c_t, the angle and heading terms (c_t - {} e_p) average {:.1} here against {:.1} in the paper \
-                 (our mean heading error c_h: {:.1} deg), so CMA-ES, which minimises c_t, gives up position for \
-                 them; {near} of our cases are just above the line (0.2 m <= e_p < 0.3 m); {out_of_budget} of {} \
+                 CMA-ES minimises c_t, of which position is one term: the angle and heading terms \
+                 (c_t - {} e_p) average {:.1} here against {:.1} in the paper (our mean heading error c_h: {:.1} \
+                 deg); {near} of our cases are just above the line (0.2 m <= e_p < 0.3 m); {out_of_budget} of {} \
                  campaigns ended on the evaluation budget rather than converging.",
                 mean(&ours),
                 mean(&theirs),

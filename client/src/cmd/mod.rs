@@ -28,6 +28,26 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Ask a pushoff server for a skill; prints the answer as JSON.
+    Query {
+        #[command(flatten)]
+        net: pushoff_proto::net::CommonArgs,
+        /// Robot (`human` for the unretargeted model).
+        #[arg(long)]
+        robot: String,
+        /// walking or jogging.
+        #[arg(long)]
+        speed: String,
+        /// Entry angle, degrees (0-90, any value: off-grid angles are interpolated).
+        #[arg(long)]
+        entry: f64,
+        /// Exit angle, degrees (0-90).
+        #[arg(long)]
+        exit: f64,
+        /// How long to wait for the answer, ms.
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
     /// Make the synthetic study: 11 subjects x 18 conditions x 3 repetitions, one MCAP each.
     Synth {
         /// Output folder (created).
@@ -120,6 +140,13 @@ impl AnalysisOpts {
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Query { net, robot, speed, entry, exit, timeout_ms } => {
+            let condition = pushoff_proto::Condition::new(speed.parse()?, entry, exit)?;
+            let client = pushoff_client::SkillClient::connect(&net, std::time::Duration::from_millis(timeout_ms))?;
+            let answer = client.skill(&robot, &condition)?;
+            outln!("{}", serde_json::to_string_pretty(&answer)?);
+            Ok(())
+        }
         Command::Synth { out, seed } => synth::run(&out, seed).map(|_| ()),
         Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),
         Command::Fit { dir, out, opts } => fit::run(&dir, &out, &opts),

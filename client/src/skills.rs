@@ -1,0 +1,92 @@
+//! Skill queries over Zenoh: [`SkillClient`].
+
+use std::time::Duration;
+
+use pushoff_proto::net::{CommonArgs, NetError};
+use pushoff_proto::{Condition, ErrorAnswer, ProtoError, SkillAnswer, keys};
+use zenoh::Wait;
+
+/// Why a skill query failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// The session could not be opened or the query not sent.
+    #[error(transparent)]
+    Net(#[from] NetError),
+    /// The server answered with an error.
+    #[error("{key}: the server refused: {error}")]
+    Refused {
+        /// The key asked.
+        key: String,
+        /// The server's reason.
+        error: String,
+    },
+    /// Nothing answered in time (no server, or not reachable).
+    #[error("{key}: no answer within {timeout_ms} ms (is a pushoff-server running and reachable?)")]
+    NoAnswer {
+        /// The key asked.
+        key: String,
+        /// The timeout, ms.
+        timeout_ms: u128,
+    },
+    /// A request that is not valid, or an answer that is not a skill answer this build reads.
+    #[error("{key}: {source}")]
+    BadAnswer {
+        /// The key asked.
+        key: String,
+        /// What is wrong with it.
+        source: ProtoError,
+    },
+}
+
+/// Asks a pushoff server for skills.
+#[derive(Debug, Clone)]
+pub struct SkillClient {
+    session: zenoh::Session,
+    prefix: String,
+    timeout: Duration,
+}
+
+impl SkillClient {
+    /// A client on its own Zenoh session (client mode, connecting to the server at
+    /// `tcp/127.0.0.1:7447` unless `args` say otherwise).
+    pub fn connect(args: &CommonArgs, timeout: Duration) -> Result<SkillClient, ClientError> {
+        let args = args.clone().with_defaults("client");
+        Ok(SkillClient { session: args.open()?, prefix: args.prefix, timeout })
+    }
+
+    /// A client on an existing session.
+    pub fn with_session(session: zenoh::Session, prefix: &str, timeout: Duration) -> SkillClient {
+        SkillClient { session, prefix: prefix.to_owned(), timeout }
+    }
+
+    /// The skill of `robot` (or `human`) at `condition`.
+    pub fn skill(&self, robot: &str, condition: &Condition) -> Result<SkillAnswer, ClientError> {
+        let key = keys::skill_key(&self.prefix, robot, condition);
+        keys::validate_robot_name(robot).map_err(|source| ClientError::BadAnswer { key: key.clone(), source })?;
+        condition.validate().map_err(|source| ClientError::BadAnswer { key: key.clone(), source })?;
+        self.get(&key)
+    }
+
+    /// Asks one key and reads the first answer.
+    pub fn get(&self, key: &str) -> Result<SkillAnswer, ClientError> {
+        let replies = self
+            .session
+            .get(key)
+            .timeout(self.timeout)
+            .wait()
+            .map_err(|e| ClientError::Net(NetError(format!("{key}: {e}"))))?;
+        let Ok(reply) = replies.recv() else {
+            return Err(ClientError::NoAnswer { key: key.to_owned(), timeout_ms: self.timeout.as_millis() });
+        };
+        match reply.result() {
+            Ok(sample) => SkillAnswer::from_json(&sample.payload().to_bytes())
+                .map_err(|source| ClientError::BadAnswer { key: key.to_owned(), source }),
+            Err(err) => {
+                let bytes = err.payload().to_bytes();
+                let error = serde_json::from_slice::<ErrorAnswer>(&bytes)
+                    .map_or_else(|_| String::from_utf8_lossy(&bytes).into_owned(), |e| e.error);
+                Err(ClientError::Refused { key: key.to_owned(), error })
+            }
+        }
+    }
+}

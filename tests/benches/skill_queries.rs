@@ -1,0 +1,96 @@
+//! Benchmark: skill queries through Zenoh on loopback (a server session and a client session
+//! in one process, talking TCP). Targets (DESIGN.md section 10): p50 <= 300 us, p99 <= 1 ms,
+//! >= 5 000 queries/s. Prints a table. Run with `cargo bench -p pushoff-tests --bench skill_queries`.
+
+use std::time::{Duration, Instant};
+
+use pushoff_proto::{Condition, Speed};
+use pushoff_tests::{TestServer, first_answer, shipped_library};
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let server = TestServer::start("pushoff");
+    let client = server.client("pushoff");
+    let lib = shipped_library();
+    let grid: Vec<Condition> = lib.skills.iter().map(|s| s.condition).collect();
+    let off: Vec<Condition> = (0..18)
+        .map(|k| Condition::new(Speed::ALL[k % 2], 2.5 * k as f64, 10.0 + 4.0 * k as f64))
+        .collect::<Result<_, _>>()?;
+    first_answer(Duration::from_secs(10), || client.skill("ballbot", &grid[0]))?;
+    println!("skill queries through Zenoh, TCP loopback, 1 client thread (targets: p50 <= 300 us, p99 <= 1000 us)");
+    let header = ["| conditions | queries | p50 (us) | p99 (us) | max (us) | queries/s |", "|---|---|---|---|---|---|"];
+    // The first query of an off-grid condition blends and refits its force (milliseconds).
+    let t = Instant::now();
+    let fresh = Condition::new(Speed::Walking, 12.5, 52.5)?;
+    client.skill("ballbot", &fresh)?;
+    println!("first query of a new off-grid condition: {:.0} us", t.elapsed().as_secs_f64() * 1e6);
+    for line in header {
+        println!("{line}");
+    }
+    for (name, conditions) in [("on the grid", &grid), ("off the grid (interpolated, cached)", &off)] {
+        // Warm up, then measure.
+        for c in conditions.iter() {
+            client.skill("ballbot", c)?;
+        }
+        let n = 3000;
+        let mut lat = Vec::with_capacity(n);
+        let start = Instant::now();
+        for k in 0..n {
+            let t = Instant::now();
+            let a = client.skill(if k % 2 == 0 { "ballbot" } else { "pushbot" }, &conditions[k % conditions.len()])?;
+            lat.push(t.elapsed().as_secs_f64() * 1e6);
+            std::hint::black_box(a);
+        }
+        let secs = start.elapsed().as_secs_f64();
+        lat.sort_by(f64::total_cmp);
+        println!(
+            "| {name} | {n} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            percentile(&lat, 0.5),
+            percentile(&lat, 0.99),
+            lat[lat.len() - 1],
+            n as f64 / secs
+        );
+    }
+    // The part that is not Zenoh: answer, encode, decode.
+    let n = 3000;
+    let start = Instant::now();
+    for k in 0..n {
+        let store = server.service.store.read().map_err(|e| e.to_string())?;
+        let a = pushoff_server::answer_key(
+            &store,
+            "pushoff",
+            &pushoff_proto::keys::skill_key("pushoff", "ballbot", &grid[k % 18]),
+        )
+        .map_err(|e| e.error)?;
+        let bytes = serde_json::to_vec(&a)?;
+        std::hint::black_box(pushoff_proto::SkillAnswer::from_json(&bytes)?);
+    }
+    println!(
+        "without Zenoh (answer, JSON encode and decode of {} bytes): {:.1} us per query",
+        serde_json::to_vec(&client.skill("ballbot", &grid[0])?)?.len(),
+        start.elapsed().as_secs_f64() * 1e6 / n as f64
+    );
+    // Throughput with queries in flight from several threads on one client session.
+    let threads = 4;
+    let per = 2000;
+    let start = Instant::now();
+    std::thread::scope(|s| {
+        for t in 0..threads {
+            let (client, grid) = (&client, &grid);
+            s.spawn(move || {
+                for k in 0..per {
+                    let _ = client.skill("ballbot", &grid[(k + t) % grid.len()]);
+                }
+            });
+        }
+    });
+    let qps = (threads * per) as f64 / start.elapsed().as_secs_f64();
+    println!(
+        "throughput, {threads} client threads on the grid: {qps:.0} queries/s (target >= 5000: {})",
+        if qps >= 5000.0 { "met" } else { "MISSED" }
+    );
+    Ok(())
+}
