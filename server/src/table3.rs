@@ -116,12 +116,14 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             r.evaluations
         );
     }
-    let _ = writeln!(s, "\n## Summary per robot\n");
+    // The summary closes the file; the shortfalls, if any, come before it.
+    let mut summary = String::new();
+    let _ = writeln!(summary, "\n## Summary per robot\n");
     let _ = writeln!(
-        s,
+        summary,
         "| robot | mean e_p ours (m) | cases e_p < 0.2 m ours | mean e_p paper (m) | cases e_p < 0.2 m paper |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let _ = writeln!(summary, "|---|---|---|---|---|");
     let mut shortfalls = Vec::new();
     let mut robots: Vec<&str> = results.iter().map(|r| r.best.robot.as_str()).collect();
     robots.dedup();
@@ -131,7 +133,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         let below = |v: &[f64]| v.iter().filter(|e| **e < 0.2).count();
         let _ = writeln!(
-            s,
+            summary,
             "| {robot} | {:.2} | {} of {} | {:.2} | {} of {} |",
             mean(&ours),
             below(&ours),
@@ -179,5 +181,6 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
              240 Hz; our own PushBot and Ballbot models from the paper's description)."
         );
     }
+    s.push_str(&summary);
     s
 }

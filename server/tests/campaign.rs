@@ -185,4 +185,7 @@ fn table3_md_says_where_and_why_we_fall_short() {
     assert!(why.contains("average 50.0 here"), "{why}");
     assert!(why.contains("mean heading error c_h: 30.0 deg"), "{why}");
     assert!(why.contains("18 of 18 campaigns ended on the evaluation budget"), "{why}");
+    // ... and the file ends with the summary per robot.
+    let summary = md.rsplit("## Summary per robot").next().unwrap();
+    assert!(summary.trim_end().ends_with("| pushbot | 0.50 | 0 of 18 | 0.56 | 3 of 18 |"), "{summary}");
 }
