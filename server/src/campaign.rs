@@ -111,6 +111,19 @@ pub fn run_campaign(
     seed: u64,
     stopping: &Stopping,
 ) -> CampaignResult {
+    run_campaign_with(robot, skill, evaluator, seed, stopping, &mut |_, _| {})
+}
+
+/// [`run_campaign`], calling `improved(best, evaluations_so_far)` whenever the best outcome
+/// improves (first with the copy-and-scale outcome), so that a server can serve and publish it.
+pub fn run_campaign_with(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    evaluator: &dyn Evaluator,
+    seed: u64,
+    stopping: &Stopping,
+    improved: &mut dyn FnMut(&RolloutOutcome, u64),
+) -> CampaignResult {
     // u in [-1, 1]^2 -> phi in [-90, 90] deg, 1/k in [0, inv_k_max].
     let k_max = robot.config.skill.inv_k_max;
     let to_theta = |u: &[f64]| (90.0 * u[0], 0.5 * (u[1] + 1.0) * k_max);
@@ -119,6 +132,7 @@ pub fn run_campaign(
     let campaign = format!("{}/{}", robot.config.name, skill.condition);
     let copy_and_scale = evaluator.evaluate(robot, skill, &[(0.0, k0)]).remove(0);
     let mut best = copy_and_scale.clone();
+    improved(&best, 1);
     let mut history = Vec::new();
     let (mut used, mut restarts) = (1u64, 0u32);
     let mut reasons = Vec::new();
@@ -140,6 +154,7 @@ pub fn run_campaign(
             let trials: Vec<(f64, f64)> = cands.iter().map(|c| to_theta(&c.x)).collect();
             let outcomes = evaluator.evaluate(robot, skill, &trials);
             used += trials.len() as u64;
+            let before = best.cost_total;
             for (c, o) in cands.iter().zip(outcomes) {
                 run_best = run_best.min(o.cost_total);
                 if o.cost_total < best.cost_total {
@@ -147,6 +162,9 @@ pub fn run_campaign(
                 }
                 // Told values are always finite: failed rollouts carry FAILED_ROLLOUT_COST.
                 let _ = es.tell(&c.id, o.cost_total);
+            }
+            if best.cost_total < before {
+                improved(&best, used);
             }
             history.push(best.cost_total);
             run_history.push(run_best);

@@ -34,10 +34,12 @@ mod service;
 mod store;
 mod table3;
 
-pub use campaign::{CampaignResult, Evaluator, LocalEvaluator, Stopping, run_campaign, starting_inv_k};
+pub use campaign::{
+    CampaignResult, Evaluator, LocalEvaluator, Stopping, run_campaign, run_campaign_with, starting_inv_k,
+};
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
-pub use service::{ServiceStats, SkillService, answer_key, serve_skills};
+pub use service::{CampaignStatus, ServiceStats, SkillService, answer_key, refine, serve_skills};
 pub use store::{AnswerError, SkillStore, blend_skills, blend_weights};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

@@ -47,6 +47,16 @@ enum Command {
         /// Stop after this many seconds (default: serve until killed).
         #[arg(long)]
         for_s: Option<f64>,
+        /// Refine online: run one CMA-ES campaign per (robot, condition) on this machine while
+        /// serving; each improvement is served at once and published on its skill key.
+        #[arg(long)]
+        refine: bool,
+        /// Evaluation budget per campaign when refining.
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
+        /// Seed of the refinement.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
     /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
@@ -87,13 +97,21 @@ fn load_library(skills: Option<PathBuf>) -> anyhow::Result<SkillLibrary> {
     SkillLibrary::from_json(&text).with_context(|| path.display().to_string())
 }
 
-fn serve(
+/// What `serve` was asked to do.
+#[derive(Debug)]
+struct ServeArgs {
     net: CommonArgs,
     skills: Option<PathBuf>,
-    robots: &str,
+    robots: String,
     campaigns: Option<PathBuf>,
     for_s: Option<f64>,
-) -> anyhow::Result<()> {
+    refine: bool,
+    max_evals: u64,
+    seed: u64,
+}
+
+fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    let ServeArgs { net, skills, robots, campaigns, for_s, refine, max_evals, seed } = args;
     let lib = load_library(skills)?;
     let robots: Vec<Robot> =
         robots.split(',').map(str::trim).filter(|s| !s.is_empty()).map(load_robot).collect::<Result<_, _>>()?;
@@ -109,12 +127,21 @@ fn serve(
     let session = net.open()?;
     let names = store.robots().join(", ");
     let store = std::sync::Arc::new(std::sync::RwLock::new(store));
-    let service = serve_skills(&session, store, &net.prefix)?;
+    let service = serve_skills(&session, store.clone(), &net.prefix)?;
     outln!(
         "serve: skills of {names} on {}/skill/ROBOT/SPEED/ENTRY/EXIT, listening on {}",
         net.prefix,
         if net.listen.is_empty() { "the configured endpoints".to_owned() } else { net.listen.join(", ") }
     );
+    if refine {
+        let (session, store, prefix) = (session.clone(), store.clone(), net.prefix.clone());
+        let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+        std::thread::spawn(move || {
+            let start = Instant::now();
+            pushoff_server::refine(&session, &store, &prefix, &robots, &stopping, seed, None);
+            outln!("serve: refinement of every (robot, condition) done in {:.0} s", start.elapsed().as_secs_f64());
+        });
+    }
     match for_s {
         Some(s) => std::thread::sleep(std::time::Duration::from_secs_f64(s.max(0.0))),
         None => loop {
@@ -132,8 +159,8 @@ fn serve(
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     let (skills, robots, out, seed, jobs, max_evals, conditions) = match cli.command {
-        Command::Serve { net, skills, robots, campaigns, for_s } => {
-            return serve(net, skills, &robots, campaigns, for_s);
+        Command::Serve { net, skills, robots, campaigns, for_s, refine, max_evals, seed } => {
+            return serve(ServeArgs { net, skills, robots, campaigns, for_s, refine, max_evals, seed });
         }
         Command::Optimize { skills, robots, out, seed, jobs, max_evals, conditions } => {
             (skills, robots, out, seed, jobs, max_evals, conditions)

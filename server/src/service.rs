@@ -81,3 +81,100 @@ pub fn serve_skills(
         .map_err(|e| NetError(e.to_string()))?;
     Ok(SkillService { _queryable: queryable, store, stats })
 }
+
+/// Status of one campaign, published on `{prefix}/campaign/{robot}/{condition}`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct CampaignStatus {
+    /// [`ANSWER_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Robot.
+    pub robot: String,
+    /// Condition name.
+    pub condition: String,
+    /// Rollouts so far.
+    pub evaluations: u64,
+    /// Best total cost so far.
+    pub best_cost: f64,
+    /// Best theta so far.
+    pub phi_deg: f64,
+    /// Best theta so far.
+    pub inv_k: f64,
+    /// True once the campaign has stopped.
+    pub done: bool,
+}
+
+/// Online refinement while serving: one campaign per (robot, condition of the library, or only
+/// those named in `only`), run one after another on this machine's cores (`LocalEvaluator`). Every improvement goes into
+/// the store (so queries get it at once), is published as the new [`SkillAnswer`] on the
+/// condition's skill key, and a [`CampaignStatus`] is published on
+/// `{prefix}/campaign/{robot}/{condition}`. Returns when all campaigns have stopped.
+pub fn refine(
+    session: &zenoh::Session,
+    store: &Arc<RwLock<SkillStore>>,
+    prefix: &str,
+    robots: &[pushoff_sim::Robot],
+    stopping: &crate::Stopping,
+    seed: u64,
+    only: Option<&[String]>,
+) {
+    let library = {
+        let guard = store.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+        guard.library().clone()
+    };
+    for robot in robots {
+        let name = &robot.config.name;
+        for (k, skill) in library.skills.iter().enumerate() {
+            let condition = skill.condition;
+            if only.is_some_and(|o| !o.contains(&condition.name())) {
+                continue;
+            }
+            let status_key = format!("{prefix}/campaign/{name}/{condition}");
+            let publish_status = |best: &pushoff_proto::RolloutOutcome, evaluations: u64, done: bool| {
+                let status = CampaignStatus {
+                    schema_version: ANSWER_SCHEMA_VERSION,
+                    robot: name.clone(),
+                    condition: condition.name(),
+                    evaluations,
+                    best_cost: best.cost_total,
+                    phi_deg: best.phi_deg,
+                    inv_k: best.inv_k,
+                    done,
+                };
+                let bytes = serde_json::to_vec(&status).unwrap_or_default();
+                if let Err(e) = session.put(&status_key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
+                    tracing::warn!(key = status_key, "could not publish: {e}");
+                }
+            };
+            let mut on_improvement = |best: &pushoff_proto::RolloutOutcome, evaluations: u64| {
+                let theta = pushoff_proto::Theta {
+                    phi_deg: best.phi_deg,
+                    inv_k: best.inv_k,
+                    cost_total: Some(best.cost_total),
+                    evaluations,
+                    source: "optimised".into(),
+                };
+                let answer = {
+                    let mut guard = store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    if !guard.set_theta(name, &condition, theta) { None } else { guard.answer(name, &condition).ok() }
+                };
+                if let Some(answer) = answer {
+                    let key = keys::skill_key(prefix, name, &condition);
+                    let bytes = serde_json::to_vec(&answer).unwrap_or_default();
+                    if let Err(e) = session.put(&key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
+                        tracing::warn!(key, "could not publish: {e}");
+                    }
+                }
+                publish_status(best, evaluations, false);
+            };
+            let result = crate::campaign::run_campaign_with(
+                robot,
+                skill,
+                &crate::LocalEvaluator,
+                seed.wrapping_add(k as u64),
+                stopping,
+                &mut on_improvement,
+            );
+            publish_status(&result.best, result.evaluations, true);
+        }
+    }
+}

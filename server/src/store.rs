@@ -204,6 +204,11 @@ impl SkillStore {
         SkillStore { library, blends: Default::default(), thetas, revisions }
     }
 
+    /// The human skill library.
+    pub fn library(&self) -> &SkillLibrary {
+        &self.library
+    }
+
     /// The robots served, `human` included, sorted.
     pub fn robots(&self) -> Vec<String> {
         let mut r: Vec<String> = self.thetas.keys().cloned().chain([HUMAN.to_owned()]).collect();

@@ -66,3 +66,62 @@ fn a_client_without_a_server_says_so_in_time() {
         other => panic!("expected no answer, got {other:?}"),
     }
 }
+
+#[test]
+fn online_refinement_is_served_and_published() {
+    use zenoh::Wait;
+    let prefix = "refine";
+    let server = TestServer::start(prefix);
+    let client = server.client(prefix);
+    let lib = shipped_library();
+    let condition = lib.skills[5].condition;
+    // A second session listens to the publications.
+    let args = pushoff_proto::net::CommonArgs {
+        connect: vec![server.endpoint.clone()],
+        mode: Some("client".into()),
+        prefix: prefix.into(),
+        ..Default::default()
+    };
+    let listener = args.open().unwrap();
+    let skills = listener.declare_subscriber(format!("{prefix}/skill/pushbot/**")).wait().unwrap();
+    let statuses = listener.declare_subscriber(format!("{prefix}/campaign/pushbot/**")).wait().unwrap();
+    let before = first_answer(Duration::from_secs(10), || client.skill("pushbot", &condition)).unwrap();
+    assert_eq!(before.theta.as_ref().unwrap().source, "copy-and-scale");
+    std::thread::sleep(Duration::from_millis(300)); // let the subscriptions reach the router
+
+    let robot = pushoff_sim::Robot::load(&pushoff_sim::robots_dir().join("pushbot.toml")).unwrap();
+    let stopping = pushoff_server::Stopping { max_evaluations: 13, ..Default::default() };
+    pushoff_server::refine(
+        &server.session,
+        &server.service.store,
+        prefix,
+        std::slice::from_ref(&robot),
+        &stopping,
+        3,
+        Some(&[condition.name()]),
+    );
+
+    // Every improvement was published on the condition's skill key, each better than the last.
+    let mut published = Vec::new();
+    while let Ok(Some(sample)) = skills.recv_timeout(Duration::from_millis(500)) {
+        assert_eq!(sample.key_expr().as_str(), pushoff_proto::keys::skill_key(prefix, "pushbot", &condition));
+        published.push(pushoff_proto::SkillAnswer::from_json(&sample.payload().to_bytes()).unwrap());
+    }
+    assert!(!published.is_empty(), "no improvement was published");
+    let costs: Vec<f64> = published.iter().map(|a| a.theta.as_ref().unwrap().cost_total.unwrap()).collect();
+    assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
+    let revisions: Vec<u64> = published.iter().map(|a| a.revision).collect();
+    assert!(revisions.windows(2).all(|w| w[1] > w[0]), "{revisions:?}");
+    // The last status says done, with the best cost published last.
+    let mut last = None;
+    while let Ok(Some(sample)) = statuses.recv_timeout(Duration::from_millis(500)) {
+        last = Some(serde_json::from_slice::<pushoff_server::CampaignStatus>(&sample.payload().to_bytes()).unwrap());
+    }
+    let last = last.expect("campaign statuses were published");
+    assert!(last.done && last.evaluations >= 13, "{last:?}");
+    assert!((last.best_cost - costs[costs.len() - 1]).abs() < 1e-9);
+    // A query now gets the refined theta.
+    let after = client.skill("pushbot", &condition).unwrap();
+    assert_eq!(after.theta, published.last().unwrap().theta);
+    assert_eq!(after.theta.as_ref().unwrap().source, "optimised");
+}
