@@ -196,7 +196,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let secs = start.elapsed().as_secs_f64();
     std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
     let settings = format!(
-        "{} campaigns, seed {seed}, at most {max_evals} evaluations each (CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall",
+        "{} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall",
         results.len()
     );
     std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
