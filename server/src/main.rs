@@ -30,6 +30,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Writes the JSON Schemas of what the server sends (skill answers, error replies, campaign
+    /// status) into OUT, for clients in other languages.
+    Schemas {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Serves skills over Zenoh: a router session (default: listening on tcp/127.0.0.1:7447) with
     /// a queryable on PREFIX/skill/ROBOT/SPEED/ENTRY/EXIT answering JSON.
     Serve {
@@ -157,8 +164,25 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn write_schemas(out: &std::path::Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let schemas = [
+        ("skill_answer", schemars::schema_for!(pushoff_proto::SkillAnswer)),
+        ("error_answer", schemars::schema_for!(pushoff_proto::ErrorAnswer)),
+        ("campaign_status", schemars::schema_for!(pushoff_server::CampaignStatus)),
+    ];
+    for (name, schema) in &schemas {
+        let path = out.join(format!("{name}.schema.json"));
+        std::fs::write(&path, serde_json::to_string_pretty(schema)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    outln!("schemas: {} JSON Schemas -> {}", schemas.len(), out.display());
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     let (skills, robots, out, seed, jobs, max_evals, conditions) = match cli.command {
+        Command::Schemas { out } => return write_schemas(&out),
         Command::Serve { net, skills, robots, campaigns, for_s, refine, max_evals, seed } => {
             return serve(ServeArgs { net, skills, robots, campaigns, for_s, refine, max_evals, seed });
         }
