@@ -12,6 +12,21 @@ fn shipped_server_config_parses_and_bad_options_are_named() {
     let text = format!("{config:?}");
     assert!(text.contains("7447"), "{text}");
 
+    // The access-control example parses into Zenoh's typed configuration.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server-acl.json5");
+    let acl = CommonArgs { config: Some(file), ..CommonArgs::default() }.zenoh_config().unwrap();
+    let text = format!("{acl:?}");
+    assert!(text.contains("skills-in") && text.contains("trials-out") && text.contains("users.example.txt"), "{text}");
+    // (and a broken copy does not: the parse checks the rules' fields)
+    let dir = tempfile::tempdir().unwrap();
+    let broken = dir.path().join("broken.json5");
+    let original =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server-acl.json5"))
+            .unwrap();
+    std::fs::write(&broken, original.replacen("permission: \"allow\"", "permission: \"perhaps\"", 1)).unwrap();
+    let e = CommonArgs { config: Some(broken), ..CommonArgs::default() }.zenoh_config().unwrap_err();
+    assert!(e.to_string().contains("broken.json5"), "{e}");
+
     let bad = CommonArgs { mode: Some("boss".into()), ..CommonArgs::default() };
     assert!(bad.zenoh_config().unwrap_err().to_string().contains("--mode \"boss\""));
     let missing = CommonArgs { config: Some("/nonexistent/zenoh.json5".into()), ..CommonArgs::default() };
