@@ -82,6 +82,14 @@ pub fn serve_skills(
     Ok(SkillService { _queryable: queryable, store, stats })
 }
 
+/// Publishes `value` as JSON on `key` (a failure is logged: a publication is best effort).
+fn publish_json(session: &zenoh::Session, key: &str, value: &impl serde::Serialize) {
+    let bytes = serde_json::to_vec(value).unwrap_or_default();
+    if let Err(e) = session.put(key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
+        tracing::warn!(key, "could not publish: {e}");
+    }
+}
+
 /// Status of one campaign, published on `{prefix}/campaign/{robot}/{condition}`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct CampaignStatus {
@@ -140,10 +148,7 @@ pub fn refine(
                     inv_k: best.inv_k,
                     done,
                 };
-                let bytes = serde_json::to_vec(&status).unwrap_or_default();
-                if let Err(e) = session.put(&status_key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
-                    tracing::warn!(key = status_key, "could not publish: {e}");
-                }
+                publish_json(session, &status_key, &status);
             };
             let mut on_improvement = |best: &pushoff_proto::RolloutOutcome, evaluations: u64| {
                 let theta = pushoff_proto::Theta {
@@ -158,11 +163,7 @@ pub fn refine(
                     if !guard.set_theta(name, &condition, theta) { None } else { guard.answer(name, &condition).ok() }
                 };
                 if let Some(answer) = answer {
-                    let key = keys::skill_key(prefix, name, &condition);
-                    let bytes = serde_json::to_vec(&answer).unwrap_or_default();
-                    if let Err(e) = session.put(&key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
-                        tracing::warn!(key, "could not publish: {e}");
-                    }
+                    publish_json(session, &keys::skill_key(prefix, name, &condition), &answer);
                 }
                 publish_status(best, evaluations, false);
             };
