@@ -11,7 +11,8 @@
 //! - [`keys`]: the Zenoh key expressions; [`SkillAnswer`] and [`ErrorAnswer`]: what a skill
 //!   query gets back.
 //! - [`ProtoError`]: what is wrong with an untrusted value, naming the field.
-//! - `net` (feature `net`): Zenoh sessions from the connection options all binaries share.
+//! - `net` (feature `net`): Zenoh sessions from the connection options all binaries share;
+//!   `cli` (feature `cli`): the `main` wrapper and `outln!` macro of the binaries.
 //!
 //! Untrusted input is validated here and nowhere else: [`Condition::validate`],
 //! [`Subject::validate`], [`SkillLibrary::from_json`].
@@ -27,6 +28,8 @@
 #![deny(missing_docs)]
 
 mod answer;
+#[cfg(feature = "cli")]
+pub mod cli;
 mod condition;
 mod error;
 pub mod keys;

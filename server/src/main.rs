@@ -1,22 +1,14 @@
 //! `pushoff-server`: the skill server over Zenoh (`serve`) and the offline optimisation
 //! (`optimize`).
 
-/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
-}
-
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use pushoff_proto::SkillLibrary;
 use pushoff_proto::net::CommonArgs;
+use pushoff_proto::{SkillLibrary, outln};
 use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills, table3_csv, table3_markdown};
 use pushoff_sim::{Robot, robots_dir};
 
@@ -236,16 +228,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    pushoff_proto::cli::run_main(|| run(Cli::parse()))
 }
 
 #[cfg(test)]

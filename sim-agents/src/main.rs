@@ -1,20 +1,12 @@
 //! `pushoff-agent`: runs robot rollouts. Today: one rollout (`rollout`) and the copy-and-scale
 //! table (`copy-scale`); the Zenoh worker comes with the server.
 
-/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
-}
-
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use pushoff_proto::{Condition, SkillLibrary};
+use pushoff_proto::{Condition, SkillLibrary, outln};
 use pushoff_sim::{Robot, robots_dir, rollout};
 
 /// pushoff-agent: robot simulation rollouts of pushing skills.
@@ -142,13 +134,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    pushoff_proto::cli::run_main(|| run(Cli::parse()))
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! `pushoff analyze`.
 
+use pushoff_proto::outln;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;

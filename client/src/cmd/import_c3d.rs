@@ -1,5 +1,6 @@
 //! `pushoff import-c3d`.
 
+use pushoff_proto::outln;
 use std::path::Path;
 
 use pushoff_skill::{LabelMap, import_c3d, write_recording};

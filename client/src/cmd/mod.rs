@@ -1,12 +1,6 @@
 //! Subcommands of `pushoff`.
 
-/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
-}
+use pushoff_proto::outln;
 
 mod analyze;
 mod fit;

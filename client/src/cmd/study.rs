@@ -1,5 +1,6 @@
 //! `pushoff study`: synth, analyze and fit in one go.
 
+use pushoff_proto::outln;
 use std::path::Path;
 
 /// Runs the whole offline study into `out`.

@@ -1,5 +1,6 @@
 //! `pushoff synth`.
 
+use pushoff_proto::outln;
 use std::path::Path;
 use std::time::Instant;
 
