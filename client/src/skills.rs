@@ -2,8 +2,8 @@
 
 use std::time::Duration;
 
-use pushoff_proto::net::{CommonArgs, NetError};
-use pushoff_proto::{Condition, ErrorAnswer, ProtoError, SkillAnswer, keys};
+use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
+use pushoff_proto::{Condition, ErrorAnswer, Message as _, ProtoError, SkillAnswer, keys};
 use zenoh::Wait;
 
 /// Why a skill query failed.
@@ -29,12 +29,12 @@ pub enum ClientError {
         timeout_ms: u128,
     },
     /// A request that is not valid, or an answer that is not a skill answer this build reads.
-    #[error("{key}: {source}")]
+    #[error("{key}: {cause}")]
     BadAnswer {
         /// The key asked.
         key: String,
         /// What is wrong with it.
-        source: ProtoError,
+        cause: ProtoError,
     },
 }
 
@@ -62,25 +62,24 @@ impl SkillClient {
     /// The skill of `robot` (or `human`) at `condition`.
     pub fn skill(&self, robot: &str, condition: &Condition) -> Result<SkillAnswer, ClientError> {
         let key = keys::skill_key(&self.prefix, robot, condition);
-        keys::validate_robot_name(robot).map_err(|source| ClientError::BadAnswer { key: key.clone(), source })?;
-        condition.validate().map_err(|source| ClientError::BadAnswer { key: key.clone(), source })?;
+        keys::validate_robot_name(robot).map_err(|cause| ClientError::BadAnswer { key: key.clone(), cause })?;
+        condition.validate().map_err(|cause| ClientError::BadAnswer { key: key.clone(), cause })?;
         self.get(&key)
     }
 
     /// Asks one key and reads the first answer.
     pub fn get(&self, key: &str) -> Result<SkillAnswer, ClientError> {
-        let replies = self
-            .session
-            .get(key)
-            .timeout(self.timeout)
-            .wait()
-            .map_err(|e| ClientError::Net(NetError(format!("{key}: {e}"))))?;
+        let replies = self.session.get(key).timeout(self.timeout).wait().map_err(|e| NetError::Io {
+            what: "query",
+            key: key.to_owned(),
+            message: zenoh_message(&e),
+        })?;
         let Ok(reply) = replies.recv() else {
             return Err(ClientError::NoAnswer { key: key.to_owned(), timeout_ms: self.timeout.as_millis() });
         };
         match reply.result() {
             Ok(sample) => SkillAnswer::from_json(&sample.payload().to_bytes())
-                .map_err(|source| ClientError::BadAnswer { key: key.to_owned(), source }),
+                .map_err(|cause| ClientError::BadAnswer { key: key.to_owned(), cause }),
             Err(err) => {
                 let bytes = err.payload().to_bytes();
                 let error = serde_json::from_slice::<ErrorAnswer>(&bytes)

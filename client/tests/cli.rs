@@ -35,7 +35,7 @@ fn synth_analyze_fit_write_tables_plots_and_skills() {
 
     let out = pushoff().arg("fit").arg(&d).arg("--out").arg(&s).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let lib = pushoff_proto::SkillLibrary::from_json(&std::fs::read_to_string(&s).unwrap()).unwrap();
+    let lib = <pushoff_proto::SkillLibrary as pushoff_proto::Message>::from_json(&std::fs::read(&s).unwrap()).unwrap();
     assert_eq!(lib.skills.len(), 18);
     assert_eq!(lib.n_recordings, 594);
 }

@@ -4,10 +4,11 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::error::{MAX_QUOTED_KEY_CHARS, in_range};
 use crate::{Condition, ConditionSkill, ProtoError};
 
 /// Schema version of [`SkillAnswer`] and [`ErrorAnswer`].
-pub const ANSWER_SCHEMA_VERSION: u32 = 1;
+pub const ANSWER_SCHEMA_VERSION: u32 = 2;
 
 /// One study condition in a blend, with its weight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -16,6 +17,35 @@ pub struct BlendPart {
     pub condition: Condition,
     /// Its weight (the weights of a blend sum to 1).
     pub weight: f64,
+}
+
+/// Where a robot's theta comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum ThetaSource {
+    /// phi = 0 and 1/k by dynamic similarity (not optimised).
+    CopyAndScale,
+    /// The best theta a CMA-ES campaign found so far.
+    Optimised,
+    /// Blended from the thetas of neighbouring grid conditions (an off-grid query).
+    Interpolated,
+}
+
+impl ThetaSource {
+    /// The name on the wire (`copy-and-scale`, `optimised`, `interpolated`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ThetaSource::CopyAndScale => "copy-and-scale",
+            ThetaSource::Optimised => "optimised",
+            ThetaSource::Interpolated => "interpolated",
+        }
+    }
+}
+
+impl std::fmt::Display for ThetaSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// The robot's skill parameters theta = (phi, 1/k) for a condition.
@@ -29,9 +59,20 @@ pub struct Theta {
     pub cost_total: Option<f64>,
     /// Rollouts spent on finding it (0: not optimised).
     pub evaluations: u64,
-    /// Where it comes from: `copy-and-scale` (phi = 0, 1/k by dynamic similarity) or
-    /// `optimised` (CMA-ES).
-    pub source: String,
+    /// Where it comes from.
+    pub source: ThetaSource,
+}
+
+impl Theta {
+    /// Checks phi in [-90, 90] degrees, 1/k in [0, `inv_k_max`] and a finite non-negative cost.
+    pub fn validate(&self, inv_k_max: f64) -> Result<(), ProtoError> {
+        in_range("theta.phi_deg", self.phi_deg, -crate::PHI_MAX_DEG, crate::PHI_MAX_DEG)?;
+        in_range("theta.inv_k", self.inv_k, 0.0, inv_k_max)?;
+        if let Some(c) = self.cost_total {
+            in_range("theta.cost_total", c, 0.0, crate::FAILED_ROLLOUT_COST)?;
+        }
+        Ok(())
+    }
 }
 
 /// The answer to a skill query.
@@ -58,29 +99,53 @@ pub struct SkillAnswer {
     pub revision: u64,
 }
 
+impl crate::Message for SkillAnswer {
+    const WHAT: &'static str = "skill answer";
+    const SCHEMA_VERSION: u32 = ANSWER_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_robot_name(&self.robot)?;
+        self.condition.validate()?;
+        self.skill.validate()?;
+        if let Some(t) = &self.theta {
+            t.validate(1.0)?;
+        }
+        Ok(())
+    }
+}
+
 /// An error reply: what was wrong with the query.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ErrorAnswer {
     /// [`ANSWER_SCHEMA_VERSION`].
     pub schema_version: u32,
-    /// The key that was asked.
+    /// The key that was asked (its first 200 characters).
     pub key: String,
     /// What was wrong, in words.
     pub error: String,
 }
 
-impl SkillAnswer {
-    /// Reads an answer, checking its schema version.
-    pub fn from_json(text: &[u8]) -> Result<SkillAnswer, ProtoError> {
-        let a: SkillAnswer = serde_json::from_slice(text)
-            .map_err(|e| ProtoError::Json { what: "skill answer", message: e.to_string() })?;
-        if a.schema_version != ANSWER_SCHEMA_VERSION {
-            return Err(ProtoError::SchemaVersion {
-                what: "skill answer",
-                found: a.schema_version,
-                expected: ANSWER_SCHEMA_VERSION,
-            });
-        }
-        Ok(a)
+impl ErrorAnswer {
+    /// The error reply to `key` (cut at 200 characters: a long key is not sent back whole).
+    pub fn new(key: &str, error: impl Into<String>) -> ErrorAnswer {
+        let key = if key.chars().count() > MAX_QUOTED_KEY_CHARS {
+            key.chars().take(MAX_QUOTED_KEY_CHARS).collect()
+        } else {
+            key.to_owned()
+        };
+        ErrorAnswer { schema_version: ANSWER_SCHEMA_VERSION, key, error: error.into() }
+    }
+}
+
+impl crate::Message for ErrorAnswer {
+    const WHAT: &'static str = "error answer";
+    const SCHEMA_VERSION: u32 = ANSWER_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
     }
 }

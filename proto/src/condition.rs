@@ -6,7 +6,7 @@ use std::str::FromStr;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ProtoError, finite, in_range};
+use crate::error::{ProtoError, in_range, positive};
 
 /// Approach speed class (the paper's two).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
@@ -149,7 +149,7 @@ impl FromStr for Sex {
         match s.to_ascii_lowercase().as_str() {
             "female" | "f" => Ok(Sex::Female),
             "male" | "m" => Ok(Sex::Male),
-            _ => Err(ProtoError::BadConditionName { text: s.to_owned(), why: "sex must be female or male" }),
+            _ => Err(ProtoError::UnknownSex { text: s.to_owned() }),
         }
     }
 }
@@ -173,24 +173,8 @@ impl Subject {
         if self.id.trim().is_empty() {
             return Err(ProtoError::Empty { field: "subject.id" });
         }
-        finite("subject.mass_kg", self.mass_kg)?;
-        if self.mass_kg <= 0.0 || self.mass_kg > 500.0 {
-            return Err(ProtoError::OutOfRange {
-                field: "subject.mass_kg",
-                value: self.mass_kg,
-                min: f64::MIN_POSITIVE,
-                max: 500.0,
-            });
-        }
-        finite("subject.height_m", self.height_m)?;
-        if self.height_m <= 0.0 || self.height_m > 3.0 {
-            return Err(ProtoError::OutOfRange {
-                field: "subject.height_m",
-                value: self.height_m,
-                min: f64::MIN_POSITIVE,
-                max: 3.0,
-            });
-        }
+        positive("subject.mass_kg", self.mass_kg, 500.0)?;
+        positive("subject.height_m", self.height_m, 3.0)?;
         Ok(())
     }
 }

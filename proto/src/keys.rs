@@ -1,6 +1,8 @@
 //! Zenoh key expressions of the service (`DESIGN.md` section 8), built and parsed in one place.
 //!
-//! - `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`: the queryable answering a skill.
+//! - `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`: the queryable answering a skill (and the
+//!   publications of improved skills).
+//! - `{prefix}/campaign/{robot}/{condition}`: a campaign's status.
 //!
 //! The prefix is configurable (default [`DEFAULT_PREFIX`]). A key that arrives from the network is
 //! untrusted: [`parse_skill_key`] says exactly what is wrong with it.
@@ -9,6 +11,9 @@ use crate::{Condition, ProtoError, Speed};
 
 /// The default key prefix.
 pub const DEFAULT_PREFIX: &str = "pushoff";
+
+/// Longest key accepted from the network, bytes.
+pub const MAX_KEY_BYTES: usize = 1024;
 
 /// The robot name of the unretargeted human model.
 pub const HUMAN: &str = "human";
@@ -23,7 +28,7 @@ pub fn validate_robot_name(name: &str) -> Result<(), ProtoError> {
     if ok {
         Ok(())
     } else {
-        Err(ProtoError::BadKey { key: name.to_owned(), why: "a robot name is 1-64 of a-z 0-9 _ -" })
+        Err(ProtoError::BadKey { key: name.to_owned(), why: "a robot name is 1-64 characters of a-z 0-9 _ -" })
     }
 }
 
@@ -40,6 +45,26 @@ pub fn skill_key_expr(prefix: &str) -> String {
     format!("{prefix}/skill/**")
 }
 
+/// The key expression of every skill of one robot: `{prefix}/skill/{robot}/**`.
+pub fn robot_skills_key_expr(prefix: &str, robot: &str) -> String {
+    format!("{prefix}/skill/{robot}/**")
+}
+
+/// The key of a campaign's status: `{prefix}/campaign/{robot}/{condition}`.
+pub fn campaign_key(prefix: &str, robot: &str, condition: &Condition) -> String {
+    format!("{prefix}/campaign/{robot}/{condition}")
+}
+
+/// The key expression of every campaign: `{prefix}/campaign/**`.
+pub fn campaign_key_expr(prefix: &str) -> String {
+    format!("{prefix}/campaign/**")
+}
+
+/// The key expression of every campaign of one robot: `{prefix}/campaign/{robot}/**`.
+pub fn robot_campaigns_key_expr(prefix: &str, robot: &str) -> String {
+    format!("{prefix}/campaign/{robot}/**")
+}
+
 /// A skill request read from a key.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SkillRequest {
@@ -52,6 +77,9 @@ pub struct SkillRequest {
 /// Parses `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`, validating every part.
 pub fn parse_skill_key(prefix: &str, key: &str) -> Result<SkillRequest, ProtoError> {
     let bad = |why| ProtoError::BadKey { key: key.to_owned(), why };
+    if key.len() > MAX_KEY_BYTES {
+        return Err(bad("longer than 1024 bytes"));
+    }
     let rest = key
         .strip_prefix(prefix)
         .and_then(|r| r.strip_prefix("/skill/"))

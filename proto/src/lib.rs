@@ -1,33 +1,45 @@
 //! `pushoff-proto`: the wire contract of pushoff.
 //!
-//! Everything that crosses a process boundary (a file another tool reads, a Zenoh payload) is
-//! defined here once, with serde for the bytes and schemars for the JSON Schema:
+//! Everything that crosses a process boundary (a file another tool reads, a Zenoh payload, an
+//! MCAP channel) is defined here once, with serde for the bytes and schemars for the JSON Schema:
 //!
 //! - [`Condition`] and [`Speed`]: one cell of the study grid, named like `walking-0-45`
 //!   (entry and exit angles in degrees, the conventions of `DESIGN.md` section 3).
 //! - [`Subject`] and [`Sex`]: who made a recording.
 //! - [`SkillLibrary`] and [`ConditionSkill`]: the fitted pushing skills (`skills.json`), with
 //!   [`Cubic`] hand paths and [`Fourier3`] force profiles that evaluate themselves.
+//! - [`RobotSummary`]: what the method needs of a robot (mass, reach, stiffness, bounds).
 //! - [`keys`]: the Zenoh key expressions; [`SkillAnswer`] and [`ErrorAnswer`]: what a skill
-//!   query gets back.
-//! - [`ProtoError`]: what is wrong with an untrusted value, naming the field.
+//!   query gets back; [`CampaignStatus`]: a campaign's progress.
+//! - [`RolloutOutcome`]: what one rollout achieved; [`CampaignsFile`] (`campaigns.json`): what
+//!   an optimisation found.
+//! - [`channels`]: the messages of pushoff's MCAP files (recordings and rollout logs).
+//! - [`Message`]: the one strict decode of every versioned message (schema version first, then
+//!   the message, then its validation); [`ProtoError`]: what is wrong, naming the field.
 //! - `net` (feature `net`): Zenoh sessions from the connection options all binaries share;
 //!   `cli` (feature `cli`): the `main` wrapper and `outln!` macro of the binaries.
 //!
 //! Untrusted input is validated here and nowhere else: [`Condition::validate`],
-//! [`Subject::validate`], [`SkillLibrary::from_json`].
+//! [`Subject::validate`], [`RobotSummary::validate`] and [`Message::from_json`].
+//! `proto/tests/golden/` pins the bytes of every message kind: a failing golden test means a
+//! wire-format migration.
 //!
 //! ```
-//! use pushoff_proto::{Condition, Speed};
+//! use pushoff_proto::{Condition, Message, RolloutOutcome, Speed};
 //! let c: Condition = "jogging-45-90".parse().unwrap();
 //! assert_eq!(c.speed, Speed::Jogging);
 //! assert_eq!(c.name(), "jogging-45-90");
 //! assert_eq!(Condition::study_grid().len(), 18);
 //! assert!("walking-0-nan".parse::<Condition>().is_err());
+//! // A failed rollout still decodes: what it did not measure is absent, not NaN.
+//! let failed = RolloutOutcome::failed("pushbot", c, 0.0, 0.01);
+//! assert_eq!(RolloutOutcome::from_json(&failed.to_json()).unwrap(), failed);
 //! ```
 #![deny(missing_docs)]
 
 mod answer;
+mod campaign;
+pub mod channels;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod condition;
@@ -36,13 +48,21 @@ pub mod keys;
 #[cfg(feature = "net")]
 pub mod net;
 mod outcome;
+mod robot;
 mod skill;
+mod wire;
 
-pub use answer::{ANSWER_SCHEMA_VERSION, BlendPart, ErrorAnswer, SkillAnswer, Theta};
+pub use answer::{ANSWER_SCHEMA_VERSION, BlendPart, ErrorAnswer, SkillAnswer, Theta, ThetaSource};
+pub use campaign::{
+    BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignResult, CampaignStatus,
+    CampaignsFile, RejectCounts, StopReason, TrialCounters,
+};
 pub use condition::{Condition, Sex, Speed, Subject};
-pub use error::ProtoError;
-pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, RolloutOutcome};
+pub use error::{MAX_QUOTED_KEY_CHARS, Num, ProtoError, quote_key};
+pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, PHI_MAX_DEG, RolloutOutcome};
+pub use robot::{RobotSummary, ScenarioProfile};
 pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,
 };
+pub use wire::Message;

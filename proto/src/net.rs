@@ -13,13 +13,71 @@ use zenoh::Wait;
 /// Where the server listens and clients connect by default (loopback only).
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
-/// A Zenoh session that could not be set up.
+/// A Zenoh operation that failed. Zenoh's own message is kept as text, without the source
+/// location Zenoh appends to it.
 #[derive(Debug, thiserror::Error)]
-#[error("zenoh: {0}")]
-pub struct NetError(pub String);
+#[non_exhaustive]
+pub enum NetError {
+    /// A configuration file that cannot be read or is not a valid Zenoh configuration.
+    #[error("{path}: {message}")]
+    ConfigFile {
+        /// The file.
+        path: PathBuf,
+        /// Zenoh's message.
+        message: String,
+    },
+    /// A `--mode` that is not a Zenoh mode.
+    #[error("--mode {mode:?}: expected router, peer or client")]
+    BadMode {
+        /// The mode given.
+        mode: String,
+    },
+    /// An option Zenoh refused.
+    #[error("zenoh refused {key} = {value}: {message}")]
+    BadOption {
+        /// The configuration key.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// Zenoh's message.
+        message: String,
+    },
+    /// The session could not be opened (e.g. the listen port is taken).
+    #[error("cannot open the zenoh session: {message}")]
+    Open {
+        /// Zenoh's message.
+        message: String,
+    },
+    /// A declaration (queryable, subscriber, publisher, liveliness token) failed.
+    #[error("cannot declare the {what} on {key}: {message}")]
+    Declare {
+        /// What was declared.
+        what: &'static str,
+        /// Its key expression.
+        key: String,
+        /// Zenoh's message.
+        message: String,
+    },
+    /// A query, put or reply failed.
+    #[error("{what} on {key} failed: {message}")]
+    Io {
+        /// What was sent.
+        what: &'static str,
+        /// Its key expression.
+        key: String,
+        /// Zenoh's message.
+        message: String,
+    },
+}
 
-fn net(e: impl std::fmt::Display) -> NetError {
-    NetError(e.to_string())
+/// Zenoh's message of `e`, without the ` at path/file.rs:123.` it appends.
+pub fn zenoh_message(e: &dyn std::fmt::Display) -> String {
+    let text = e.to_string();
+    let trimmed = match text.rfind(" at ") {
+        Some(i) if text[i..].contains(".rs:") => &text[..i],
+        _ => text.as_str(),
+    };
+    trimmed.trim_end_matches('.').to_owned()
 }
 
 /// Connection options of every binary.
@@ -75,33 +133,41 @@ impl CommonArgs {
 
     /// The Zenoh configuration these options describe.
     pub fn zenoh_config(&self) -> Result<zenoh::Config, NetError> {
+        let set = |config: &mut zenoh::Config, key: &'static str, value: String| {
+            config.insert_json5(key, &value).map_err(|e| NetError::BadOption {
+                key,
+                value: value.clone(),
+                message: zenoh_message(&e),
+            })
+        };
         let mut config = match &self.config {
-            Some(path) => zenoh::Config::from_file(path).map_err(|e| NetError(format!("{}: {e}", path.display())))?,
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| NetError::ConfigFile { path: path.clone(), message: zenoh_message(&e) })?,
             None => {
                 let mut c = zenoh::Config::default();
-                c.insert_json5("scouting/multicast/enabled", "false").map_err(net)?;
+                set(&mut c, "scouting/multicast/enabled", "false".into())?;
                 c
             }
         };
         if let Some(mode) = &self.mode {
             if !["router", "peer", "client"].contains(&mode.as_str()) {
-                return Err(NetError(format!("--mode {mode:?}: expected router, peer or client")));
+                return Err(NetError::BadMode { mode: mode.clone() });
             }
-            config.insert_json5("mode", &format!("{mode:?}")).map_err(net)?;
+            set(&mut config, "mode", format!("{mode:?}"))?;
         }
-        let list = |v: &[String]| serde_json::to_string(v).map_err(net);
+        let list = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
         if !self.listen.is_empty() {
-            config.insert_json5("listen/endpoints", &list(&self.listen)?).map_err(net)?;
+            set(&mut config, "listen/endpoints", list(&self.listen))?;
         }
         if !self.connect.is_empty() {
-            config.insert_json5("connect/endpoints", &list(&self.connect)?).map_err(net)?;
+            set(&mut config, "connect/endpoints", list(&self.connect))?;
         }
         Ok(config)
     }
 
     /// Opens the session.
     pub fn open(&self) -> Result<zenoh::Session, NetError> {
-        zenoh::open(self.zenoh_config()?).wait().map_err(net)
+        zenoh::open(self.zenoh_config()?).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
     }
 }
 

@@ -3,10 +3,12 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::ProtoError;
 use crate::condition::Condition;
+use crate::error::{finite, in_range};
 
 /// Version of [`RolloutOutcome`].
-pub const OUTCOME_SCHEMA_VERSION: u32 = 1;
+pub const OUTCOME_SCHEMA_VERSION: u32 = 2;
 
 /// Total cost given to a rollout that failed (no contact, fell over, numerical blow-up). It is
 /// finite so CMA-ES can rank it, and larger than any cost a real push reaches.
@@ -15,7 +17,14 @@ pub const FAILED_ROLLOUT_COST: f64 = 1.0e4;
 /// Cost weights of the paper's IV-D: `c_t = w_p c_p + w_a c_a + w_h c_h`.
 pub const COST_WEIGHTS: [f64; 3] = [100.0, 0.01, 1.0];
 
+/// Largest |phi| of any robot, degrees (the paper's bound).
+pub const PHI_MAX_DEG: f64 = 90.0;
+
 /// What a rollout achieved, with the paper's costs (evaluated from first contact t_c).
+///
+/// A failed rollout (no contact, fell over, blew up) has `cost_total` =
+/// [`FAILED_ROLLOUT_COST`], its flags set, and no cost terms (`null` in JSON): what was not
+/// measured is absent, never NaN, so every outcome decodes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RolloutOutcome {
     /// [`OUTCOME_SCHEMA_VERSION`].
@@ -28,16 +37,16 @@ pub struct RolloutOutcome {
     pub phi_deg: f64,
     /// Inverse stiffness 1/k, m/N.
     pub inv_k: f64,
-    /// Total cost c_t (or [`FAILED_ROLLOUT_COST`]).
+    /// Total cost c_t (or [`FAILED_ROLLOUT_COST`]); always finite.
     pub cost_total: f64,
     /// c_p: horizontal CoM distance from the target at t_c + 2 s, m.
-    pub cost_position: f64,
+    pub cost_position: Option<f64>,
     /// c_a: sum over 240 Hz samples in [t_c, t_c + 2 s] of |CoM velocity angle - target|, degrees.
-    pub cost_angle: f64,
+    pub cost_angle: Option<f64>,
     /// c_h: |heading - target heading| at t_c + 2 s, degrees.
-    pub cost_heading: f64,
+    pub cost_heading: Option<f64>,
     /// Position error e_p (= c_p), m.
-    pub pos_error_m: f64,
+    pub pos_error_m: Option<f64>,
     /// Impulse of the hand-wall contact, N s.
     pub impulse_ns: f64,
     /// Peak contact force F+, N: the largest mean over 1/240 s windows (the paper's simulator
@@ -58,7 +67,7 @@ pub struct RolloutOutcome {
 }
 
 impl RolloutOutcome {
-    /// The outcome of a rollout that produced nothing usable (costs NaN, total
+    /// The outcome of a rollout that produced nothing usable (no cost terms, total
     /// [`FAILED_ROLLOUT_COST`], no contact); callers set what they did measure and the flags.
     pub fn failed(robot: &str, condition: Condition, phi_deg: f64, inv_k: f64) -> RolloutOutcome {
         RolloutOutcome {
@@ -68,10 +77,10 @@ impl RolloutOutcome {
             phi_deg,
             inv_k,
             cost_total: FAILED_ROLLOUT_COST,
-            cost_position: f64::NAN,
-            cost_angle: f64::NAN,
-            cost_heading: f64::NAN,
-            pos_error_m: f64::NAN,
+            cost_position: None,
+            cost_angle: None,
+            cost_heading: None,
+            pos_error_m: None,
             impulse_ns: 0.0,
             max_force_n: 0.0,
             contact_duration_s: 0.0,
@@ -86,5 +95,78 @@ impl RolloutOutcome {
     /// True when none of the failure flags is set.
     pub fn succeeded(&self) -> bool {
         self.contact && !self.fell && !self.blew_up
+    }
+
+    /// The position error, or [`f64::NAN`] for a rollout that has none (for tables and sums).
+    pub fn pos_error_or_nan(&self) -> f64 {
+        self.pos_error_m.unwrap_or(f64::NAN)
+    }
+}
+
+impl crate::Message for RolloutOutcome {
+    const WHAT: &'static str = "rollout outcome";
+    const SCHEMA_VERSION: u32 = OUTCOME_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+
+    /// A valid robot name and condition; phi in [-90, 90] degrees and 1/k in [0, 1] m/N; a
+    /// finite, non-negative `cost_total` at most [`FAILED_ROLLOUT_COST`]; cost terms, impulse,
+    /// force and times finite and non-negative where present.
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_robot_name(&self.robot)?;
+        self.condition.validate()?;
+        in_range("phi_deg", self.phi_deg, -PHI_MAX_DEG, PHI_MAX_DEG)?;
+        in_range("inv_k", self.inv_k, 0.0, 1.0)?;
+        in_range("cost_total", self.cost_total, 0.0, FAILED_ROLLOUT_COST)?;
+        for (field, v) in [
+            ("cost_position", self.cost_position),
+            ("cost_angle", self.cost_angle),
+            ("cost_heading", self.cost_heading),
+            ("pos_error_m", self.pos_error_m),
+            ("first_contact_s", self.first_contact_s),
+        ] {
+            if let Some(v) = v {
+                in_range(field, v, 0.0, f64::MAX)?;
+            }
+        }
+        for (field, v) in [
+            ("impulse_ns", self.impulse_ns),
+            ("max_force_n", self.max_force_n),
+            ("contact_duration_s", self.contact_duration_s),
+        ] {
+            finite(field, v)?;
+            in_range(field, v, 0.0, f64::MAX)?;
+        }
+        if self.contact != self.first_contact_s.is_some() {
+            return Err(ProtoError::Inconsistent {
+                what: "rollout outcome",
+                field: "first_contact_s",
+                why: "must be given exactly when contact is true",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Message as _;
+
+    #[test]
+    fn a_failed_outcome_round_trips_through_json() {
+        let c: Condition = "jogging-45-90".parse().unwrap();
+        let failed = RolloutOutcome { steps: 3001, ..RolloutOutcome::failed("ballbot", c, 90.0, 0.001) };
+        let json = failed.to_json();
+        assert!(String::from_utf8_lossy(&json).contains("\"cost_position\":null"));
+        assert_eq!(RolloutOutcome::from_json(&json).unwrap(), failed);
+        let mut bad = failed.clone();
+        bad.cost_total = f64::NAN;
+        let e = RolloutOutcome::from_json(&bad.to_json()).unwrap_err().to_string();
+        assert!(e.contains("rollout outcome") || e.contains("cost_total"), "{e}");
+        bad.cost_total = -1.0;
+        assert!(RolloutOutcome::from_json(&bad.to_json()).unwrap_err().to_string().contains("cost_total = -1"));
     }
 }

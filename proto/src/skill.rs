@@ -9,7 +9,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::condition::Condition;
-use crate::error::{ProtoError, finite};
+use crate::error::{ProtoError, bounded, in_range, positive};
 
 /// Version of the skill library schema. A change that old readers cannot read bumps it.
 pub const SKILL_LIBRARY_SCHEMA_VERSION: u32 = 1;
@@ -167,42 +167,48 @@ impl ConditionSkill {
         [hand[0] + inv_k_m_per_n * force[0], hand[1] + inv_k_m_per_n * force[1], hand[2] + inv_k_m_per_n * force[2]]
     }
 
-    /// Checks every number is finite and the counts and duration make sense.
+    /// Checks every number against its physical range (an untrusted file is checked here, once):
+    /// counts at least 1; a contact duration in (0, 10] s with a finite, non-negative spread;
+    /// the demonstrators' mass in (0, 500] kg and reach in (0, 3] m; hand-path coefficients,
+    /// freemotion pose and shoulder within 100 m; force coefficients finite and within 1e7 N, the
+    /// frequency in (0, 100] rad; targets finite (displacement within 100 m, angles within one
+    /// turn); residuals finite and non-negative. The error names the condition and the field.
     pub fn validate(&self) -> Result<(), ProtoError> {
-        let name = self.condition.name();
-        let bad = |why: String| ProtoError::BadSkill { condition: name.clone(), why };
+        self.check().map_err(|e| ProtoError::BadSkill { condition: self.condition.name(), cause: Box::new(e) })
+    }
+
+    fn check(&self) -> Result<(), ProtoError> {
         self.condition.validate()?;
         if self.n_pushes == 0 {
-            return Err(bad("n_pushes is 0".into()));
+            return Err(ProtoError::NotPositive { field: "n_pushes", value: 0.0, max: f64::MAX });
         }
-        if !(self.duration_s.mean > 0.0 && self.duration_s.mean.is_finite()) {
-            return Err(bad(format!("duration_s.mean = {} is not positive", self.duration_s.mean)));
+        if self.n_subjects == 0 {
+            return Err(ProtoError::NotPositive { field: "n_subjects", value: 0.0, max: f64::MAX });
         }
-        let numbers = self
-            .hand_in_com
-            .x
-            .coeffs
-            .iter()
-            .chain(&self.hand_in_com.y.coeffs)
-            .chain(&self.hand_in_com.z.coeffs)
-            .chain(&self.freemotion_hand_in_com_m)
-            .chain(&self.targets.displacement_2s_m)
-            .chain(&self.human.shoulder_in_com_m)
-            .copied()
-            .chain([
-                self.targets.push_off_angle_deg,
-                self.targets.heading_deg,
-                self.human.mass_kg,
-                self.human.arm_reach_m,
-            ])
-            .chain(
-                [&self.force_in_com.x, &self.force_in_com.y, &self.force_in_com.z]
-                    .into_iter()
-                    .flat_map(|f| [f.a0, f.a[0], f.a[1], f.a[2], f.b[0], f.b[1], f.b[2], f.w_rad]),
-            );
-        for v in numbers {
-            finite("skill coefficient", v).map_err(|e| bad(e.to_string()))?;
+        positive("duration_s.mean", self.duration_s.mean, 10.0)?;
+        in_range("duration_s.std", self.duration_s.std, 0.0, 10.0)?;
+        positive("human.mass_kg", self.human.mass_kg, 500.0)?;
+        positive("human.arm_reach_m", self.human.arm_reach_m, 3.0)?;
+        bounded("human.shoulder_in_com_m", &self.human.shoulder_in_com_m, 100.0)?;
+        let h = &self.hand_in_com;
+        for (field, c) in [("hand_in_com.x", &h.x), ("hand_in_com.y", &h.y), ("hand_in_com.z", &h.z)] {
+            bounded(field, &c.coeffs, 100.0)?;
         }
+        for r in h.rms_m {
+            in_range("hand_in_com.rms_m", r, 0.0, 100.0)?;
+        }
+        let f = &self.force_in_com;
+        for (field, c) in [("force_in_com.x", &f.x), ("force_in_com.y", &f.y), ("force_in_com.z", &f.z)] {
+            bounded(field, &[c.a0, c.a[0], c.a[1], c.a[2], c.b[0], c.b[1], c.b[2]], 1e7)?;
+            positive("force_in_com.w_rad", c.w_rad, 100.0)?;
+        }
+        for r in f.rms_n {
+            in_range("force_in_com.rms_n", r, 0.0, 1e7)?;
+        }
+        bounded("freemotion_hand_in_com_m", &self.freemotion_hand_in_com_m, 100.0)?;
+        bounded("targets.displacement_2s_m", &self.targets.displacement_2s_m, 100.0)?;
+        in_range("targets.push_off_angle_deg", self.targets.push_off_angle_deg, -360.0, 360.0)?;
+        in_range("targets.heading_deg", self.targets.heading_deg, -360.0, 360.0)?;
         Ok(())
     }
 }
@@ -227,46 +233,35 @@ impl SkillLibrary {
     pub fn get(&self, condition: &Condition) -> Option<&ConditionSkill> {
         self.skills.iter().find(|s| s.condition.same_as(condition, 1e-9))
     }
+}
 
-    /// Decodes and validates a library from JSON.
-    pub fn from_json(text: &str) -> Result<Self, ProtoError> {
-        #[derive(Deserialize)]
-        struct Version {
-            schema_version: u32,
+impl crate::Message for SkillLibrary {
+    const WHAT: &'static str = "skill library";
+    const SCHEMA_VERSION: u32 = SKILL_LIBRARY_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+
+    /// At least one skill, every skill valid ([`ConditionSkill::validate`]), no condition twice.
+    fn validate(&self) -> Result<(), ProtoError> {
+        if self.skills.is_empty() {
+            return Err(ProtoError::NoItems { what: "the skill library", items: "skills" });
         }
-        let v: Version = serde_json::from_str(text)
-            .map_err(|e| ProtoError::Json { what: "skill library", message: e.to_string() })?;
-        if v.schema_version != SKILL_LIBRARY_SCHEMA_VERSION {
-            return Err(ProtoError::SchemaVersion {
-                what: "skill library",
-                found: v.schema_version,
-                expected: SKILL_LIBRARY_SCHEMA_VERSION,
-            });
-        }
-        let lib: SkillLibrary = serde_json::from_str(text)
-            .map_err(|e| ProtoError::Json { what: "skill library", message: e.to_string() })?;
-        for s in &lib.skills {
+        for (i, s) in self.skills.iter().enumerate() {
             s.validate()?;
+            if self.skills[..i].iter().any(|o| o.condition.same_as(&s.condition, 1e-9)) {
+                return Err(ProtoError::Duplicate { what: "condition", name: s.condition.name() });
+            }
         }
-        Ok(lib)
-    }
-
-    /// Encodes the library as pretty JSON.
-    pub fn to_json(&self) -> String {
-        // Serialising plain structs of numbers and strings cannot fail.
-        serde_json::to_string_pretty(self).unwrap_or_default()
-    }
-
-    /// The JSON Schema of the library.
-    pub fn json_schema() -> serde_json::Value {
-        serde_json::to_value(schemars::schema_for!(SkillLibrary)).unwrap_or_default()
+        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Speed;
+    use crate::{Message as _, Speed};
 
     pub(crate) fn sample_skill() -> ConditionSkill {
         let f = Fourier3 { a0: 1.0, a: [2.0, 0.5, 0.25], b: [0.1, 0.2, 0.3], w_rad: 3.0 };
@@ -316,22 +311,45 @@ mod tests {
             settings: vec!["cutoff_hz = 6".into()],
             skills: vec![sample_skill()],
         };
-        let text = lib.to_json();
-        let back = SkillLibrary::from_json(&text).unwrap();
+        let text = lib.to_json_pretty();
+        let back = SkillLibrary::from_json(text.as_bytes()).unwrap();
         assert_eq!(back, lib);
         assert!(back.get(&sample_skill().condition).is_some());
 
         let wrong_version = text.replacen("\"schema_version\": 1", "\"schema_version\": 99", 1);
-        assert!(matches!(SkillLibrary::from_json(&wrong_version), Err(ProtoError::SchemaVersion { found: 99, .. })));
-        let err = SkillLibrary::from_json("{\"schema_version\": 1, \"source\": 3}").unwrap_err();
+        assert!(matches!(
+            SkillLibrary::from_json(wrong_version.as_bytes()),
+            Err(ProtoError::SchemaVersion { found: 99, .. })
+        ));
+        let err = SkillLibrary::from_json(b"{\"schema_version\": 1, \"source\": 3}").unwrap_err();
         assert!(err.to_string().contains("skill library"), "{err}");
 
         let mut broken = lib.clone();
         broken.skills[0].duration_s.mean = -1.0;
         let err = SkillLibrary::from_json(&broken.to_json()).unwrap_err();
-        assert!(err.to_string().contains("walking-0-45"), "{err}");
+        assert_eq!(err.to_string(), "skill walking-0-45: duration_s.mean = -1 must be positive and at most 10");
+        for (field, breaks) in [
+            ("human.arm_reach_m", (|s: &mut ConditionSkill| s.human.arm_reach_m = 0.0) as fn(&mut ConditionSkill)),
+            ("human.mass_kg", |s| s.human.mass_kg = -70.0),
+            ("force_in_com.w_rad", |s| s.force_in_com.y.w_rad = 0.0),
+            ("force_in_com.z", |s| s.force_in_com.z.b[2] = f64::INFINITY),
+            ("hand_in_com.x", |s| s.hand_in_com.x.coeffs[1] = f64::NAN),
+        ] {
+            let mut bad = lib.clone();
+            breaks(&mut bad.skills[0]);
+            // (JSON cannot carry NaN or infinity: such a file fails to decode; a value built in
+            // memory is checked by the same validation.)
+            let err = bad.validate().unwrap_err().to_string();
+            assert!(err.starts_with("skill walking-0-45: ") && err.contains(field), "{field}: {err}");
+        }
+        let mut twice = lib.clone();
+        twice.skills.push(sample_skill());
+        let err = SkillLibrary::from_json(&twice.to_json()).unwrap_err().to_string();
+        assert!(err.contains("condition \"walking-0-45\" appears more than once"), "{err}");
+        let empty = SkillLibrary { skills: vec![], ..lib.clone() };
+        assert!(SkillLibrary::from_json(&empty.to_json()).unwrap_err().to_string().contains("holds no skills"));
 
-        let schema = SkillLibrary::json_schema();
+        let schema = <SkillLibrary as crate::Message>::schema();
         assert!(schema.to_string().contains("freemotion_hand_in_com_m"));
     }
 }

@@ -1,46 +1,140 @@
-//! One CMA-ES campaign per (robot, condition) on theta = (phi, 1/k), behind an [`Evaluator`].
+//! One CMA-ES campaign per (robot, condition) on theta = (phi, 1/k), as an ask/tell state
+//! machine ([`Campaign`]) that any evaluator drives: local threads ([`LocalEvaluator`] through
+//! [`run_campaign`]) or agents over the network.
 //!
 //! The optimiser works on normalised parameters u in [-1, 1]^2 (so one step size fits both
-//! phi in degrees and 1/k in m/N), mapped linearly onto the robot's bounds. Start: phi = 0 and
-//! 1/k from dynamic similarity (the robot pushes with the human's force scaled by the mass
-//! ratio: 1/k0 = (m_robot / m_human) / (s Kp_x)); sigma0 = 0.3 in u. A run stops when the best
-//! cost of that run improved by less than `tol_cost` over its last `stall_generations`, or its
-//! largest standard deviation in u falls below `tol_u`; the campaign then restarts from a seeded
-//! uniform point in u with sigma0 again (the cost over phi has several basins, e.g. near -90 and
-//! +90 degrees), until `max_evaluations` are spent or `max_restarts` are done. The campaign's result is the best rollout of all its runs.
+//! phi in degrees and 1/k in m/N), mapped linearly onto the robot's bounds. Start: copy-and-scale
+//! (phi = 0 and 1/k by dynamic similarity, [`pushoff_skill::retarget::copy_and_scale`]); sigma0 =
+//! 0.3 in u. A run stops when the best cost of that run improved by less than `tol_cost` over its
+//! last `stall_generations`, or its largest standard deviation in u falls below `tol_u`; the
+//! campaign then restarts from a seeded uniform point in u with sigma0 again (the cost over phi
+//! has several basins, e.g. near -90 and +90 degrees), until `max_evaluations` are spent or
+//! `max_restarts` are done. The campaign's result is the best rollout of all its runs.
+//!
+//! Outcomes may arrive in any order; a step (the copy-and-scale rollout, then each generation) is
+//! processed when all its outcomes are in (or it is closed early), in candidate order, so the
+//! result depends on the outcomes only, never on their arrival order. The whole state is
+//! serialisable: a checkpoint after every tell resumes exactly.
 
-use pushoff_proto::{ConditionSkill, RolloutOutcome};
-use pushoff_sim::{Robot, rollout};
+use pushoff_proto::{
+    CampaignResult, Condition, ConditionSkill, FAILED_ROLLOUT_COST, RobotSummary, RolloutOutcome, StopReason,
+};
+use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::cmaes::{Cmaes, CmaesConfig};
+use crate::cmaes::{CandidateId, Cmaes, CmaesConfig, TellError};
 
-/// Runs trials; a local thread pool today, Zenoh agents next.
+/// One trial a campaign asks for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialSpec {
+    /// The candidate (campaign, generation, index); a re-issued trial keeps it.
+    pub id: CandidateId,
+    /// phi, degrees.
+    pub phi_deg: f64,
+    /// 1/k, m/N.
+    pub inv_k: f64,
+}
+
+/// Why a campaign or its evaluator failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CampaignError {
+    /// An outcome the campaign did not ask for (or for a step already closed).
+    #[error("campaign {campaign}: {cause}")]
+    Tell {
+        /// The campaign.
+        campaign: String,
+        /// Why the optimiser refused it.
+        cause: TellError,
+    },
+    /// An outcome of another robot, condition or theta than the trial's.
+    #[error("campaign {campaign}: outcome for trial {trial} does not match it ({field})")]
+    Mismatch {
+        /// The campaign.
+        campaign: String,
+        /// The trial.
+        trial: String,
+        /// The field that differs.
+        field: &'static str,
+    },
+    /// The evaluator has no such robot.
+    #[error("the evaluator has no robot {robot:?}")]
+    UnknownRobot {
+        /// The robot asked for.
+        robot: String,
+    },
+    /// The evaluator returned another number of outcomes than trials.
+    #[error("the evaluator returned {got} outcomes for {asked} trials")]
+    Count {
+        /// Trials asked.
+        asked: usize,
+        /// Outcomes returned.
+        got: usize,
+    },
+    /// The evaluator stopped before the trials were done (shutdown).
+    #[error("the evaluator stopped: {why}")]
+    Stopped {
+        /// Why.
+        why: &'static str,
+    },
+}
+
+/// Runs trials of a robot.
 pub trait Evaluator {
-    /// Outcomes of the trials `(phi_deg, inv_k)` on `skill`, in order.
-    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome>;
+    /// Outcomes of `trials` of `skill` on the robot named `robot`, in order.
+    fn evaluate(
+        &self,
+        robot: &str,
+        skill: &ConditionSkill,
+        trials: &[TrialSpec],
+    ) -> Result<Vec<RolloutOutcome>, CampaignError>;
 }
 
 /// Evaluates on this machine's cores (rayon).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct LocalEvaluator;
+#[derive(Debug, Clone, Default)]
+pub struct LocalEvaluator {
+    robots: Vec<Robot>,
+}
 
-impl Evaluator for LocalEvaluator {
-    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome> {
-        use rayon::prelude::*;
-        trials
-            .par_iter()
-            .map(|&(phi, inv_k)| match rollout(robot, skill, phi, inv_k) {
-                Ok((o, _)) => o,
-                Err(e) => failed_outcome(robot, skill, phi, inv_k, &e.to_string()),
-            })
-            .collect()
+impl LocalEvaluator {
+    /// An evaluator for these robots.
+    pub fn new(robots: Vec<Robot>) -> LocalEvaluator {
+        LocalEvaluator { robots }
+    }
+
+    /// The robots it evaluates.
+    pub fn robots(&self) -> &[Robot] {
+        &self.robots
     }
 }
 
-fn failed_outcome(robot: &Robot, skill: &ConditionSkill, phi: f64, inv_k: f64, why: &str) -> RolloutOutcome {
-    tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {why}");
-    RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
+/// One rollout as an outcome: a rollout that cannot run is a failed outcome (blown up) with a
+/// warning naming why.
+pub fn evaluate_one(robot: &Robot, skill: &ConditionSkill, phi: f64, inv_k: f64) -> RolloutOutcome {
+    match pushoff_sim::rollout(robot, skill, phi, inv_k) {
+        Ok((o, _)) => o,
+        Err(e) => {
+            tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {e}");
+            RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
+        }
+    }
+}
+
+impl Evaluator for LocalEvaluator {
+    fn evaluate(
+        &self,
+        robot: &str,
+        skill: &ConditionSkill,
+        trials: &[TrialSpec],
+    ) -> Result<Vec<RolloutOutcome>, CampaignError> {
+        use rayon::prelude::*;
+        let r = self
+            .robots
+            .iter()
+            .find(|r| r.config.name == robot)
+            .ok_or_else(|| CampaignError::UnknownRobot { robot: robot.to_owned() })?;
+        Ok(trials.par_iter().map(|t| evaluate_one(r, skill, t.phi_deg, t.inv_k)).collect())
+    }
 }
 
 /// Stopping rules.
@@ -79,119 +173,322 @@ fn restart_point(seed: u64, k: u32) -> [f64; 2] {
     [1.8 * next() - 0.9, 1.8 * next() - 0.9]
 }
 
-/// What a campaign found.
+/// Where a campaign stands.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CampaignResult {
+enum Phase {
+    /// Waiting for the copy-and-scale rollout.
+    CopyAndScale { outcome: Option<RolloutOutcome> },
+    /// A CMA-ES run (`restarts` numbers it), waiting for the outcomes of its current generation.
+    Run { es: Box<Cmaes>, outcomes: Vec<Option<RolloutOutcome>>, run_best: f64, run_history: Vec<f64> },
+    /// Stopped.
+    Done,
+}
+
+/// What a tell did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Told {
+    /// Stored; its step waits for more outcomes.
+    Stored,
+    /// Its step closed (the best cost may have improved: see [`Campaign::best`]).
+    StepClosed {
+        /// Whether the best outcome improved.
+        improved: bool,
+    },
+}
+
+/// One campaign as a state machine: [`Campaign::pending`] the trials of the current step,
+/// [`Campaign::tell`] their outcomes (any order), [`Campaign::close_step`] at a deadline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Campaign {
     /// Campaign name `robot/condition`.
-    pub campaign: String,
-    /// Best outcome (its phi and 1/k are theta*).
-    pub best: RolloutOutcome,
-    /// The copy-and-scale outcome (phi = 0, the starting 1/k).
-    pub copy_and_scale: RolloutOutcome,
-    /// Best cost after each generation.
-    pub best_cost_per_generation: Vec<f64>,
-    /// Evaluations used.
-    pub evaluations: u64,
-    /// Why each run stopped (the first run, then each restart), comma-separated.
-    pub stopped_by: String,
-}
-
-/// Starting 1/k by dynamic similarity, clamped into the bounds.
-pub fn starting_inv_k(robot: &Robot, skill: &ConditionSkill) -> f64 {
-    let s = robot.reach_m / skill.human.arm_reach_m;
-    let v = (robot.total_mass_kg / skill.human.mass_kg) / (s * robot.config.gains.kp_x);
-    v.clamp(0.0, robot.config.skill.inv_k_max)
-}
-
-/// Runs one campaign.
-pub fn run_campaign(
-    robot: &Robot,
-    skill: &ConditionSkill,
-    evaluator: &dyn Evaluator,
+    pub name: String,
+    /// The robot.
+    pub robot: RobotSummary,
+    /// The condition.
+    pub condition: Condition,
     seed: u64,
-    stopping: &Stopping,
-) -> CampaignResult {
-    run_campaign_with(robot, skill, evaluator, seed, stopping, &mut |_, _| {})
+    stopping: Stopping,
+    /// Starting point in u.
+    u0: [f64; 2],
+    /// Copy-and-scale 1/k.
+    k0: f64,
+    phase: Phase,
+    best: Option<RolloutOutcome>,
+    copy_and_scale: Option<RolloutOutcome>,
+    history: Vec<f64>,
+    used: u64,
+    restarts: u32,
+    generations: u64,
+    reasons: Vec<StopReason>,
 }
 
-/// [`run_campaign`], calling `improved(best, evaluations_so_far)` whenever the best outcome
-/// improves (first with the copy-and-scale outcome), so that a server can serve and publish it.
-pub fn run_campaign_with(
-    robot: &Robot,
+impl Campaign {
+    /// A campaign of `robot` on `skill`, seeded `seed`.
+    pub fn new(robot: &RobotSummary, skill: &ConditionSkill, seed: u64, stopping: &Stopping) -> Campaign {
+        let theta = pushoff_skill::retarget::copy_and_scale(robot, skill);
+        let k0 = theta.inv_k;
+        Campaign {
+            name: CampaignResult::name_of(&robot.name, &skill.condition),
+            robot: robot.clone(),
+            condition: skill.condition,
+            seed,
+            stopping: *stopping,
+            u0: [0.0, 2.0 * k0 / robot.inv_k_max - 1.0],
+            k0,
+            phase: Phase::CopyAndScale { outcome: None },
+            best: None,
+            copy_and_scale: None,
+            history: Vec::new(),
+            used: 0,
+            restarts: 0,
+            generations: 0,
+            reasons: Vec::new(),
+        }
+    }
+
+    fn copy_id(&self) -> CandidateId {
+        CandidateId { campaign: format!("{}/copy-and-scale", self.name), generation: 0, index: 0 }
+    }
+
+    fn run_name(&self) -> String {
+        format!("{}/run{}", self.name, self.restarts)
+    }
+
+    /// The trials of the current step not told yet (none once done). Asking again gives the same
+    /// trials with the same ids until their step closes.
+    pub fn pending(&mut self) -> Vec<TrialSpec> {
+        let (copy_id, k0) = (self.copy_id(), self.k0);
+        match &mut self.phase {
+            Phase::CopyAndScale { outcome: None } => vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0 }],
+            Phase::CopyAndScale { .. } | Phase::Done => Vec::new(),
+            Phase::Run { es, outcomes, .. } => {
+                let cands = es.ask();
+                // u in [-1, 1]^2 -> (phi in [-90, 90] deg, 1/k in [0, inv_k_max]).
+                let k_max = self.robot.inv_k_max;
+                cands
+                    .into_iter()
+                    .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))
+                    .map(|c| TrialSpec { phi_deg: 90.0 * c.x[0], inv_k: 0.5 * (c.x[1] + 1.0) * k_max, id: c.id })
+                    .collect()
+            }
+        }
+    }
+
+    /// Whether `id` is a trial of the current step that has no outcome yet.
+    pub fn is_pending(&self, id: &CandidateId) -> bool {
+        match &self.phase {
+            Phase::CopyAndScale { outcome: None } => *id == self.copy_id(),
+            Phase::Run { es, outcomes, .. } => {
+                id.campaign == self.run_name()
+                    && id.generation == es.generation()
+                    && outcomes.get(id.index).is_some_and(Option::is_none)
+            }
+            _ => false,
+        }
+    }
+
+    /// Records the outcome of trial `id`; when that completes its step, the step is processed.
+    pub fn tell(&mut self, id: &CandidateId, outcome: RolloutOutcome) -> Result<Told, CampaignError> {
+        let mismatch = |field| CampaignError::Mismatch { campaign: self.name.clone(), trial: id_text(id), field };
+        if outcome.robot != self.robot.name {
+            return Err(mismatch("robot"));
+        }
+        if !outcome.condition.same_as(&self.condition, 1e-9) {
+            return Err(mismatch("condition"));
+        }
+        if !self.is_pending(id) {
+            let generation = match &self.phase {
+                Phase::Run { es, .. } => es.generation(),
+                _ => 0,
+            };
+            let cause = TellError::NotPending { generation: id.generation, index: id.index, current: generation };
+            return Err(CampaignError::Tell { campaign: self.name.clone(), cause });
+        }
+        match &mut self.phase {
+            Phase::CopyAndScale { outcome: slot } => *slot = Some(outcome),
+            Phase::Run { outcomes, .. } => outcomes[id.index] = Some(outcome),
+            Phase::Done => {}
+        }
+        if self.step_complete() { Ok(Told::StepClosed { improved: self.close()? }) } else { Ok(Told::Stored) }
+    }
+
+    fn step_complete(&self) -> bool {
+        match &self.phase {
+            Phase::CopyAndScale { outcome } => outcome.is_some(),
+            Phase::Run { outcomes, .. } => outcomes.iter().all(Option::is_some),
+            Phase::Done => false,
+        }
+    }
+
+    /// Closes the current generation at a deadline when at least `min_fraction` of it is in (the
+    /// missing trials are dropped); true when it closed, false when too few are in or the step
+    /// is the copy-and-scale rollout, which cannot close without its outcome.
+    pub fn close_step(&mut self, min_fraction: f64) -> Result<bool, CampaignError> {
+        let Phase::Run { outcomes, .. } = &self.phase else { return Ok(false) };
+        let told = outcomes.iter().filter(|o| o.is_some()).count();
+        let need = ((min_fraction * outcomes.len() as f64).ceil() as usize).max(2);
+        if told < need {
+            return Ok(false);
+        }
+        self.close()?;
+        Ok(true)
+    }
+
+    /// Processes the current step with the outcomes in; true when the best improved.
+    fn close(&mut self) -> Result<bool, CampaignError> {
+        let before = self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total);
+        match std::mem::replace(&mut self.phase, Phase::Done) {
+            Phase::CopyAndScale { outcome: Some(o) } => {
+                self.used = 1;
+                self.best = Some(o.clone());
+                self.copy_and_scale = Some(o);
+                self.phase = self.new_run();
+            }
+            Phase::Run { mut es, outcomes, mut run_best, mut run_history } => {
+                let cands = es.ask();
+                let n_in = outcomes.iter().filter(|o| o.is_some()).count();
+                let complete = n_in == outcomes.len();
+                for (c, o) in cands.iter().zip(outcomes) {
+                    let Some(o) = o else { continue };
+                    self.used += 1;
+                    run_best = run_best.min(o.cost_total);
+                    if self.best.as_ref().is_none_or(|b| o.cost_total < b.cost_total) {
+                        self.best = Some(o.clone());
+                    }
+                    // Told values are finite: failed rollouts carry FAILED_ROLLOUT_COST, and
+                    // outcomes are validated where they enter.
+                    let f = if o.cost_total.is_finite() { o.cost_total } else { FAILED_ROLLOUT_COST };
+                    es.tell(&c.id, f).map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
+                }
+                if !complete {
+                    es.close_generation(0.0)
+                        .map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
+                }
+                self.generations += 1;
+                self.history.push(self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total));
+                run_history.push(run_best);
+                self.phase = self.after_generation(es, run_best, run_history);
+            }
+            other => self.phase = other,
+        }
+        Ok(self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total) < before)
+    }
+
+    /// A fresh CMA-ES run: from the copy-and-scale point first, from a seeded point on restarts.
+    fn new_run(&self) -> Phase {
+        let x0 = if self.restarts == 0 { self.u0.to_vec() } else { restart_point(self.seed, self.restarts).to_vec() };
+        let mut es = Cmaes::new(CmaesConfig {
+            // Each run names its candidates apart: (campaign/run, generation, index).
+            campaign: self.run_name(),
+            x0,
+            sigma0: 0.3,
+            bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
+            lambda: None,
+            seed: self.seed.wrapping_add(u64::from(self.restarts)),
+        });
+        let n = es.ask().len();
+        Phase::Run { es: Box::new(es), outcomes: vec![None; n], run_best: f64::INFINITY, run_history: Vec::new() }
+    }
+
+    /// The stopping rules after a generation: go on, restart or stop.
+    fn after_generation(&mut self, mut es: Box<Cmaes>, run_best: f64, run_history: Vec<f64>) -> Phase {
+        let st = self.stopping;
+        let reason = if self.used >= st.max_evaluations {
+            Some(StopReason::MaxEvaluations)
+        } else if run_history.len() > st.stall_generations
+            && run_history[run_history.len() - 1 - st.stall_generations] - run_best < st.tol_cost
+        {
+            Some(StopReason::TolCost)
+        } else if es.max_std() < st.tol_u {
+            Some(StopReason::TolU)
+        } else {
+            None
+        };
+        let Some(reason) = reason else {
+            let n = es.ask().len();
+            return Phase::Run { es, outcomes: vec![None; n], run_best, run_history };
+        };
+        self.reasons.push(reason);
+        // A restart needs room for a few generations.
+        let next_lambda = es.lambda() as u64;
+        if reason == StopReason::MaxEvaluations
+            || self.restarts >= st.max_restarts
+            || self.used + 3 * next_lambda > st.max_evaluations
+        {
+            return Phase::Done;
+        }
+        self.restarts += 1;
+        self.new_run()
+    }
+
+    /// True once the campaign has stopped.
+    pub fn is_done(&self) -> bool {
+        matches!(self.phase, Phase::Done)
+    }
+
+    /// The best outcome so far.
+    pub fn best(&self) -> Option<&RolloutOutcome> {
+        self.best.as_ref()
+    }
+
+    /// Rollouts told so far.
+    pub fn evaluations(&self) -> u64 {
+        self.used
+    }
+
+    /// Generations closed so far (over all runs).
+    pub fn generations(&self) -> u64 {
+        self.generations
+    }
+
+    /// The evaluation budget.
+    pub fn max_evaluations(&self) -> u64 {
+        self.stopping.max_evaluations
+    }
+
+    /// What the campaign found, once it has its copy-and-scale outcome.
+    pub fn result(&self) -> Option<CampaignResult> {
+        Some(CampaignResult {
+            campaign: self.name.clone(),
+            best: self.best.clone()?,
+            copy_and_scale: self.copy_and_scale.clone()?,
+            best_cost_per_generation: self.history.clone(),
+            evaluations: self.used,
+            stopped_by: self.reasons.clone(),
+        })
+    }
+}
+
+/// A candidate id as text: `campaign/generation/index`.
+pub fn id_text(id: &CandidateId) -> String {
+    format!("{}/{}/{}", id.campaign, id.generation, id.index)
+}
+
+/// Runs one campaign to its end on `evaluator`, calling `improved(best, evaluations_so_far)`
+/// whenever the best outcome improves (first with the copy-and-scale outcome), so that a server
+/// can serve and publish it.
+pub fn run_campaign(
+    robot: &RobotSummary,
     skill: &ConditionSkill,
     evaluator: &dyn Evaluator,
     seed: u64,
     stopping: &Stopping,
     improved: &mut dyn FnMut(&RolloutOutcome, u64),
-) -> CampaignResult {
-    // u in [-1, 1]^2 -> phi in [-90, 90] deg, 1/k in [0, inv_k_max].
-    let k_max = robot.config.skill.inv_k_max;
-    let to_theta = |u: &[f64]| (90.0 * u[0], 0.5 * (u[1] + 1.0) * k_max);
-    let k0 = starting_inv_k(robot, skill);
-    let u0 = [0.0, 2.0 * k0 / k_max - 1.0];
-    let campaign = format!("{}/{}", robot.config.name, skill.condition);
-    let copy_and_scale = evaluator.evaluate(robot, skill, &[(0.0, k0)]).remove(0);
-    let mut best = copy_and_scale.clone();
-    improved(&best, 1);
-    let mut history = Vec::new();
-    let (mut used, mut restarts) = (1u64, 0u32);
-    let mut reasons = Vec::new();
-    loop {
-        let x0 = if restarts == 0 { u0.to_vec() } else { restart_point(seed, restarts).to_vec() };
-        let mut es = Cmaes::new(CmaesConfig {
-            // Each run names its candidates apart: (campaign/run, generation, index).
-            campaign: format!("{campaign}/run{restarts}"),
-            x0,
-            sigma0: 0.3,
-            bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
-            lambda: None,
-            seed: seed.wrapping_add(u64::from(restarts)),
-        });
-        let mut run_best = f64::INFINITY;
-        let mut run_history = Vec::new();
-        let reason = loop {
-            let cands = es.ask();
-            let trials: Vec<(f64, f64)> = cands.iter().map(|c| to_theta(&c.x)).collect();
-            let outcomes = evaluator.evaluate(robot, skill, &trials);
-            used += trials.len() as u64;
-            let before = best.cost_total;
-            for (c, o) in cands.iter().zip(outcomes) {
-                run_best = run_best.min(o.cost_total);
-                if o.cost_total < best.cost_total {
-                    best = o.clone();
-                }
-                // Told values are always finite: failed rollouts carry FAILED_ROLLOUT_COST.
-                let _ = es.tell(&c.id, o.cost_total);
-            }
-            if best.cost_total < before {
-                improved(&best, used);
-            }
-            history.push(best.cost_total);
-            run_history.push(run_best);
-            if used >= stopping.max_evaluations {
-                break "max_evaluations";
-            }
-            if run_history.len() > stopping.stall_generations {
-                let old = run_history[run_history.len() - 1 - stopping.stall_generations];
-                if old - run_best < stopping.tol_cost {
-                    break "tol_cost";
-                }
-            }
-            if es.max_std() < stopping.tol_u {
-                break "tol_u";
-            }
-        };
-        reasons.push(reason);
-        // A restart needs room for a few generations.
-        let next_lambda = es.lambda();
-        if reason == "max_evaluations"
-            || restarts >= stopping.max_restarts
-            || used + 3 * next_lambda as u64 > stopping.max_evaluations
-        {
-            break;
+) -> Result<CampaignResult, CampaignError> {
+    let mut c = Campaign::new(robot, skill, seed, stopping);
+    while !c.is_done() {
+        let trials = c.pending();
+        let outcomes = evaluator.evaluate(&robot.name, skill, &trials)?;
+        if outcomes.len() != trials.len() {
+            return Err(CampaignError::Count { asked: trials.len(), got: outcomes.len() });
         }
-        restarts += 1;
+        for (t, o) in trials.iter().zip(outcomes) {
+            if let Told::StepClosed { improved: true } = c.tell(&t.id, o)?
+                && let Some(best) = c.best()
+            {
+                improved(best, c.evaluations());
+            }
+        }
     }
-    let stopped_by = reasons.join(", ");
-    CampaignResult { campaign, best, copy_and_scale, best_cost_per_generation: history, evaluations: used, stopped_by }
+    c.result().ok_or(CampaignError::Stopped { why: "the campaign ended without its copy-and-scale outcome" })
 }

@@ -1,11 +1,17 @@
-//! `pushoff-server`: the skill server (in progress).
+//! `pushoff-server`: the skill server.
 //!
-//! Built so far: [`Cmaes`], the ask/tell CMA-ES (Hansen's default parameters, a bijective bound
-//! transform, candidate ids, early generation close, serialisable state); [`run_campaign`], one
-//! campaign per (robot, condition) with seeded restarts behind an [`Evaluator`]
-//! ([`LocalEvaluator`]: threads); Table III output ([`table3_csv`], [`table3_markdown`]), plots and
-//! one MCAP per robot ([`write_report`]); the `pushoff-server optimize` command. Still to come:
-//! the Zenoh query service, leases and persistence.
+//! - [`Cmaes`]: the ask/tell CMA-ES (Hansen's default parameters, a bijective bound transform,
+//!   candidate ids, early generation close, serialisable state).
+//! - [`Campaign`]: one campaign per (robot, condition) as a state machine with seeded restarts,
+//!   driven by any [`Evaluator`] ([`LocalEvaluator`]: this machine's threads) through
+//!   [`run_campaign`]; outcomes may arrive in any order.
+//! - [`SkillStore`]: the skill library and every robot's theta, answering any condition (blends
+//!   off the grid) from robot summaries; [`serve_skills`]: the Zenoh queryable on
+//!   `PREFIX/skill/**`; [`refine`]: campaigns while serving, each improvement served and
+//!   published at once.
+//! - Table III ([`table3_csv`], [`table3_markdown`]), plots and one MCAP per robot
+//!   ([`write_report`]).
+//! - The `pushoff-server` binary: `serve`, `optimize` and `schemas`.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};
@@ -35,11 +41,14 @@ mod store;
 mod table3;
 
 pub use campaign::{
-    CampaignResult, Evaluator, LocalEvaluator, Stopping, run_campaign, run_campaign_with, starting_inv_k,
+    Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, evaluate_one, id_text, run_campaign,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
-pub use pushoff_proto::{Condition, SkillLibrary};
+pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
-pub use service::{CampaignStatus, ServiceStats, SkillService, answer_key, refine, serve_skills};
-pub use store::{AnswerError, SkillStore, blend_skills, blend_weights};
+pub use service::{
+    RefinePlan, ServiceStats, SkillService, answer_key, campaign_status, publish_json, refine, serve_improvement,
+    serve_skills,
+};
+pub use store::{AnswerError, SkillStore, ThetaError};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

@@ -1,18 +1,18 @@
-//! `pushoff-server`: the skill server over Zenoh (`serve`) and the offline optimisation
-//! (`optimize`).
+//! `pushoff-server`: the skill server over Zenoh (`serve`), the offline optimisation
+//! (`optimize`) and the JSON Schemas of what it sends (`schemas`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{SkillLibrary, outln};
+use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, SkillLibrary, outln};
 use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills, table3_csv, table3_markdown};
-use pushoff_sim::{Robot, robots_dir};
+use pushoff_sim::{Robot, shipped};
 
-/// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills.
+/// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills, and the skill server.
 #[derive(Debug, Parser)]
 #[command(name = "pushoff-server", version, about)]
 struct Cli {
@@ -20,10 +20,25 @@ struct Cli {
     command: Command,
 }
 
+/// Where the skills and robots come from, and which conditions run.
+#[derive(Debug, Clone, clap::Args)]
+struct Inputs {
+    /// Skill library (default: the shipped one).
+    #[arg(long)]
+    skills: Option<PathBuf>,
+    /// Robots, comma separated: shipped names (pushbot, ballbot) or paths to robot TOMLs.
+    #[arg(long, value_delimiter = ',', default_value = "pushbot,ballbot")]
+    robots: Vec<String>,
+    /// Only these conditions (comma separated, e.g. walking-0-45,jogging-45-90); default all of
+    /// the library.
+    #[arg(long, value_delimiter = ',')]
+    conditions: Vec<Condition>,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Writes the JSON Schemas of what the server sends (skill answers, error replies, campaign
-    /// status) into OUT, for clients in other languages.
+    /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
+    /// campaign status, outcomes, skill libraries, campaigns files) into OUT.
     Schemas {
         /// Output folder.
         #[arg(long)]
@@ -34,12 +49,8 @@ enum Command {
     Serve {
         #[command(flatten)]
         net: CommonArgs,
-        /// Skill library (default: the one shipped with pushoff-sim).
-        #[arg(long)]
-        skills: Option<PathBuf>,
-        /// Robots served besides `human`: names of shipped robots or paths to robot TOMLs.
-        #[arg(long, default_value = "pushbot,ballbot")]
-        robots: String,
+        #[command(flatten)]
+        inputs: Inputs,
         /// campaigns.json of an `optimize` run, whose best thetas are served.
         #[arg(long)]
         campaigns: Option<PathBuf>,
@@ -60,48 +71,68 @@ enum Command {
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
     /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
     Optimize {
-        /// Skill library (default: the one shipped with pushoff-sim).
-        #[arg(long)]
-        skills: Option<PathBuf>,
-        /// Robots, comma separated: names of shipped robots or paths to robot TOMLs.
-        #[arg(long, default_value = "pushbot,ballbot")]
-        robots: String,
+        #[command(flatten)]
+        inputs: Inputs,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Worker threads (default: all cores).
+        /// Worker threads (default: all cores; at most 4 per core).
         #[arg(long)]
         jobs: Option<usize>,
         /// Evaluation budget per campaign (all its restarts together).
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
-        /// Only these conditions (comma separated), default all in the library.
-        #[arg(long)]
-        conditions: Option<String>,
     },
 }
 
-/// A robot by shipped name (`pushbot`) or by the path of its TOML.
-fn load_robot(name: &str) -> anyhow::Result<Robot> {
-    let path = if name.ends_with(".toml") { PathBuf::from(name) } else { robots_dir().join(format!("{name}.toml")) };
-    Robot::load(&path).with_context(|| format!("robot {name}"))
+/// The robots, the library and the conditions to run, checked: every condition named must be
+/// in the library.
+struct Loaded {
+    robots: Vec<Robot>,
+    library: SkillLibrary,
+    conditions: Vec<Condition>,
 }
 
-fn load_library(skills: Option<PathBuf>) -> anyhow::Result<SkillLibrary> {
-    let path = skills.unwrap_or_else(|| robots_dir().join("../skills/default.json"));
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    SkillLibrary::from_json(&text).with_context(|| path.display().to_string())
+fn load(inputs: &Inputs) -> anyhow::Result<Loaded> {
+    let library = shipped::library_file(inputs.skills.as_deref())?;
+    let mut robots: Vec<Robot> = Vec::new();
+    for spec in &inputs.robots {
+        let robot = shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?;
+        anyhow::ensure!(
+            !robots.iter().any(|r| r.config.name == robot.config.name),
+            "robot {} is named twice in --robots",
+            robot.config.name
+        );
+        robots.push(robot);
+    }
+    anyhow::ensure!(!robots.is_empty(), "--robots names no robot");
+    for c in &inputs.conditions {
+        if library.get(c).is_none() {
+            let known: Vec<String> = library.skills.iter().map(|s| s.condition.name()).collect();
+            anyhow::bail!("--conditions: the skill library has no {c} (it has {})", known.join(", "));
+        }
+    }
+    let conditions = if inputs.conditions.is_empty() {
+        library.skills.iter().map(|s| s.condition).collect()
+    } else {
+        library
+            .skills
+            .iter()
+            .map(|s| s.condition)
+            .filter(|c| inputs.conditions.iter().any(|w| w.same_as(c, 1e-9)))
+            .collect()
+    };
+    Ok(Loaded { robots, library, conditions })
 }
 
 /// What `serve` was asked to do.
 #[derive(Debug)]
 struct ServeArgs {
     net: CommonArgs,
-    skills: Option<PathBuf>,
-    robots: String,
+    inputs: Inputs,
     campaigns: Option<PathBuf>,
     for_s: Option<f64>,
     refine: bool,
@@ -109,17 +140,30 @@ struct ServeArgs {
     seed: u64,
 }
 
+/// `--for-s`: a finite, non-negative number of seconds, at most a year.
+fn serve_duration(for_s: Option<f64>) -> anyhow::Result<Option<Duration>> {
+    let Some(s) = for_s else { return Ok(None) };
+    anyhow::ensure!(
+        s.is_finite() && (0.0..=3.2e7).contains(&s),
+        "--for-s {s}: expected a number of seconds from 0 to 3.2e7 (a year); leave it out to serve until stopped"
+    );
+    Ok(Some(Duration::from_secs_f64(s)))
+}
+
+fn read_campaigns(path: &Path) -> anyhow::Result<CampaignsFile> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    CampaignsFile::from_json(&bytes).with_context(|| path.display().to_string())
+}
+
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let ServeArgs { net, skills, robots, campaigns, for_s, refine, max_evals, seed } = args;
-    let lib = load_library(skills)?;
-    let robots: Vec<Robot> =
-        robots.split(',').map(str::trim).filter(|s| !s.is_empty()).map(load_robot).collect::<Result<_, _>>()?;
-    let mut store = SkillStore::new(lib, &robots);
+    let ServeArgs { net, inputs, campaigns, for_s, refine, max_evals, seed } = args;
+    let duration = serve_duration(for_s)?;
+    let Loaded { robots, library, conditions } = load(&inputs)?;
+    let summaries: Vec<_> = robots.iter().map(Robot::summary).collect();
+    let mut store = SkillStore::new(library, &summaries);
     if let Some(path) = campaigns {
-        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-        let results: Vec<pushoff_server::CampaignResult> =
-            serde_json::from_str(&text).with_context(|| format!("{}: not a campaigns.json", path.display()))?;
-        let n = store.apply_campaigns(&results);
+        let file = read_campaigns(&path)?;
+        let n = store.apply_campaigns(&file.campaigns).with_context(|| path.display().to_string())?;
         outln!("serve: {n} optimised thetas from {}", path.display());
     }
     let net = net.with_defaults("router");
@@ -134,17 +178,25 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     );
     if refine {
         let (session, store, prefix) = (session.clone(), store.clone(), net.prefix.clone());
-        let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+        let plan = pushoff_server::RefinePlan {
+            robots: robots.iter().map(|r| r.config.name.clone()).collect(),
+            conditions,
+            stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
+            seed,
+        };
         std::thread::spawn(move || {
             let start = Instant::now();
-            pushoff_server::refine(&session, &store, &prefix, &robots, &stopping, seed, None);
-            outln!("serve: refinement of every (robot, condition) done in {:.0} s", start.elapsed().as_secs_f64());
+            let evaluator = LocalEvaluator::new(robots);
+            match pushoff_server::refine(&session, &store, &prefix, &evaluator, &plan) {
+                Ok(()) => outln!("serve: refinement done in {:.0} s", start.elapsed().as_secs_f64()),
+                Err(e) => tracing::error!("refinement stopped: {e}"),
+            }
         });
     }
-    match for_s {
-        Some(s) => std::thread::sleep(std::time::Duration::from_secs_f64(s.max(0.0))),
+    match duration {
+        Some(d) => std::thread::sleep(d),
         None => loop {
-            std::thread::sleep(std::time::Duration::from_secs(3600));
+            std::thread::sleep(Duration::from_secs(3600));
         },
     }
     use std::sync::atomic::Ordering;
@@ -156,12 +208,15 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn write_schemas(out: &std::path::Path) -> anyhow::Result<()> {
+fn write_schemas(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let schemas = [
-        ("skill_answer", schemars::schema_for!(pushoff_proto::SkillAnswer)),
-        ("error_answer", schemars::schema_for!(pushoff_proto::ErrorAnswer)),
-        ("campaign_status", schemars::schema_for!(pushoff_server::CampaignStatus)),
+        ("skill_answer", <pushoff_proto::SkillAnswer as Message>::schema()),
+        ("error_answer", <pushoff_proto::ErrorAnswer as Message>::schema()),
+        ("campaign_status", <pushoff_proto::CampaignStatus as Message>::schema()),
+        ("rollout_outcome", <pushoff_proto::RolloutOutcome as Message>::schema()),
+        ("skill_library", <pushoff_proto::SkillLibrary as Message>::schema()),
+        ("campaigns_file", <pushoff_proto::CampaignsFile as Message>::schema()),
     ];
     for (name, schema) in &schemas {
         let path = out.join(format!("{name}.schema.json"));
@@ -172,59 +227,97 @@ fn write_schemas(out: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    let (skills, robots, out, seed, jobs, max_evals, conditions) = match cli.command {
-        Command::Schemas { out } => return write_schemas(&out),
-        Command::Serve { net, skills, robots, campaigns, for_s, refine, max_evals, seed } => {
-            return serve(ServeArgs { net, skills, robots, campaigns, for_s, refine, max_evals, seed });
-        }
-        Command::Optimize { skills, robots, out, seed, jobs, max_evals, conditions } => {
-            (skills, robots, out, seed, jobs, max_evals, conditions)
-        }
-    };
+/// Makes `out` and checks it can be written, before any campaign runs.
+fn prepare_out(out: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let probe = out.join(".pushoff-write-test");
+    std::fs::write(&probe, b"").with_context(|| format!("{} is not writable", out.display()))?;
+    std::fs::remove_file(&probe).with_context(|| format!("{} is not writable", out.display()))?;
+    Ok(())
+}
+
+/// What `optimize` was asked to do.
+struct OptimizeArgs {
+    inputs: Inputs,
+    out: PathBuf,
+    seed: u64,
+    jobs: Option<usize>,
+    max_evals: u64,
+}
+
+fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
+    let OptimizeArgs { inputs, out, seed, jobs, max_evals } = args;
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     if let Some(j) = jobs {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(j.max(1))
-            .build_global()
-            .context("setting up the worker threads")?;
+        anyhow::ensure!(
+            (1..=4 * cores).contains(&j),
+            "--jobs {j}: expected 1 to {} (4 per core on this machine)",
+            4 * cores
+        );
+        rayon::ThreadPoolBuilder::new().num_threads(j).build_global().context("setting up the worker threads")?;
     }
-    let lib = load_library(skills)?;
-    let wanted: Option<Vec<String>> = conditions.map(|c| c.split(',').map(|s| s.trim().to_owned()).collect());
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let Loaded { robots, library, conditions } = load(&inputs)?;
+    prepare_out(&out)?;
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let start = Instant::now();
     let mut results = Vec::new();
-    let mut loaded = Vec::new();
-    for name in robots.split(',').map(str::trim) {
-        let robot = load_robot(name)?;
-        let skills: Vec<_> =
-            lib.skills.iter().filter(|s| wanted.as_ref().is_none_or(|w| w.contains(&s.condition.name()))).collect();
-        let bar = indicatif::ProgressBar::new(skills.len() as u64);
-        bar.set_prefix(name.to_owned());
-        for (k, skill) in skills.iter().enumerate() {
-            let r = run_campaign(&robot, skill, &LocalEvaluator, seed.wrapping_add(k as u64), &stopping);
+    let evaluator = LocalEvaluator::new(robots);
+    for robot in evaluator.robots() {
+        let summary = robot.summary();
+        let bar = indicatif::ProgressBar::new(conditions.len() as u64);
+        bar.set_prefix(summary.name.clone());
+        for (k, condition) in conditions.iter().enumerate() {
+            let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
+            let r = run_campaign(&summary, skill, &evaluator, seed.wrapping_add(k as u64), &stopping, &mut |_, _| {})?;
             bar.inc(1);
             results.push(r);
         }
         bar.finish_and_clear();
-        loaded.push(robot);
     }
     let secs = start.elapsed().as_secs_f64();
+    let failed = results.iter().filter(|r| !r.best.succeeded()).count();
     std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
     let settings = format!(
         "{} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall",
         results.len()
     );
     std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
-    std::fs::write(out.join("campaigns.json"), serde_json::to_string_pretty(&results)?)?;
-    let files = pushoff_server::write_report(&results, &loaded, &lib, &out)?;
+    let file = CampaignsFile {
+        schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+        seed,
+        max_evaluations: max_evals,
+        campaigns: results,
+    };
+    std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;
+    let files = pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &out)?;
     outln!(
         "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
-        results.len(),
+        file.campaigns.len(),
         out.display(),
         files.len()
     );
+    anyhow::ensure!(
+        failed < file.campaigns.len(),
+        "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
+        out.display()
+    );
+    if failed > 0 {
+        tracing::warn!("{failed} of {} campaigns found no successful rollout", file.campaigns.len());
+    }
     Ok(())
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Schemas { out } => write_schemas(&out),
+        Command::Serve { net, inputs, campaigns, for_s, refine, max_evals, seed } => {
+            serve(ServeArgs { net, inputs, campaigns, for_s, refine, max_evals, seed })
+        }
+        Command::Optimize { inputs, out, seed, jobs, max_evals } => {
+            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals })
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -239,5 +332,13 @@ mod tests {
     fn verify_cli() {
         use clap::CommandFactory;
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn for_s_refuses_what_a_duration_cannot_hold() {
+        for bad in [f64::INFINITY, f64::NAN, -1.0, 1e300] {
+            assert!(serve_duration(Some(bad)).unwrap_err().to_string().contains("--for-s"), "{bad}");
+        }
+        assert_eq!(serve_duration(Some(1.5)).unwrap(), Some(Duration::from_millis(1500)));
     }
 }

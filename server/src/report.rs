@@ -4,16 +4,37 @@
 
 use std::path::{Path, PathBuf};
 
-use pushoff_proto::{SkillLibrary, Speed};
-use pushoff_sim::{Robot, rollout, write_rollouts_mcap};
+use pushoff_proto::{CampaignResult, SkillLibrary, Speed};
+use pushoff_sim::{LogError, Robot, RolloutError, rollout, write_rollouts_mcap};
 use rayon::prelude::*;
-
-use crate::campaign::CampaignResult;
 
 /// A report that could not be written.
 #[derive(Debug, thiserror::Error)]
-#[error("report: {0}")]
-pub struct ReportError(pub String);
+#[non_exhaustive]
+pub enum ReportError {
+    /// A folder that cannot be created.
+    #[error("creating {path}: {cause}")]
+    Folder {
+        /// The folder.
+        path: PathBuf,
+        /// The cause.
+        cause: std::io::Error,
+    },
+    /// A plot that cannot be drawn.
+    #[error(transparent)]
+    Plot(#[from] pushoff_skill::FileError),
+    /// An MCAP log that cannot be written.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// A best theta that no longer rolls out (the robot or library changed since the run).
+    #[error("re-running the best rollout of {campaign}: {cause}")]
+    Rollout {
+        /// The campaign.
+        campaign: String,
+        /// Why it failed.
+        cause: RolloutError,
+    },
+}
 
 /// Writes `out/plots/fig10_ballbot.svg`-style top views (`fig_paths_<robot>.svg`), convergence
 /// plots (`convergence_<robot>.svg`) and `out/mcap/<robot>.mcap` (the best rollout of each case,
@@ -24,11 +45,11 @@ pub fn write_report(
     lib: &SkillLibrary,
     out: &Path,
 ) -> Result<Vec<PathBuf>, ReportError> {
-    let err = |e: &dyn std::fmt::Display| ReportError(e.to_string());
     let plots = out.join("plots");
     let mcaps = out.join("mcap");
-    std::fs::create_dir_all(&plots).map_err(|e| err(&e))?;
-    std::fs::create_dir_all(&mcaps).map_err(|e| err(&e))?;
+    for dir in [&plots, &mcaps] {
+        std::fs::create_dir_all(dir).map_err(|cause| ReportError::Folder { path: dir.clone(), cause })?;
+    }
     let mut files = Vec::new();
     for robot in robots {
         let name = &robot.config.name;
@@ -36,15 +57,22 @@ pub fn write_report(
         if mine.is_empty() {
             continue;
         }
-        // Re-run each best theta for its trace (rollouts are deterministic).
+        // Re-run each best theta for its trace (rollouts are deterministic). A campaign whose
+        // condition the library lacks is left out of the pictures, with a warning.
         let runs: Vec<_> = mine
             .par_iter()
             .filter_map(|r| {
-                let skill = lib.get(&r.best.condition)?;
-                let (o, trace) = rollout(robot, skill, r.best.phi_deg, r.best.inv_k).ok()?;
-                Some((skill.clone(), o, trace))
+                let Some(skill) = lib.get(&r.best.condition) else {
+                    tracing::warn!(campaign = %r.campaign, "left out of the report: the skill library has no such condition");
+                    return None;
+                };
+                Some(
+                    rollout(robot, skill, r.best.phi_deg, r.best.inv_k)
+                        .map(|(o, trace)| (skill.clone(), o, trace))
+                        .map_err(|cause| ReportError::Rollout { campaign: r.campaign.clone(), cause }),
+                )
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
         let mut panels = Vec::new();
         for speed in Speed::ALL {
             for entry in [0.0, 45.0] {
@@ -59,9 +87,8 @@ pub fn write_report(
                     if let Some(tc) = o.first_contact_s
                         && let Some(at) = trace.iter().find(|t| t.t_s >= tc)
                     {
-                        let s = (robot.reach_m / skill.human.arm_reach_m).sqrt();
-                        let d = skill.targets.displacement_2s_m;
-                        targets.push((at.com_m.x + s * d[0], at.com_m.y + s * d[1]));
+                        let d = pushoff_skill::retarget::target_displacement_m(&robot.summary(), skill);
+                        targets.push((at.com_m.x + d[0], at.com_m.y + d[1]));
                     }
                 }
                 panels.push((format!("{name}, {speed}, entry {entry} deg: optimised CoM paths"), paths, targets));
@@ -71,16 +98,15 @@ pub fn write_report(
         let cases: Vec<(String, &pushoff_proto::RolloutOutcome, &[pushoff_sim::TraceSample])> =
             runs.iter().map(|(skill, o, trace)| (skill.condition.name(), o, trace.as_slice())).collect();
         let file = mcaps.join(format!("{name}.mcap"));
-        write_rollouts_mcap(&file, robot, &cases).map_err(|e| err(&e))?;
+        write_rollouts_mcap(&file, robot, &cases)?;
         files.push(file);
         let fig = plots.join(format!("fig_paths_{name}.svg"));
-        pushoff_skill::plots::top_view_panels(&panels, &fig).map_err(|e| err(&e))?;
+        pushoff_skill::plots::top_view_panels(&panels, &fig)?;
         files.push(fig);
         let series: Vec<(String, Vec<f64>)> =
             mine.iter().map(|r| (r.best.condition.name(), r.best_cost_per_generation.clone())).collect();
         let conv = plots.join(format!("convergence_{name}.svg"));
-        pushoff_skill::plots::convergence(&format!("{name}: CMA-ES best c_t per generation"), &series, &conv)
-            .map_err(|e| err(&e))?;
+        pushoff_skill::plots::convergence(&format!("{name}: CMA-ES best c_t per generation"), &series, &conv)?;
         files.push(conv);
     }
     Ok(files)

@@ -10,11 +10,15 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};
 
-use pushoff_proto::net::NetError;
-use pushoff_proto::{ANSWER_SCHEMA_VERSION, ErrorAnswer, SkillAnswer, keys};
+use pushoff_proto::net::{NetError, zenoh_message};
+use pushoff_proto::{
+    BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CampaignStatus, Condition, ErrorAnswer, Message, RolloutOutcome,
+    SkillAnswer, Theta, ThetaSource, TrialCounters, keys,
+};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
+use crate::campaign::{CampaignError, Evaluator, Stopping, run_campaign};
 use crate::store::SkillStore;
 
 /// Counters of a running service.
@@ -36,11 +40,10 @@ pub struct SkillService {
     pub stats: Arc<ServiceStats>,
 }
 
-/// The reply to one skill key: the answer's JSON, or an error's JSON.
+/// The reply to one skill key: the answer, or an error reply naming what was wrong.
 pub fn answer_key(store: &SkillStore, prefix: &str, key: &str) -> Result<SkillAnswer, ErrorAnswer> {
-    let refuse = |error: String| ErrorAnswer { schema_version: ANSWER_SCHEMA_VERSION, key: key.to_owned(), error };
-    let request = keys::parse_skill_key(prefix, key).map_err(|e| refuse(e.to_string()))?;
-    store.answer(&request.robot, &request.condition).map_err(|e| refuse(e.to_string()))
+    let request = keys::parse_skill_key(prefix, key).map_err(|e| ErrorAnswer::new(key, e.to_string()))?;
+    store.answer(&request.robot, &request.condition).map_err(|e| ErrorAnswer::new(key, e.to_string()))
 }
 
 /// Declares the skill queryable on `{prefix}/skill/**` of `session`.
@@ -51,8 +54,9 @@ pub fn serve_skills(
 ) -> Result<SkillService, NetError> {
     let stats = Arc::new(ServiceStats::default());
     let (st, sts, pre) = (store.clone(), stats.clone(), prefix.to_owned());
+    let key_expr = keys::skill_key_expr(prefix);
     let queryable = session
-        .declare_queryable(keys::skill_key_expr(prefix))
+        .declare_queryable(&key_expr)
         .callback(move |query| {
             let key = query.key_expr().as_str().to_owned();
             // A poisoned lock still holds a consistent store (writers replace whole thetas).
@@ -63,119 +67,150 @@ pub fn serve_skills(
             let sent = match result {
                 Ok(answer) => {
                     sts.answered.fetch_add(1, Ordering::Relaxed);
-                    let bytes = serde_json::to_vec(&answer).unwrap_or_default();
-                    query.reply(query.key_expr().clone(), bytes).encoding(Encoding::APPLICATION_JSON).wait()
+                    query.reply(query.key_expr().clone(), answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
                 }
                 Err(err) => {
                     sts.refused.fetch_add(1, Ordering::Relaxed);
-                    tracing::info!(key, error = %err.error, "refused a skill query");
-                    let bytes = serde_json::to_vec(&err).unwrap_or_default();
-                    query.reply_err(bytes).encoding(Encoding::APPLICATION_JSON).wait()
+                    tracing::info!(key = %pushoff_proto::quote_key(&key), error = %err.error, "refused a skill query");
+                    query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
                 }
             };
             if let Err(e) = sent {
-                tracing::warn!(key, "could not reply: {e}");
+                tracing::warn!(key = %pushoff_proto::quote_key(&key), "could not reply: {}", zenoh_message(&e));
             }
         })
         .wait()
-        .map_err(|e| NetError(e.to_string()))?;
+        .map_err(|e| NetError::Declare { what: "skill queryable", key: key_expr, message: zenoh_message(&e) })?;
     Ok(SkillService { _queryable: queryable, store, stats })
 }
 
 /// Publishes `value` as JSON on `key` (a failure is logged: a publication is best effort).
-fn publish_json(session: &zenoh::Session, key: &str, value: &impl serde::Serialize) {
-    let bytes = serde_json::to_vec(value).unwrap_or_default();
-    if let Err(e) = session.put(key, bytes).encoding(Encoding::APPLICATION_JSON).wait() {
-        tracing::warn!(key, "could not publish: {e}");
+pub fn publish_json<M: Message>(session: &zenoh::Session, key: &str, value: &M) {
+    if let Err(e) = session.put(key, value.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
+        tracing::warn!(key, "could not publish: {}", zenoh_message(&e));
     }
 }
 
-/// Status of one campaign, published on `{prefix}/campaign/{robot}/{condition}`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct CampaignStatus {
-    /// [`ANSWER_SCHEMA_VERSION`].
-    pub schema_version: u32,
-    /// Robot.
-    pub robot: String,
-    /// Condition name.
-    pub condition: String,
-    /// Rollouts so far.
-    pub evaluations: u64,
-    /// Best total cost so far.
-    pub best_cost: f64,
-    /// Best theta so far.
-    pub phi_deg: f64,
-    /// Best theta so far.
-    pub inv_k: f64,
-    /// True once the campaign has stopped.
-    pub done: bool,
+/// The status of a campaign from its best outcome so far.
+pub fn campaign_status(
+    robot: &str,
+    condition: &Condition,
+    progress: (u64, u64, u64),
+    best: Option<&RolloutOutcome>,
+    done: bool,
+    trials: TrialCounters,
+) -> CampaignStatus {
+    let (generation, evaluations, max_evaluations) = progress;
+    CampaignStatus {
+        schema_version: CAMPAIGN_STATUS_SCHEMA_VERSION,
+        robot: robot.to_owned(),
+        condition: *condition,
+        generation,
+        evaluations,
+        max_evaluations,
+        best: best.map(|b| BestTheta {
+            phi_deg: b.phi_deg,
+            inv_k: b.inv_k,
+            cost_total: b.cost_total,
+            pos_error_m: b.pos_error_m,
+        }),
+        done,
+        trials,
+    }
 }
 
-/// Online refinement while serving: one campaign per (robot, condition of the library, or only
-/// those named in `only`), run one after another on this machine's cores (`LocalEvaluator`). Every improvement goes into
-/// the store (so queries get it at once), is published as the new [`SkillAnswer`] on the
-/// condition's skill key, and a [`CampaignStatus`] is published on
-/// `{prefix}/campaign/{robot}/{condition}`. Returns when all campaigns have stopped.
+/// Serves an improvement: the store takes `best` as the robot's optimised theta for its
+/// condition, and when that changed the answer, publishes it on the condition's skill key.
+pub fn serve_improvement(
+    session: &zenoh::Session,
+    store: &RwLock<SkillStore>,
+    prefix: &str,
+    best: &RolloutOutcome,
+    evaluations: u64,
+) {
+    let theta = Theta {
+        phi_deg: best.phi_deg,
+        inv_k: best.inv_k,
+        cost_total: Some(best.cost_total),
+        evaluations,
+        source: ThetaSource::Optimised,
+    };
+    let answer = {
+        let mut guard = store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if guard.set_theta(&best.robot, &best.condition, theta) {
+            guard.answer(&best.robot, &best.condition).ok()
+        } else {
+            None
+        }
+    };
+    if let Some(answer) = answer {
+        publish_json(session, &keys::skill_key(prefix, &best.robot, &best.condition), &answer);
+    }
+}
+
+/// What [`refine`] refines.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefinePlan {
+    /// Robots (served ones; others are skipped).
+    pub robots: Vec<String>,
+    /// Conditions (empty: every condition of the library).
+    pub conditions: Vec<Condition>,
+    /// Stopping rules of each campaign.
+    pub stopping: Stopping,
+    /// Seed (campaign k of a robot, in library order, gets seed + k).
+    pub seed: u64,
+}
+
+/// Online refinement while serving, on `evaluator`: one campaign per (robot, condition) of
+/// `plan`, one after another. Every improvement goes into the store (so queries get it at once)
+/// and is published as the new [`SkillAnswer`] on the condition's skill key; a
+/// [`CampaignStatus`] is published on `{prefix}/campaign/{robot}/{condition}` with each
+/// improvement and at the end. Returns when all campaigns have stopped.
 pub fn refine(
     session: &zenoh::Session,
     store: &Arc<RwLock<SkillStore>>,
     prefix: &str,
-    robots: &[pushoff_sim::Robot],
-    stopping: &crate::Stopping,
-    seed: u64,
-    only: Option<&[String]>,
-) {
-    let library = {
+    evaluator: &dyn Evaluator,
+    plan: &RefinePlan,
+) -> Result<(), CampaignError> {
+    let (stopping, seed) = (&plan.stopping, plan.seed);
+    let (library, robots) = {
         let guard = store.read().unwrap_or_else(std::sync::PoisonError::into_inner);
-        guard.library().clone()
+        let robots: Vec<_> = plan.robots.iter().filter_map(|r| guard.robot(r).cloned()).collect();
+        (guard.library().clone(), robots)
     };
-    for robot in robots {
-        let name = &robot.config.name;
+    for robot in &robots {
         for (k, skill) in library.skills.iter().enumerate() {
             let condition = skill.condition;
-            if only.is_some_and(|o| !o.contains(&condition.name())) {
+            if !plan.conditions.is_empty() && !plan.conditions.iter().any(|c| c.same_as(&condition, 1e-9)) {
                 continue;
             }
-            let status_key = format!("{prefix}/campaign/{name}/{condition}");
-            let publish_status = |best: &pushoff_proto::RolloutOutcome, evaluations: u64, done: bool| {
-                let status = CampaignStatus {
-                    schema_version: ANSWER_SCHEMA_VERSION,
-                    robot: name.clone(),
-                    condition: condition.name(),
-                    evaluations,
-                    best_cost: best.cost_total,
-                    phi_deg: best.phi_deg,
-                    inv_k: best.inv_k,
-                    done,
-                };
+            let status_key = keys::campaign_key(prefix, &robot.name, &condition);
+            let max = stopping.max_evaluations;
+            let mut on_improvement = |best: &RolloutOutcome, evaluations: u64| {
+                serve_improvement(session, store, prefix, best, evaluations);
+                let status = campaign_status(
+                    &robot.name,
+                    &condition,
+                    (0, evaluations, max),
+                    Some(best),
+                    false,
+                    TrialCounters::default(),
+                );
                 publish_json(session, &status_key, &status);
             };
-            let mut on_improvement = |best: &pushoff_proto::RolloutOutcome, evaluations: u64| {
-                let theta = pushoff_proto::Theta {
-                    phi_deg: best.phi_deg,
-                    inv_k: best.inv_k,
-                    cost_total: Some(best.cost_total),
-                    evaluations,
-                    source: "optimised".into(),
-                };
-                let answer = {
-                    let mut guard = store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
-                    if !guard.set_theta(name, &condition, theta) { None } else { guard.answer(name, &condition).ok() }
-                };
-                if let Some(answer) = answer {
-                    publish_json(session, &keys::skill_key(prefix, name, &condition), &answer);
-                }
-                publish_status(best, evaluations, false);
-            };
-            let result = crate::campaign::run_campaign_with(
-                robot,
-                skill,
-                &crate::LocalEvaluator,
-                seed.wrapping_add(k as u64),
-                stopping,
-                &mut on_improvement,
+            let seed = seed.wrapping_add(k as u64);
+            let result = run_campaign(robot, skill, evaluator, seed, stopping, &mut on_improvement)?;
+            let status = campaign_status(
+                &robot.name,
+                &condition,
+                (result.best_cost_per_generation.len() as u64, result.evaluations, max),
+                Some(&result.best),
+                true,
+                TrialCounters::default(),
             );
-            publish_status(&result.best, result.evaluations, true);
+            publish_json(session, &status_key, &status);
         }
     }
+    Ok(())
 }

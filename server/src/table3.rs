@@ -1,8 +1,10 @@
 //! Table III: our campaign results beside the paper's (`table3.csv`, `table3.md`).
+//!
+//! (`let _ = writeln!(s, ..)` below writes into a `String`, which cannot fail.)
 
 use std::fmt::Write as _;
 
-use crate::campaign::CampaignResult;
+use pushoff_proto::{CampaignResult, StopReason};
 
 /// The paper's Table III as shipped in `../shared/reference/table3.csv` (copied into the repo).
 pub const PAPER_TABLE3_CSV: &str = include_str!("../../skill/data/table3.csv");
@@ -69,7 +71,7 @@ pub fn table3_csv(results: &[CampaignResult]) -> String {
             b.phi_deg,
             b.inv_k,
             b.cost_total,
-            b.pos_error_m,
+            b.pos_error_or_nan(),
             b.impulse_ns,
             b.max_force_n
         );
@@ -108,7 +110,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             cell(b.phi_deg, 0, 1),
             cell(b.inv_k, 5, 4),
             cell(b.cost_total, 1, 1),
-            cell(b.pos_error_m, 2, 2),
+            cell(b.pos_error_or_nan(), 2, 2),
             cell(b.impulse_ns, 3, 2),
             cell(b.max_force_n, 4, 1),
             gain,
@@ -128,7 +130,8 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
     let mut robots: Vec<&str> = results.iter().map(|r| r.best.robot.as_str()).collect();
     robots.dedup();
     for robot in robots {
-        let ours: Vec<f64> = results.iter().filter(|r| r.best.robot == robot).map(|r| r.best.pos_error_m).collect();
+        let ours: Vec<f64> =
+            results.iter().filter(|r| r.best.robot == robot).map(|r| r.best.pos_error_or_nan()).collect();
         let theirs: Vec<f64> = paper.iter().filter(|p| p.robot == robot).map(|p| p.values[2]).collect();
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         let below = |v: &[f64]| v.iter().filter(|e| **e < 0.2).count();
@@ -146,12 +149,14 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             let mine: Vec<&CampaignResult> = results.iter().filter(|r| r.best.robot == robot).collect();
             let w = pushoff_proto::COST_WEIGHTS;
             // What c_t spends besides position: w_a c_a + w_h c_h = c_t - w_p e_p.
-            let rest_ours: Vec<f64> = mine.iter().map(|r| r.best.cost_total - w[0] * r.best.pos_error_m).collect();
+            let rest_ours: Vec<f64> =
+                mine.iter().map(|r| r.best.cost_total - w[0] * r.best.pos_error_or_nan()).collect();
             let rest_paper: Vec<f64> =
                 paper.iter().filter(|p| p.robot == robot).map(|p| p.values[1] - w[0] * p.values[2]).collect();
-            let heading: Vec<f64> = mine.iter().map(|r| r.best.cost_heading).filter(|h| h.is_finite()).collect();
+            let heading: Vec<f64> = mine.iter().filter_map(|r| r.best.cost_heading).collect();
             let near = ours.iter().filter(|e| (0.2..0.3).contains(*e)).count();
-            let out_of_budget = mine.iter().filter(|r| r.stopped_by.ends_with("max_evaluations")).count();
+            let out_of_budget =
+                mine.iter().filter(|r| r.stopped_by.last() == Some(&StopReason::MaxEvaluations)).count();
             shortfalls.push(format!(
                 "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m. \
                  CMA-ES minimises c_t, of which position is one term: the angle and heading terms \

@@ -4,30 +4,55 @@
 // Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use pushoff_proto::{ConditionSkill, RolloutOutcome, SkillLibrary};
-use pushoff_server::{Evaluator, Stopping, TABLE3_COLUMNS, run_campaign, table3_csv, table3_markdown};
-use pushoff_sim::{Robot, robots_dir};
+use pushoff_proto::{CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, SkillLibrary, StopReason};
+use pushoff_server::{CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, table3_csv, table3_markdown};
+use pushoff_sim::{Robot, shipped};
+
+fn pushbot() -> Robot {
+    shipped::robot("pushbot").unwrap()
+}
+
+fn library() -> SkillLibrary {
+    shipped::library().unwrap()
+}
+
+fn run_campaign(
+    robot: &RobotSummary,
+    skill: &ConditionSkill,
+    evaluator: &dyn Evaluator,
+    seed: u64,
+    stopping: &Stopping,
+) -> CampaignResult {
+    pushoff_server::run_campaign(robot, skill, evaluator, seed, stopping, &mut |_, _| {}).unwrap()
+}
 
 /// Cost (phi - 30)^2 / 100 + (1e4 (1/k - 0.004))^2 with a position error that follows it.
 struct Bowl;
 
 impl Evaluator for Bowl {
-    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome> {
-        trials
+    fn evaluate(
+        &self,
+        robot: &str,
+        skill: &ConditionSkill,
+        trials: &[TrialSpec],
+    ) -> Result<Vec<RolloutOutcome>, CampaignError> {
+        Ok(trials
             .iter()
-            .map(|&(phi, inv_k)| {
+            .map(|t| {
+                let (phi, inv_k) = (t.phi_deg, t.inv_k);
                 let c = (phi - 30.0).powi(2) / 100.0 + (1e4 * (inv_k - 0.004)).powi(2);
                 RolloutOutcome {
                     cost_total: c,
-                    cost_position: c / 100.0,
-                    pos_error_m: c / 100.0,
+                    cost_position: Some(c / 100.0),
+                    pos_error_m: Some(c / 100.0),
                     impulse_ns: 1.0,
                     max_force_n: 10.0,
                     contact: true,
-                    ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k)
+                    first_contact_s: Some(0.5),
+                    ..RolloutOutcome::failed(robot, skill.condition, phi, inv_k)
                 }
             })
-            .collect()
+            .collect())
     }
 }
 
@@ -37,30 +62,36 @@ impl Evaluator for Bowl {
 struct TwoBasins;
 
 impl Evaluator for TwoBasins {
-    fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, trials: &[(f64, f64)]) -> Vec<RolloutOutcome> {
-        trials
+    fn evaluate(
+        &self,
+        robot: &str,
+        skill: &ConditionSkill,
+        trials: &[TrialSpec],
+    ) -> Result<Vec<RolloutOutcome>, CampaignError> {
+        Ok(trials
             .iter()
-            .map(|&(phi, inv_k)| {
+            .map(|t| {
+                let (phi, inv_k) = (t.phi_deg, t.inv_k);
                 let k = (1e4 * (inv_k - 0.004)).powi(2);
                 let wide = 20.0 + (phi - 40.0).powi(2) / 50.0;
                 let narrow = (phi + 70.0).powi(2) / 10.0;
                 let c = wide.min(narrow) + k;
                 RolloutOutcome {
                     cost_total: c,
-                    pos_error_m: c / 100.0,
+                    pos_error_m: Some(c / 100.0),
                     contact: true,
-                    ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k)
+                    first_contact_s: Some(0.5),
+                    ..RolloutOutcome::failed(robot, skill.condition, phi, inv_k)
                 }
             })
-            .collect()
+            .collect())
     }
 }
 
 #[test]
 fn restarts_find_the_other_basin_within_the_budget() {
-    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
+    let robot = pushbot().summary();
+    let lib = library();
     let (mut single_found, mut restart_found) = (0, 0);
     for seed in 0..8 {
         let once = Stopping { max_restarts: 0, ..Stopping::default() };
@@ -81,9 +112,8 @@ fn restarts_find_the_other_basin_within_the_budget() {
 
 #[test]
 fn campaign_finds_the_known_optimum_and_reports_it() {
-    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
+    let robot = pushbot().summary();
+    let lib = library();
     let stop = Stopping { max_evaluations: 600, tol_cost: 1e-9, stall_generations: 30, tol_u: 1e-7, max_restarts: 0 };
     let r = run_campaign(&robot, &lib.skills[1], &Bowl, 3, &stop);
     assert!((r.best.phi_deg - 30.0).abs() < 0.5, "{:?}", r.best);
@@ -106,13 +136,12 @@ fn campaign_finds_the_known_optimum_and_reports_it() {
 
 #[test]
 fn report_writes_paths_convergence_and_best_rollout_mcaps() {
-    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
+    let robot = pushbot().summary();
+    let lib = library();
     let stop = Stopping { max_evaluations: 12, ..Stopping::default() };
     let results: Vec<_> = [0, 6].iter().map(|&k| run_campaign(&robot, &lib.skills[k], &Bowl, 1, &stop)).collect();
     let dir = tempfile::tempdir().unwrap();
-    let files = pushoff_server::write_report(&results, std::slice::from_ref(&robot), &lib, dir.path()).unwrap();
+    let files = pushoff_server::write_report(&results, &[pushbot()], &lib, dir.path()).unwrap();
     assert_eq!(files.len(), 3, "{files:?}");
     let fig = std::fs::read_to_string(dir.path().join("plots/fig_paths_pushbot.svg")).unwrap();
     assert!(fig.contains("walking, entry 45 deg") && fig.contains("exit 45"));
@@ -141,11 +170,11 @@ fn report_writes_paths_convergence_and_best_rollout_mcaps() {
 
 #[test]
 fn same_seed_same_table3_csv_with_real_rollouts() {
-    let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
+    let robot = pushbot().summary();
+    let lib = library();
     let stop = Stopping { max_evaluations: 12, ..Stopping::default() };
-    let run = |seed| table3_csv(&[run_campaign(&robot, &lib.skills[9], &pushoff_server::LocalEvaluator, seed, &stop)]);
+    let local = pushoff_server::LocalEvaluator::new(vec![pushbot()]);
+    let run = |seed| table3_csv(&[run_campaign(&robot, &lib.skills[9], &local, seed, &stop)]);
     let a = run(5);
     assert_eq!(a, run(5));
     assert_eq!(a.lines().count(), 2);
@@ -153,8 +182,7 @@ fn same_seed_same_table3_csv_with_real_rollouts() {
 
 #[test]
 fn table3_md_says_where_and_why_we_fall_short() {
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
+    let lib = library();
     // 18 PushBot cases, every one 0.5 m off with 30 deg of heading error: worse than the paper.
     let results: Vec<pushoff_server::CampaignResult> = lib
         .skills
@@ -162,20 +190,21 @@ fn table3_md_says_where_and_why_we_fall_short() {
         .map(|s| {
             let best = RolloutOutcome {
                 cost_total: 100.0 * 0.5 + 30.0 + 20.0,
-                cost_position: 0.5,
-                cost_angle: 2000.0,
-                cost_heading: 30.0,
-                pos_error_m: 0.5,
+                cost_position: Some(0.5),
+                cost_angle: Some(2000.0),
+                cost_heading: Some(30.0),
+                pos_error_m: Some(0.5),
                 contact: true,
+                first_contact_s: Some(0.5),
                 ..RolloutOutcome::failed("pushbot", s.condition, 0.0, 0.001)
             };
-            pushoff_server::CampaignResult {
+            CampaignResult {
                 campaign: format!("pushbot/{}", s.condition),
                 copy_and_scale: best.clone(),
                 best,
                 best_cost_per_generation: vec![100.0],
                 evaluations: 240,
-                stopped_by: "tol_cost, max_evaluations".into(),
+                stopped_by: vec![StopReason::TolCost, StopReason::MaxEvaluations],
             }
         })
         .collect();

@@ -2,14 +2,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use pushoff_proto::{Condition, SkillLibrary};
-use pushoff_server::{AnswerError, SkillStore, blend_weights};
-use pushoff_sim::{Robot, robots_dir};
+use pushoff_proto::{Condition, RobotSummary, SkillLibrary, ThetaSource};
+use pushoff_server::{AnswerError, SkillStore};
+use pushoff_sim::shipped;
+use pushoff_skill::blend_weights;
 
-fn setup() -> (SkillLibrary, Vec<Robot>) {
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap())
-        .unwrap();
-    let robots = ["pushbot", "ballbot"].map(|n| Robot::load(&robots_dir().join(format!("{n}.toml"))).unwrap());
+fn setup() -> (SkillLibrary, Vec<RobotSummary>) {
+    let lib = shipped::library().unwrap();
+    let robots = ["pushbot", "ballbot"].map(|n| shipped::robot(n).unwrap().summary());
     (lib, robots.into())
 }
 
@@ -23,8 +23,8 @@ fn grid_conditions_answer_the_library_and_copy_and_scale() {
         assert!(!a.interpolated);
         assert_eq!(&a.skill, skill);
         let t = a.theta.unwrap();
-        assert_eq!((t.phi_deg, t.source.as_str()), (0.0, "copy-and-scale"));
-        assert!(t.inv_k > 0.0 && t.inv_k <= robots[1].config.skill.inv_k_max);
+        assert_eq!((t.phi_deg, t.source), (0.0, ThetaSource::CopyAndScale));
+        assert!(t.inv_k > 0.0 && t.inv_k <= robots[1].inv_k_max);
         assert!(store.answer("human", &skill.condition).unwrap().theta.is_none());
     }
     let e = store.answer("ballbotx", &lib.skills[0].condition).unwrap_err();
@@ -73,7 +73,7 @@ fn off_grid_conditions_blend_their_neighbours() {
             < 1e-12
     );
     let theta = a.theta.unwrap();
-    assert_eq!(theta.source, "interpolated");
+    assert_eq!(theta.source, ThetaSource::Interpolated);
     // Entry 22.5, exit 30: the two rows, each at its exit-30 neighbour(s).
     let w = blend_weights(&lib, &Condition::new(pushoff_proto::Speed::Jogging, 22.5, 30.0).unwrap());
     let names: Vec<String> = w.iter().map(|(i, _)| lib.skills[*i].condition.name()).collect();
@@ -94,7 +94,7 @@ fn better_campaign_thetas_replace_held_ones_and_bump_the_revision() {
         inv_k: 0.001,
         cost_total: Some(cost),
         evaluations: 50,
-        source: "optimised".into(),
+        source: ThetaSource::Optimised,
     };
     assert!(store.set_theta("ballbot", &c, theta(80.0)));
     assert!(!store.set_theta("ballbot", &c, theta(90.0)), "a worse theta is ignored");

@@ -1,28 +1,27 @@
 //! Benchmark: controlled step cost (rapier at 1 kHz + reflex and Cartesian impedance control on
 //! the control model) and rollout cost, from copy-and-scale rollouts of all 18 conditions.
-//! Targets (DESIGN.md section 10): PushBot at most 10 us per step, Ballbot at most 60 us.
+//! Targets (DESIGN.md section 10): PushBot at most 6 us per step, Ballbot at most 20 us.
 //! Prints a table. Run with `cargo bench -p pushoff-sim --bench step`.
 
 use std::time::Instant;
 
-use pushoff_proto::SkillLibrary;
-use pushoff_sim::{DT_S, Robot, robots_dir, rollout};
+use pushoff_sim::{DT_S, rollout, shipped};
 
 const PASSES: usize = 3;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let lib = SkillLibrary::from_json(&std::fs::read_to_string(robots_dir().join("../skills/default.json"))?)?;
+    let lib = shipped::library()?;
     println!("copy-and-scale rollouts of {} conditions, 1 thread, best of {PASSES} passes", lib.skills.len());
     let mut spreads = Vec::new();
     println!("| robot | rollouts | steps | us/step | ms/rollout | real-time factor | target us/step |");
     println!("|---|---|---|---|---|---|---|");
     // `cargo bench --bench step -- ballbot` measures one robot only (for profiling).
     let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
-    for (name, target) in [("pushbot", 10.0), ("ballbot", 60.0)] {
+    for (name, target) in [("pushbot", 6.0), ("ballbot", 20.0)] {
         if !only.is_empty() && !only.iter().any(|o| o == name) {
             continue;
         }
-        let robot = Robot::load(&robots_dir().join(format!("{name}.toml")))?;
+        let robot = shipped::robot(name)?;
         let inv_k = robot.config.skill.inv_k_max / 2.0;
         // Three passes over the 18 conditions; the table shows the fastest (a shared VM's
         // noise only ever adds time), the spread is printed below it.

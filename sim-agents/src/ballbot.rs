@@ -9,10 +9,10 @@ use rapier3d_f64::prelude::*;
 use crate::balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::dynamics::Chain;
-use crate::robot::{Robot, build_chain, urdf_pose};
+use crate::robot::{Robot, urdf_pose};
 use crate::world::{
-    GRAVITY_MPS2, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts, drive_arm, from_pose, from_vec,
-    new_world, to_vec,
+    DT_S, GRAVITY_MPS2, SimError, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts, drive_arm,
+    from_pose, from_vec, new_world, to_vec,
 };
 
 /// LQR weights of `DESIGN.md` section 5.
@@ -48,7 +48,7 @@ impl BallbotSim {
     /// A Ballbot standing at `(x, y)` with yaw `yaw_rad`, moving at `velocity_mps` (x, y),
     /// arms at their neutral poses and the body leaning so that the whole CoM is above the ball
     /// (a balanced start).
-    pub fn new(robot: &Robot, x: f64, y: f64, yaw_rad: f64, velocity_mps: [f64; 2]) -> Result<BallbotSim, String> {
+    pub fn new(robot: &Robot, x: f64, y: f64, yaw_rad: f64, velocity_mps: [f64; 2]) -> Result<BallbotSim, SimError> {
         let upright = Self::build(robot, x, y, yaw_rad, UnitQuaternion::identity(), [0.0, 0.0])?;
         let s = upright.state();
         let d = s.com_m - s.ball_m;
@@ -69,10 +69,14 @@ impl BallbotSim {
         yaw_rad: f64,
         tilt: UnitQuaternion<f64>,
         velocity_mps: [f64; 2],
-    ) -> Result<BallbotSim, String> {
+    ) -> Result<BallbotSim, SimError> {
         let loco = &robot.config.locomotion;
         let urdf = &robot.urdf;
-        let ball_link = urdf.links.iter().find(|l| l.name == loco.root_link).ok_or("no ball link")?;
+        let ball_link = urdf
+            .links
+            .iter()
+            .find(|l| l.name == loco.root_link)
+            .ok_or_else(|| SimError::UnknownLink { role: "root", link: loco.root_link.clone() })?;
         let radius = ball_link
             .collision
             .iter()
@@ -80,8 +84,12 @@ impl BallbotSim {
                 urdf_rs::Geometry::Sphere { radius } => Some(radius),
                 _ => None,
             })
-            .ok_or_else(|| format!("root link {} has no sphere collision shape", loco.root_link))?;
-        let mut world = new_world(crate::rollout::DT_S);
+            .ok_or_else(|| SimError::NoCollisionShape {
+                link: loco.root_link.clone(),
+                shape: "sphere",
+                role: "a ballbot's ball",
+            })?;
+        let mut world = new_world(DT_S);
         add_floor(&mut world, 1.0);
         let start = Isometry3::from_parts(
             nalgebra::Translation3::new(x, y, radius),
@@ -90,8 +98,11 @@ impl BallbotSim {
         // A rigid hold locks the held joints at their pose in rapier (no PD below).
         let mut sim = add_robot_locked(&mut world, urdf, &loco.root_link, &start, false, &robot.locked_joints())?;
         add_colliders(&mut world, urdf, &mut sim, robot.config.scenario.wall_friction);
-        let ball = *sim.links.get(&loco.root_link).ok_or("no ball body")?;
-        let body = *sim.links.get(&loco.body_link).ok_or("no body link")?;
+        let link_of = |role, name: &String| {
+            sim.links.get(name).copied().ok_or_else(|| SimError::UnknownLink { role, link: name.clone() })
+        };
+        let ball = link_of("root", &loco.root_link)?;
+        let body = link_of("body", &loco.body_link)?;
 
         // Planar model from the URDF at the start pose: everything above the ball is one body.
         let ball_mass = ball_link.inertial.mass.value;
@@ -118,35 +129,16 @@ impl BallbotSim {
             com_height_m: com.z - ball_c.z,
             body_inertia_kgm2: pitch,
         };
-        let k = model.lqr(crate::rollout::DT_S, LQR_Q, LQR_R).ok_or("the LQR did not converge")?;
+        let k = model.lqr(DT_S, LQR_Q, LQR_R).ok_or(SimError::NoController { what: "the balance LQR" })?;
         let balancer = Balancer { k, radius_m: radius, yaw_kp: 200.0, yaw_kd: 40.0 };
 
-        let arm: Vec<usize> = robot
-            .arm
-            .joints
-            .iter()
-            .map(|j| sim.joint_index(&j.name).ok_or_else(|| format!("joint {} is not simulated", j.name)))
-            .collect::<Result<_, _>>()?;
-        let held = match &robot.config.hold {
-            Some(h) if !h.rigid => {
-                let idx: Vec<(usize, f64)> = h
-                    .joints
-                    .iter()
-                    .zip(&h.q)
-                    .map(|(j, q)| {
-                        sim.joint_index(j).map(|i| (i, *q)).ok_or_else(|| format!("joint {j} is not simulated"))
-                    })
-                    .collect::<Result<_, _>>()?;
+        let arm: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint(&j.name)).collect::<Result<_, _>>()?;
+        let held = match (&robot.config.hold, &robot.held_chain) {
+            (Some(h), Some(chain)) if !h.rigid => {
+                let idx: Vec<(usize, f64)> =
+                    h.joints.iter().zip(&h.q).map(|(j, q)| Ok((sim.joint(j)?, *q))).collect::<Result<_, SimError>>()?;
                 // The chain of the held joints, for gravity compensation.
-                let last = h.joints.last().ok_or("hold.joints is empty")?;
-                let end = urdf
-                    .joints
-                    .iter()
-                    .find(|j| &j.name == last)
-                    .map(|j| j.child.link.clone())
-                    .ok_or("bad hold joint")?;
-                let chain = build_chain(urdf, &robot.config.arm.base_link, &end)?;
-                Some((chain, idx))
+                Some((chain.clone(), idx))
             }
             _ => None,
         };
@@ -158,7 +150,8 @@ impl BallbotSim {
         if let Some((_, idx)) = &held {
             start_q.extend(idx.iter().copied());
         }
-        sim.set_joint_positions(&mut world, &start_q).ok_or("cannot place the arms")?;
+        sim.set_joint_positions(&mut world, &start_q)
+            .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;
         // One step lets rapier compute the bodies' mass properties (their CoMs read as zero
         // before it); 1 ms of standing still changes nothing else.
         world.step();

@@ -1,13 +1,14 @@
-//! `pushoff-agent`: runs robot rollouts. Today: one rollout (`rollout`) and the copy-and-scale
-//! table (`copy-scale`); the Zenoh worker comes with the server.
+//! `pushoff-agent`: runs robot rollouts: one rollout (`rollout`) and the copy-and-scale table
+//! (`copy-scale`). Robots are shipped names or robot TOML paths; skills the shipped library or
+//! `--skills FILE`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use pushoff_proto::{Condition, SkillLibrary, outln};
-use pushoff_sim::{Robot, robots_dir, rollout};
+use pushoff_proto::{Condition, outln};
+use pushoff_sim::{rollout, shipped};
 
 /// pushoff-agent: robot simulation rollouts of pushing skills.
 #[derive(Debug, Parser)]
@@ -21,19 +22,19 @@ struct Cli {
 enum Command {
     /// Run one rollout and print its outcome.
     Rollout {
-        /// Robot: a name from sim-agents/robots (pushbot, ballbot) or a path to a robot TOML.
+        /// Robot: a shipped name (pushbot, ballbot) or the path of a robot TOML.
         #[arg(long)]
         robot: String,
         /// Condition, e.g. walking-0-45.
         #[arg(long)]
-        condition: String,
+        condition: Condition,
         /// Pushing angle phi, degrees, in [-90, 90].
         #[arg(long, allow_hyphen_values = true)]
         phi: f64,
         /// Inverse stiffness 1/k, m/N, in [0, the robot's bound].
         #[arg(long)]
         inv_k: f64,
-        /// Skill library (default: the one shipped with the crate).
+        /// Skill library (default: the shipped one).
         #[arg(long)]
         skills: Option<PathBuf>,
         /// Print one JSON object instead of a summary.
@@ -43,94 +44,110 @@ enum Command {
         #[arg(long)]
         mcap: Option<PathBuf>,
     },
-    /// Copy-and-scale rollouts (phi = 0, 1/k mid-range) for every condition and robot.
+    /// Copy-and-scale rollouts (phi = 0, 1/k by dynamic similarity, the start of every
+    /// campaign) for every condition and robot.
     CopyScale {
-        /// Robots, comma separated.
-        #[arg(long, default_value = "pushbot")]
-        robots: String,
-        /// Skill library (default: the one shipped with the crate).
+        /// Robots, comma separated: shipped names or robot TOML paths.
+        #[arg(long, value_delimiter = ',', default_value = "pushbot")]
+        robots: Vec<String>,
+        /// Skill library (default: the shipped one).
         #[arg(long)]
         skills: Option<PathBuf>,
+        /// Print a JSON array of the outcomes (one per robot and condition) instead of a table.
+        #[arg(long)]
+        json: bool,
     },
 }
 
-/// The skill library shipped with the crate, made by `pushoff study --seed 1` (see README).
-pub fn default_skills_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("skills/default.json")
-}
-
-fn load_robot(name: &str) -> anyhow::Result<Robot> {
-    let path = if name.ends_with(".toml") { PathBuf::from(name) } else { robots_dir().join(format!("{name}.toml")) };
-    if !path.exists() {
-        anyhow::bail!("unknown robot {name:?}: no {} (shipped robots: pushbot, ballbot)", path.display());
+fn rollout_command(
+    robot: &str,
+    condition: &Condition,
+    (phi, inv_k): (f64, f64),
+    skills: Option<&std::path::Path>,
+    json: bool,
+    mcap: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let robot = shipped::robot(robot)?;
+    let lib = shipped::library_file(skills)?;
+    let skill = lib.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
+    let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
+    if let Some(path) = mcap {
+        pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
     }
-    Ok(Robot::load(&path)?)
+    if json {
+        outln!("{}", serde_json::to_string(&outcome)?);
+        return Ok(());
+    }
+    let term = |v: Option<f64>, digits: usize| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.digits$}"));
+    outln!(
+        "{} {}: phi {phi} deg, 1/k {inv_k}: c_t {:.1} (c_p {} m, c_a {} deg, c_h {} deg), J {:.3} N s, F+ {:.2} N, contact {:.3} s{}",
+        robot.config.name,
+        condition,
+        outcome.cost_total,
+        term(outcome.cost_position, 3),
+        term(outcome.cost_angle, 0),
+        term(outcome.cost_heading, 1),
+        outcome.impulse_ns,
+        outcome.max_force_n,
+        outcome.contact_duration_s,
+        if outcome.succeeded() { "" } else { " (FAILED: see flags with --json)" }
+    );
+    Ok(())
 }
 
-fn load_skills(path: Option<&Path>) -> anyhow::Result<SkillLibrary> {
-    let path = path.map_or_else(default_skills_path, Path::to_path_buf);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    SkillLibrary::from_json(&text).with_context(|| path.display().to_string())
+fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let lib = shipped::library_file(skills)?;
+    if !json {
+        outln!("| robot | condition | phi | 1/k | c_t | e_p (m) | J (N s) | F+ (N) | contact (s) | push-off |");
+        outln!("|---|---|---|---|---|---|---|---|---|---|");
+    }
+    let mut all = Vec::new();
+    for name in robots {
+        let robot = shipped::robot(name)?;
+        let summary = robot.summary();
+        let rows: Vec<_> = lib
+            .skills
+            .par_iter()
+            .map(|s| {
+                let theta = pushoff_skill::retarget::copy_and_scale(&summary, s);
+                rollout(&robot, s, theta.phi_deg, theta.inv_k)
+            })
+            .collect();
+        for (s, r) in lib.skills.iter().zip(rows) {
+            let (o, trace) = r?;
+            if !json {
+                // A push-off: the robot moves away from the wall after the contact.
+                let away = trace.last().is_some_and(|t| t.velocity_mps.y > 0.0);
+                outln!(
+                    "| {} | {} | 0 | {:.6} | {:.1} | {} | {:.3} | {:.2} | {:.3} | {} |",
+                    robot.config.name,
+                    s.condition,
+                    o.inv_k,
+                    o.cost_total,
+                    o.pos_error_m.map_or_else(|| "-".to_owned(), |e| format!("{e:.2}")),
+                    o.impulse_ns,
+                    o.max_force_n,
+                    o.contact_duration_s,
+                    if o.contact && !o.fell && away { "yes" } else { "NO" }
+                );
+            }
+            all.push(o);
+        }
+    }
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&all)?);
+    }
+    Ok(())
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap } => {
-            let robot = load_robot(&robot)?;
-            let condition: Condition = condition.parse()?;
-            let lib = load_skills(skills.as_deref())?;
-            let skill = lib.get(&condition).with_context(|| format!("the skill library has no {condition}"))?;
-            let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
-            if let Some(path) = &mcap {
-                pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
-            }
-            if json {
-                outln!("{}", serde_json::to_string(&outcome)?);
-            } else {
-                outln!(
-                    "{} {}: phi {phi} deg, 1/k {inv_k}: c_t {:.1} (c_p {:.3} m, c_a {:.0} deg, c_h {:.1} deg), J {:.3} N s, F+ {:.2} N, contact {:.3} s{}",
-                    robot.config.name,
-                    condition,
-                    outcome.cost_total,
-                    outcome.cost_position,
-                    outcome.cost_angle,
-                    outcome.cost_heading,
-                    outcome.impulse_ns,
-                    outcome.max_force_n,
-                    outcome.contact_duration_s,
-                    if outcome.succeeded() { "" } else { " (FAILED: see flags with --json)" }
-                );
-            }
+            rollout_command(&robot, &condition, (phi, inv_k), skills.as_deref(), json, mcap.as_deref())
         }
-        Command::CopyScale { robots, skills } => {
-            use rayon::prelude::*;
-            let lib = load_skills(skills.as_deref())?;
-            outln!("| robot | condition | phi | 1/k | c_t | e_p (m) | J (N s) | F+ (N) | contact (s) | push-off |");
-            outln!("|---|---|---|---|---|---|---|---|---|---|");
-            for name in robots.split(',').map(str::trim) {
-                let robot = load_robot(name)?;
-                let inv_k = robot.config.skill.inv_k_max / 2.0;
-                let rows: Vec<_> = lib.skills.par_iter().map(|s| rollout(&robot, s, 0.0, inv_k)).collect();
-                for (s, r) in lib.skills.iter().zip(rows) {
-                    let (o, trace) = r?;
-                    // A push-off: the robot moves away from the wall after the contact.
-                    let away = trace.last().is_some_and(|t| t.velocity_mps.y > 0.0);
-                    outln!(
-                        "| {} | {} | 0 | {inv_k} | {:.1} | {:.2} | {:.3} | {:.2} | {:.3} | {} |",
-                        robot.config.name,
-                        s.condition,
-                        o.cost_total,
-                        o.pos_error_m,
-                        o.impulse_ns,
-                        o.max_force_n,
-                        o.contact_duration_s,
-                        if o.contact && away { "yes" } else { "NO" }
-                    );
-                }
-            }
-        }
+        Command::CopyScale { robots, skills, json } => copy_scale(&robots, skills.as_deref(), json),
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {

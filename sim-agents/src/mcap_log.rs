@@ -13,11 +13,13 @@ use foxglove::messages::{
 };
 use nalgebra::{Isometry3, Vector3};
 use pushoff_proto::RolloutOutcome;
-use schemars::JsonSchema;
-use serde::Serialize;
+use pushoff_proto::channels::{
+    RolloutCaseMessage, RolloutStateMessage, TOPIC_ROLLOUT_CASE, TOPIC_ROLLOUT_OUTCOME, TOPIC_ROLLOUT_STATE,
+};
 
+use crate::costs::{COST_RATE_HZ, TraceSample};
 use crate::robot::{Robot, urdf_pose};
-use crate::rollout::{COST_RATE_HZ, DT_S, TraceSample};
+use crate::world::DT_S;
 
 /// A log that cannot be written.
 #[derive(Debug, thiserror::Error)]
@@ -25,29 +27,8 @@ use crate::rollout::{COST_RATE_HZ, DT_S, TraceSample};
 pub struct LogError {
     /// The file.
     pub path: std::path::PathBuf,
-    /// What failed.
+    /// The MCAP writer's message.
     pub why: String,
-}
-
-/// One sample on `/rollout/state`.
-#[derive(Debug, Clone, Serialize, JsonSchema)]
-pub struct RolloutStateMessage {
-    /// Time since the start, s.
-    pub t_s: f64,
-    /// Robot CoM in the wall frame, m.
-    pub com_m: [f64; 3],
-    /// CoM velocity, m/s.
-    pub velocity_mps: [f64; 3],
-    /// Body heading, degrees.
-    pub heading_deg: f64,
-    /// Normal wall force on the robot, N.
-    pub wall_force_n: f64,
-    /// Commanded hand position, m.
-    pub hand_command_m: [f64; 3],
-    /// Actual hand position, m.
-    pub hand_m: [f64; 3],
-    /// Reflex mode: freemotion, push or recovery.
-    pub mode: String,
 }
 
 fn vec3(v: &Vector3<f64>) -> FgVector3 {
@@ -131,19 +112,6 @@ fn path_line(points: impl Iterator<Item = Vector3<f64>>, c: Option<Color>) -> Li
     }
 }
 
-/// Marks the start of a case on `/rollout/case` in a file of several rollouts.
-#[derive(Debug, Clone, Serialize, JsonSchema)]
-pub struct RolloutCaseMessage {
-    /// Index of the case in the file.
-    pub index: usize,
-    /// The case's label (e.g. the condition).
-    pub case: String,
-    /// Where its rollout starts on the file's clock, s.
-    pub start_s: f64,
-    /// Its outcome.
-    pub outcome: RolloutOutcome,
-}
-
 /// Pause between two rollouts in a file of several, s.
 pub const CASE_GAP_S: f64 = 1.0;
 
@@ -168,12 +136,16 @@ pub fn write_rollouts_mcap(
     let err = |why: String| LogError { path: path.to_owned(), why };
     // A context of its own, so that rollouts in parallel never share channels.
     let ctx = foxglove::Context::new();
+    // An existing log of the same name is replaced, like every other output file.
+    if path.is_file() {
+        std::fs::remove_file(path).map_err(|e| err(e.to_string()))?;
+    }
     let writer = ctx.mcap_writer().create_new_buffered_file(path).map_err(|e| err(e.to_string()))?;
     let scene_ch = ctx.channel_builder("/scene").build::<SceneUpdate>();
     let tf_ch = ctx.channel_builder("/tf").build::<FrameTransforms>();
-    let state_ch = ctx.channel_builder("/rollout/state").build::<RolloutStateMessage>();
-    let outcome_ch = ctx.channel_builder("/rollout/outcome").build::<RolloutOutcome>();
-    let case_ch = ctx.channel_builder("/rollout/case").build::<RolloutCaseMessage>();
+    let state_ch = ctx.channel_builder(TOPIC_ROLLOUT_STATE).build::<RolloutStateMessage>();
+    let outcome_ch = ctx.channel_builder(TOPIC_ROLLOUT_OUTCOME).build::<RolloutOutcome>();
+    let case_ch = ctx.channel_builder(TOPIC_ROLLOUT_CASE).build::<RolloutCaseMessage>();
     let paths_ch = ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>();
     let every = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
     let link_names = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();
@@ -193,7 +165,7 @@ pub fn write_rollouts_mcap(
                     wall_force_n: s.wall_force_n,
                     hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
                     hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
-                    mode: ["freemotion", "push", "recovery"][usize::from(s.mode.min(2))].to_owned(),
+                    mode: s.mode,
                 };
                 state_ch.log_with_time(&msg, t);
             }

@@ -1,25 +1,126 @@
 //! Robots: a URDF plus a small TOML (pushing arm chain, gains, locomotion model, skill bounds).
-//! One urdf-rs parse feeds both the control model ([`Chain`]) and, later, the simulator.
+//! One urdf-rs parse feeds both the control model ([`Chain`]) and the simulator. The loader is
+//! the one validation point of both files: the URDF must be a tree with physically possible
+//! links and joints, the TOML must name what the URDF has and hold possible numbers.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use pushoff_proto::{Num, ProtoError, RobotSummary, ScenarioProfile};
 use serde::Deserialize;
 
 use crate::dynamics::{Chain, ChainJoint, JointKind, SpatialInertia, spatial_inertia, transform_inertia};
+
+/// A serial chain that cannot be built from a URDF.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ChainError {
+    /// `end` is not below `base`.
+    #[error("link {end:?} is not below link {base:?} in the URDF")]
+    NotBelow {
+        /// The base link.
+        base: String,
+        /// The end link.
+        end: String,
+    },
+    /// A joint with a zero axis.
+    #[error("joint {joint:?} has a zero axis")]
+    ZeroAxis {
+        /// The joint.
+        joint: String,
+    },
+    /// A joint type a chain cannot hold.
+    #[error("joint {joint:?} of type {kind} cannot be part of an arm chain")]
+    Unsupported {
+        /// The joint.
+        joint: String,
+        /// Its type.
+        kind: String,
+    },
+}
+
+/// A URDF that is not a tree of physically possible links and joints.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum UrdfError {
+    /// A joint whose parent or child link does not exist.
+    #[error("joint {joint:?} names link {link:?}, which is not in the URDF")]
+    MissingLink {
+        /// The joint.
+        joint: String,
+        /// The link it names.
+        link: String,
+    },
+    /// A joint whose child is its own parent.
+    #[error("joint {joint:?} makes link {link:?} its own parent")]
+    SelfParent {
+        /// The joint.
+        joint: String,
+        /// The link.
+        link: String,
+    },
+    /// A link that is the child of two joints.
+    #[error("link {link:?} is the child of two joints, {first:?} and {second:?} (a URDF is a tree)")]
+    TwoParents {
+        /// The link.
+        link: String,
+        /// One joint.
+        first: String,
+        /// The other.
+        second: String,
+    },
+    /// A chain of joints that comes back to where it started.
+    #[error("joint {joint:?} closes a loop: link {link:?} is its own ancestor (a URDF is a tree)")]
+    Loop {
+        /// A joint of the loop.
+        joint: String,
+        /// A link of the loop.
+        link: String,
+    },
+    /// Two links or two joints of the same name.
+    #[error("{what} {name:?} appears more than once")]
+    Duplicate {
+        /// `link` or `joint`.
+        what: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A physically impossible number.
+    #[error("{what} {name:?}: {field} = {} {why}", Num(*value))]
+    Impossible {
+        /// `link` or `joint`.
+        what: &'static str,
+        /// Its name.
+        name: String,
+        /// The field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+    /// A link that moves on a joint but has no mass (nor any link fixed to it).
+    #[error("link {link:?} moves on joint {joint:?} but has no mass (nor does any link fixed to it)")]
+    Massless {
+        /// The link.
+        link: String,
+        /// The joint.
+        joint: String,
+    },
+}
 
 /// A robot that cannot be loaded. Every variant names the file and the link, joint or key.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RobotError {
     /// A file that cannot be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A URDF that does not parse.
     #[error("{path}: broken URDF: {why}")]
@@ -29,6 +130,14 @@ pub enum RobotError {
         /// The parser's message.
         why: String,
     },
+    /// A URDF that parses but is not a valid robot.
+    #[error("{path}: {cause}")]
+    BadUrdf {
+        /// The URDF file.
+        path: PathBuf,
+        /// What is wrong.
+        cause: UrdfError,
+    },
     /// A robot TOML that does not parse.
     #[error("{path}: bad robot description: {why}")]
     Config {
@@ -36,6 +145,14 @@ pub enum RobotError {
         path: PathBuf,
         /// The parser's message.
         why: String,
+    },
+    /// A value of the robot TOML that is not possible.
+    #[error("{path}: {cause}")]
+    BadValue {
+        /// The TOML file.
+        path: PathBuf,
+        /// What is wrong (the field and value).
+        cause: ProtoError,
     },
     /// A link the TOML names that the URDF does not have.
     #[error("{path}: {key} = {link:?} is not a link of the URDF {urdf}")]
@@ -49,13 +166,57 @@ pub enum RobotError {
         /// The URDF file.
         urdf: PathBuf,
     },
+    /// A joint the TOML names that the URDF does not have (or not as a movable joint).
+    #[error("{path}: {key} names {joint:?}, which is not a movable joint of the URDF {urdf}")]
+    UnknownJoint {
+        /// The TOML file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// The joint named.
+        joint: String,
+        /// The URDF file.
+        urdf: PathBuf,
+    },
     /// Links that are not connected as a chain.
-    #[error("{path}: {why}")]
+    #[error("{path}: {cause}")]
     Chain {
-        /// The TOML or URDF file.
+        /// The TOML file.
         path: PathBuf,
         /// What is wrong.
-        why: String,
+        cause: ChainError,
+    },
+    /// An arm chain without a movable joint.
+    #[error("{path}: the arm chain from {base:?} to {end:?} has no movable joint")]
+    NoMovableJoint {
+        /// The TOML file.
+        path: PathBuf,
+        /// Base link.
+        base: String,
+        /// End link.
+        end: String,
+    },
+    /// Two lists that must be as long as each other are not.
+    #[error("{path}: {key} has {given} values, expected {expected} ({why})")]
+    Length {
+        /// The TOML file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// Values given.
+        given: usize,
+        /// Values expected.
+        expected: usize,
+        /// What fixes the count.
+        why: &'static str,
+    },
+    /// A name that is neither a shipped robot nor a TOML file.
+    #[error("unknown robot {name:?} (shipped robots: {known}; or give the path of a robot TOML)")]
+    UnknownRobot {
+        /// The name given.
+        name: String,
+        /// The shipped robots.
+        known: String,
     },
 }
 
@@ -89,12 +250,22 @@ pub struct Gains {
     pub null_space_projection: bool,
 }
 
+/// How a robot moves over the floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LocomotionModel {
+    /// Planar base joints on a frictionless floor, passive yaw, no propulsion (the PushBot).
+    Hovercraft,
+    /// A body balancing on a ball through a spherical joint (the Ballbot).
+    Ballbot,
+}
+
 /// The `[locomotion]` table.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Locomotion {
-    /// `hovercraft` (planar base joints, no propulsion) or `ballbot`.
-    pub model: String,
+    /// The locomotion model.
+    pub model: LocomotionModel,
     /// The URDF's root link as simulated (fixed for a hovercraft's virtual base).
     pub root_link: String,
     /// Hovercraft: the prismatic joints along the floor, x then y.
@@ -128,6 +299,10 @@ pub struct Hold {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
+    /// `paper` (the human approach speeds and targets) or `dynamic-similarity` (both scaled by
+    /// sqrt(s)).
+    #[serde(default)]
+    pub profile: ScenarioProfile,
     /// Approach speed at walking speed, m/s (default: 1.3 m/s x sqrt(s)).
     pub walking_mps: Option<f64>,
     /// Approach speed at jogging speed, m/s (default: 2.0 m/s x sqrt(s)).
@@ -143,7 +318,12 @@ fn default_friction() -> f64 {
 
 impl Default for ScenarioConfig {
     fn default() -> Self {
-        ScenarioConfig { walking_mps: None, jogging_mps: None, wall_friction: default_friction() }
+        ScenarioConfig {
+            profile: ScenarioProfile::default(),
+            walking_mps: None,
+            jogging_mps: None,
+            wall_friction: default_friction(),
+        }
     }
 }
 
@@ -185,16 +365,22 @@ pub struct Robot {
     pub config: RobotConfig,
     /// The parsed URDF.
     pub urdf: urdf_rs::Robot,
-    /// The URDF file.
+    /// The URDF file (or `shipped/NAME.urdf` for an embedded robot).
     pub urdf_path: PathBuf,
     /// Pushing arm from `arm.base_link` to `arm.end_link`.
     pub arm: Chain,
+    /// The held joints' chain from `arm.base_link` (for gravity compensation of a PD hold).
+    pub held_chain: Option<Chain>,
     /// Pose of the shoulder frame (the first arm joint at q = 0) in `arm.base_link`.
     pub base_from_shoulder: Isometry3<f64>,
     /// Total mass of all links, kg.
     pub total_mass_kg: f64,
     /// Reach used for retargeting, m.
     pub reach_m: f64,
+    /// The robot TOML's text, as loaded (what a server sends to agents that lack the robot).
+    pub toml_text: String,
+    /// The URDF's text, as loaded.
+    pub urdf_text: String,
 }
 
 /// Pose of a URDF origin.
@@ -225,56 +411,77 @@ impl Robot {
         }
     }
 
-    /// Loads a robot from its TOML (the URDF path inside is relative to the TOML).
-    pub fn load(toml_path: &Path) -> Result<Robot, RobotError> {
-        let text = std::fs::read_to_string(toml_path)
-            .map_err(|source| RobotError::Io { path: toml_path.to_owned(), source })?;
-        let config: RobotConfig =
-            toml::from_str(&text).map_err(|e| RobotError::Config { path: toml_path.to_owned(), why: e.to_string() })?;
-        let urdf_path = toml_path.parent().unwrap_or(Path::new(".")).join(&config.urdf);
-        let urdf_text =
-            std::fs::read_to_string(&urdf_path).map_err(|source| RobotError::Io { path: urdf_path.clone(), source })?;
-        Self::from_parts(toml_path, config, &urdf_path, &urdf_text)
+    /// What the method needs of this robot (mass, reach, stiffness, bounds, scenario).
+    pub fn summary(&self) -> RobotSummary {
+        let sc = &self.config.scenario;
+        RobotSummary {
+            name: self.config.name.clone(),
+            mass_kg: self.total_mass_kg,
+            reach_m: self.reach_m,
+            kp_x: self.config.gains.kp_x,
+            inv_k_max: self.config.skill.inv_k_max,
+            profile: sc.profile,
+            approach_mps: [sc.walking_mps, sc.jogging_mps],
+        }
     }
 
-    /// Builds a robot from a parsed TOML and URDF text; the paths only name files in errors.
+    /// Loads a robot from its TOML (the URDF path inside is relative to the TOML).
+    pub fn load(toml_path: &Path) -> Result<Robot, RobotError> {
+        let toml_text =
+            std::fs::read_to_string(toml_path).map_err(|cause| RobotError::Io { path: toml_path.to_owned(), cause })?;
+        let config = Self::parse_config(toml_path, &toml_text)?;
+        let urdf_path = toml_path.parent().unwrap_or(Path::new(".")).join(&config.urdf);
+        let urdf_text =
+            std::fs::read_to_string(&urdf_path).map_err(|cause| RobotError::Io { path: urdf_path.clone(), cause })?;
+        Self::from_parts(toml_path, config, &urdf_path, &urdf_text, toml_text)
+    }
+
+    /// A robot from the texts of its TOML and URDF (an embedded robot, or one sent over the
+    /// network); `toml_path` and the TOML's `urdf` entry only name the files in errors.
+    pub fn from_texts(toml_path: &Path, toml_text: &str, urdf_text: &str) -> Result<Robot, RobotError> {
+        let config = Self::parse_config(toml_path, toml_text)?;
+        let urdf_path = toml_path.parent().unwrap_or(Path::new(".")).join(&config.urdf);
+        Self::from_parts(toml_path, config, &urdf_path, urdf_text, toml_text.to_owned())
+    }
+
+    fn parse_config(toml_path: &Path, text: &str) -> Result<RobotConfig, RobotError> {
+        toml::from_str(text).map_err(|e| RobotError::Config { path: toml_path.to_owned(), why: e.to_string() })
+    }
+
+    /// Builds a robot from a parsed TOML and the URDF text, validating both; the paths only name
+    /// files in errors.
     pub fn from_parts(
         toml_path: &Path,
         config: RobotConfig,
         urdf_path: &Path,
         urdf_text: &str,
+        toml_text: String,
     ) -> Result<Robot, RobotError> {
         let urdf = urdf_rs::read_from_string(urdf_text)
             .map_err(|e| RobotError::Urdf { path: urdf_path.to_owned(), why: e.to_string() })?;
-        let has = |l: &str| urdf.links.iter().any(|k| k.name == l);
-        for (key, link) in [("arm.base_link", &config.arm.base_link), ("arm.end_link", &config.arm.end_link)] {
-            if !has(link) {
-                return Err(RobotError::UnknownLink {
-                    path: toml_path.to_owned(),
-                    key,
-                    link: link.clone(),
-                    urdf: urdf_path.to_owned(),
-                });
-            }
-        }
-        let arm = build_chain(&urdf, &config.arm.base_link, &config.arm.end_link)
-            .map_err(|why| RobotError::Chain { path: toml_path.to_owned(), why })?;
+        validate_urdf(&urdf).map_err(|cause| RobotError::BadUrdf { path: urdf_path.to_owned(), cause })?;
+        let checker = ConfigCheck { toml_path, urdf_path, urdf: &urdf };
+        checker.links(&config)?;
+        let chain_err = |cause| RobotError::Chain { path: toml_path.to_owned(), cause };
+        let arm = build_chain(&urdf, &config.arm.base_link, &config.arm.end_link).map_err(chain_err)?;
         if arm.dof() == 0 {
-            return Err(RobotError::Chain {
+            return Err(RobotError::NoMovableJoint {
                 path: toml_path.to_owned(),
-                why: "the arm chain has no movable joint".into(),
+                base: config.arm.base_link.clone(),
+                end: config.arm.end_link.clone(),
             });
         }
-        if config.arm.neutral_q_rad.len() != arm.dof() {
-            return Err(RobotError::Chain {
-                path: toml_path.to_owned(),
-                why: format!(
-                    "arm.neutral_q_rad has {} values, the arm has {} joints",
-                    config.arm.neutral_q_rad.len(),
-                    arm.dof()
-                ),
-            });
-        }
+        checker.joints(&config, arm.dof())?;
+        let held_chain = match &config.hold {
+            Some(h) if !h.rigid => {
+                let last = h.joints.last().and_then(|n| urdf.joints.iter().find(|j| &j.name == n));
+                match last {
+                    Some(j) => Some(build_chain(&urdf, &config.arm.base_link, &j.child.link).map_err(chain_err)?),
+                    None => None,
+                }
+            }
+            _ => None,
+        };
         let base_from_shoulder =
             Isometry3::from_parts(arm.joints[0].parent_from_joint.translation, UnitQuaternion::identity());
         let total_mass_kg = urdf.links.iter().map(|l| l.inertial.mass.value).sum();
@@ -282,22 +489,285 @@ impl Robot {
             arm.joints.iter().skip(1).map(|j| j.parent_from_joint.translation.vector.norm()).sum::<f64>()
                 + arm.tip.translation.vector.norm();
         let reach_m = config.arm.reach_m.unwrap_or(chain_length);
-        Ok(Robot { config, urdf, urdf_path: urdf_path.to_owned(), arm, base_from_shoulder, total_mass_kg, reach_m })
+        checker.numbers(&config)?;
+        let robot = Robot {
+            config,
+            urdf,
+            urdf_path: urdf_path.to_owned(),
+            arm,
+            held_chain,
+            base_from_shoulder,
+            total_mass_kg,
+            reach_m,
+            toml_text,
+            urdf_text: urdf_text.to_owned(),
+        };
+        robot.summary().validate().map_err(|cause| RobotError::BadValue { path: toml_path.to_owned(), cause })?;
+        Ok(robot)
     }
+}
+
+/// Checks of a robot TOML against its URDF.
+struct ConfigCheck<'a> {
+    toml_path: &'a Path,
+    urdf_path: &'a Path,
+    urdf: &'a urdf_rs::Robot,
+}
+
+impl ConfigCheck<'_> {
+    fn links(&self, config: &RobotConfig) -> Result<(), RobotError> {
+        let has = |l: &str| self.urdf.links.iter().any(|k| k.name == l);
+        let loco = &config.locomotion;
+        for (key, link) in [
+            ("arm.base_link", &config.arm.base_link),
+            ("arm.end_link", &config.arm.end_link),
+            ("locomotion.root_link", &loco.root_link),
+            ("locomotion.body_link", &loco.body_link),
+        ] {
+            if !has(link) {
+                return Err(RobotError::UnknownLink {
+                    path: self.toml_path.to_owned(),
+                    key,
+                    link: link.clone(),
+                    urdf: self.urdf_path.to_owned(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn movable(&self, key: &'static str, name: &str) -> Result<(), RobotError> {
+        let ok = self.urdf.joints.iter().any(|j| j.name == name && !matches!(j.joint_type, urdf_rs::JointType::Fixed));
+        if ok {
+            Ok(())
+        } else {
+            Err(RobotError::UnknownJoint {
+                path: self.toml_path.to_owned(),
+                key,
+                joint: name.to_owned(),
+                urdf: self.urdf_path.to_owned(),
+            })
+        }
+    }
+
+    fn length(&self, key: &'static str, given: usize, expected: usize, why: &'static str) -> Result<(), RobotError> {
+        if given == expected {
+            Ok(())
+        } else {
+            Err(RobotError::Length { path: self.toml_path.to_owned(), key, given, expected, why })
+        }
+    }
+
+    fn joints(&self, config: &RobotConfig, arm_dof: usize) -> Result<(), RobotError> {
+        self.length("arm.neutral_q_rad", config.arm.neutral_q_rad.len(), arm_dof, "one per arm joint")?;
+        let loco = &config.locomotion;
+        self.movable("locomotion.yaw_joint", &loco.yaw_joint)?;
+        if loco.model == LocomotionModel::Hovercraft {
+            self.length("locomotion.planar_joints", loco.planar_joints.len(), 2, "a hovercraft has x and y")?;
+            for j in &loco.planar_joints {
+                self.movable("locomotion.planar_joints", j)?;
+            }
+        }
+        if let Some(h) = &config.hold {
+            self.length("hold.q", h.q.len(), h.joints.len(), "one per held joint")?;
+            for j in &h.joints {
+                self.movable("hold.joints", j)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn numbers(&self, config: &RobotConfig) -> Result<(), RobotError> {
+        let bad = |cause| RobotError::BadValue { path: self.toml_path.to_owned(), cause };
+        let in_range = |field: &'static str, value: f64, min: f64, max: f64| {
+            if value.is_finite() && (min..=max).contains(&value) {
+                Ok(())
+            } else {
+                Err(bad(ProtoError::OutOfRange { field, value, min, max }))
+            }
+        };
+        let g = &config.gains;
+        in_range("gains.kd_x", g.kd_x, 0.0, 1e6)?;
+        in_range("gains.kp_q", g.kp_q, 0.0, 1e6)?;
+        in_range("gains.kd_q", g.kd_q, 0.0, 1e6)?;
+        for &q in &config.arm.neutral_q_rad {
+            in_range("arm.neutral_q_rad", q, -100.0, 100.0)?;
+        }
+        if let Some(h) = &config.hold {
+            in_range("hold.kp", h.kp, 0.0, 1e6)?;
+            in_range("hold.kd", h.kd, 0.0, 1e6)?;
+            for &q in &h.q {
+                in_range("hold.q", q, -100.0, 100.0)?;
+            }
+        }
+        in_range("scenario.wall_friction", config.scenario.wall_friction, 0.0, 10.0)
+    }
+}
+
+/// Checks that a URDF is a tree (no joint loop, no link with two parents or itself as parent,
+/// unique names) of physically possible links (finite, non-negative masses; finite inertias
+/// with non-negative principal moments that satisfy the triangle inequality; every link that
+/// moves carries mass) and joints (finite origins and axes, lower limit <= upper, non-negative
+/// effort; positive collision sizes).
+pub fn validate_urdf(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    let mut names = HashSet::new();
+    for l in &urdf.links {
+        if !names.insert(l.name.as_str()) {
+            return Err(UrdfError::Duplicate { what: "link", name: l.name.clone() });
+        }
+        validate_link(l)?;
+    }
+    let mut parent_of: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    let mut joint_names = HashSet::new();
+    for j in &urdf.joints {
+        if !joint_names.insert(j.name.as_str()) {
+            return Err(UrdfError::Duplicate { what: "joint", name: j.name.clone() });
+        }
+        for link in [&j.parent.link, &j.child.link] {
+            if !names.contains(link.as_str()) {
+                return Err(UrdfError::MissingLink { joint: j.name.clone(), link: link.clone() });
+            }
+        }
+        if j.parent.link == j.child.link {
+            return Err(UrdfError::SelfParent { joint: j.name.clone(), link: j.child.link.clone() });
+        }
+        if let Some(first) = parent_of.insert(j.child.link.as_str(), j) {
+            return Err(UrdfError::TwoParents {
+                link: j.child.link.clone(),
+                first: first.name.clone(),
+                second: j.name.clone(),
+            });
+        }
+        validate_joint(j)?;
+    }
+    // Every link has at most one parent: walking up ends at a root within as many steps as there
+    // are links, or the walk is in a loop.
+    for l in &urdf.links {
+        let mut at = l.name.as_str();
+        for _ in 0..=urdf.links.len() {
+            match parent_of.get(at) {
+                Some(j) => at = j.parent.link.as_str(),
+                None => break,
+            }
+        }
+        if let Some(j) = parent_of.get(at) {
+            return Err(UrdfError::Loop { joint: j.name.clone(), link: at.to_owned() });
+        }
+    }
+    validate_masses(urdf)
+}
+
+fn impossible(what: &'static str, name: &str, field: &'static str, value: f64, why: &'static str) -> UrdfError {
+    UrdfError::Impossible { what, name: name.to_owned(), field, value, why }
+}
+
+fn validate_link(l: &urdf_rs::Link) -> Result<(), UrdfError> {
+    let bad = |field, value, why| impossible("link", &l.name, field, value, why);
+    let m = l.inertial.mass.value;
+    if !(m.is_finite() && m >= 0.0) {
+        return Err(bad("mass", m, "must be finite and not negative"));
+    }
+    let n = &l.inertial.inertia;
+    for (field, v) in [("ixx", n.ixx), ("iyy", n.iyy), ("izz", n.izz), ("ixy", n.ixy), ("ixz", n.ixz), ("iyz", n.iyz)] {
+        if !v.is_finite() {
+            return Err(bad(field, v, "must be finite"));
+        }
+    }
+    if m > 0.0 {
+        let inertia = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
+        let e = inertia.symmetric_eigenvalues();
+        let scale = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let tol = 1e-2 * scale + 1e-12;
+        if let Some(v) = e.iter().find(|v| **v < -tol) {
+            return Err(bad("inertia", *v, "has a negative principal moment"));
+        }
+        let (a, b, c) = (e[0], e[1], e[2]);
+        if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+            return Err(bad("inertia", a.min(b).min(c), "violates the triangle inequality of principal moments"));
+        }
+    }
+    for p in l.inertial.origin.xyz.iter().chain(l.inertial.origin.rpy.iter()) {
+        if !p.is_finite() {
+            return Err(bad("inertial origin", *p, "must be finite"));
+        }
+    }
+    for c in &l.collision {
+        let sizes: Vec<f64> = match &c.geometry {
+            urdf_rs::Geometry::Sphere { radius } => vec![*radius],
+            urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+                vec![*radius, *length]
+            }
+            urdf_rs::Geometry::Box { size } => size.to_vec(),
+            _ => Vec::new(),
+        };
+        if let Some(v) = sizes.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(bad("collision size", *v, "must be positive"));
+        }
+    }
+    Ok(())
+}
+
+fn validate_joint(j: &urdf_rs::Joint) -> Result<(), UrdfError> {
+    let bad = |field, value, why| impossible("joint", &j.name, field, value, why);
+    for v in j.origin.xyz.iter().chain(j.origin.rpy.iter()).chain(j.axis.xyz.iter()) {
+        if !v.is_finite() {
+            return Err(bad("origin or axis", *v, "must be finite"));
+        }
+    }
+    let l = &j.limit;
+    if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) && l.lower > l.upper {
+        return Err(bad("limit lower", l.lower, "is above the upper limit"));
+    }
+    if !(l.effort.is_finite() && l.effort >= 0.0) {
+        return Err(bad("limit effort", l.effort, "must be finite and not negative"));
+    }
+    Ok(())
+}
+
+/// Every link that moves on a non-fixed joint carries mass, itself or through links fixed to it.
+fn validate_masses(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    let mass: HashMap<&str, f64> = urdf.links.iter().map(|l| (l.name.as_str(), l.inertial.mass.value)).collect();
+    let total: f64 = mass.values().sum();
+    if total <= 0.0 {
+        let root = urdf.links.first().map_or("", |l| l.name.as_str());
+        return Err(impossible("link", root, "total mass", total, "must be positive"));
+    }
+    for j in urdf.joints.iter().filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed)) {
+        let mut carried = 0.0;
+        let mut stack = vec![j.child.link.as_str()];
+        while let Some(link) = stack.pop() {
+            carried += mass.get(link).copied().unwrap_or(0.0);
+            stack.extend(
+                urdf.joints
+                    .iter()
+                    .filter(|k| k.parent.link == link && matches!(k.joint_type, urdf_rs::JointType::Fixed))
+                    .map(|k| k.child.link.as_str()),
+            );
+        }
+        if carried <= 0.0 {
+            return Err(UrdfError::Massless { link: j.child.link.clone(), joint: j.name.clone() });
+        }
+    }
+    Ok(())
 }
 
 /// The serial chain from `base` down to `end`: movable joints with the inertia of every link
 /// rigidly attached to the body each one moves.
-pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain, String> {
+pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain, ChainError> {
     let parent_joint: HashMap<&str, &urdf_rs::Joint> = urdf.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
     let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
     // Path from end up to base.
     let mut path = Vec::new();
     let mut at = end;
+    let not_below = || ChainError::NotBelow { base: base.to_owned(), end: end.to_owned() };
     while at != base {
-        let j = parent_joint.get(at).ok_or_else(|| format!("link {end:?} is not below link {base:?} in the URDF"))?;
+        let j = parent_joint.get(at).ok_or_else(not_below)?;
         path.push(*j);
         at = j.parent.link.as_str();
+        // A URDF checked by `validate_urdf` has no loop; this bound keeps any other one finite.
+        if path.len() > urdf.joints.len() {
+            return Err(not_below());
+        }
     }
     path.reverse();
     let mut joints = Vec::new();
@@ -314,7 +784,7 @@ pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain
                 };
                 let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
                 if axis.norm() < 1e-9 {
-                    return Err(format!("joint {:?} has a zero axis", j.name));
+                    return Err(ChainError::ZeroAxis { joint: j.name.clone() });
                 }
                 let limits = if j.joint_type == urdf_rs::JointType::Continuous {
                     [f64::NEG_INFINITY, f64::INFINITY]
@@ -332,7 +802,9 @@ pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain
                 inertias.push(SpatialInertia::zeros());
                 pending = Isometry3::identity();
             }
-            ref other => return Err(format!("joint {:?} of type {other:?} cannot be part of an arm chain", j.name)),
+            ref other => {
+                return Err(ChainError::Unsupported { joint: j.name.clone(), kind: format!("{other:?}") });
+            }
         }
         // The child link (and, below, its fixed-attached links) belong to the current body.
         if let (Some(body), Some(l)) = (inertias.last_mut(), links.get(j.child.link.as_str())) {

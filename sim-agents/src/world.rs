@@ -167,7 +167,93 @@ fn multi_dof_frame(run: &[(JointKind, Vector3<f64>)]) -> Option<(UnitQuaternion<
     Some((UnitQuaternion::from_rotation_matrix(&r), mask, out))
 }
 
-/// A physics world at 1 kHz with gravity along -z.
+/// Simulation time step, s (1 kHz).
+pub const DT_S: f64 = 0.001;
+
+/// What went wrong building or driving a simulated robot. Every variant names the joint, link or
+/// part at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A joint to lock that the URDF does not have.
+    #[error("locked joint {joint:?} is not in the URDF")]
+    UnknownLockedJoint {
+        /// The joint named.
+        joint: String,
+    },
+    /// A joint to lock that is not a single-DoF joint.
+    #[error("locked joint {joint:?} is not revolute or prismatic")]
+    LockedNotSingleDof {
+        /// The joint named.
+        joint: String,
+    },
+    /// A link the URDF does not have.
+    #[error("{role} link {link:?} is not in the URDF")]
+    UnknownLink {
+        /// What the link was to be (root, body, end, ...).
+        role: &'static str,
+        /// The link named.
+        link: String,
+    },
+    /// A joint whose child link is missing.
+    #[error("joint {joint:?} names the missing child link {link:?}")]
+    MissingChild {
+        /// The joint.
+        joint: String,
+        /// The link it names.
+        link: String,
+    },
+    /// A joint type the simulator cannot build.
+    #[error("joint {joint:?} of type {kind} is not supported in simulation")]
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its URDF type.
+        kind: String,
+    },
+    /// A run of joints that does not fit one rapier joint.
+    #[error("joint {joint:?}: its run of joints through virtual links does not map onto one rapier joint")]
+    BadRun {
+        /// The first joint of the run.
+        joint: String,
+    },
+    /// rapier refused a multibody joint.
+    #[error("rapier refused joint {joint:?} (a loop in the URDF?)")]
+    Refused {
+        /// The joint.
+        joint: String,
+    },
+    /// A joint that the simulated robot does not have as a movable joint.
+    #[error("joint {joint:?} is not simulated (fixed, locked or missing)")]
+    NotSimulated {
+        /// The joint.
+        joint: String,
+    },
+    /// A link without the collision shape a role needs.
+    #[error("link {link:?} has no {shape} collision shape ({role} needs one)")]
+    NoCollisionShape {
+        /// The link.
+        link: String,
+        /// The shape needed.
+        shape: &'static str,
+        /// What needs it.
+        role: &'static str,
+    },
+    /// The state of a joint could not be read or written in rapier.
+    #[error("rapier has no state for joint {joint:?}")]
+    NoJointState {
+        /// The joint.
+        joint: String,
+    },
+    /// A controller that cannot be designed.
+    #[error("{what} did not converge")]
+    NoController {
+        /// The design.
+        what: &'static str,
+    },
+}
+
+/// A physics world stepping `dt_s` seconds ([`DT_S`] in rollouts) with gravity along -z.
 pub fn new_world(dt_s: f64) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -GRAVITY_MPS2);
@@ -190,83 +276,134 @@ pub fn add_robot(
     root_link: &str,
     world_from_root: &Isometry3<f64>,
     root_fixed: bool,
-) -> Result<SimRobot, String> {
+) -> Result<SimRobot, SimError> {
     add_robot_locked(world, urdf, root_link, world_from_root, root_fixed, &BTreeMap::new())
 }
 
-/// [`add_robot`] with some single-DoF joints locked at given positions (rad or m): they become
-/// fixed joints, their child links merged into the parent body.
-pub fn add_robot_locked(
-    world: &mut PhysicsWorld,
-    urdf: &urdf_rs::Robot,
-    root_link: &str,
-    world_from_root: &Isometry3<f64>,
-    root_fixed: bool,
-    locked: &BTreeMap<String, f64>,
-) -> Result<SimRobot, String> {
-    for name in locked.keys() {
-        let j = urdf
-            .joints
-            .iter()
-            .find(|j| &j.name == name)
-            .ok_or_else(|| format!("locked joint {name:?} is not in the URDF"))?;
-        if single_dof(j).is_none() {
-            return Err(format!("locked joint {name:?} is not revolute or prismatic"));
-        }
-    }
-    let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
-    for j in &urdf.joints {
-        children.entry(j.parent.link.as_str()).or_default().push(j);
-    }
-    let root = links.get(root_link).ok_or_else(|| format!("root link {root_link:?} is not in the URDF"))?;
+/// One rigid body of the simulated robot, before it is inserted into rapier.
+struct Body<'a> {
+    /// The joints from the parent body (more than one when a run through virtual links).
+    joint: Vec<&'a urdf_rs::Joint>,
+    parent: Option<usize>,
+    pose: Isometry3<f64>,
+    /// Sum of the origins of the run's joints after the first (first joint's frame).
+    shift: Vector3<f64>,
+    mass: MassProperties,
+}
 
-    // Pass 1: which body each link belongs to (its own, or the nearest ancestor reached over
-    // fixed joints), where it sits in that body, and each body's summed inertia.
-    struct Body<'a> {
-        /// The joints from the parent body (more than one when a run through virtual links).
-        joint: Vec<&'a urdf_rs::Joint>,
-        parent: Option<usize>,
-        pose: Isometry3<f64>,
-        /// Sum of the origins of the run's joints after the first (first joint's frame).
-        shift: Vector3<f64>,
-        mass: MassProperties,
+/// A link's inertial properties placed at `body_from_link` in its body.
+fn link_mass(link: &urdf_rs::Link, body_from_link: &Isometry3<f64>) -> MassProperties {
+    let i = &link.inertial;
+    if i.mass.value <= 0.0 {
+        return MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO);
     }
-    let link_mass = |link: &urdf_rs::Link, body_from_link: &Isometry3<f64>| {
-        let i = &link.inertial;
-        if i.mass.value <= 0.0 {
-            return MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO);
+    let com_pose = body_from_link * urdf_pose(&i.origin);
+    let n = &i.inertia;
+    let local = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
+    let r = com_pose.rotation.to_rotation_matrix();
+    let inertia = r.matrix() * local * r.matrix().transpose();
+    let m = Matrix::from_cols(
+        to_vec(&inertia.column(0).into_owned()),
+        to_vec(&inertia.column(1).into_owned()),
+        to_vec(&inertia.column(2).into_owned()),
+    );
+    MassProperties::with_inertia_matrix(to_vec(&com_pose.translation.vector), i.mass.value, m)
+}
+
+/// Where every link goes: the bodies, each link's (body, pose in the body), each link's pose at
+/// q = 0 in the world.
+struct Layout<'a> {
+    bodies: Vec<Body<'a>>,
+    owner: BTreeMap<String, (usize, Isometry3<f64>)>,
+    initial_poses: BTreeMap<String, Isometry3<f64>>,
+}
+
+/// The URDF as a tree: links by name, child joints by parent link.
+struct Tree<'a> {
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(urdf: &'a urdf_rs::Robot) -> Tree<'a> {
+        let links = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+        for j in &urdf.joints {
+            children.entry(j.parent.link.as_str()).or_default().push(j);
         }
-        let com_pose = body_from_link * urdf_pose(&i.origin);
-        let n = &i.inertia;
-        let local = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
-        let r = com_pose.rotation.to_rotation_matrix();
-        let inertia = r.matrix() * local * r.matrix().transpose();
-        let m = Matrix::from_cols(
-            to_vec(&inertia.column(0).into_owned()),
-            to_vec(&inertia.column(1).into_owned()),
-            to_vec(&inertia.column(2).into_owned()),
-        );
-        MassProperties::with_inertia_matrix(to_vec(&com_pose.translation.vector), i.mass.value, m)
+        Tree { links, children }
+    }
+
+    /// The joints of a run starting with `j` through virtual links while they still make one
+    /// rapier joint: (joints, the link at its end, the virtual links with their offsets, the
+    /// summed shift of the later joints).
+    #[allow(clippy::type_complexity)]
+    fn virtual_run(
+        &self,
+        j: &'a urdf_rs::Joint,
+        child: &'a urdf_rs::Link,
+        locked: &BTreeMap<String, f64>,
+    ) -> (Vec<&'a urdf_rs::Joint>, &'a urdf_rs::Link, Vec<(&'a urdf_rs::Link, Vector3<f64>)>, Vector3<f64>) {
+        let mut run = vec![j];
+        let mut shift = Vector3::zeros();
+        let mut end = child;
+        let mut virtuals = Vec::new();
+        while single_dof(j).is_some() && is_virtual(end) {
+            let Some([next]) = self.children.get(end.name.as_str()).map(Vec::as_slice) else { break };
+            if locked.contains_key(&next.name) {
+                break;
+            }
+            let next_link = self.links.get(next.child.link.as_str());
+            let pure_shift = next.origin.rpy.iter().all(|v| *v == 0.0);
+            let mut trial: Vec<(JointKind, Vector3<f64>)> =
+                run.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
+            let Some(kind) = single_dof(next) else { break };
+            trial.push((kind, urdf_axis(next)));
+            let (Some(next_link), true, Some(_)) = (next_link, pure_shift, multi_dof_frame(&trial)) else {
+                break;
+            };
+            virtuals.push((end, shift));
+            let o = &next.origin.xyz;
+            shift += Vector3::new(o[0], o[1], o[2]);
+            run.push(*next);
+            end = next_link;
+        }
+        (run, end, virtuals, shift)
+    }
+}
+
+/// Pass 1: which body each link belongs to (its own, or the nearest ancestor reached over fixed
+/// or locked joints), where it sits in that body, and each body's summed inertia.
+fn layout<'a>(
+    tree: &Tree<'a>,
+    root_link: &'a str,
+    world_from_root: &Isometry3<f64>,
+    locked: &BTreeMap<String, f64>,
+) -> Result<Layout<'a>, SimError> {
+    let root =
+        tree.links.get(root_link).ok_or_else(|| SimError::UnknownLink { role: "root", link: root_link.to_owned() })?;
+    let mut out = Layout {
+        bodies: vec![Body {
+            joint: Vec::new(),
+            parent: None,
+            pose: *world_from_root,
+            shift: Vector3::zeros(),
+            mass: link_mass(root, &Isometry3::identity()),
+        }],
+        owner: BTreeMap::new(),
+        initial_poses: BTreeMap::new(),
     };
-    let mut bodies = vec![Body {
-        joint: Vec::new(),
-        parent: None,
-        pose: *world_from_root,
-        shift: Vector3::zeros(),
-        mass: link_mass(root, &Isometry3::identity()),
-    }];
-    let mut owner: BTreeMap<String, (usize, Isometry3<f64>)> = BTreeMap::new();
-    let mut initial_poses = BTreeMap::new();
-    owner.insert(root_link.to_owned(), (0, Isometry3::identity()));
-    initial_poses.insert(root_link.to_owned(), *world_from_root);
+    out.owner.insert(root_link.to_owned(), (0, Isometry3::identity()));
+    out.initial_poses.insert(root_link.to_owned(), *world_from_root);
     let mut stack = vec![root_link];
     while let Some(link) = stack.pop() {
-        let (parent_body, body_from_parent) = owner[link];
-        let parent_pose = initial_poses[link];
-        for j in children.get(link).map(Vec::as_slice).unwrap_or_default() {
-            let child =
-                links.get(j.child.link.as_str()).ok_or_else(|| format!("joint {:?} names missing link", j.name))?;
+        let (parent_body, body_from_parent) = out.owner[link];
+        let parent_pose = out.initial_poses[link];
+        for j in tree.children.get(link).map(Vec::as_slice).unwrap_or_default() {
+            let child = tree
+                .links
+                .get(j.child.link.as_str())
+                .ok_or_else(|| SimError::MissingChild { joint: j.name.clone(), link: j.child.link.clone() })?;
             let mut origin = urdf_pose(&j.origin);
             if let Some(q) = locked.get(&j.name) {
                 origin *= match single_dof(j) {
@@ -277,70 +414,74 @@ pub fn add_robot_locked(
             let child_pose = parent_pose * origin;
             if matches!(j.joint_type, urdf_rs::JointType::Fixed) || locked.contains_key(&j.name) {
                 let body_from_child = body_from_parent * origin;
-                bodies[parent_body].mass += link_mass(child, &body_from_child);
-                owner.insert(j.child.link.clone(), (parent_body, body_from_child));
-            } else {
-                // Extend through virtual links while the joints still make one rapier joint.
-                let mut run = vec![*j];
-                let mut shift = Vector3::zeros();
-                let mut end = *child;
-                let mut virtuals = Vec::new();
-                while single_dof(j).is_some() && is_virtual(end) {
-                    let Some([next]) = children.get(end.name.as_str()).map(Vec::as_slice) else { break };
-                    if locked.contains_key(&next.name) {
-                        break;
-                    }
-                    let next_link = links.get(next.child.link.as_str());
-                    let pure_shift = next.origin.rpy.iter().all(|v| *v == 0.0);
-                    let mut trial: Vec<(JointKind, Vector3<f64>)> =
-                        run.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
-                    let Some(kind) = single_dof(next) else { break };
-                    trial.push((kind, urdf_axis(next)));
-                    let (Some(next_link), true, Some(_)) = (next_link, pure_shift, multi_dof_frame(&trial)) else {
-                        break;
-                    };
-                    virtuals.push((end, shift));
-                    let o = &next.origin.xyz;
-                    shift += Vector3::new(o[0], o[1], o[2]);
-                    run.push(*next);
-                    end = next_link;
-                }
-                let end_pose = child_pose * nalgebra::Translation3::from(shift);
-                let mut mass = link_mass(end, &Isometry3::identity());
-                bodies.push(Body { joint: run.clone(), parent: Some(parent_body), pose: end_pose, shift, mass });
-                let k = bodies.len() - 1;
-                for (v, at) in virtuals {
-                    // At q = 0 a virtual link sits `shift - at` behind the end link.
-                    let body_from_v = Isometry3::translation(at.x - shift.x, at.y - shift.y, at.z - shift.z);
-                    mass += link_mass(v, &body_from_v);
-                    owner.insert(v.name.clone(), (k, body_from_v));
-                    initial_poses.insert(v.name.clone(), child_pose * nalgebra::Translation3::from(at));
-                }
-                bodies[k].mass = mass;
-                owner.insert(end.name.clone(), (k, Isometry3::identity()));
-                if end.name != child.name {
-                    initial_poses.insert(end.name.clone(), end_pose);
-                    stack.push(end.name.as_str());
-                    continue;
-                }
+                out.bodies[parent_body].mass += link_mass(child, &body_from_child);
+                out.owner.insert(j.child.link.clone(), (parent_body, body_from_child));
+                out.initial_poses.insert(j.child.link.clone(), child_pose);
+                stack.push(j.child.link.as_str());
+                continue;
             }
-            initial_poses.insert(j.child.link.clone(), child_pose);
-            stack.push(j.child.link.as_str());
+            let (run, end, virtuals, shift) = tree.virtual_run(j, child, locked);
+            let end_pose = child_pose * nalgebra::Translation3::from(shift);
+            let mut mass = link_mass(end, &Isometry3::identity());
+            let k = out.bodies.len();
+            for (v, at) in virtuals {
+                // At q = 0 a virtual link sits `shift - at` behind the end link.
+                let body_from_v = Isometry3::translation(at.x - shift.x, at.y - shift.y, at.z - shift.z);
+                mass += link_mass(v, &body_from_v);
+                out.owner.insert(v.name.clone(), (k, body_from_v));
+                out.initial_poses.insert(v.name.clone(), child_pose * nalgebra::Translation3::from(at));
+            }
+            out.bodies.push(Body { joint: run, parent: Some(parent_body), pose: end_pose, shift, mass });
+            out.owner.insert(end.name.clone(), (k, Isometry3::identity()));
+            if end.name != child.name {
+                out.initial_poses.insert(end.name.clone(), end_pose);
+                stack.push(end.name.as_str());
+            } else {
+                out.initial_poses.insert(j.child.link.clone(), child_pose);
+                stack.push(j.child.link.as_str());
+            }
         }
     }
+    Ok(out)
+}
 
-    // Pass 2: rigid bodies and multibody joints.
-    let mut handles = Vec::with_capacity(bodies.len());
+/// The rapier joint of a body: locked axes, the rotation aligning its frame, and where each URDF
+/// joint of the run sits in it.
+fn joint_frame(b: &Body<'_>) -> Result<(JointAxesMask, UnitQuaternion<f64>, Vec<DofMap>), SimError> {
+    let Some(j) = b.joint.first() else { return Err(SimError::BadRun { joint: String::new() }) };
+    if b.joint.len() > 1 {
+        let run: Vec<(JointKind, Vector3<f64>)> =
+            b.joint.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
+        let (rot, mask, dofs) = multi_dof_frame(&run).ok_or_else(|| SimError::BadRun { joint: j.name.clone() })?;
+        return Ok((mask, rot, dofs));
+    }
+    Ok(match j.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+            (JointAxesMask::LOCKED_REVOLUTE_AXES, align_x(&urdf_axis(j)), vec![(3, 0, 1.0)])
+        }
+        urdf_rs::JointType::Prismatic => {
+            (JointAxesMask::LOCKED_PRISMATIC_AXES, align_x(&urdf_axis(j)), vec![(0, 0, 1.0)])
+        }
+        // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven by
+        // torques applied directly to the two bodies.
+        urdf_rs::JointType::Spherical => (JointAxesMask::LOCKED_SPHERICAL_AXES, UnitQuaternion::identity(), vec![]),
+        ref other => return Err(SimError::UnsupportedJoint { joint: j.name.clone(), kind: format!("{other:?}") }),
+    })
+}
+
+/// Pass 2: rigid bodies and multibody joints into rapier.
+fn insert(world: &mut PhysicsWorld, layout: Layout<'_>, root_fixed: bool) -> Result<SimRobot, SimError> {
+    let mut handles = Vec::with_capacity(layout.bodies.len());
     let mut out = SimRobot {
         links: BTreeMap::new(),
         body_from_link: BTreeMap::new(),
         bodies: Vec::new(),
         joints: Vec::new(),
         root: RigidBodyHandle::invalid(),
-        initial_poses,
+        initial_poses: layout.initial_poses,
         colliders: Vec::new(),
     };
-    for (k, b) in bodies.iter().enumerate() {
+    for (k, b) in layout.bodies.iter().enumerate() {
         let fixed = k == 0 && root_fixed;
         let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
         let mut rb = builder.pose(to_pose(&b.pose)).linear_damping(0.0).angular_damping(0.0);
@@ -353,31 +494,8 @@ pub fn add_robot_locked(
         let (Some(j), Some(parent)) = (b.joint.first(), b.parent) else { continue };
         // (A locked joint never starts a body, so the URDF origin is the joint's placement.)
         let parent_from_joint =
-            owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin) * nalgebra::Translation3::from(b.shift);
-        let single = b.joint.len() == 1;
-        let (mask, align, dofs): (JointAxesMask, UnitQuaternion<f64>, Vec<DofMap>) = if single {
-            match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                    (JointAxesMask::LOCKED_REVOLUTE_AXES, align_x(&urdf_axis(j)), vec![(3, 0, 1.0)])
-                }
-                urdf_rs::JointType::Prismatic => {
-                    (JointAxesMask::LOCKED_PRISMATIC_AXES, align_x(&urdf_axis(j)), vec![(0, 0, 1.0)])
-                }
-                // Three rotational DoFs (quaternion coordinates in rapier, no gimbal lock); driven
-                // by torques applied directly to the two bodies.
-                urdf_rs::JointType::Spherical => {
-                    (JointAxesMask::LOCKED_SPHERICAL_AXES, UnitQuaternion::identity(), vec![])
-                }
-                ref other => {
-                    return Err(format!("joint {:?} of type {other:?} is not supported in simulation", j.name));
-                }
-            }
-        } else {
-            let run: Vec<(JointKind, Vector3<f64>)> =
-                b.joint.iter().filter_map(|r| Some((single_dof(r)?, urdf_axis(r)))).collect();
-            let (rot, mask, dofs) = multi_dof_frame(&run).ok_or_else(|| format!("joint {:?}: bad run", j.name))?;
-            (mask, rot, dofs)
-        };
+            layout.owner[j.parent.link.as_str()].1 * urdf_pose(&j.origin) * nalgebra::Translation3::from(b.shift);
+        let (mask, align, dofs) = joint_frame(b)?;
         let frame1 = parent_from_joint * Isometry3::from_parts(nalgebra::Translation3::identity(), align);
         let frame2 = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
         let joint = GenericJointBuilder::new(mask)
@@ -388,17 +506,44 @@ pub fn add_robot_locked(
         let jh = world
             .multibody_joints
             .insert(handles[parent], handle, joint, true)
-            .ok_or_else(|| format!("rapier refused joint {:?} (a loop in the URDF?)", j.name))?;
+            .ok_or_else(|| SimError::Refused { joint: j.name.clone() })?;
         for (r, (coord, dof, sign)) in b.joint.iter().zip(dofs) {
             let Some(kind) = single_dof(r) else { continue };
             out.joints.push(SimJoint { name: r.name.clone(), kind, handle: jh, child: handle, coord, dof, sign });
         }
     }
     out.root = handles[0];
-    for (name, (k, body_from_link)) in owner {
+    for (name, (k, body_from_link)) in layout.owner {
         out.links.insert(name.clone(), handles[k]);
         out.body_from_link.insert(name, body_from_link);
     }
+    Ok(out)
+}
+
+/// [`add_robot`] with some single-DoF joints locked at given positions (rad or m): they become
+/// fixed joints, their child links merged into the parent body. The URDF must be a tree (the
+/// robot loader checks it).
+pub fn add_robot_locked(
+    world: &mut PhysicsWorld,
+    urdf: &urdf_rs::Robot,
+    root_link: &str,
+    world_from_root: &Isometry3<f64>,
+    root_fixed: bool,
+    locked: &BTreeMap<String, f64>,
+) -> Result<SimRobot, SimError> {
+    for name in locked.keys() {
+        let j = urdf
+            .joints
+            .iter()
+            .find(|j| &j.name == name)
+            .ok_or_else(|| SimError::UnknownLockedJoint { joint: name.clone() })?;
+        if single_dof(j).is_none() {
+            return Err(SimError::LockedNotSingleDof { joint: name.clone() });
+        }
+    }
+    let tree = Tree::new(urdf);
+    let layout = layout(&tree, root_link, world_from_root, locked)?;
+    let out = insert(world, layout, root_fixed)?;
     // rapier gives every multibody DoF a damping of 0.1 by default; a real joint here has none.
     // rapier also lets the links of one multibody collide with each other by default; a robot's
     // links overlap at their joints and hulls, so self-collision is off.
@@ -463,6 +608,11 @@ impl SimRobot {
     /// Index of a movable joint by URDF name.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Index of a movable joint by URDF name, or an error naming it.
+    pub fn joint(&self, name: &str) -> Result<usize, SimError> {
+        self.joint_index(name).ok_or_else(|| SimError::NotSimulated { joint: name.to_owned() })
     }
 
     /// Sets joint velocities (by index) in the generalised velocity vector.

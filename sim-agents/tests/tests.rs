@@ -8,6 +8,7 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use pushoff_sim::*;
+use pushoff_skill::retarget::RetargetedSkill;
 
 /// A deterministic pseudo-random sequence in [-1, 1].
 fn randoms(seed: u64, n: usize) -> Vec<f64> {
@@ -23,7 +24,12 @@ fn randoms(seed: u64, n: usize) -> Vec<f64> {
 }
 
 fn ballbot() -> Robot {
-    Robot::load(&robots_dir().join("ballbot.toml")).unwrap()
+    shipped::robot("ballbot").unwrap()
+}
+
+/// The folder of the shipped robots' files in this checkout (for tests that write variants).
+fn robots_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")
 }
 
 mod planar_two_link {
@@ -194,7 +200,7 @@ mod robots {
 
     #[test]
     fn shipped_robots_load_with_their_masses_and_arms() {
-        let pushbot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let pushbot = shipped::robot("pushbot").unwrap();
         assert!((pushbot.total_mass_kg - 0.666).abs() < 1e-9, "{}", pushbot.total_mass_kg);
         assert_eq!(pushbot.arm.dof(), 2);
         assert!((pushbot.config.gains.kp_x - 100.0).abs() < 1e-12);
@@ -259,7 +265,7 @@ mod rapier_world {
     #[test]
     fn fixed_links_merge_into_their_parents_keeping_mass_centre_and_poses() {
         for (name, root) in [("pushbot", "world"), ("ballbot", "ball")] {
-            let robot = Robot::load(&robots_dir().join(format!("{name}.toml"))).unwrap();
+            let robot = shipped::robot(name).unwrap();
             let mut world = new_world(0.001);
             world.gravity = rapier3d_f64::math::Vector::ZERO;
             let start = nalgebra::Isometry3::translation(0.3, 0.2, 0.1);
@@ -316,15 +322,15 @@ mod rapier_world {
         // Locking a joint that does not exist, or is fixed, is an error naming it.
         let bad = std::collections::BTreeMap::from([("l_elbw".to_owned(), 0.0)]);
         let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
-        assert!(e.contains("l_elbw"), "{e}");
+        assert!(e.to_string().contains("l_elbw"), "{e}");
         let bad = std::collections::BTreeMap::from([("l_knob_mount".to_owned(), 0.0)]);
         let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
-        assert!(e.contains("l_knob_mount"), "{e}");
+        assert!(e.to_string().contains("l_knob_mount"), "{e}");
     }
 
     #[test]
     fn planar_base_joints_keep_their_urdf_coordinates() {
-        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let robot = shipped::robot("pushbot").unwrap();
         let mut world = new_world(0.001);
         world.gravity = rapier3d_f64::math::Vector::ZERO;
         let sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
@@ -403,7 +409,7 @@ mod pushbot_contact {
     #[test]
     fn same_inputs_give_bit_identical_states() {
         let run = || {
-            let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+            let robot = shipped::robot("pushbot").unwrap();
             let mut world = new_world(0.001);
             let mut sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
             add_colliders(&mut world, &robot.urdf, &mut sim, 0.3);
@@ -451,7 +457,7 @@ mod pushbot_contact {
         // compresses and pushes off. On the frictionless floor (prismatic base joints) the wall is
         // the only horizontal external force: its impulse must equal the robot's momentum change
         // within 2 %. Frictionless contact here, so the normal impulse is the whole impulse.
-        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let robot = shipped::robot("pushbot").unwrap();
         let mut world = new_world(0.001);
         let mut sim = add_robot(&mut world, &robot.urdf, "world", &nalgebra::Isometry3::identity(), true).unwrap();
         add_colliders(&mut world, &robot.urdf, &mut sim, 0.0);
@@ -499,12 +505,11 @@ mod rollouts {
     use pushoff_proto::SkillLibrary;
 
     fn library() -> SkillLibrary {
-        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
-        SkillLibrary::from_json(&text).unwrap()
+        shipped::library().unwrap()
     }
 
     fn pushbot() -> Robot {
-        Robot::load(&robots_dir().join("pushbot.toml")).unwrap()
+        shipped::robot("pushbot").unwrap()
     }
 
     #[test]
@@ -512,8 +517,8 @@ mod rollouts {
         let lib = library();
         let skill = &lib.skills[1];
         let robot = pushbot();
-        let a = Retargeted::new(skill, &robot, 0.0, 0.0);
-        let b = Retargeted::new(skill, &robot, 30.0, 0.0);
+        let a = RetargetedSkill::new(&robot.summary(), skill, 0.0, 0.0);
+        let b = RetargetedSkill::new(&robot.summary(), skill, 30.0, 0.0);
         let s = robot.reach_m / skill.human.arm_reach_m;
         assert!((a.scale - s).abs() < 1e-12);
         assert!((a.duration_s - skill.duration_s.mean * s.sqrt()).abs() < 1e-12);
@@ -525,7 +530,7 @@ mod rollouts {
         let ang = (pb.y.atan2(pb.x) - pa.y.atan2(pa.x)).to_degrees();
         assert!((ang - 30.0).abs() < 1e-9, "{ang}");
         // 1/k adds the scaled force.
-        let c = Retargeted::new(skill, &robot, 0.0, 0.01);
+        let c = RetargetedSkill::new(&robot.summary(), skill, 0.0, 0.01);
         let f = Vector3::from(skill.force_in_com.eval(0.5));
         assert!((c.push_m(0.5) - a.push_m(0.5) - f * 0.01 * s).norm() < 1e-12);
     }
@@ -533,7 +538,7 @@ mod rollouts {
     #[test]
     fn reflex_goes_freemotion_push_recovery_freemotion() {
         let lib = library();
-        let mut reflex = Reflex::new(Retargeted::new(&lib.skills[0], &pushbot(), 0.0, 0.0));
+        let mut reflex = Reflex::new(RetargetedSkill::new(&pushbot().summary(), &lib.skills[0], 0.0, 0.0));
         let d = reflex.skill.duration_s;
         assert_eq!(reflex.update(0.0, false), reflex.skill.freemotion_m);
         assert_eq!(reflex.mode, ReflexMode::Freemotion);
@@ -575,10 +580,14 @@ mod rollouts {
         assert!(err.contains("inv_k") && err.contains("pushbot"), "{err}");
         let err = rollout(&robot, &lib.skills[0], f64::NAN, 0.0).unwrap_err().to_string();
         assert!(err.contains("phi_deg"), "{err}");
-        let mut odd = pushbot();
-        odd.config.locomotion.model = "legged".into();
-        let err = rollout(&odd, &lib.skills[0], 0.0, 0.001).unwrap_err().to_string();
-        assert!(err.contains("not simulated yet") && err.contains("legged"), "{err}");
+        // An unknown locomotion model is refused when the robot loads, naming the file.
+        let dir = tempfile::tempdir().unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("pushbot.toml")).unwrap();
+        std::fs::write(dir.path().join("pushbot.urdf"), robot.urdf_text.as_bytes()).unwrap();
+        let t = dir.path().join("legged.toml");
+        std::fs::write(&t, toml.replace("model = \"hovercraft\"", "model = \"legged\"")).unwrap();
+        let err = Robot::load(&t).unwrap_err().to_string();
+        assert!(err.contains("legged.toml") && err.contains("legged") && err.contains("hovercraft"), "{err}");
     }
 }
 
@@ -692,12 +701,10 @@ mod ballbot_world {
 
 mod ballbot_rollouts {
     use super::*;
-    use pushoff_proto::SkillLibrary;
 
     #[test]
     fn ballbot_survives_jogging_45_90_at_the_parameter_bounds() {
-        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
-        let lib = SkillLibrary::from_json(&text).unwrap();
+        let lib = shipped::library().unwrap();
         let robot = ballbot();
         let skill = lib.get(&"jogging-45-90".parse().unwrap()).unwrap();
         let k_max = robot.config.skill.inv_k_max;
@@ -723,13 +730,12 @@ mod ballbot_rollouts {
 
 mod rollout_logs {
     use super::*;
-    use pushoff_proto::{RolloutOutcome, SkillLibrary};
+    use pushoff_proto::RolloutOutcome;
 
     #[test]
     fn rollout_mcap_holds_scene_frames_state_and_outcome() {
-        let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap();
-        let lib = SkillLibrary::from_json(&text).unwrap();
-        let robot = Robot::load(&robots_dir().join("pushbot.toml")).unwrap();
+        let lib = shipped::library().unwrap();
+        let robot = shipped::robot("pushbot").unwrap();
         let (outcome, trace) = rollout(&robot, &lib.skills[5], 10.0, 0.005).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("r.mcap");

@@ -2,7 +2,7 @@
 //! change normal to the wall (the paper's III-B and III-C, Table I), plus the per-push samples the
 //! skill fit pools.
 
-use pushoff_proto::Condition;
+use pushoff_proto::{Condition, Num};
 
 use crate::body::{ComMode, Joint, MassModel, dist};
 use crate::error::RecordingError;
@@ -49,7 +49,41 @@ impl Default for AnalysisSettings {
     }
 }
 
+/// Analysis settings that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("analysis setting {field} = {}: {why}", Num(*value))]
+pub struct SettingsError {
+    /// The setting.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must be.
+    pub why: &'static str,
+}
+
 impl AnalysisSettings {
+    /// Checks the settings: a cut-off in [0.1, 100] Hz, an even filter order from 2 to 12,
+    /// thresholds with 0 < floor <= off <= on <= 10 kN, windows inside 10 s with their start
+    /// before their end, a horizon in (0, 60] s.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let check =
+            |field, value: f64, ok: bool, why| if ok { Ok(()) } else { Err(SettingsError { field, value, why }) };
+        let c = self.cutoff_hz;
+        check("cutoff_hz", c, c.is_finite() && (0.1..=100.0).contains(&c), "must be in [0.1, 100] Hz")?;
+        let o = self.filter_order;
+        check("filter_order", o as f64, (2..=12).contains(&o) && o.is_multiple_of(2), "must be even, from 2 to 12")?;
+        let (on, off, floor) = (self.on_threshold_n, self.off_threshold_n, self.floor_n);
+        check("on_threshold_n", on, on.is_finite() && on > 0.0 && on <= 1e4, "must be in (0, 10000] N")?;
+        check("off_threshold_n", off, off.is_finite() && off > 0.0 && off <= on, "must be in (0, on_threshold_n]")?;
+        check("floor_n", floor, floor.is_finite() && floor > 0.0 && floor <= off, "must be in (0, off_threshold_n]")?;
+        let [b0, b1] = self.window_before_s;
+        check("window_before_s", b0, b0.is_finite() && b0 <= 10.0 && b1 >= 0.0 && b0 > b1, "must be 10 >= a > b >= 0")?;
+        let [a0, a1] = self.window_after_s;
+        check("window_after_s", a1, a1.is_finite() && a1 <= 10.0 && a0 >= 0.0 && a1 > a0, "must be 0 <= a < b <= 10")?;
+        let h = self.horizon_s;
+        check("horizon_s", h, h.is_finite() && h > 0.0 && h <= 60.0, "must be in (0, 60] s")
+    }
+
     /// The settings as `key = value` lines, for output files.
     pub fn describe(&self) -> Vec<String> {
         vec![
@@ -71,6 +105,8 @@ impl AnalysisSettings {
 pub struct PushAnalysis {
     /// Recording name.
     pub recording: String,
+    /// Where the recording came from (its `source`).
+    pub source: String,
     /// Subject id.
     pub subject_id: String,
     /// Condition.
@@ -148,31 +184,30 @@ fn mean_in(times: &[f64], x: &[f64], a: f64, b: f64) -> Option<f64> {
     (n > 0).then(|| s / f64::from(n))
 }
 
-/// Analyses one recording.
-pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnalysis, RecordingError> {
-    rec.validate()?;
-    let name = rec.name.clone();
-    let too_short = |what: String| RecordingError::TooShort { recording: name.clone(), what };
-    let joints = rec.joints_in_wall()?;
-    let n = joints.len();
-    let rate = rec.mocap_rate_hz;
-    let dt = 1.0 / rate;
-    let times: Vec<f64> = (0..n).map(|i| rec.mocap_time_s(i)).collect();
-    let model = MassModel::new(&rec.subject, settings.com_mode);
-    let filter = Butterworth::low_pass(settings.filter_order, settings.cutoff_hz, rate)
-        .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
+/// Filtered CoM, velocity and heading per mocap frame.
+struct Kinematics {
+    times: Vec<f64>,
+    com_axes: Vec<Vec<f64>>,
+    com: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    heading: Vec<f64>,
+}
 
+/// Step 1: the CoM of the mass model per frame, low-passed, differentiated; the heading from the
+/// hips (forward = left x up), unwrapped and low-passed.
+fn kinematics(rec: &Recording, joints: &[[[f64; 3]; 19]], model: &MassModel, filter: &Butterworth) -> Kinematics {
+    let n = joints.len();
+    let dt = 1.0 / rec.mocap_rate_hz;
+    let times: Vec<f64> = (0..n).map(|i| rec.mocap_time_s(i)).collect();
     let raw_com: Vec<[f64; 3]> = joints.iter().map(|j| model.com(j)).collect();
-    let axis = |data: &dyn Fn(usize) -> f64| filter.filtfilt(&(0..n).map(data).collect::<Vec<_>>());
-    let com_axes: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| raw_com[i][k])).collect();
+    let com_axes: Vec<Vec<f64>> =
+        (0..3).map(|k| filter.filtfilt(&(0..n).map(|i| raw_com[i][k]).collect::<Vec<_>>())).collect();
     let vel_axes: Vec<Vec<f64>> = com_axes.iter().map(|c| central_difference(c, dt)).collect();
     let com: Vec<[f64; 3]> = (0..n).map(|i| [com_axes[0][i], com_axes[1][i], com_axes[2][i]]).collect();
     let vel: Vec<[f64; 3]> = (0..n).map(|i| [vel_axes[0][i], vel_axes[1][i], vel_axes[2][i]]).collect();
-
-    // Heading from the hips: forward = left x up.
     let mut heading = Vec::with_capacity(n);
     let mut prev: Option<f64> = None;
-    for j in &joints {
+    for j in joints {
         let l = j[Joint::LHip.index()];
         let r = j[Joint::RHip.index()];
         let left = [l[0] - r[0], l[1] - r[1]];
@@ -189,46 +224,59 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         heading.push(h);
     }
     let heading = filter.filtfilt(&heading);
+    Kinematics { times, com_axes, com, vel, heading }
+}
 
-    // Wall force: normal force on the body is minus the y force on the wall.
+/// The hand-wall contact: first and last wall sample, and the sensor offset per axis.
+struct Contact {
+    s: usize,
+    e: usize,
+    baseline: [f64; 3],
+}
+
+/// The strongest run of normal force above the on-threshold (ending below the off-threshold),
+/// extended outwards to the floor, with the normal force taken against `baseline`.
+fn strongest_run(rec: &Recording, settings: &AnalysisSettings, baseline: &[f64; 3]) -> Option<(usize, usize)> {
     let nw = rec.wall.len();
     let wall_dt = 1.0 / rec.wall_rate_hz;
+    let fnorm: Vec<f64> = rec.wall.iter().map(|w| -(w.force_n[1] - baseline[1])).collect();
+    let mut best: Option<(usize, usize, f64)> = None;
+    let mut i = 0;
+    while i < nw {
+        if fnorm[i] > settings.on_threshold_n {
+            let start = i;
+            while i < nw && fnorm[i] > settings.off_threshold_n {
+                i += 1;
+            }
+            let end = i.saturating_sub(1);
+            let imp: f64 = fnorm[start..=end].iter().sum::<f64>() * wall_dt;
+            if best.is_none_or(|b| imp > b.2) {
+                best = Some((start, end, imp));
+            }
+        }
+        i += 1;
+    }
+    let (mut s, mut e, _) = best?;
+    while s > 0 && fnorm[s - 1] > settings.floor_n {
+        s -= 1;
+    }
+    while e + 1 < nw && fnorm[e + 1] > settings.floor_n {
+        e += 1;
+    }
+    Some((s, e))
+}
+
+/// Step 2: the contact, found against the median sensor offset, then again against the offset
+/// re-estimated from the samples well away from the first finding.
+fn detect_contact(rec: &Recording, settings: &AnalysisSettings) -> Result<Contact, RecordingError> {
     let median = |k: usize| {
         let mut v: Vec<f64> = rec.wall.iter().map(|w| w.force_n[k]).collect();
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
     let mut baseline = [median(0), median(1), median(2)];
-    let detect = |baseline: &[f64; 3]| -> Option<(usize, usize)> {
-        let fnorm: Vec<f64> = rec.wall.iter().map(|w| -(w.force_n[1] - baseline[1])).collect();
-        let mut best: Option<(usize, usize, f64)> = None;
-        let mut i = 0;
-        while i < nw {
-            if fnorm[i] > settings.on_threshold_n {
-                let start = i;
-                while i < nw && fnorm[i] > settings.off_threshold_n {
-                    i += 1;
-                }
-                let end = i.saturating_sub(1);
-                let imp: f64 = fnorm[start..=end].iter().sum::<f64>() * wall_dt;
-                if best.is_none_or(|b| imp > b.2) {
-                    best = Some((start, end, imp));
-                }
-            }
-            i += 1;
-        }
-        let (mut s, mut e, _) = best?;
-        while s > 0 && fnorm[s - 1] > settings.floor_n {
-            s -= 1;
-        }
-        while e + 1 < nw && fnorm[e + 1] > settings.floor_n {
-            e += 1;
-        }
-        Some((s, e))
-    };
-    let no_contact = || RecordingError::NoContact { recording: name.clone(), threshold_n: settings.on_threshold_n };
-    let (s0, e0) = detect(&baseline).ok_or_else(no_contact)?;
-    // Re-estimate the sensor offset from the samples well away from the contact.
+    let no_contact = || RecordingError::NoContact { recording: rec.name.clone(), threshold_n: settings.on_threshold_n };
+    let (s0, e0) = strongest_run(rec, settings, &baseline).ok_or_else(no_contact)?;
     let guard = (0.1 * rec.wall_rate_hz) as usize;
     for (k, b) in baseline.iter_mut().enumerate() {
         let (sum, cnt) = rec
@@ -241,22 +289,43 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
             *b = sum / cnt as f64;
         }
     }
-    let (s, e) = detect(&baseline).ok_or_else(no_contact)?;
-    let force_on_wall = |i: usize| [0, 1, 2].map(|k| rec.wall[i].force_n[k] - baseline[k]);
-    let t0 = rec.wall_time_s(s);
-    let tf = rec.wall_time_s(e);
-    let fn_at = |i: usize| -force_on_wall(i)[1];
-    let mut jn = 0.0;
-    for i in s..e {
-        jn += 0.5 * (fn_at(i) + fn_at(i + 1)) * wall_dt;
-    }
-    // The contact's first and last samples stand for half a sample each beyond the trapezoid.
-    jn += 0.5 * (fn_at(s) + fn_at(e)) * wall_dt;
-    let peak = (s..=e).map(fn_at).fold(f64::NEG_INFINITY, f64::max);
+    let (s, e) = strongest_run(rec, settings, &baseline).ok_or_else(no_contact)?;
+    Ok(Contact { s, e, baseline })
+}
 
-    // Windows and horizon must lie inside the recording.
-    let t_first = times[0];
-    let t_last = times[n - 1];
+impl Contact {
+    fn force_on_wall(&self, rec: &Recording, i: usize) -> [f64; 3] {
+        [0, 1, 2].map(|k| rec.wall[i].force_n[k] - self.baseline[k])
+    }
+
+    /// Step 3: the normal impulse J_n (trapezoid, the first and last samples standing for half a
+    /// sample each beyond it) and the peak normal force.
+    fn impulse_and_peak(&self, rec: &Recording) -> (f64, f64) {
+        let wall_dt = 1.0 / rec.wall_rate_hz;
+        let fn_at = |i: usize| -self.force_on_wall(rec, i)[1];
+        let (s, e) = (self.s, self.e);
+        let mut jn = 0.0;
+        for i in s..e {
+            jn += 0.5 * (fn_at(i) + fn_at(i + 1)) * wall_dt;
+        }
+        jn += 0.5 * (fn_at(s) + fn_at(e)) * wall_dt;
+        let peak = (s..=e).map(fn_at).fold(f64::NEG_INFINITY, f64::max);
+        (jn, peak)
+    }
+}
+
+/// Step 4: mean velocities in the before and after windows (normal: y; tangential x after), which
+/// together with the horizon must lie inside the recording.
+fn window_velocities(
+    rec: &Recording,
+    settings: &AnalysisSettings,
+    k: &Kinematics,
+    t0: f64,
+    tf: f64,
+) -> Result<[f64; 3], RecordingError> {
+    let too_short = |what: String| RecordingError::TooShort { recording: rec.name.clone(), what };
+    let t_first = k.times[0];
+    let t_last = k.times[k.times.len() - 1];
     let before = [t0 - settings.window_before_s[0], t0 - settings.window_before_s[1]];
     let after = [tf + settings.window_after_s[0], tf + settings.window_after_s[1]];
     if before[0] < t_first {
@@ -269,38 +338,65 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
             settings.horizon_s
         )));
     }
-    let vy: Vec<f64> = vel.iter().map(|v| v[1]).collect();
-    let vx: Vec<f64> = vel.iter().map(|v| v[0]).collect();
-    let v_before = mean_in(&times, &vy, before[0], before[1]).ok_or_else(|| too_short("empty before window".into()))?;
-    let v_after = mean_in(&times, &vy, after[0], after[1]).ok_or_else(|| too_short("empty after window".into()))?;
-    let vx_after = mean_in(&times, &vx, after[0], after[1]).unwrap_or(0.0);
-    let dptn = rec.subject.mass_kg * (v_after - v_before);
+    let vy: Vec<f64> = k.vel.iter().map(|v| v[1]).collect();
+    let vx: Vec<f64> = k.vel.iter().map(|v| v[0]).collect();
+    let v_before =
+        mean_in(&k.times, &vy, before[0], before[1]).ok_or_else(|| too_short("empty before window".into()))?;
+    let v_after = mean_in(&k.times, &vy, after[0], after[1]).ok_or_else(|| too_short("empty after window".into()))?;
+    let vx_after = mean_in(&k.times, &vx, after[0], after[1]).unwrap_or(0.0);
+    Ok([v_before, v_after, vx_after])
+}
 
-    // Per-push samples in B.
-    let hand_w: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| joints[i][Joint::RHand.index()][k])).collect();
+/// What the skill fit pools from one push, in the CoM frame B.
+struct PushSamples {
+    hand: Vec<(f64, [f64; 3])>,
+    force: Vec<(f64, [f64; 3])>,
+    hand_at_contact_m: [f64; 3],
+    shoulder_at_contact_m: [f64; 3],
+    arm_reach_m: f64,
+}
+
+/// Step 5: the right hand and the wall force in B over the contact (the force time-normalised),
+/// the hand and shoulder in B at t0, and the mean right-arm length.
+fn push_samples(
+    rec: &Recording,
+    joints: &[[[f64; 3]; 19]],
+    filter: &Butterworth,
+    k: &Kinematics,
+    contact: &Contact,
+) -> PushSamples {
+    let n = joints.len();
+    let rate = rec.mocap_rate_hz;
+    let t_first = k.times[0];
+    let (t0, tf) = (rec.wall_time_s(contact.s), rec.wall_time_s(contact.e));
+    let axis = |joint: Joint| -> Vec<Vec<f64>> {
+        (0..3).map(|d| filter.filtfilt(&(0..n).map(|i| joints[i][joint.index()][d]).collect::<Vec<_>>())).collect()
+    };
     let in_b = |t: f64, p_w: [f64; 3]| {
-        let c = [0, 1, 2].map(|k| interp(&com_axes[k], t_first, rate, t));
-        let yaw = interp(&heading, t_first, rate, t);
+        let c = [0, 1, 2].map(|d| interp(&k.com_axes[d], t_first, rate, t));
+        let yaw = interp(&k.heading, t_first, rate, t);
         yaw_rotate(-yaw, [p_w[0] - c[0], p_w[1] - c[1], p_w[2] - c[2]])
     };
     let duration = tf - t0;
-    let hand_samples: Vec<(f64, [f64; 3])> = times
+    let hand_w = axis(Joint::RHand);
+    let hand: Vec<(f64, [f64; 3])> = k
+        .times
         .iter()
         .enumerate()
         .filter(|(_, t)| **t >= t0 && **t <= tf)
         .map(|(i, t)| ((t - t0) / duration, in_b(*t, [hand_w[0][i], hand_w[1][i], hand_w[2][i]])))
         .collect();
-    let raw_force: Vec<(f64, [f64; 3])> = (s..=e)
+    let raw_force: Vec<(f64, [f64; 3])> = (contact.s..=contact.e)
         .map(|i| {
             let t = rec.wall_time_s(i);
-            let yaw = interp(&heading, t_first, rate, t);
-            ((t - t0) / duration, yaw_rotate(-yaw, force_on_wall(i)))
+            let yaw = interp(&k.heading, t_first, rate, t);
+            ((t - t0) / duration, yaw_rotate(-yaw, contact.force_on_wall(rec, i)))
         })
         .collect();
-    let force_samples = time_normalise(&raw_force, FORCE_SAMPLES_PER_PUSH);
-    let hand_at = |t: f64| in_b(t, [0, 1, 2].map(|k| interp(&hand_w[k], t_first, rate, t)));
-    let sh_w: Vec<Vec<f64>> = (0..3).map(|k| axis(&|i| joints[i][Joint::RShoulder.index()][k])).collect();
-    let shoulder_at_contact_m = in_b(t0, [0, 1, 2].map(|k| interp(&sh_w[k], t_first, rate, t0)));
+    let force = time_normalise(&raw_force, FORCE_SAMPLES_PER_PUSH);
+    let hand_at_contact_m = in_b(t0, [0, 1, 2].map(|d| interp(&hand_w[d], t_first, rate, t0)));
+    let sh_w = axis(Joint::RShoulder);
+    let shoulder_at_contact_m = in_b(t0, [0, 1, 2].map(|d| interp(&sh_w[d], t_first, rate, t0)));
     let arm_reach_m = joints
         .iter()
         .map(|j| {
@@ -310,31 +406,89 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         })
         .sum::<f64>()
         / n as f64;
-    let c_at = |t: f64| [0, 1].map(|k| interp(&com_axes[k], t_first, rate, t));
+    PushSamples { hand, force, hand_at_contact_m, shoulder_at_contact_m, arm_reach_m }
+}
+
+/// Analyses one recording: kinematics, contact, impulse, momentum change, the samples of the
+/// skill fit and the targets. Errors name the recording; a result with a non-finite number is
+/// an error too.
+pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnalysis, RecordingError> {
+    settings.validate()?;
+    rec.validate()?;
+    let joints = rec.joints_in_wall()?;
+    let rate = rec.mocap_rate_hz;
+    let model = MassModel::new(&rec.subject, settings.com_mode);
+    let filter = Butterworth::low_pass(settings.filter_order, settings.cutoff_hz, rate)
+        .map_err(|e| RecordingError::Invalid { recording: rec.name.clone(), what: e.to_string() })?;
+    let k = kinematics(rec, &joints, &model, &filter);
+    let contact = detect_contact(rec, settings)?;
+    let (t0, tf) = (rec.wall_time_s(contact.s), rec.wall_time_s(contact.e));
+    let (jn, peak) = contact.impulse_and_peak(rec);
+    let [v_before, v_after, vx_after] = window_velocities(rec, settings, &k, t0, tf)?;
+    let dptn = rec.subject.mass_kg * (v_after - v_before);
+    let samples = push_samples(rec, &joints, &filter, &k, &contact);
+    let t_first = k.times[0];
+    let c_at = |t: f64| [0, 1].map(|d| interp(&k.com_axes[d], t_first, rate, t));
     let (ca, cb) = (c_at(t0), c_at(t0 + settings.horizon_s));
-    Ok(PushAnalysis {
+    let heading_end = interp(&k.heading, t_first, rate, t0 + settings.horizon_s);
+    let a = PushAnalysis {
         recording: rec.name.clone(),
+        source: rec.source.clone(),
         subject_id: rec.subject.id.clone(),
         condition: rec.condition,
         mass_kg: rec.subject.mass_kg,
-        times_s: times,
-        com_m: com,
-        velocity_mps: vel,
+        times_s: k.times,
+        com_m: k.com,
+        velocity_mps: k.vel,
         contact_s: [t0, tf],
         jn_ns: jn,
         peak_force_n: peak,
         dptn_ns: dptn,
         normal_velocity_mps: [v_before, v_after],
-        hand_samples,
-        force_samples,
-        hand_at_contact_m: hand_at(t0),
-        shoulder_at_contact_m,
-        arm_reach_m,
+        hand_samples: samples.hand,
+        force_samples: samples.force,
+        hand_at_contact_m: samples.hand_at_contact_m,
+        shoulder_at_contact_m: samples.shoulder_at_contact_m,
+        arm_reach_m: samples.arm_reach_m,
         displacement_m: [cb[0] - ca[0], cb[1] - ca[1]],
         push_off_angle_deg: v_after.atan2(vx_after).to_degrees(),
-        heading_end_deg: wrap_deg(interp(&heading, t_first, rate, t0 + settings.horizon_s).to_degrees()),
-        heading_rad: heading,
-    })
+        heading_end_deg: wrap_deg(heading_end.to_degrees()),
+        heading_rad: k.heading,
+    };
+    a.check_finite()?;
+    Ok(a)
+}
+
+impl PushAnalysis {
+    /// An error naming the first non-finite result (a recording whose numbers overflow).
+    fn check_finite(&self) -> Result<(), RecordingError> {
+        let scalars = [
+            ("J_n", self.jn_ns),
+            ("peak force", self.peak_force_n),
+            ("Delta p_tn", self.dptn_ns),
+            ("arm reach", self.arm_reach_m),
+            ("push-off angle", self.push_off_angle_deg),
+            ("heading", self.heading_end_deg),
+            ("displacement", self.displacement_m[0] + self.displacement_m[1]),
+        ];
+        let series = self
+            .com_m
+            .iter()
+            .chain(&self.velocity_mps)
+            .flatten()
+            .chain(self.hand_samples.iter().chain(&self.force_samples).flat_map(|s| &s.1))
+            .chain(&self.hand_at_contact_m)
+            .chain(&self.shoulder_at_contact_m);
+        let what = scalars
+            .iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(w, _)| *w)
+            .or_else(|| series.clone().any(|v| !v.is_finite()).then_some("CoM, velocity or the push samples"));
+        match what {
+            Some(w) => Err(RecordingError::NonFinite { recording: self.recording.clone(), what: w.to_owned() }),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Number of normalised-time samples kept of each push's force (0 %, 1 %, ..., 100 % of the

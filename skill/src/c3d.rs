@@ -47,7 +47,7 @@ use serde::Deserialize;
 
 use crate::body::Joint;
 use crate::error::FileError;
-use crate::recording::{Pose, Recording, Wrench};
+use crate::recording::{Pose, Recording, Wrench, pose_from_matrix};
 
 /// What a C3D file holds, as read (forces in the plate frame, newtons).
 #[derive(Debug, Clone, PartialEq)]
@@ -189,8 +189,9 @@ fn load(path: &Path) -> Result<(C3d, Vec<u8>), FileError> {
         return Err(c3d_err(path, format!("{} bytes, shorter than the 512-byte header", bytes.len())));
     }
     // c3dio indexes into the data without bounds checks on some truncated files; turn such a
-    // panic into an error naming the file rather than taking the process down.
-    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(&bytes).map_err(Box::new));
+    // panic into an error naming the file rather than taking the process down (and without the
+    // panic's own message on stderr).
+    let parsed = quietly(|| C3d::from_bytes(&bytes).map_err(Box::new));
     match parsed {
         Ok(Ok(c)) => {
             // c3dio returns the frames it could read; the header says how many there should be.
@@ -208,8 +209,50 @@ fn load(path: &Path) -> Result<(C3d, Vec<u8>), FileError> {
             }
             Ok((c, bytes))
         }
-        Ok(Err(e)) => Err(c3d_err(path, format!("{e:?}"))),
+        Ok(Err(e)) => Err(c3d_err(path, describe(&e))),
         Err(_) => Err(c3d_err(path, "the C3D reader failed on this file (truncated or corrupt data section)")),
+    }
+}
+
+thread_local! {
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, catching a panic; a panic on this thread while `f` runs prints nothing (the panic
+/// hook installed once here stays silent for such threads and calls the previous hook for all
+/// others).
+fn quietly<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    r
+}
+
+/// c3dio's error in words (its own Display is its Debug text).
+fn describe(e: &c3dio::C3dParseError) -> String {
+    use c3dio::C3dParseError as E;
+    match e {
+        E::ReadError(io) => format!("cannot read: {io}"),
+        E::InsufficientBlocks(what) => format!("truncated: not enough 512-byte blocks for the {what}"),
+        E::NotEnoughData => "truncated: the data section is shorter than the header says".into(),
+        E::NumFramesMismatch(a, b) => format!("the header declares {a} frames, the data section holds {b}"),
+        E::MissingGroup(g) | E::GroupNotFound(g) => format!("parameter group {g} is missing"),
+        E::MissingParameter(p) | E::RequiredParameterNotFound(p) => format!("parameter {p} is missing"),
+        E::ParameterNotFound(g, p) => format!("parameter {g}:{p} is missing"),
+        E::InvalidParameterFormat(p) | E::InvalidParameterType(p) | E::InvalidParameterDimensions(p) => {
+            format!("parameter {p} has an unexpected format")
+        }
+        E::InvalidProcessorType => "unknown processor type in the parameter section".into(),
+        other => format!("malformed ({})", format!("{other:?}").chars().take(120).collect::<String>()),
     }
 }
 
@@ -433,13 +476,9 @@ fn mat_vec(cols: [[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     [0, 1, 2].map(|i| cols[0][i] * v[0] + cols[1][i] * v[1] + cols[2][i] * v[2])
 }
 
-/// Imports a C3D file with a label map into a validated [`Recording`]. `map_path` names the map
-/// in errors.
-pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Recording, FileError> {
+/// The subject and condition a label map names, checked.
+fn subject_and_condition(map: &LabelMap, map_path: &Path) -> Result<(Subject, Condition), FileError> {
     let map_err = |why: String| FileError::LabelMap { path: map_path.to_owned(), why };
-    let (c, bytes) = load(path)?;
-
-    // Subject and condition.
     let sex = map
         .subject
         .sex
@@ -453,16 +492,23 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
     subject.validate().map_err(|e| map_err(e.to_string()))?;
     let condition: Condition =
         map.condition.name.parse().map_err(|e: pushoff_proto::ProtoError| map_err(e.to_string()))?;
+    Ok((subject, condition))
+}
 
-    // Points.
-    let units = map.length_unit.clone().unwrap_or_else(|| c.points.units.iter().collect::<String>());
-    let ls = length_scale(&units).ok_or_else(|| {
-        content_err(path, format!("POINT:UNITS = {units:?} is not mm, cm or m (set length_unit in the map)"))
-    })?;
+/// Joint names and, per frame, the joint centres in that order.
+type JointSeries = (Vec<String>, Vec<Vec<[f64; 3]>>);
+
+/// The joint centres of pushoff's skeleton per frame (each the mean of its mapped labels, gaps
+/// filled), metres in the lab frame: (joint names, frames).
+fn joint_series(
+    path: &Path,
+    c: &C3d,
+    map: &LabelMap,
+    map_path: &Path,
+    ls: f64,
+) -> Result<JointSeries, FileError> {
+    let map_err = |why: String| FileError::LabelMap { path: map_path.to_owned(), why };
     let frames = c.points.rows();
-    if frames < 2 {
-        return Err(content_err(path, format!("POINT has {frames} frames")));
-    }
     let labels: Vec<String> = c.points.labels.iter().map(|l| l.trim().to_owned()).collect();
     let max_gap = map.max_gap_frames.unwrap_or(10);
     let mut joint_names = Vec::new();
@@ -502,86 +548,133 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
         joint_names.push(j.name().to_owned());
         columns.push(series);
     }
-    let joints_m: Vec<Vec<[f64; 3]>> = (0..frames).map(|f| columns.iter().map(|col| col[f]).collect()).collect();
+    let joints_m = (0..frames).map(|f| columns.iter().map(|col| col[f]).collect()).collect();
+    Ok((joint_names, joints_m))
+}
 
-    // Wall frame.
+/// The wall frame of a label map: its pose in the lab and its axes (x along, y normal, z up).
+fn wall_frame(map: &LabelMap, map_path: &Path) -> Result<(Pose, [[f64; 3]; 3]), FileError> {
+    let map_err = |why: &str| FileError::LabelMap { path: map_path.to_owned(), why: why.to_owned() };
     let w = &map.wall;
-    let x = unit_vec(w.along).ok_or_else(|| map_err("wall.along is zero".into()))?;
-    let n = unit_vec(w.normal).ok_or_else(|| map_err("wall.normal is zero".into()))?;
+    let x = unit_vec(w.along).ok_or_else(|| map_err("wall.along is zero"))?;
+    let n = unit_vec(w.normal).ok_or_else(|| map_err("wall.normal is zero"))?;
     let y = unit_vec([0, 1, 2].map(|i| n[i] - dot(n, x) * x[i]))
-        .ok_or_else(|| map_err("wall.normal is parallel to wall.along".into()))?;
+        .ok_or_else(|| map_err("wall.normal is parallel to wall.along"))?;
     let z = cross(x, y);
-    let world_from_wall = Pose::from_matrix([[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]], w.origin_m);
-    let to_wall = |v_lab: [f64; 3]| [dot(x, v_lab), dot(y, v_lab), dot(z, v_lab)];
+    let pose = pose_from_matrix([[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]], w.origin_m);
+    Ok((pose, [x, y, z]))
+}
 
-    // Wall wrench.
-    let wall: Vec<Wrench> = match (w.platform, &w.channels) {
-        (Some(_), Some(_)) => return Err(map_err("wall has both platform and channels; give one".into())),
-        (None, None) => return Err(map_err("wall needs platform = N or channels = [...]".into())),
-        (Some(p), None) => {
-            let count = c.forces.force_platforms.len();
-            if p == 0 || p > count {
-                return Err(content_err(
-                    path,
-                    format!("FORCE_PLATFORM:USED is {count}, the map asks for platform {p}"),
-                ));
-            }
-            let fp = &c.forces.force_platforms[p - 1];
-            let s = platform_signals(path, &c, &bytes, p - 1)?;
-            // Plate axes from its corners (point units): x from corner 2 to 1, y from 4 to 1.
-            let cs: Vec<[f64; 3]> = fp.corners.iter().map(|c| c.map(|v| f64::from(v) * ls)).collect();
-            let px = unit_vec([0, 1, 2].map(|i| cs[0][i] - cs[1][i]));
-            let py = unit_vec([0, 1, 2].map(|i| cs[0][i] - cs[3][i]));
-            let (Some(px), Some(py)) = (px, py) else {
-                return Err(content_err(path, format!("FORCE_PLATFORM:CORNERS of platform {p} are degenerate")));
-            };
-            let pz = cross(px, py);
-            let sign = match w.platform_reports.as_deref().unwrap_or("reaction") {
-                "reaction" => -1.0,
-                "applied" => 1.0,
-                other => return Err(map_err(format!("wall.platform_reports = {other:?} must be reaction or applied"))),
-            };
-            let axes = [px, py, pz].map(|a| a.map(|v| v * sign));
-            s.wrench
+/// The wall wrench from force platform `p` (1-based; `ls` metres per point unit), in the wall
+/// frame with axes `wall`.
+fn platform_wrench(
+    path: &Path,
+    c: &C3d,
+    bytes: &[u8],
+    map: &LabelMap,
+    map_path: &Path,
+    (p, ls): (usize, f64),
+    wall: [[f64; 3]; 3],
+) -> Result<Vec<Wrench>, FileError> {
+    let map_err = |why: String| FileError::LabelMap { path: map_path.to_owned(), why };
+    let count = c.forces.force_platforms.len();
+    if p == 0 || p > count {
+        return Err(content_err(path, format!("FORCE_PLATFORM:USED is {count}, the map asks for platform {p}")));
+    }
+    let fp = &c.forces.force_platforms[p - 1];
+    let s = platform_signals(path, c, bytes, p - 1)?;
+    // Plate axes from its corners (point units): x from corner 2 to 1, y from 4 to 1.
+    let cs: Vec<[f64; 3]> = fp.corners.iter().map(|c| c.map(|v| f64::from(v) * ls)).collect();
+    let px = unit_vec([0, 1, 2].map(|i| cs[0][i] - cs[1][i]));
+    let py = unit_vec([0, 1, 2].map(|i| cs[0][i] - cs[3][i]));
+    let (Some(px), Some(py)) = (px, py) else {
+        return Err(content_err(path, format!("FORCE_PLATFORM:CORNERS of platform {p} are degenerate")));
+    };
+    let pz = cross(px, py);
+    let sign = match map.wall.platform_reports.as_deref().unwrap_or("reaction") {
+        "reaction" => -1.0,
+        "applied" => 1.0,
+        other => return Err(map_err(format!("wall.platform_reports = {other:?} must be reaction or applied"))),
+    };
+    let axes = [px, py, pz].map(|a| a.map(|v| v * sign));
+    let to_wall = |v: [f64; 3]| [dot(wall[0], v), dot(wall[1], v), dot(wall[2], v)];
+    Ok(s.wrench
+        .iter()
+        .map(|(f, m)| Wrench { force_n: to_wall(mat_vec(axes, *f)), torque_nm: to_wall(mat_vec(axes, *m)) })
+        .collect())
+}
+
+/// The wall wrench from six analog channels, in the wall frame with axes `wall`.
+fn channel_wrench(
+    path: &Path,
+    c: &C3d,
+    map: &LabelMap,
+    map_path: &Path,
+    chs: &[String],
+    wall: [[f64; 3]; 3],
+) -> Result<Vec<Wrench>, FileError> {
+    if chs.len() != 6 {
+        return Err(FileError::LabelMap {
+            path: map_path.to_owned(),
+            why: format!("wall.channels has {} labels, expected 6 (Fx Fy Fz Mx My Mz)", chs.len()),
+        });
+    }
+    let cols: Vec<usize> = chs
+        .iter()
+        .map(|l| {
+            c.analog
+                .labels
                 .iter()
-                .map(|(f, m)| Wrench { force_n: to_wall(mat_vec(axes, *f)), torque_nm: to_wall(mat_vec(axes, *m)) })
-                .collect()
-        }
-        (None, Some(chs)) => {
-            if chs.len() != 6 {
-                return Err(map_err(format!("wall.channels has {} labels, expected 6 (Fx Fy Fz Mx My Mz)", chs.len())));
-            }
-            let cols: Vec<usize> = chs
-                .iter()
-                .map(|l| {
-                    c.analog
-                        .labels
-                        .iter()
-                        .position(|a| a.trim() == l)
-                        .ok_or_else(|| content_err(path, format!("ANALOG:LABELS has no {l:?}")))
-                })
-                .collect::<Result<_, _>>()?;
-            let unit = |k: usize| c.analog.units.get(k).cloned().unwrap_or_default();
-            let fs = w.force_scale.unwrap_or(1.0);
-            let ts = w.torque_scale.unwrap_or_else(|| torque_scale(&unit(cols[3])));
-            let axes = w.sensor_axes.unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
-            (0..c.analog.rows())
-                .map(|r| {
-                    let f = [0, 1, 2].map(|k| c.analog[r][cols[k]] * fs);
-                    let m = [3, 4, 5].map(|k| c.analog[r][cols[k]] * ts);
-                    Wrench { force_n: to_wall(mat_vec(axes, f)), torque_nm: to_wall(mat_vec(axes, m)) }
-                })
-                .collect()
-        }
+                .position(|a| a.trim() == l)
+                .ok_or_else(|| content_err(path, format!("ANALOG:LABELS has no {l:?}")))
+        })
+        .collect::<Result<_, _>>()?;
+    let w = &map.wall;
+    let unit = |k: usize| c.analog.units.get(k).cloned().unwrap_or_default();
+    let fs = w.force_scale.unwrap_or(1.0);
+    let ts = w.torque_scale.unwrap_or_else(|| torque_scale(&unit(cols[3])));
+    let axes = w.sensor_axes.unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let to_wall = |v: [f64; 3]| [dot(wall[0], v), dot(wall[1], v), dot(wall[2], v)];
+    Ok((0..c.analog.rows())
+        .map(|r| {
+            let f = [0, 1, 2].map(|k| c.analog[r][cols[k]] * fs);
+            let m = [3, 4, 5].map(|k| c.analog[r][cols[k]] * ts);
+            Wrench { force_n: to_wall(mat_vec(axes, f)), torque_nm: to_wall(mat_vec(axes, m)) }
+        })
+        .collect())
+}
+
+/// Imports a C3D file with a label map into a validated [`Recording`]. `map_path` names the map
+/// in errors.
+pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Recording, FileError> {
+    let map_err = |why: &str| FileError::LabelMap { path: map_path.to_owned(), why: why.to_owned() };
+    let (c, bytes) = load(path)?;
+    let (subject, condition) = subject_and_condition(map, map_path)?;
+    let units = map.length_unit.clone().unwrap_or_else(|| c.points.units.iter().collect::<String>());
+    let ls = length_scale(&units).ok_or_else(|| {
+        content_err(path, format!("POINT:UNITS = {units:?} is not mm, cm or m (set length_unit in the map)"))
+    })?;
+    let frames = c.points.rows();
+    if frames < 2 {
+        return Err(content_err(path, format!("POINT has {frames} frames")));
+    }
+    let (joint_names, joints_m) = joint_series(path, &c, map, map_path, ls)?;
+    let (world_from_wall, axes) = wall_frame(map, map_path)?;
+    let wall = match (map.wall.platform, &map.wall.channels) {
+        (Some(_), Some(_)) => return Err(map_err("wall has both platform and channels; give one")),
+        (None, None) => return Err(map_err("wall needs platform = N or channels = [...]")),
+        (Some(p), None) => platform_wrench(path, &c, &bytes, map, map_path, (p, ls), axes)?,
+        (None, Some(chs)) => channel_wrench(path, &c, map, map_path, chs, axes)?,
     };
     let rate = f64::from(c.points.frame_rate);
     let first_frame = f64::from(c.points.first_frame.max(1) - 1);
+    let file_name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let rec = Recording {
         name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         subject,
         condition,
         repetition: map.condition.repetition,
-        source: path.display().to_string(),
+        source: format!("C3D file {file_name}"),
         world_from_wall,
         mocap_rate_hz: rate,
         mocap_start_s: first_frame / rate,
@@ -591,7 +684,7 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
         wall_start_s: first_frame / rate,
         wall,
     };
-    rec.validate().map_err(|source| FileError::Recording { path: PathBuf::from(path), source })?;
+    rec.validate().map_err(|cause| FileError::Recording { path: PathBuf::from(path), cause })?;
     Ok(rec)
 }
 

@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use pushoff_proto::Num;
+
 /// A recording that cannot be used.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -30,6 +32,21 @@ pub enum RecordingError {
         /// Where.
         what: String,
     },
+    /// A value beyond its physical range.
+    #[error("recording {recording}: {what} = {} is beyond +-{}", Num(*value), Num(*max_abs))]
+    OutOfRange {
+        /// Recording name.
+        recording: String,
+        /// Where.
+        what: String,
+        /// The value.
+        value: f64,
+        /// The largest magnitude accepted.
+        max_abs: f64,
+    },
+    /// The analysis settings cannot work.
+    #[error(transparent)]
+    Settings(#[from] crate::analysis::SettingsError),
     /// The analysis found no hand-wall contact.
     #[error("recording {recording}: no hand-wall contact (normal force never exceeds {threshold_n} N)")]
     NoContact {
@@ -53,12 +70,12 @@ pub enum RecordingError {
 #[non_exhaustive]
 pub enum FileError {
     /// Operating-system I/O failure.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// An MCAP file that is truncated or malformed.
     #[error("{path}: not a readable MCAP recording: {why}")]
@@ -93,12 +110,12 @@ pub enum FileError {
         why: String,
     },
     /// The recording inside a file is invalid.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Recording {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: RecordingError,
+        cause: RecordingError,
     },
     /// JSON that does not decode.
     #[error("{path}: {why}")]
@@ -120,7 +137,7 @@ pub enum FileError {
 
 impl FileError {
     /// An I/O error at `path`.
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        FileError::Io { path: path.into(), source }
+    pub fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
+        FileError::Io { path: path.into(), cause }
     }
 }

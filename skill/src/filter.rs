@@ -30,6 +30,9 @@ impl Biquad {
     }
 }
 
+/// Lowest cut-off accepted as a fraction of the sample rate (1e-4: 0.012 Hz at 120 Hz).
+pub const MIN_CUTOFF_FRACTION: f64 = 1e-4;
+
 /// A digital Butterworth low-pass filter of even order as cascaded second-order sections.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Butterworth {
@@ -48,8 +51,19 @@ pub enum FilterError {
         /// Half the sample rate.
         nyquist_hz: f64,
     },
-    /// Order zero or odd.
-    #[error("filter order {order} must be even and at least 2")]
+    /// Cut-off so far below the sample rate that the filter's poles sit on the unit circle in
+    /// floating point (its output would be noise or NaN).
+    #[error("cut-off {cutoff_hz} Hz is below {min_hz} Hz, the lowest stable cut-off at {rate_hz} Hz")]
+    CutoffTooLow {
+        /// Requested cut-off.
+        cutoff_hz: f64,
+        /// The lowest accepted, a 1e-4 fraction of the rate.
+        min_hz: f64,
+        /// The sample rate.
+        rate_hz: f64,
+    },
+    /// Order zero, odd or above 12.
+    #[error("filter order {order} must be even, from 2 to 12")]
     Order {
         /// Requested order.
         order: usize,
@@ -64,7 +78,11 @@ impl Butterworth {
         if !(cutoff_hz > 0.0 && cutoff_hz < nyquist_hz) {
             return Err(FilterError::Cutoff { cutoff_hz, nyquist_hz });
         }
-        if order == 0 || order % 2 == 1 {
+        let min_hz = MIN_CUTOFF_FRACTION * rate_hz;
+        if cutoff_hz < min_hz {
+            return Err(FilterError::CutoffTooLow { cutoff_hz, min_hz, rate_hz });
+        }
+        if order == 0 || order % 2 == 1 || order > 12 {
             return Err(FilterError::Order { order });
         }
         let k = 2.0 * rate_hz;

@@ -31,6 +31,19 @@ pub enum FitError {
     /// No analyses to fit.
     #[error("no pushes to fit")]
     Empty,
+    /// NaN or infinity among the samples (a linear solver would not return).
+    #[error("{what}: a sample is NaN or infinite")]
+    NotFinite {
+        /// What was being fitted.
+        what: String,
+    },
+    /// The fitted skill is not a valid skill (a value beyond its physical range).
+    #[error("fitted {0}")]
+    Invalid(#[from] pushoff_proto::ProtoError),
+}
+
+fn all_finite(what: &str, t: &[f64], y: &[f64]) -> Result<(), FitError> {
+    if t.iter().chain(y).all(|v| v.is_finite()) { Ok(()) } else { Err(FitError::NotFinite { what: what.into() }) }
 }
 
 /// Least-squares cubic `y = c0 + c1 t + c2 t^2 + c3 t^3`, with the RMS residual.
@@ -38,6 +51,7 @@ pub fn fit_cubic(t: &[f64], y: &[f64]) -> Result<(Cubic, f64), FitError> {
     if t.len() < 4 {
         return Err(FitError::TooFewSamples { what: "cubic".into(), n: t.len(), need: 4 });
     }
+    all_finite("cubic", t, y)?;
     let mut g = SMatrix::<f64, 4, 4>::zeros();
     let mut b = SVector::<f64, 4>::zeros();
     for (&ti, &yi) in t.iter().zip(y) {
@@ -87,6 +101,7 @@ pub fn fit_fourier3(t: &[f64], y: &[f64]) -> Result<(Fourier3, f64), FitError> {
     if t.len() < 8 {
         return Err(FitError::TooFewSamples { what: "Fourier series".into(), n: t.len(), need: 8 });
     }
+    all_finite("Fourier series", t, y)?;
     // 1. Grid over w.
     let [w_lo, w_hi] = FOURIER_W_RANGE;
     let n_grid = 32;
@@ -238,11 +253,13 @@ fn label(e: FitError, condition: &str, what: &str) -> FitError {
         FitError::TooFewSamples { what: w, n, need } => {
             FitError::TooFewSamples { what: format!("{condition} {what} {w}"), n, need }
         }
+        FitError::NotFinite { what: w } => FitError::NotFinite { what: format!("{condition} {what} {w}") },
         other => other,
     }
 }
 
-/// Fits every condition present in `analyses` (in parallel) into a library.
+/// Fits every condition present in `analyses` (in parallel) into a library, and validates it
+/// (a recording whose numbers are huge but finite cannot slip NaN into the library).
 pub fn fit_library(analyses: &[PushAnalysis], source: &str, settings: Vec<String>) -> Result<SkillLibrary, FitError> {
     use rayon::prelude::*;
     if analyses.is_empty() {
@@ -255,13 +272,15 @@ pub fn fit_library(analyses: &[PushAnalysis], source: &str, settings: Vec<String
             fit_condition(&group)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(SkillLibrary {
+    let library = SkillLibrary {
         schema_version: SKILL_LIBRARY_SCHEMA_VERSION,
         source: source.to_owned(),
         n_recordings: analyses.len(),
         settings,
         skills,
-    })
+    };
+    pushoff_proto::Message::validate(&library)?;
+    Ok(library)
 }
 
 #[cfg(test)]

@@ -9,6 +9,8 @@
 //! - [`fit_library`]: per condition, the cubic hand path and Fourier force in the CoM frame,
 //!   duration, freemotion pose and targets -> a [`pushoff_proto::SkillLibrary`]. Evaluate a skill
 //!   with [`pushoff_proto::ConditionSkill::xi_push`].
+//! - [`retarget`]: a skill on a robot (scale, duration, scenario, phi, 1/k, copy-and-scale);
+//!   [`blend_skills`]: a skill for any angles, blended from the neighbouring grid conditions.
 //! - [`plots`]: the paper's Figs. 3, 5 and 6 as SVG.
 //!
 //! ```
@@ -32,6 +34,7 @@
 #![deny(missing_docs)]
 
 mod analysis;
+mod blend;
 mod body;
 mod c3d;
 mod error;
@@ -40,6 +43,7 @@ mod fit;
 mod mcap_io;
 pub mod plots;
 mod recording;
+pub mod retarget;
 mod rng;
 mod synth;
 mod table;
@@ -47,16 +51,14 @@ mod table;
 pub use analysis::{
     AnalysisSettings, FORCE_SAMPLES_PER_PUSH, PushAnalysis, analyze, conditions_of, mean_std, table1, wrap_deg,
 };
+pub use blend::{blend_skills, blend_weights};
 pub use body::{BONES, Bone, ComMode, Cylinder, DENSITY_KG_PER_M3, Joint, MassModel, SegmentKind, dist};
 pub use c3d::{C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap, import_c3d, inspect_c3d};
 pub use error::{FileError, RecordingError};
 pub use filter::{Butterworth, FilterError, central_difference};
 pub use fit::{FOURIER_W_RANGE, FitError, fit_condition, fit_cubic, fit_fourier3, fit_library};
-pub use mcap_io::{
-    JointsMessage, RECORDING_SCHEMA_VERSION, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT, TOPIC_WALL,
-    WrenchMessage, read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording,
-};
-pub use recording::{GroundTruth, Pose, Recording, Wrench};
+pub use mcap_io::{read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording};
+pub use recording::{GroundTruth, MAX_POSITION_M, MAX_WALL_FORCE_N, Pose, Recording, Wrench, pose_from_matrix};
 pub use rng::Rng;
 pub use synth::{
     Anthropometry, GRAVITY_MPS2, SynthConfig, SynthError, SynthSubject, WINDOW_AFTER_S, WINDOW_BEFORE_S,

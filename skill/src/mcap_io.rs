@@ -10,102 +10,15 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use pushoff_proto::{Condition, Subject};
+use pushoff_proto::channels::{
+    JointsMessage, RECORDING_SCHEMA_VERSION, RecordingHeader, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT,
+    TOPIC_WALL, TruthComMessage, TruthFootMessage, TruthHeader, WrenchMessage,
+};
 use schemars::JsonSchema;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use crate::error::FileError;
-use crate::recording::{GroundTruth, Pose, Recording, Wrench};
-
-/// Version of the recording layout inside the MCAP file.
-pub const RECORDING_SCHEMA_VERSION: u32 = 1;
-
-/// Topic of the joint centres.
-pub const TOPIC_JOINTS: &str = "/joints";
-/// Topic of the wall wrench.
-pub const TOPIC_WALL: &str = "/wall/wrench";
-/// Topic of the true CoM (synthetic recordings only).
-pub const TOPIC_TRUTH_COM: &str = "/truth/com";
-/// Topic of the true foot force (synthetic recordings only).
-pub const TOPIC_TRUTH_FOOT: &str = "/truth/foot_force";
-
-/// One mocap frame on `/joints`.
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-pub struct JointsMessage {
-    /// Time, s.
-    pub t_s: f64,
-    /// Joint centres in the world frame, m, in the order of the channel's `joint_names`
-    /// (`null` for a coordinate that is not a number, e.g. a marker gap).
-    #[serde(deserialize_with = "null_as_nan")]
-    pub positions_m: Vec<[f64; 3]>,
-}
-
-/// JSON has no NaN: serde_json writes it as `null`; read `null` back as NaN so that validation
-/// can name the frame and joint.
-fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
-    let v: Vec<[Option<f64>; 3]> = Deserialize::deserialize(d)?;
-    Ok(v.into_iter().map(|p| p.map(|c| c.unwrap_or(f64::NAN))).collect())
-}
-
-/// One wall sample on `/wall/wrench`.
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-pub struct WrenchMessage {
-    /// Time, s.
-    pub t_s: f64,
-    /// Force applied to the wall, N, wall frame.
-    pub force_n: [f64; 3],
-    /// Torque applied to the wall at the sensor origin, N m, wall frame.
-    pub torque_nm: [f64; 3],
-}
-
-/// One truth frame on `/truth/com`.
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-pub struct TruthComMessage {
-    /// Time, s.
-    pub t_s: f64,
-    /// True CoM, m, wall frame.
-    pub com_m: [f64; 3],
-    /// True CoM velocity, m/s, wall frame.
-    pub com_velocity_mps: [f64; 3],
-    /// True heading, rad.
-    pub heading_rad: f64,
-}
-
-/// One truth sample on `/truth/foot_force`.
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-pub struct TruthFootMessage {
-    /// Time, s.
-    pub t_s: f64,
-    /// Total foot force on the body, N, wall frame.
-    pub force_n: [f64; 3],
-}
-
-/// The scalars of a recording, stored as the `pushoff.recording` metadata record.
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-struct RecordingHeader {
-    schema_version: u32,
-    name: String,
-    subject: Subject,
-    condition: Condition,
-    repetition: u32,
-    source: String,
-    world_from_wall: Pose,
-    mocap_rate_hz: f64,
-    mocap_start_s: f64,
-    wall_rate_hz: f64,
-    wall_start_s: f64,
-    joint_names: Vec<String>,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct TruthHeader {
-    contact_s: [f64; 2],
-    wall_impulse_n_ns: f64,
-    peak_force_n: f64,
-    delta_p_tn_ns: f64,
-    mocap_rate_hz: f64,
-    wall_rate_hz: f64,
-}
+use crate::recording::{GroundTruth, Recording, Wrench};
 
 fn json<T: Serialize>(v: &T) -> Vec<u8> {
     // Plain data structs always serialise.
@@ -305,7 +218,7 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
 pub fn read_recording(path: &Path) -> Result<(Recording, Option<GroundTruth>), FileError> {
     let buf = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
     let (rec, truth) = recording_from_mcap(path, &buf)?;
-    rec.validate().map_err(|source| FileError::Recording { path: path.to_owned(), source })?;
+    rec.validate().map_err(|cause| FileError::Recording { path: path.to_owned(), cause })?;
     Ok((rec, truth))
 }
 

@@ -1,71 +1,27 @@
 //! The one recording type: joint centres per frame, the wall wrench, rates, subject, condition and
 //! wall pose. C3D imports and `synth` both produce it; MCAP files store it losslessly.
 
-use pushoff_proto::{Condition, Subject};
+use pushoff_proto::{Condition, Num, Subject};
 use serde::{Deserialize, Serialize};
 
 use crate::body::Joint;
 use crate::error::RecordingError;
 
-/// A rigid transform `world_from_wall`: `p_world = R p_wall + t`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-pub struct Pose {
-    /// Translation, metres.
-    pub translation_m: [f64; 3],
-    /// Rotation as a unit quaternion (w, x, y, z).
-    pub rotation_wxyz: [f64; 4],
+/// A rigid transform `world_from_wall` (the wire type of [`pushoff_proto::channels`]).
+pub use pushoff_proto::channels::Pose;
+
+/// A pose from a rotation matrix (rows) and translation.
+pub fn pose_from_matrix(r: [[f64; 3]; 3], translation_m: [f64; 3]) -> Pose {
+    let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(m);
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
+    Pose { translation_m, rotation_wxyz: [q.w, q.i, q.j, q.k] }
 }
 
-impl Pose {
-    /// The identity.
-    pub const IDENTITY: Pose = Pose { translation_m: [0.0; 3], rotation_wxyz: [1.0, 0.0, 0.0, 0.0] };
-
-    /// A rotation about z by `yaw_rad` then a translation.
-    pub fn from_yaw(yaw_rad: f64, translation_m: [f64; 3]) -> Pose {
-        let (s, c) = (yaw_rad / 2.0).sin_cos();
-        Pose { translation_m, rotation_wxyz: [c, 0.0, 0.0, s] }
-    }
-
-    /// A pose from a rotation matrix (rows) and translation.
-    pub fn from_matrix(r: [[f64; 3]; 3], translation_m: [f64; 3]) -> Pose {
-        let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
-        let rot = nalgebra::Rotation3::from_matrix_unchecked(m);
-        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
-        Pose { translation_m, rotation_wxyz: [q.w, q.i, q.j, q.k] }
-    }
-
-    /// The rotation matrix (rows).
-    pub fn rotation(&self) -> [[f64; 3]; 3] {
-        let [w, x, y, z] = self.rotation_wxyz;
-        let n = (w * w + x * x + y * y + z * z).sqrt();
-        let (w, x, y, z) = (w / n, x / n, y / n, z / n);
-        [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-        ]
-    }
-
-    /// `R p + t`.
-    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let r = self.rotation();
-        let t = self.translation_m;
-        [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i])
-    }
-
-    /// `R v` (a direction).
-    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
-        let r = self.rotation();
-        [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
-    }
-
-    /// `R^T (p - t)`: the inverse transform.
-    pub fn inverse_apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let r = self.rotation();
-        let d = [0, 1, 2].map(|i| p[i] - self.translation_m[i]);
-        [0, 1, 2].map(|i| r[0][i] * d[0] + r[1][i] * d[1] + r[2][i] * d[2])
-    }
-}
+/// Farthest a joint centre or the wall may lie from the lab origin, m (a lab is not 1 km wide).
+pub const MAX_POSITION_M: f64 = 1000.0;
+/// Largest wall force or torque component accepted, N or N m (a human push peaks near 1 kN).
+pub const MAX_WALL_FORCE_N: f64 = 1.0e5;
 
 /// Force and torque the hand applies to the wall, in the wall frame W, at the sensor origin.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
@@ -108,40 +64,45 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// Checks what the analysis relies on: valid subject and condition, positive finite rates,
-    /// at least two frames, every row as wide as the name list, finite numbers, and all joints of
-    /// [`Joint::ALL`] present. Errors name the frame, joint or field.
+    /// Checks what the analysis relies on, with physical ranges: valid subject and condition;
+    /// rates in (0, 1 MHz]; start times within a day; at least two frames; every row as wide as
+    /// the name list; all joints of [`Joint::ALL`] present; joint positions and the wall pose
+    /// finite and within [`MAX_POSITION_M`] of the lab origin; wall forces and torques finite
+    /// and within [`MAX_WALL_FORCE_N`]; a unit-quaternion wall rotation. Errors name the frame,
+    /// joint, sample or field.
     pub fn validate(&self) -> Result<(), RecordingError> {
         let name = &self.name;
-        self.subject
-            .validate()
-            .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
-        self.condition
-            .validate()
-            .map_err(|e| RecordingError::Invalid { recording: name.clone(), what: e.to_string() })?;
+        let invalid = |what: String| RecordingError::Invalid { recording: name.clone(), what };
+        self.subject.validate().map_err(|e| invalid(e.to_string()))?;
+        self.condition.validate().map_err(|e| invalid(e.to_string()))?;
         for (field, v) in [("mocap_rate_hz", self.mocap_rate_hz), ("wall_rate_hz", self.wall_rate_hz)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(RecordingError::Invalid {
-                    recording: name.clone(),
-                    what: format!("{field} = {v} must be positive"),
-                });
+            if !(v.is_finite() && v > 0.0 && v <= 1e6) {
+                return Err(invalid(format!("{field} = {} must be in (0, 1e6] Hz", Num(v))));
+            }
+        }
+        for (field, v) in [("mocap_start_s", self.mocap_start_s), ("wall_start_s", self.wall_start_s)] {
+            if !(v.is_finite() && v.abs() <= 86_400.0) {
+                return Err(invalid(format!("{field} = {} is not a time within a day", Num(v))));
             }
         }
         if self.joints_m.len() < 2 || self.wall.len() < 2 {
-            return Err(RecordingError::Invalid {
-                recording: name.clone(),
-                what: format!(
-                    "needs at least 2 mocap frames and 2 wall samples, has {} and {}",
-                    self.joints_m.len(),
-                    self.wall.len()
-                ),
-            });
+            return Err(invalid(format!(
+                "needs at least 2 mocap frames and 2 wall samples, has {} and {}",
+                self.joints_m.len(),
+                self.wall.len()
+            )));
         }
         for j in Joint::ALL {
             if !self.joint_names.iter().any(|n| n == j.name()) {
                 return Err(RecordingError::MissingJoint { recording: name.clone(), joint: j.name().to_owned() });
             }
         }
+        self.validate_frames()?;
+        self.validate_wall()
+    }
+
+    fn validate_frames(&self) -> Result<(), RecordingError> {
+        let name = &self.name;
         for (f, row) in self.joints_m.iter().enumerate() {
             if row.len() != self.joint_names.len() {
                 return Err(RecordingError::Invalid {
@@ -149,23 +110,55 @@ impl Recording {
                     what: format!("frame {f} has {} joints, expected {}", row.len(), self.joint_names.len()),
                 });
             }
-            if let Some(col) = row.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
-                return Err(RecordingError::NonFinite {
+            for (col, p) in row.iter().enumerate() {
+                let at = || format!("joint {} in frame {f} (t = {:.4} s)", self.joint_names[col], self.mocap_time_s(f));
+                if p.iter().any(|v| !v.is_finite()) {
+                    return Err(RecordingError::NonFinite { recording: name.clone(), what: at() });
+                }
+                if let Some(v) = p.iter().find(|v| v.abs() > MAX_POSITION_M) {
+                    return Err(RecordingError::OutOfRange {
+                        recording: name.clone(),
+                        what: at(),
+                        value: *v,
+                        max_abs: MAX_POSITION_M,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_wall(&self) -> Result<(), RecordingError> {
+        let name = &self.name;
+        for (i, w) in self.wall.iter().enumerate() {
+            if w.force_n.iter().chain(&w.torque_nm).any(|v| !v.is_finite()) {
+                return Err(RecordingError::NonFinite { recording: name.clone(), what: format!("wall sample {i}") });
+            }
+            if let Some(v) = w.force_n.iter().chain(&w.torque_nm).find(|v| v.abs() > MAX_WALL_FORCE_N) {
+                return Err(RecordingError::OutOfRange {
                     recording: name.clone(),
-                    what: format!("joint {} in frame {f} (t = {:.4} s)", self.joint_names[col], self.mocap_time_s(f)),
+                    what: format!("wall sample {i}"),
+                    value: *v,
+                    max_abs: MAX_WALL_FORCE_N,
                 });
             }
         }
-        if let Some(i) = self.wall.iter().position(|w| w.force_n.iter().chain(&w.torque_nm).any(|v| !v.is_finite())) {
-            return Err(RecordingError::NonFinite { recording: name.clone(), what: format!("wall sample {i}") });
-        }
-        let r = self.world_from_wall.rotation_wxyz;
-        if r.iter().chain(&self.world_from_wall.translation_m).any(|v| !v.is_finite())
+        let pose = &self.world_from_wall;
+        let r = pose.rotation_wxyz;
+        if r.iter().chain(&pose.translation_m).any(|v| !v.is_finite())
             || (r.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() > 1e-6
         {
             return Err(RecordingError::Invalid {
                 recording: name.clone(),
                 what: "world_from_wall is not a finite unit-quaternion pose".into(),
+            });
+        }
+        if let Some(v) = pose.translation_m.iter().find(|v| v.abs() > MAX_POSITION_M) {
+            return Err(RecordingError::OutOfRange {
+                recording: name.clone(),
+                what: "world_from_wall.translation_m".into(),
+                value: *v,
+                max_abs: MAX_POSITION_M,
             });
         }
         Ok(())

@@ -524,6 +524,213 @@ fn rot_z(yaw: f64, v: V3) -> V3 {
     V3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
 }
 
+/// What every step of one synthetic push shares.
+struct PushSim<'a> {
+    config: &'a SynthConfig,
+    plan: PushPlan,
+    a: Anthropometry,
+    model: MassModel,
+    speed: Speed,
+    gait_phase: f64,
+    sim_rate: f64,
+}
+
+/// The CoM on the simulation grid: times, cumulative wall impulse, velocity, position.
+struct Dynamics {
+    times: Vec<f64>,
+    wall_imp: Vec<V3>,
+    vel: Vec<V3>,
+    com: Vec<V3>,
+}
+
+impl PushSim<'_> {
+    /// Step 1: the CoM driven by the approach, the gait, the wall impulse and the feet's
+    /// redirect; its height follows the posture with the gait's vertical oscillation.
+    fn dynamics(&self) -> Dynamics {
+        let plan = &self.plan;
+        let total_s = plan.t0 + 2.6;
+        let dt = 1.0 / self.sim_rate;
+        let n = (total_s * self.sim_rate).round() as usize + 1;
+        let times: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        // Cumulative wall impulse by the trapezoid rule on a 4x finer grid (exact to well below 1e-6).
+        let mut wall_imp = vec![V3::zeros(); n];
+        for i in 1..n {
+            let mut acc = V3::zeros();
+            let sub_n = 4;
+            for k in 0..sub_n {
+                let ta = times[i - 1] + dt * f64::from(k) / f64::from(sub_n);
+                let tb = ta + dt / f64::from(sub_n);
+                acc += (plan.wall_force(ta) + plan.wall_force(tb)) * (0.5 * dt / f64::from(sub_n));
+            }
+            wall_imp[i] = wall_imp[i - 1] + acc;
+        }
+        let osc0 = plan.oscillation(0.0).0;
+        let mut vel = vec![V3::zeros(); n];
+        for i in 0..n {
+            let t = times[i];
+            let (_, vz, _) = plan.vertical(t);
+            let mut v = plan.v_in + plan.oscillation(t).0 - osc0
+                + (wall_imp[i] + plan.redirect_ns * plan.bump_integral(t)) / plan.mass;
+            v.z = vz;
+            vel[i] = v;
+        }
+        let rest = posture(&self.a, self.speed, 0.0, plan.omega, self.gait_phase).map(|p| [p.x, p.y, p.z]);
+        let z_nominal = self.model.com(&rest)[2];
+        let mut com = vec![V3::zeros(); n];
+        com[0] = V3::new(0.0, 0.0, z_nominal + plan.vertical(0.0).0);
+        for i in 1..n {
+            com[i] = com[i - 1] + (vel[i - 1] + vel[i]) * (0.5 * dt);
+            com[i].z = z_nominal + plan.vertical(times[i]).0;
+        }
+        Dynamics { times, wall_imp, vel, com }
+    }
+
+    /// Step 2: where the hand meets the wall. The CoM path is shifted so that the farthest
+    /// shoulder-hand distance during the contact is 88 % of the reach; returns the palm on the
+    /// wall.
+    fn place_on_wall(&self, sub: &SynthSubject, d: &mut Dynamics, rng: &mut Rng) -> V3 {
+        let plan = &self.plan;
+        let n = d.times.len();
+        let i0 = (plan.t0 * self.sim_rate).ceil() as usize;
+        let i1 = ((plan.tf() * self.sim_rate).floor() as usize).min(n - 1);
+        let shoulder_rel = |i: usize| {
+            let (psi, _) = plan.heading(d.times[i]);
+            let p = posture(&self.a, self.speed, d.times[i], plan.omega, self.gait_phase);
+            let c = self.model.com(&p.map(|v| [v.x, v.y, v.z]));
+            rot_z(psi, p[Joint::RShoulder.index()] - V3::new(c[0], c[1], c[2]))
+        };
+        let contact_idx: Vec<usize> = (i0..=i1).step_by(10).collect();
+        let shoulders: Vec<V3> = contact_idx.iter().map(|&i| d.com[i] + shoulder_rel(i)).collect();
+        let mean_sx = shoulders.iter().map(|s| s.x).sum::<f64>() / shoulders.len() as f64;
+        let (psi0, _) = plan.heading(plan.t0);
+        let hand_x = mean_sx + sub.hand_lead_m * psi0.cos();
+        let hand_z = shoulders[0].z - 0.1 - rng.range(0.0, 0.08);
+        let target = 0.88 * self.a.reach_m();
+        let max_dist = |dy: f64| {
+            shoulders
+                .iter()
+                .map(|s| ((s.x - hand_x).powi(2) + (s.y + dy).powi(2) + (s.z - hand_z).powi(2)).sqrt())
+                .fold(0.0, f64::max)
+        };
+        // Bisection on the wall-normal offset so the farthest shoulder-hand distance is `target`.
+        let min_y = shoulders.iter().map(|s| s.y).fold(f64::INFINITY, f64::min);
+        let (mut lo, mut hi) = (-min_y + 0.05, -min_y + 3.0);
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if max_dist(mid) > target { hi = mid } else { lo = mid }
+        }
+        let dy = lo;
+        let contact_x = rng.range(-0.1, 0.1);
+        let shift = V3::new(contact_x - hand_x, dy, 0.0);
+        for c in &mut d.com {
+            *c += V3::new(shift.x, shift.y, 0.0);
+        }
+        V3::new(contact_x, 0.0, hand_z)
+    }
+
+    /// The skeleton of frame time `t` with its CoM at `com`: the posture turned to the heading,
+    /// the right arm reaching from its swing to the palm on the wall and back, translated until
+    /// the cylinder model's CoM is `com` (to 1e-13 m).
+    fn skeleton(&self, t: f64, com: V3, palm_on_wall: V3) -> [[f64; 3]; 19] {
+        let plan = &self.plan;
+        let (psi, _) = plan.heading(t);
+        let local = posture(&self.a, self.speed, t, plan.omega, self.gait_phase);
+        let natural_rel = rot_z(psi, natural_right_hand(&self.a, self.speed, t, plan.omega, self.gait_phase));
+        let (reach_start, release_end, tf) = (plan.t0 - 0.35, plan.tf() + 0.4, plan.tf());
+        let blend = if t < plan.t0 {
+            smoothstep((t - reach_start) / (plan.t0 - reach_start)).0
+        } else if t <= tf {
+            1.0
+        } else {
+            1.0 - smoothstep((t - tf) / (release_end - tf)).0
+        };
+        let build = |trans: V3| -> [[f64; 3]; 19] {
+            let mut w = local.map(|p| rot_z(psi, p) + trans);
+            let sh = w[Joint::RShoulder.index()];
+            let natural = sh + natural_rel;
+            let palm = natural * (1.0 - blend) + palm_on_wall * blend;
+            let (e, wr, p) = right_arm(&self.a, sh, palm, psi);
+            w[Joint::RElbow.index()] = e;
+            w[Joint::RWrist.index()] = wr;
+            w[Joint::RHand.index()] = p;
+            w.map(|v| [v.x, v.y, v.z])
+        };
+        let mut trans = com;
+        let mut joints = build(trans);
+        for _ in 0..60 {
+            let c = self.model.com(&joints);
+            let err = com - V3::new(c[0], c[1], c[2]);
+            if err.norm() < 1e-13 {
+                break;
+            }
+            trans += err;
+            joints = build(trans);
+        }
+        joints
+    }
+
+    /// Step 3: the lab pose of the wall, and the noisy skeleton at every mocap frame in the lab
+    /// frame, with the truth (CoM, velocity, heading) per frame.
+    fn mocap(&self, d: &Dynamics, palm_on_wall: V3, rng: &mut Rng) -> (Pose, Vec<Vec<[f64; 3]>>, Truth) {
+        let mocap_step = (self.sim_rate / self.config.mocap_rate_hz).round() as usize;
+        let n_frames = (d.times.len() - 1) / mocap_step + 1;
+        let pose = Pose::from_yaw(rng.range(-PI, PI), [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), 0.0]);
+        let mut frames = Vec::with_capacity(n_frames);
+        let mut truth = Truth::default();
+        for f in 0..n_frames {
+            let i = f * mocap_step;
+            let t = d.times[i];
+            let joints = self.skeleton(t, d.com[i], palm_on_wall);
+            let noisy: Vec<[f64; 3]> = joints
+                .iter()
+                .map(|p| {
+                    let q = [0, 1, 2].map(|k| p[k] + self.config.joint_noise_m * rng.normal());
+                    pose.apply(q).map(|v| (v * 1e5).round() / 1e5)
+                })
+                .collect();
+            frames.push(noisy);
+            truth.com.push([d.com[i].x, d.com[i].y, d.com[i].z]);
+            truth.vel.push([d.vel[i].x, d.vel[i].y, d.vel[i].z]);
+            truth.heading.push(self.plan.heading(t).0);
+        }
+        (pose, frames, truth)
+    }
+
+    /// Step 4: the wall sensor (offset, noise, rounding) and the true foot forces at the wall rate.
+    fn wall_and_feet(&self, d: &Dynamics, palm_on_wall: V3, rng: &mut Rng) -> (Vec<Wrench>, Vec<[f64; 3]>) {
+        let (config, plan) = (self.config, &self.plan);
+        let wall_step = (self.sim_rate / config.wall_rate_hz).round() as usize;
+        let n_wall = (d.times.len() - 1) / wall_step + 1;
+        let offset = [0, 1, 2].map(|_| rng.range(-config.force_offset_n, config.force_offset_n));
+        let mut wall = Vec::with_capacity(n_wall);
+        let mut feet = Vec::with_capacity(n_wall);
+        for k in 0..n_wall {
+            let t = d.times[k * wall_step];
+            let on_body = plan.wall_force(t);
+            let on_wall = -on_body;
+            let torque = palm_on_wall.cross(&on_wall);
+            let force_n = [0, 1, 2]
+                .map(|i| ((on_wall[i] + offset[i] + config.force_noise_n * rng.normal()) * 100.0).round() / 100.0);
+            let torque_nm = [0, 1, 2].map(|i| ((torque[i] + 0.05 * rng.normal()) * 1000.0).round() / 1000.0);
+            wall.push(Wrench { force_n, torque_nm });
+            let (_, dosc) = plan.oscillation(t);
+            let (_, _, az) = plan.vertical(t);
+            let mut foot = dosc * plan.mass + plan.redirect_ns * plan.bump(t);
+            foot.z = plan.mass * (GRAVITY_MPS2 + az) - on_body.z;
+            feet.push([foot.x, foot.y, foot.z]);
+        }
+        (wall, feet)
+    }
+}
+
+/// The per-frame truth of a synthetic push.
+#[derive(Default)]
+struct Truth {
+    com: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    heading: Vec<f64>,
+}
+
 /// One synthetic push: the recording (what a lab would have) and its ground truth.
 pub fn synthesize_push(
     config: &SynthConfig,
@@ -543,165 +750,21 @@ pub fn synthesize_push(
     let stream = (subject_index as u64) << 32 | cond_index << 8 | u64::from(repetition);
     let mut rng = Rng::derive(config.seed, stream);
     let plan = plan_push(sub, condition, &row, row_45_0.as_ref(), &mut rng);
-    let a = sub.anthro;
-    let model = MassModel::new(&sub.subject, ComMode::CylinderCentre);
-    let m = plan.mass;
     let gait_phase = rng.range(0.0, 2.0 * PI);
-
-    // --- CoM dynamics on the simulation grid --------------------------------------------------
-    let total_s = plan.t0 + 2.6;
-    let dt = 1.0 / sim_rate as f64;
-    let n = (total_s * sim_rate as f64).round() as usize + 1;
-    let times: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
-    // Cumulative wall impulse by the trapezoid rule on a 4x finer grid (exact to well below 1e-6).
-    let mut wall_imp = vec![V3::zeros(); n];
-    for i in 1..n {
-        let mut acc = V3::zeros();
-        let sub_n = 4;
-        for k in 0..sub_n {
-            let ta = times[i - 1] + dt * f64::from(k) / f64::from(sub_n);
-            let tb = ta + dt / f64::from(sub_n);
-            acc += (plan.wall_force(ta) + plan.wall_force(tb)) * (0.5 * dt / f64::from(sub_n));
-        }
-        wall_imp[i] = wall_imp[i - 1] + acc;
-    }
-    let osc0 = plan.oscillation(0.0).0;
-    let mut vel = vec![V3::zeros(); n];
-    for i in 0..n {
-        let t = times[i];
-        let (_, vz, _) = plan.vertical(t);
-        let mut v =
-            plan.v_in + plan.oscillation(t).0 - osc0 + (wall_imp[i] + plan.redirect_ns * plan.bump_integral(t)) / m;
-        v.z = vz;
-        vel[i] = v;
-    }
-    // Nominal CoM height of the posture.
-    let z_nominal = model.com(&posture(&a, condition.speed, 0.0, plan.omega, gait_phase).map(|p| [p.x, p.y, p.z]))[2];
-    let mut com = vec![V3::zeros(); n];
-    com[0] = V3::new(0.0, 0.0, z_nominal + plan.vertical(0.0).0);
-    for i in 1..n {
-        com[i] = com[i - 1] + (vel[i - 1] + vel[i]) * (0.5 * dt);
-        com[i].z = z_nominal + plan.vertical(times[i]).0;
-    }
-
-    // --- Where the hand meets the wall -----------------------------------------------------
-    let tf = plan.tf();
-    let i0 = (plan.t0 * sim_rate as f64).ceil() as usize;
-    let i1 = ((tf * sim_rate as f64).floor() as usize).min(n - 1);
-    let shoulder_rel = |i: usize| {
-        let (psi, _) = plan.heading(times[i]);
-        let p = posture(&a, condition.speed, times[i], plan.omega, gait_phase);
-        let c = model.com(&p.map(|v| [v.x, v.y, v.z]));
-        rot_z(psi, p[Joint::RShoulder.index()] - V3::new(c[0], c[1], c[2]))
+    let sim = PushSim {
+        config,
+        plan,
+        a: sub.anthro,
+        model: MassModel::new(&sub.subject, ComMode::CylinderCentre),
+        speed: condition.speed,
+        gait_phase,
+        sim_rate: sim_rate as f64,
     };
-    let contact_idx: Vec<usize> = (i0..=i1).step_by(10).collect();
-    let shoulders: Vec<V3> = contact_idx.iter().map(|&i| com[i] + shoulder_rel(i)).collect();
-    let mean_sx = shoulders.iter().map(|s| s.x).sum::<f64>() / shoulders.len() as f64;
-    let (psi0, _) = plan.heading(plan.t0);
-    let hand_x = mean_sx + sub.hand_lead_m * psi0.cos();
-    let hand_z = shoulders[0].z - 0.1 - rng.range(0.0, 0.08);
-    let target = 0.88 * a.reach_m();
-    let max_dist = |dy: f64| {
-        shoulders
-            .iter()
-            .map(|s| ((s.x - hand_x).powi(2) + (s.y + dy).powi(2) + (s.z - hand_z).powi(2)).sqrt())
-            .fold(0.0, f64::max)
-    };
-    // Bisection on the wall-normal offset so the farthest shoulder-hand distance is `target`.
-    let min_y = shoulders.iter().map(|s| s.y).fold(f64::INFINITY, f64::min);
-    let (mut lo, mut hi) = (-min_y + 0.05, -min_y + 3.0);
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if max_dist(mid) > target { hi = mid } else { lo = mid }
-    }
-    let dy = lo;
-    let contact_x = rng.range(-0.1, 0.1);
-    let shift = V3::new(contact_x - hand_x, dy, 0.0);
-    for c in &mut com {
-        *c += V3::new(shift.x, shift.y, 0.0);
-    }
-    let palm_on_wall = V3::new(contact_x, 0.0, hand_z);
-
-    // --- Skeleton at mocap frames -------------------------------------------------------------
-    let mocap_step = (sim_rate as f64 / config.mocap_rate_hz).round() as usize;
-    let wall_step = (sim_rate as f64 / config.wall_rate_hz).round() as usize;
-    let n_frames = (n - 1) / mocap_step + 1;
-    let pose = Pose::from_yaw(rng.range(-PI, PI), [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), 0.0]);
-    let reach_start = plan.t0 - 0.35;
-    let release_end = tf + 0.4;
-    let mut frames = Vec::with_capacity(n_frames);
-    let mut truth_com = Vec::with_capacity(n_frames);
-    let mut truth_vel = Vec::with_capacity(n_frames);
-    let mut truth_heading = Vec::with_capacity(n_frames);
-    for f in 0..n_frames {
-        let i = f * mocap_step;
-        let t = times[i];
-        let (psi, _) = plan.heading(t);
-        let local = posture(&a, condition.speed, t, plan.omega, gait_phase);
-        let natural_rel = rot_z(psi, natural_right_hand(&a, condition.speed, t, plan.omega, gait_phase));
-        let blend = if t < plan.t0 {
-            smoothstep((t - reach_start) / (plan.t0 - reach_start)).0
-        } else if t <= tf {
-            1.0
-        } else {
-            1.0 - smoothstep((t - tf) / (release_end - tf)).0
-        };
-        let build = |trans: V3| -> [[f64; 3]; 19] {
-            let mut w = local.map(|p| rot_z(psi, p) + trans);
-            let sh = w[Joint::RShoulder.index()];
-            let natural = sh + natural_rel;
-            let palm = natural * (1.0 - blend) + palm_on_wall * blend;
-            let (e, wr, p) = right_arm(&a, sh, palm, psi);
-            w[Joint::RElbow.index()] = e;
-            w[Joint::RWrist.index()] = wr;
-            w[Joint::RHand.index()] = p;
-            w.map(|v| [v.x, v.y, v.z])
-        };
-        let mut trans = com[i];
-        let mut joints = build(trans);
-        for _ in 0..60 {
-            let c = model.com(&joints);
-            let err = com[i] - V3::new(c[0], c[1], c[2]);
-            if err.norm() < 1e-13 {
-                break;
-            }
-            trans += err;
-            joints = build(trans);
-        }
-        let noisy: Vec<[f64; 3]> = joints
-            .iter()
-            .map(|p| {
-                let q = [0, 1, 2].map(|k| p[k] + config.joint_noise_m * rng.normal());
-                pose.apply(q).map(|v| (v * 1e5).round() / 1e5)
-            })
-            .collect();
-        frames.push(noisy);
-        truth_com.push([com[i].x, com[i].y, com[i].z]);
-        truth_vel.push([vel[i].x, vel[i].y, vel[i].z]);
-        truth_heading.push(psi);
-    }
-
-    // --- Wall sensor and foot forces at the wall rate -----------------------------------------
-    let n_wall = (n - 1) / wall_step + 1;
-    let offset = [0, 1, 2].map(|_| rng.range(-config.force_offset_n, config.force_offset_n));
-    let mut wall = Vec::with_capacity(n_wall);
-    let mut feet = Vec::with_capacity(n_wall);
-    for k in 0..n_wall {
-        let t = times[k * wall_step];
-        let on_body = plan.wall_force(t);
-        let on_wall = -on_body;
-        let torque = palm_on_wall.cross(&on_wall);
-        let force_n =
-            [0, 1, 2].map(|i| ((on_wall[i] + offset[i] + config.force_noise_n * rng.normal()) * 100.0).round() / 100.0);
-        let torque_nm = [0, 1, 2].map(|i| ((torque[i] + 0.05 * rng.normal()) * 1000.0).round() / 1000.0);
-        wall.push(Wrench { force_n, torque_nm });
-        let (_, dosc) = plan.oscillation(t);
-        let (_, _, az) = plan.vertical(t);
-        let mut foot = dosc * m + plan.redirect_ns * plan.bump(t);
-        foot.z = m * (GRAVITY_MPS2 + az) - on_body.z;
-        feet.push([foot.x, foot.y, foot.z]);
-    }
-
+    let mut d = sim.dynamics();
+    let palm_on_wall = sim.place_on_wall(sub, &mut d, &mut rng);
+    let (pose, frames, truth) = sim.mocap(&d, palm_on_wall, &mut rng);
+    let (wall, feet) = sim.wall_and_feet(&d, palm_on_wall, &mut rng);
+    let (plan, tf, n) = (&sim.plan, sim.plan.tf(), d.times.len());
     let name = format!("{}-{}-r{}", sub.subject.id, condition.name(), repetition);
     let recording = Recording {
         name: name.clone(),
@@ -721,17 +784,17 @@ pub fn synthesize_push(
     let truth = GroundTruth {
         recording: name,
         mocap_rate_hz: config.mocap_rate_hz,
-        com_m: truth_com,
-        com_velocity_mps: truth_vel,
-        heading_rad: truth_heading,
+        com_m: truth.com,
+        com_velocity_mps: truth.vel,
+        heading_rad: truth.heading,
         wall_rate_hz: config.wall_rate_hz,
         foot_force_n: feet,
         contact_s: [plan.t0, tf],
-        wall_impulse_n_ns: wall_imp[n - 1].y,
+        wall_impulse_n_ns: d.wall_imp[n - 1].y,
         peak_force_n: plan.peak_n,
-        delta_p_tn_ns: m
-            * (window_mean(&times, &vel, tf + WINDOW_AFTER_S[0], tf + WINDOW_AFTER_S[1])
-                - window_mean(&times, &vel, plan.t0 - WINDOW_BEFORE_S[0], plan.t0 - WINDOW_BEFORE_S[1])),
+        delta_p_tn_ns: plan.mass
+            * (window_mean(&d.times, &d.vel, tf + WINDOW_AFTER_S[0], tf + WINDOW_AFTER_S[1])
+                - window_mean(&d.times, &d.vel, plan.t0 - WINDOW_BEFORE_S[0], plan.t0 - WINDOW_BEFORE_S[1])),
     };
     Ok((recording, truth))
 }

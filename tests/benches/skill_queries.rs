@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )
         .map_err(|e| e.error)?;
         let bytes = serde_json::to_vec(&a)?;
-        std::hint::black_box(pushoff_proto::SkillAnswer::from_json(&bytes)?);
+        std::hint::black_box(<pushoff_proto::SkillAnswer as pushoff_proto::Message>::from_json(&bytes)?);
     }
     println!(
         "without Zenoh (answer, JSON encode and decode of {} bytes): {:.1} us per query",

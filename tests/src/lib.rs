@@ -15,12 +15,16 @@ use pushoff_client::{ClientError, SkillClient};
 use pushoff_proto::net::{CommonArgs, free_local_port};
 use pushoff_proto::{SkillAnswer, SkillLibrary};
 use pushoff_server::{SkillService, SkillStore, serve_skills};
-use pushoff_sim::{Robot, robots_dir};
+use pushoff_sim::{Robot, shipped};
 
 /// The shipped skill library.
 pub fn shipped_library() -> SkillLibrary {
-    let text = std::fs::read_to_string(robots_dir().join("../skills/default.json")).unwrap_or_default();
-    SkillLibrary::from_json(&text).unwrap_or_else(|e| panic!("shipped library: {e}"))
+    shipped::library().unwrap_or_else(|e| panic!("shipped library: {e}"))
+}
+
+/// A shipped robot.
+pub fn shipped_robot(name: &str) -> Robot {
+    shipped::robot(name).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 /// A skill server on its own router session, listening on a free loopback port.
@@ -46,10 +50,7 @@ impl TestServer {
             ..CommonArgs::default()
         };
         let session = args.open().unwrap_or_else(|e| panic!("server session: {e}"));
-        let robots: Vec<Robot> = ["pushbot", "ballbot"]
-            .iter()
-            .map(|n| Robot::load(&robots_dir().join(format!("{n}.toml"))).unwrap_or_else(|e| panic!("{n}: {e}")))
-            .collect();
+        let robots: Vec<_> = ["pushbot", "ballbot"].iter().map(|n| shipped_robot(n).summary()).collect();
         let store = Arc::new(RwLock::new(SkillStore::new(shipped_library(), &robots)));
         let service = serve_skills(&session, store, prefix).unwrap_or_else(|e| panic!("serve: {e}"));
         TestServer { endpoint, service, session }

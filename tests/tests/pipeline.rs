@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 
-use pushoff_proto::{Condition, SkillLibrary};
+use pushoff_proto::{Condition, Message as _, SkillLibrary};
 use pushoff_skill::{
     AnalysisSettings, SynthConfig, analyze, fit_library, read_recording, synthesize_push, write_recording,
 };

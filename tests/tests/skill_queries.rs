@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use pushoff_client::ClientError;
-use pushoff_proto::{Condition, Speed};
+use pushoff_proto::{CampaignStatus, Condition, Message as _, SkillAnswer, Speed, ThetaSource, keys};
 use pushoff_tests::{TestServer, first_answer, shipped_library};
 
 #[test]
@@ -20,7 +20,7 @@ fn skills_are_answered_on_and_off_the_grid_and_bad_queries_are_refused() {
     let a = first_answer(Duration::from_secs(10), || client.skill("ballbot", &grid)).unwrap();
     assert!(!a.interpolated);
     assert_eq!(a.skill, lib.skills[4]);
-    assert_eq!(a.theta.as_ref().unwrap().source, "copy-and-scale");
+    assert_eq!(a.theta.as_ref().unwrap().source, ThetaSource::CopyAndScale);
 
     // Off the grid: a blend, said so.
     let off = Condition::new(Speed::Jogging, 20.0, 50.0).unwrap();
@@ -83,29 +83,26 @@ fn online_refinement_is_served_and_published() {
         ..Default::default()
     };
     let listener = args.open().unwrap();
-    let skills = listener.declare_subscriber(format!("{prefix}/skill/pushbot/**")).wait().unwrap();
-    let statuses = listener.declare_subscriber(format!("{prefix}/campaign/pushbot/**")).wait().unwrap();
+    let skills = listener.declare_subscriber(keys::robot_skills_key_expr(prefix, "pushbot")).wait().unwrap();
+    let statuses = listener.declare_subscriber(keys::robot_campaigns_key_expr(prefix, "pushbot")).wait().unwrap();
     let before = first_answer(Duration::from_secs(10), || client.skill("pushbot", &condition)).unwrap();
-    assert_eq!(before.theta.as_ref().unwrap().source, "copy-and-scale");
+    assert_eq!(before.theta.as_ref().unwrap().source, ThetaSource::CopyAndScale);
     std::thread::sleep(Duration::from_millis(300)); // let the subscriptions reach the router
 
-    let robot = pushoff_sim::Robot::load(&pushoff_sim::robots_dir().join("pushbot.toml")).unwrap();
-    let stopping = pushoff_server::Stopping { max_evaluations: 13, ..Default::default() };
-    pushoff_server::refine(
-        &server.session,
-        &server.service.store,
-        prefix,
-        std::slice::from_ref(&robot),
-        &stopping,
-        3,
-        Some(&[condition.name()]),
-    );
+    let evaluator = pushoff_server::LocalEvaluator::new(vec![pushoff_tests::shipped_robot("pushbot")]);
+    let plan = pushoff_server::RefinePlan {
+        robots: vec!["pushbot".into()],
+        conditions: vec![condition],
+        stopping: pushoff_server::Stopping { max_evaluations: 13, ..Default::default() },
+        seed: 3,
+    };
+    pushoff_server::refine(&server.session, &server.service.store, prefix, &evaluator, &plan).unwrap();
 
     // Every improvement was published on the condition's skill key, each better than the last.
     let mut published = Vec::new();
     while let Ok(Some(sample)) = skills.recv_timeout(Duration::from_millis(500)) {
         assert_eq!(sample.key_expr().as_str(), pushoff_proto::keys::skill_key(prefix, "pushbot", &condition));
-        published.push(pushoff_proto::SkillAnswer::from_json(&sample.payload().to_bytes()).unwrap());
+        published.push(SkillAnswer::from_json(&sample.payload().to_bytes()).unwrap());
     }
     assert!(!published.is_empty(), "no improvement was published");
     let costs: Vec<f64> = published.iter().map(|a| a.theta.as_ref().unwrap().cost_total.unwrap()).collect();
@@ -115,13 +112,13 @@ fn online_refinement_is_served_and_published() {
     // The last status says done, with the best cost published last.
     let mut last = None;
     while let Ok(Some(sample)) = statuses.recv_timeout(Duration::from_millis(500)) {
-        last = Some(serde_json::from_slice::<pushoff_server::CampaignStatus>(&sample.payload().to_bytes()).unwrap());
+        last = Some(CampaignStatus::from_json(&sample.payload().to_bytes()).unwrap());
     }
     let last = last.expect("campaign statuses were published");
     assert!(last.done && last.evaluations >= 13, "{last:?}");
-    assert!((last.best_cost - costs[costs.len() - 1]).abs() < 1e-9);
+    assert!((last.best.unwrap().cost_total - costs[costs.len() - 1]).abs() < 1e-9);
     // A query now gets the refined theta.
     let after = client.skill("pushbot", &condition).unwrap();
     assert_eq!(after.theta, published.last().unwrap().theta);
-    assert_eq!(after.theta.as_ref().unwrap().source, "optimised");
+    assert_eq!(after.theta.as_ref().unwrap().source, ThetaSource::Optimised);
 }

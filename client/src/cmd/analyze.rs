@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use pushoff_skill::{PushAnalysis, fit_library, plots, table1, table1_csv, table1_markdown};
+use pushoff_skill::{AnalysisSettings, PushAnalysis, fit_library, plots, table1, table1_csv, table1_markdown};
 
 use super::AnalysisOpts;
 
@@ -16,6 +16,7 @@ fn pushes_csv(analyses: &[PushAnalysis]) -> String {
         "recording,subject,condition,mass_kg,t0_s,tf_s,peak_force_N,jn_Ns,dptn_Ns,ratio_pct,push_off_angle_deg,heading_end_deg,dx_2s_m,dy_2s_m\n",
     );
     for a in analyses {
+        // Writing into a String cannot fail.
         let _ = writeln!(
             s,
             "{},{},{},{:.1},{:.4},{:.4},{:.2},{:.3},{:.3},{:.1},{:.2},{:.2},{:.4},{:.4}",
@@ -38,22 +39,29 @@ fn pushes_csv(analyses: &[PushAnalysis]) -> String {
     s
 }
 
-/// Analyses `dir` into `out`; returns the analyses.
-pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<Vec<PushAnalysis>> {
-    let start = Instant::now();
+/// Analyses `dir` into `out`; returns the analyses and the settings used.
+pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<(Vec<PushAnalysis>, AnalysisSettings)> {
     let (analyses, settings) = super::load_and_analyze(dir, opts)?;
+    write(&analyses, &settings, dir, out)?;
+    Ok((analyses, settings))
+}
+
+/// Writes Table I, the per-push CSV and the figures of `analyses` (of the recordings in `dir`)
+/// into `out`.
+pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path, out: &Path) -> anyhow::Result<()> {
+    let start = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let rows = table1(&analyses);
+    let rows = table1(analyses);
     let write = |name: &str, text: String| -> anyhow::Result<()> {
         let p = out.join(name);
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
     };
     write("table1.csv", table1_csv(&rows))?;
-    let source = format!("{} recordings from {}", analyses.len(), dir.display());
+    let source = super::describe_source(dir, analyses);
     write("table1.md", table1_markdown(&rows, &source, &settings.describe()))?;
-    write("pushes.csv", pushes_csv(&analyses))?;
-    let library = fit_library(&analyses, &dir.display().to_string(), settings.describe())?;
-    let figures = plots::write_all(&analyses, &library.skills, &out.join("plots"))?;
+    write("pushes.csv", pushes_csv(analyses))?;
+    let library = fit_library(analyses, &source, settings.describe())?;
+    let figures = plots::write_all(analyses, &library.skills, &out.join("plots"))?;
     outln!(
         "analyze: {} recordings, {} conditions -> {}/table1.csv, table1.md, pushes.csv and {} figures in plots/ ({:.1} s)",
         analyses.len(),
@@ -78,5 +86,5 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<Vec<Pu
             rel(r.dptn_mean_ns, paper.as_ref().map(|p| p.dptn_mean_ns)),
         );
     }
-    Ok(analyses)
+    Ok(())
 }

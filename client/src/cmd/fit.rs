@@ -1,23 +1,28 @@
 //! `pushoff fit`.
 
-use pushoff_proto::outln;
+use pushoff_proto::{Message as _, outln};
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use pushoff_skill::fit_library;
+use pushoff_skill::{AnalysisSettings, PushAnalysis, fit_library};
 
 use super::AnalysisOpts;
 
 /// Fits the skill library of `dir` and writes it to `out`.
 pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<()> {
-    let start = Instant::now();
     let (analyses, settings) = super::load_and_analyze(dir, opts)?;
-    let library = fit_library(&analyses, &dir.display().to_string(), settings.describe())?;
+    write(&analyses, &settings, dir, out)
+}
+
+/// Fits the skill library of `analyses` (of the recordings in `dir`) and writes it to `out`.
+pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path, out: &Path) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let library = fit_library(analyses, &super::describe_source(dir, analyses), settings.describe())?;
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
     }
-    std::fs::write(out, library.to_json()).with_context(|| format!("writing {}", out.display()))?;
+    std::fs::write(out, library.to_json_pretty()).with_context(|| format!("writing {}", out.display()))?;
     outln!(
         "fit: {} skills from {} recordings -> {} (schema version {}, {:.1} s)",
         library.skills.len(),

@@ -5,8 +5,23 @@ use std::path::Path;
 
 use pushoff_skill::{LabelMap, import_c3d, write_recording};
 
+/// True when `a` and `b` name the same file (both existing), or the same path.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
 /// Imports `file` with `map` into `out`.
 pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
+    for (input, what) in [(file, "the C3D file"), (map, "the label map")] {
+        anyhow::ensure!(
+            !same_file(input, out),
+            "--out {} is {what}: importing would overwrite its own input; choose another output file",
+            out.display()
+        );
+    }
     let label_map = LabelMap::load(map)?;
     let rec = import_c3d(file, &label_map, map)?;
     write_recording(out, &rec, None)?;

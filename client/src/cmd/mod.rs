@@ -111,13 +111,13 @@ pub struct AnalysisOpts {
 }
 
 impl AnalysisOpts {
+    /// The defaults of the command line.
+    pub fn standard() -> AnalysisOpts {
+        AnalysisOpts { cutoff_hz: 6.0, de_leva_com: false, threshold_n: 10.0, strict: true }
+    }
+
     fn settings(&self) -> anyhow::Result<pushoff_skill::AnalysisSettings> {
-        anyhow::ensure!(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0, "--cutoff-hz must be a positive number");
-        anyhow::ensure!(
-            self.threshold_n.is_finite() && self.threshold_n > 0.0,
-            "--threshold-n must be a positive number"
-        );
-        Ok(pushoff_skill::AnalysisSettings {
+        let settings = pushoff_skill::AnalysisSettings {
             com_mode: if self.de_leva_com {
                 pushoff_skill::ComMode::DeLeva
             } else {
@@ -126,8 +126,18 @@ impl AnalysisOpts {
             cutoff_hz: self.cutoff_hz,
             on_threshold_n: self.threshold_n,
             off_threshold_n: self.threshold_n / 2.0,
+            floor_n: (self.threshold_n / 5.0).min(2.0),
             ..Default::default()
-        })
+        };
+        settings.validate().map_err(|e| {
+            let flag = match e.field {
+                "cutoff_hz" => "--cutoff-hz",
+                "on_threshold_n" | "off_threshold_n" | "floor_n" => "--threshold-n",
+                other => other,
+            };
+            anyhow::anyhow!("{flag}: {e}")
+        })?;
+        Ok(settings)
     }
 }
 
@@ -160,7 +170,8 @@ pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
 }
 
 /// Reads and analyses every recording of `dir` in parallel. Bad recordings are reported and
-/// skipped (or fail the command with `--strict`); at least one must succeed.
+/// skipped (or fail the command with `--strict`), and so is a second file holding a recording of
+/// the same name (a copy); at least one must succeed.
 pub fn load_and_analyze(
     dir: &std::path::Path,
     opts: &AnalysisOpts,
@@ -182,9 +193,22 @@ pub fn load_and_analyze(
         })
         .collect();
     bar.finish_and_clear();
-    let mut analyses = Vec::with_capacity(results.len());
+    let mut analyses: Vec<pushoff_skill::PushAnalysis> = Vec::with_capacity(results.len());
+    let mut seen: std::collections::HashMap<String, &std::path::Path> = std::collections::HashMap::new();
     let mut failed = 0;
-    for r in results {
+    for (r, file) in results.into_iter().zip(&files) {
+        let r = r.and_then(|a| match seen.get(&a.recording) {
+            Some(first) => Err(anyhow::anyhow!(
+                "{}: recording {} is already in {} (a duplicate is counted once)",
+                file.display(),
+                a.recording,
+                first.display()
+            )),
+            None => {
+                seen.insert(a.recording.clone(), file);
+                Ok(a)
+            }
+        });
         match r {
             Ok(a) => analyses.push(a),
             Err(e) if !opts.strict => {
@@ -199,6 +223,18 @@ pub fn load_and_analyze(
         eprintln!("warning: {failed} of {} recordings skipped (see above; --strict makes this an error)", files.len());
     }
     Ok((analyses, settings))
+}
+
+/// What a skill library or table says it came from: the number of recordings, their sources
+/// (e.g. `pushoff synth seed 1`, `C3D file trial01.c3d`) and the folder's name, never a path
+/// that only means something on this machine.
+pub fn describe_source(dir: &std::path::Path, analyses: &[pushoff_skill::PushAnalysis]) -> String {
+    let folder = dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let mut sources: Vec<&str> = analyses.iter().map(|a| a.source.as_str()).collect();
+    sources.sort_unstable();
+    sources.dedup();
+    let shown = if sources.len() <= 3 { sources.join(", ") } else { format!("{} sources", sources.len()) };
+    format!("{} recordings ({shown}) from folder {folder}", analyses.len())
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! `pushoff study`: synth, analyze and fit in one go.
+//! `pushoff study`: synth, analyze and fit in one go (the recordings analysed once).
 
 use pushoff_proto::outln;
 use std::path::Path;
@@ -7,9 +7,9 @@ use std::path::Path;
 pub fn run(out: &Path, seed: u64) -> anyhow::Result<()> {
     let recordings = out.join("recordings");
     super::synth::run(&recordings, seed)?;
-    let opts = super::AnalysisOpts { cutoff_hz: 6.0, de_leva_com: false, threshold_n: 10.0, strict: true };
-    super::analyze::run(&recordings, &out.join("analysis"), &opts)?;
-    super::fit::run(&recordings, &out.join("skills.json"), &opts)?;
+    let (analyses, settings) = super::load_and_analyze(&recordings, &super::AnalysisOpts::standard())?;
+    super::analyze::write(&analyses, &settings, &recordings, &out.join("analysis"))?;
+    super::fit::write(&analyses, &settings, &recordings, &out.join("skills.json"))?;
     outln!("study: done; see {}/analysis/table1.md and {}/skills.json", out.display(), out.display());
     Ok(())
 }

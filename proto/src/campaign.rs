@@ -1,0 +1,229 @@
+//! Campaigns (one CMA-ES run per robot and condition): the status the server publishes on
+//! `{prefix}/campaign/{robot}/{condition}` ([`CampaignStatus`]) and the results file an
+//! optimisation writes, `campaigns.json` ([`CampaignsFile`] of [`CampaignResult`]s).
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::error::in_range;
+use crate::{Condition, Message as _, ProtoError, RolloutOutcome};
+
+/// Version of [`CampaignStatus`].
+pub const CAMPAIGN_STATUS_SCHEMA_VERSION: u32 = 1;
+/// Version of [`CampaignsFile`].
+pub const CAMPAIGNS_FILE_SCHEMA_VERSION: u32 = 1;
+
+/// Why one CMA-ES run of a campaign stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The campaign's evaluation budget is spent.
+    MaxEvaluations,
+    /// The run's best cost stalled.
+    TolCost,
+    /// The run's search distribution shrank below the tolerance.
+    TolU,
+}
+
+impl StopReason {
+    /// The name on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopReason::MaxEvaluations => "max_evaluations",
+            StopReason::TolCost => "tol_cost",
+            StopReason::TolU => "tol_u",
+        }
+    }
+}
+
+/// Outcomes refused by the server, by kind (none of them changes a campaign).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct RejectCounts {
+    /// For a trial the server does not know (never issued, or its campaign closed).
+    pub unknown_trial: u64,
+    /// From an agent that does not hold the trial's current lease.
+    pub not_lease_holder: u64,
+    /// A payload that is not a trial outcome (bad JSON, wrong schema version, wrong key).
+    pub malformed: u64,
+    /// A decoded outcome with impossible values (a NaN or infinite cost, out-of-range theta).
+    pub invalid: u64,
+}
+
+impl RejectCounts {
+    /// All refusals.
+    pub fn total(&self) -> u64 {
+        self.unknown_trial + self.not_lease_holder + self.malformed + self.invalid
+    }
+}
+
+/// Counters of the trials of a campaign (or of a whole server).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct TrialCounters {
+    /// Trials handed to agents (re-issues included).
+    pub issued: u64,
+    /// Outcomes accepted (the first per trial).
+    pub completed: u64,
+    /// Trials put back in the queue (lease expired, agent gone) and handed out again.
+    pub reissued: u64,
+    /// Outcomes for a trial that already had one (ignored).
+    pub duplicates: u64,
+    /// Outcomes refused, by kind.
+    pub rejected: RejectCounts,
+    /// Trials whose campaign closed without their outcome (must stay 0).
+    pub lost: u64,
+}
+
+impl TrialCounters {
+    /// Adds `other` into these counters.
+    pub fn add(&mut self, other: &TrialCounters) {
+        self.issued += other.issued;
+        self.completed += other.completed;
+        self.reissued += other.reissued;
+        self.duplicates += other.duplicates;
+        self.rejected.unknown_trial += other.rejected.unknown_trial;
+        self.rejected.not_lease_holder += other.rejected.not_lease_holder;
+        self.rejected.malformed += other.rejected.malformed;
+        self.rejected.invalid += other.rejected.invalid;
+        self.lost += other.lost;
+    }
+}
+
+/// The best theta of a campaign so far and its cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BestTheta {
+    /// phi, degrees.
+    pub phi_deg: f64,
+    /// 1/k, m/N.
+    pub inv_k: f64,
+    /// Its total cost c_t.
+    pub cost_total: f64,
+    /// Its position error e_p, m (absent for a failed rollout).
+    pub pos_error_m: Option<f64>,
+}
+
+/// Status of one campaign, published on `{prefix}/campaign/{robot}/{condition}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CampaignStatus {
+    /// [`CAMPAIGN_STATUS_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Robot.
+    pub robot: String,
+    /// Condition.
+    pub condition: Condition,
+    /// Generations told so far (over all restarts).
+    pub generation: u64,
+    /// Rollouts so far.
+    pub evaluations: u64,
+    /// The campaign's evaluation budget.
+    pub max_evaluations: u64,
+    /// Best theta so far (absent before the first outcome).
+    pub best: Option<BestTheta>,
+    /// True once the campaign has stopped.
+    pub done: bool,
+    /// Trial counters.
+    pub trials: TrialCounters,
+}
+
+impl crate::Message for CampaignStatus {
+    const WHAT: &'static str = "campaign status";
+    const SCHEMA_VERSION: u32 = CAMPAIGN_STATUS_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_robot_name(&self.robot)?;
+        self.condition.validate()?;
+        if let Some(b) = &self.best {
+            in_range("best.phi_deg", b.phi_deg, -crate::PHI_MAX_DEG, crate::PHI_MAX_DEG)?;
+            in_range("best.inv_k", b.inv_k, 0.0, 1.0)?;
+            in_range("best.cost_total", b.cost_total, 0.0, crate::FAILED_ROLLOUT_COST)?;
+        }
+        Ok(())
+    }
+}
+
+/// What one campaign found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CampaignResult {
+    /// Campaign name `robot/condition`.
+    pub campaign: String,
+    /// Best outcome (its phi and 1/k are theta*).
+    pub best: RolloutOutcome,
+    /// The copy-and-scale outcome (phi = 0, the dynamic-similarity 1/k).
+    pub copy_and_scale: RolloutOutcome,
+    /// Best cost after each generation.
+    pub best_cost_per_generation: Vec<f64>,
+    /// Evaluations used.
+    pub evaluations: u64,
+    /// Why each run stopped (the first run, then each restart).
+    pub stopped_by: Vec<StopReason>,
+}
+
+impl CampaignResult {
+    /// The campaign name of `robot` at `condition`: `robot/condition`.
+    pub fn name_of(robot: &str, condition: &Condition) -> String {
+        format!("{robot}/{condition}")
+    }
+
+    /// Checks both outcomes, that they belong to this campaign, and that `best` is no worse
+    /// than copy-and-scale.
+    pub fn validate(&self) -> Result<(), ProtoError> {
+        let check = || -> Result<(), ProtoError> {
+            self.best.validate()?;
+            self.copy_and_scale.validate()?;
+            let inconsistent = |field, why| ProtoError::Inconsistent { what: "campaign", field, why };
+            if self.campaign != Self::name_of(&self.best.robot, &self.best.condition) {
+                return Err(inconsistent("campaign", "is not best.robot/best.condition"));
+            }
+            if self.copy_and_scale.robot != self.best.robot || self.copy_and_scale.condition != self.best.condition {
+                return Err(inconsistent("copy_and_scale", "is of another robot or condition"));
+            }
+            if self.best.cost_total > self.copy_and_scale.cost_total {
+                return Err(inconsistent("best.cost_total", "is above the copy-and-scale cost"));
+            }
+            if self.evaluations == 0 {
+                return Err(inconsistent("evaluations", "is 0"));
+            }
+            for &c in &self.best_cost_per_generation {
+                in_range("best_cost_per_generation", c, 0.0, crate::FAILED_ROLLOUT_COST)?;
+            }
+            Ok(())
+        };
+        check().map_err(|e| e.within(format!("campaign {}", self.campaign)))
+    }
+}
+
+/// `campaigns.json`: every campaign of an optimisation run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CampaignsFile {
+    /// [`CAMPAIGNS_FILE_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The run's seed.
+    pub seed: u64,
+    /// Evaluation budget per campaign.
+    pub max_evaluations: u64,
+    /// The campaigns, robot by robot in condition order.
+    pub campaigns: Vec<CampaignResult>,
+}
+
+impl crate::Message for CampaignsFile {
+    const WHAT: &'static str = "campaigns file";
+    const SCHEMA_VERSION: u32 = CAMPAIGNS_FILE_SCHEMA_VERSION;
+
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+
+    /// Every campaign valid ([`CampaignResult::validate`]) and none twice.
+    fn validate(&self) -> Result<(), ProtoError> {
+        for (i, c) in self.campaigns.iter().enumerate() {
+            c.validate()?;
+            if self.campaigns[..i].iter().any(|o| o.campaign == c.campaign) {
+                return Err(ProtoError::Duplicate { what: "campaign", name: c.campaign.clone() });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,445 @@
+//! The wire format, pinned and fuzzed.
+//!
+//! `golden`: one JSON file per message kind under `proto/tests/golden/`, checked both ways: the
+//! file decodes into the sample value, and the sample encodes into exactly the file. A failing
+//! golden test means the wire format changed: that is a migration (bump the message's schema
+//! version, say so in the notes, keep readers of the old version if users hold such files), not
+//! a reason to regenerate the file. New message kinds get their file with
+//! `PUSHOFF_BLESS=1 cargo test -p pushoff-proto --test wire`, which writes only missing files.
+//!
+//! `round_trip`: proptest encodes arbitrary values of every message and decodes them back.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+
+use std::path::PathBuf;
+
+use pushoff_proto::channels::{
+    JointsMessage, Pose, RecordingHeader, ReflexModeName, RolloutCaseMessage, RolloutStateMessage, TruthComMessage,
+    TruthFootMessage, TruthHeader, WrenchMessage,
+};
+use pushoff_proto::*;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+fn condition(name: &str) -> Condition {
+    name.parse().unwrap()
+}
+
+fn skill() -> ConditionSkill {
+    let f = |a0: f64| Fourier3 { a0, a: [-20.0, 4.5, -1.25], b: [12.0, -3.0, 0.5], w_rad: 3.5 };
+    ConditionSkill {
+        condition: condition("walking-0-45"),
+        n_pushes: 33,
+        n_subjects: 11,
+        hand_in_com: CubicPath {
+            x: Cubic { coeffs: [0.25, -0.5, 0.125, 0.0] },
+            y: Cubic { coeffs: [-0.375, 0.0625, 0.0, 0.0] },
+            z: Cubic { coeffs: [0.3125, 0.0, -0.03125, 0.0] },
+            rms_m: [0.01, 0.02, 0.005],
+            n_samples: 1320,
+        },
+        force_in_com: FourierForce { x: f(10.0), y: f(-80.0), z: f(5.0), rms_n: [4.0, 8.5, 2.25], n_samples: 3333 },
+        duration_s: MeanStd { mean: 0.35, std: 0.05 },
+        freemotion_hand_in_com_m: [0.25, -0.375, 0.3125],
+        targets: SkillTargets { displacement_2s_m: [1.5, 1.25], push_off_angle_deg: 44.5, heading_deg: 40.25 },
+        human: HumanBody { mass_kg: 70.5, shoulder_in_com_m: [0.0, -0.1875, 0.375], arm_reach_m: 0.6875 },
+    }
+}
+
+fn outcome() -> RolloutOutcome {
+    RolloutOutcome {
+        schema_version: OUTCOME_SCHEMA_VERSION,
+        robot: "pushbot".into(),
+        condition: condition("walking-0-45"),
+        phi_deg: -20.5,
+        inv_k: 0.005,
+        cost_total: 57.25,
+        cost_position: Some(0.25),
+        cost_angle: Some(1725.0),
+        cost_heading: Some(15.0),
+        pos_error_m: Some(0.25),
+        impulse_ns: 0.625,
+        max_force_n: 27.5,
+        contact_duration_s: 0.049,
+        contact: true,
+        fell: false,
+        blew_up: false,
+        first_contact_s: Some(0.501),
+        steps: 2502,
+    }
+}
+
+fn failed_outcome() -> RolloutOutcome {
+    RolloutOutcome { steps: 3001, ..RolloutOutcome::failed("ballbot", condition("jogging-45-90"), 90.0, 0.0015) }
+}
+
+fn theta() -> Theta {
+    Theta { phi_deg: -20.5, inv_k: 0.005, cost_total: Some(57.25), evaluations: 241, source: ThetaSource::Optimised }
+}
+
+/// A message kind: its name, its sample encoded as a file is written, and a check that decodes
+/// bytes and compares them with the sample.
+type Sample = (&'static str, String, Box<dyn Fn(&[u8])>);
+
+fn samples() -> Vec<Sample> {
+    fn entry<T: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug + 'static>(
+        name: &'static str,
+        value: T,
+        decode: fn(&[u8]) -> T,
+    ) -> Sample {
+        let encoded = serde_json::to_string_pretty(&value).unwrap() + "\n";
+        let check = move |bytes: &[u8]| {
+            let back = decode(bytes);
+            assert_eq!(back, value, "{name}: the golden file decodes into another value");
+        };
+        (name, encoded, Box::new(check))
+    }
+    fn serde<T: DeserializeOwned>(b: &[u8]) -> T {
+        serde_json::from_slice(b).unwrap()
+    }
+    fn msg<T: Message>(b: &[u8]) -> T {
+        T::from_json(b).unwrap()
+    }
+    let library = SkillLibrary {
+        schema_version: SKILL_LIBRARY_SCHEMA_VERSION,
+        source: "synthetic study, seed 1".into(),
+        n_recordings: 33,
+        settings: vec!["position low-pass = Butterworth order 4 at 6 Hz, zero-phase".into()],
+        skills: vec![skill()],
+    };
+    let answer = SkillAnswer {
+        schema_version: ANSWER_SCHEMA_VERSION,
+        robot: "ballbot".into(),
+        condition: condition("walking-0-45"),
+        interpolated: false,
+        blend: vec![BlendPart { condition: condition("walking-0-45"), weight: 1.0 }],
+        skill: skill(),
+        theta: Some(theta()),
+        revision: 7,
+    };
+    let status = CampaignStatus {
+        schema_version: CAMPAIGN_STATUS_SCHEMA_VERSION,
+        robot: "pushbot".into(),
+        condition: condition("jogging-45-60"),
+        generation: 12,
+        evaluations: 73,
+        max_evaluations: 240,
+        best: Some(BestTheta { phi_deg: -20.5, inv_k: 0.005, cost_total: 57.25, pos_error_m: Some(0.25) }),
+        done: false,
+        trials: TrialCounters {
+            issued: 80,
+            completed: 73,
+            reissued: 2,
+            duplicates: 1,
+            rejected: RejectCounts { unknown_trial: 1, not_lease_holder: 0, malformed: 2, invalid: 1 },
+            lost: 0,
+        },
+    };
+    let result = CampaignResult {
+        campaign: "pushbot/walking-0-45".into(),
+        best: outcome(),
+        copy_and_scale: RolloutOutcome { phi_deg: 0.0, cost_total: 99.5, ..outcome() },
+        best_cost_per_generation: vec![99.5, 70.0, 57.25],
+        evaluations: 13,
+        stopped_by: vec![StopReason::TolCost, StopReason::MaxEvaluations],
+    };
+    let campaigns = CampaignsFile {
+        schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+        seed: 1,
+        max_evaluations: 13,
+        campaigns: vec![result],
+    };
+    let summary = RobotSummary {
+        name: "pushbot".into(),
+        mass_kg: 0.666,
+        reach_m: 0.14,
+        kp_x: 100.0,
+        inv_k_max: 0.02,
+        profile: ScenarioProfile::DynamicSimilarity,
+        approach_mps: [None, Some(0.9)],
+    };
+    let header = RecordingHeader {
+        schema_version: channels::RECORDING_SCHEMA_VERSION,
+        name: "S01-walking-0-45-r1".into(),
+        subject: Subject { id: "S01".into(), mass_kg: 72.5, height_m: 1.78, sex: Sex::Male },
+        condition: condition("walking-0-45"),
+        repetition: 1,
+        source: "synth seed 1".into(),
+        world_from_wall: Pose { translation_m: [1.0, 2.0, 0.0], rotation_wxyz: [1.0, 0.0, 0.0, 0.0] },
+        mocap_rate_hz: 120.0,
+        mocap_start_s: 0.0,
+        wall_rate_hz: 1000.0,
+        wall_start_s: 0.0,
+        joint_names: vec!["Pelvis".into(), "RHand".into()],
+    };
+    vec![
+        entry("skill_library", library, msg::<SkillLibrary>),
+        entry("skill_answer", answer, msg::<SkillAnswer>),
+        entry(
+            "error_answer",
+            ErrorAnswer::new("pushoff/skill/ballbot/walking/nan/45", "entry_deg must be a finite number, got NaN"),
+            msg::<ErrorAnswer>,
+        ),
+        entry("rollout_outcome", outcome(), msg::<RolloutOutcome>),
+        entry("rollout_outcome_failed", failed_outcome(), msg::<RolloutOutcome>),
+        entry("campaign_status", status, msg::<CampaignStatus>),
+        entry("campaigns_file", campaigns, msg::<CampaignsFile>),
+        entry("robot_summary", summary, serde::<RobotSummary>),
+        entry("recording_header", header, serde::<RecordingHeader>),
+        entry(
+            "truth_header",
+            TruthHeader {
+                contact_s: [1.25, 1.625],
+                wall_impulse_n_ns: 60.5,
+                peak_force_n: 330.25,
+                delta_p_tn_ns: 75.0,
+                mocap_rate_hz: 120.0,
+                wall_rate_hz: 1000.0,
+            },
+            serde::<TruthHeader>,
+        ),
+        entry(
+            "joints_message",
+            JointsMessage { t_s: 0.25, positions_m: vec![[0.5, 1.0, 1.0], [0.75, 0.5, 1.25]] },
+            serde::<JointsMessage>,
+        ),
+        entry(
+            "wrench_message",
+            WrenchMessage { t_s: 0.001, force_n: [1.5, -300.0, 2.0], torque_nm: [0.0, 0.25, -0.5] },
+            serde::<WrenchMessage>,
+        ),
+        entry(
+            "truth_com_message",
+            TruthComMessage {
+                t_s: 0.25,
+                com_m: [0.5, 1.0, 1.0],
+                com_velocity_mps: [1.25, -0.5, 0.0],
+                heading_rad: -0.5,
+            },
+            serde::<TruthComMessage>,
+        ),
+        entry(
+            "truth_foot_message",
+            TruthFootMessage { t_s: 0.001, force_n: [10.0, 20.0, 700.0] },
+            serde::<TruthFootMessage>,
+        ),
+        entry(
+            "rollout_state_message",
+            RolloutStateMessage {
+                t_s: 0.5,
+                com_m: [0.125, 0.5, 0.25],
+                velocity_mps: [0.75, -0.25, 0.0],
+                heading_deg: -45.0,
+                wall_force_n: 12.5,
+                hand_command_m: [0.25, 0.0625, 0.25],
+                hand_m: [0.25, 0.0, 0.25],
+                mode: ReflexModeName::Push,
+            },
+            serde::<RolloutStateMessage>,
+        ),
+        entry(
+            "rollout_case_message",
+            RolloutCaseMessage { index: 2, case: "walking-0-45".into(), start_s: 7.5, outcome: outcome() },
+            serde::<RolloutCaseMessage>,
+        ),
+    ]
+}
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+#[test]
+fn golden_files_decode_into_the_samples_and_the_samples_encode_into_the_files() {
+    let bless = std::env::var_os("PUSHOFF_BLESS").is_some();
+    let mut missing = Vec::new();
+    for (name, encoded, check) in samples() {
+        let path = golden_dir().join(format!("{name}.json"));
+        let Ok(file) = std::fs::read_to_string(&path) else {
+            if bless {
+                std::fs::create_dir_all(golden_dir()).unwrap();
+                std::fs::write(&path, &encoded).unwrap();
+            } else {
+                missing.push(name);
+            }
+            continue;
+        };
+        check(file.as_bytes());
+        assert_eq!(
+            file,
+            encoded,
+            "{name}: the wire format changed. This is a migration: bump the message's schema version \
+             and say so, do not just regenerate {}",
+            path.display()
+        );
+    }
+    assert!(missing.is_empty(), "golden files missing (PUSHOFF_BLESS=1 writes them): {missing:?}");
+}
+
+#[test]
+fn every_message_kind_has_a_golden_file() {
+    let names: Vec<&str> = samples().iter().map(|s| s.0).collect();
+    let files: Vec<String> = std::fs::read_dir(golden_dir())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().trim_end_matches(".json").to_owned())
+        .collect();
+    for f in &files {
+        assert!(names.contains(&f.as_str()), "golden file {f}.json has no sample: a message kind was removed?");
+    }
+    assert_eq!(files.len(), names.len());
+}
+
+mod round_trip {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn num() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            prop::num::f64::NORMAL | prop::num::f64::ZERO | prop::num::f64::SUBNORMAL,
+            -1e3..1e3f64,
+            Just(0.1 + 0.2),
+        ]
+    }
+
+    fn opt() -> impl Strategy<Value = Option<f64>> {
+        prop::option::of(num())
+    }
+
+    fn v3() -> impl Strategy<Value = [f64; 3]> {
+        [num(), num(), num()]
+    }
+
+    fn name() -> impl Strategy<Value = String> {
+        "[a-z0-9_-]{1,16}"
+    }
+
+    fn cond() -> impl Strategy<Value = Condition> {
+        (prop_oneof![Just(Speed::Walking), Just(Speed::Jogging)], 0.0..=90.0f64, 0.0..=90.0f64)
+            .prop_map(|(speed, entry_deg, exit_deg)| Condition { speed, entry_deg, exit_deg })
+    }
+
+    fn fourier() -> impl Strategy<Value = Fourier3> {
+        (num(), v3(), v3(), num()).prop_map(|(a0, a, b, w_rad)| Fourier3 { a0, a, b, w_rad })
+    }
+
+    fn cubic() -> impl Strategy<Value = Cubic> {
+        [num(), num(), num(), num()].prop_map(|coeffs| Cubic { coeffs })
+    }
+
+    prop_compose! {
+        fn skill_s()(condition in cond(), n in 0usize..1000, x in cubic(), y in cubic(), z in cubic(), r in v3(),
+                     fx in fourier(), fy in fourier(), fz in fourier(), d in (num(), num()), free in v3(),
+                     t in (num(), num(), num(), num()), h in (num(), v3(), num())) -> ConditionSkill {
+            ConditionSkill {
+                condition, n_pushes: n, n_subjects: n / 3,
+                hand_in_com: CubicPath { x, y, z, rms_m: r, n_samples: n * 40 },
+                force_in_com: FourierForce { x: fx, y: fy, z: fz, rms_n: r, n_samples: n * 101 },
+                duration_s: MeanStd { mean: d.0, std: d.1 },
+                freemotion_hand_in_com_m: free,
+                targets: SkillTargets { displacement_2s_m: [t.0, t.1], push_off_angle_deg: t.2, heading_deg: t.3 },
+                human: HumanBody { mass_kg: h.0, shoulder_in_com_m: h.1, arm_reach_m: h.2 },
+            }
+        }
+    }
+
+    prop_compose! {
+        fn outcome_s()(robot in name(), condition in cond(), th in (num(), num(), num()), costs in (opt(), opt(), opt(), opt()),
+                       rest in (num(), num(), num()), flags in (any::<bool>(), any::<bool>(), any::<bool>()),
+                       first in opt(), steps in any::<u64>()) -> RolloutOutcome {
+            RolloutOutcome {
+                schema_version: OUTCOME_SCHEMA_VERSION, robot, condition, phi_deg: th.0, inv_k: th.1, cost_total: th.2,
+                cost_position: costs.0, cost_angle: costs.1, cost_heading: costs.2, pos_error_m: costs.3,
+                impulse_ns: rest.0, max_force_n: rest.1, contact_duration_s: rest.2,
+                contact: flags.0, fell: flags.1, blew_up: flags.2, first_contact_s: first, steps,
+            }
+        }
+    }
+
+    fn counters() -> impl Strategy<Value = TrialCounters> {
+        (any::<[u32; 9]>()).prop_map(|c| TrialCounters {
+            issued: c[0].into(),
+            completed: c[1].into(),
+            reissued: c[2].into(),
+            duplicates: c[3].into(),
+            rejected: RejectCounts {
+                unknown_trial: c[4].into(),
+                not_lease_holder: c[5].into(),
+                malformed: c[6].into(),
+                invalid: c[7].into(),
+            },
+            lost: c[8].into(),
+        })
+    }
+
+    fn stop() -> impl Strategy<Value = StopReason> {
+        prop_oneof![Just(StopReason::MaxEvaluations), Just(StopReason::TolCost), Just(StopReason::TolU)]
+    }
+
+    fn serde_round_trip<T: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug>(v: &T) {
+        let bytes = serde_json::to_vec(v).unwrap();
+        let back: T = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(&back, v);
+    }
+
+    proptest! {
+        #[test]
+        fn skills_and_libraries(s in skill_s(), source in ".{0,40}", settings in prop::collection::vec(".{0,20}", 0..3)) {
+            serde_round_trip(&s);
+            let lib = SkillLibrary { schema_version: SKILL_LIBRARY_SCHEMA_VERSION, source, n_recordings: s.n_pushes, settings, skills: vec![s] };
+            serde_round_trip(&lib);
+        }
+
+        #[test]
+        fn answers(s in skill_s(), robot in name(), t in (num(), num(), opt(), any::<u64>()), rev in any::<u64>(), w in num(), key in ".{0,300}", error in ".{0,80}") {
+            let theta = Theta { phi_deg: t.0, inv_k: t.1, cost_total: t.2, evaluations: t.3, source: ThetaSource::Interpolated };
+            let a = SkillAnswer { schema_version: ANSWER_SCHEMA_VERSION, robot, condition: s.condition, interpolated: true,
+                blend: vec![BlendPart { condition: s.condition, weight: w }], skill: s, theta: Some(theta), revision: rev };
+            serde_round_trip(&a);
+            let e = ErrorAnswer::new(&key, error);
+            prop_assert!(e.key.chars().count() <= MAX_QUOTED_KEY_CHARS);
+            serde_round_trip(&e);
+        }
+
+        #[test]
+        fn outcomes_and_campaigns(o in outcome_s(), c in outcome_s(), hist in prop::collection::vec(num(), 0..10),
+                                  evals in any::<u64>(), stops in prop::collection::vec(stop(), 0..4), seed in any::<u64>()) {
+            serde_round_trip(&o);
+            let r = CampaignResult { campaign: "x/y".into(), best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops };
+            serde_round_trip(&r);
+            serde_round_trip(&CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations: evals, campaigns: vec![r] });
+        }
+
+        #[test]
+        fn statuses_and_summaries(robot in name(), condition in cond(), g in any::<u64>(), best in prop::option::of((num(), num(), num(), opt())),
+                                  done in any::<bool>(), trials in counters(), m in (num(), num(), num(), num()), speeds in [opt(), opt()]) {
+            let status = CampaignStatus { schema_version: CAMPAIGN_STATUS_SCHEMA_VERSION, robot: robot.clone(), condition, generation: g,
+                evaluations: g / 2, max_evaluations: g / 3,
+                best: best.map(|b| BestTheta { phi_deg: b.0, inv_k: b.1, cost_total: b.2, pos_error_m: b.3 }), done, trials };
+            serde_round_trip(&status);
+            let summary = RobotSummary { name: robot, mass_kg: m.0, reach_m: m.1, kp_x: m.2, inv_k_max: m.3,
+                profile: ScenarioProfile::Paper, approach_mps: speeds };
+            serde_round_trip(&summary);
+        }
+
+        #[test]
+        fn mcap_channels(t in num(), rows in prop::collection::vec(v3(), 0..5), f in v3(), m in v3(), h in num(), o in outcome_s(), idx in any::<u32>()) {
+            serde_round_trip(&JointsMessage { t_s: t, positions_m: rows });
+            serde_round_trip(&WrenchMessage { t_s: t, force_n: f, torque_nm: m });
+            serde_round_trip(&TruthComMessage { t_s: t, com_m: f, com_velocity_mps: m, heading_rad: h });
+            serde_round_trip(&TruthFootMessage { t_s: t, force_n: f });
+            serde_round_trip(&TruthHeader { contact_s: [t, h], wall_impulse_n_ns: f[0], peak_force_n: f[1], delta_p_tn_ns: f[2], mocap_rate_hz: m[0], wall_rate_hz: m[1] });
+            serde_round_trip(&RolloutStateMessage { t_s: t, com_m: f, velocity_mps: m, heading_deg: h, wall_force_n: t, hand_command_m: f, hand_m: m, mode: ReflexModeName::Recovery });
+            serde_round_trip(&RolloutCaseMessage { index: idx as usize, case: o.condition.name(), start_s: t, outcome: o });
+            let pose = Pose { translation_m: f, rotation_wxyz: [m[0], m[1], m[2], h] };
+            serde_round_trip(&RecordingHeader { schema_version: 1, name: "r".into(), subject: Subject { id: "S".into(), mass_kg: t, height_m: h, sex: Sex::Female },
+                condition: "walking-0-45".parse().unwrap(), repetition: idx, source: String::new(), world_from_wall: pose,
+                mocap_rate_hz: t, mocap_start_s: h, wall_rate_hz: f[0], wall_start_s: f[1], joint_names: vec!["a".into()] });
+        }
+
+        #[test]
+        fn valid_outcomes_pass_the_strict_decode(phi in -90.0..=90.0f64, k in 0.0..0.02f64, cost in 0.0..1e4f64, e in prop::option::of(0.0..10.0f64), steps in any::<u32>()) {
+            let o = RolloutOutcome { phi_deg: phi, inv_k: k, cost_total: cost, pos_error_m: e, cost_position: e, steps: steps.into(), ..super::outcome() };
+            prop_assert_eq!(RolloutOutcome::from_json(&o.to_json()).unwrap(), o);
+        }
+    }
+}

@@ -1,0 +1,181 @@
+//! Retargeting a human skill to a robot (paper IV-D, `DESIGN.md` section 5), in one place: the
+//! scale `s`, the push duration, the approach speed and target of the scenario, the rotation of
+//! the push by phi, the force term scaled by 1/k, and copy-and-scale (phi = 0, 1/k by dynamic
+//! similarity), the starting point of every campaign.
+//!
+//! Frames: the skill is in the human's CoM frame B; a retargeted path is in the robot's shoulder
+//! frame (origin at the shoulder, axes of the robot's body frame), so that the robot's arm base
+//! adds its own shoulder offset.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use pushoff_proto::{ConditionSkill, RobotSummary, ScenarioProfile, Speed, Theta, ThetaSource};
+
+/// Human approach speeds of the study, m/s: walking, jogging.
+pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
+
+/// The scale `s` = robot reach / human reach.
+pub fn scale(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
+    robot.reach_m / skill.human.arm_reach_m
+}
+
+/// The robot's push duration, s: the human mean x sqrt(s) (dynamic similarity of time).
+pub fn duration_s(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
+    skill.duration_s.mean * scale(robot, skill).sqrt()
+}
+
+/// 1/k by dynamic similarity, m/N: the robot pushes with the human force scaled by the mass
+/// ratio, `1/k = (m_robot / m_human) / (s Kp_x)`, clamped into [0, `inv_k_max`].
+pub fn dynamic_similarity_inv_k(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
+    let s = scale(robot, skill);
+    let v = (robot.mass_kg / skill.human.mass_kg) / (s * robot.kp_x);
+    v.clamp(0.0, robot.inv_k_max)
+}
+
+/// Copy-and-scale: phi = 0 and the dynamic-similarity 1/k, not yet simulated.
+pub fn copy_and_scale(robot: &RobotSummary, skill: &ConditionSkill) -> Theta {
+    Theta {
+        phi_deg: 0.0,
+        inv_k: dynamic_similarity_inv_k(robot, skill),
+        cost_total: None,
+        evaluations: 0,
+        source: ThetaSource::CopyAndScale,
+    }
+}
+
+fn speed_index(speed: Speed) -> usize {
+    usize::from(speed == Speed::Jogging)
+}
+
+/// The scenario's approach speed, m/s: the robot TOML's when it sets one, else the human speed
+/// of the condition's speed class, scaled by sqrt(s) under the dynamic-similarity profile.
+pub fn approach_speed_mps(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
+    let i = speed_index(skill.condition.speed);
+    robot.approach_mps[i].unwrap_or_else(|| match robot.profile {
+        ScenarioProfile::Paper => HUMAN_SPEED_MPS[i],
+        ScenarioProfile::DynamicSimilarity => HUMAN_SPEED_MPS[i] * scale(robot, skill).sqrt(),
+    })
+}
+
+/// The target CoM displacement 2 s after first contact in the wall frame (x, y), m: the human
+/// one, scaled by sqrt(s) under the dynamic-similarity profile.
+pub fn target_displacement_m(robot: &RobotSummary, skill: &ConditionSkill) -> [f64; 2] {
+    let d = Vector3::new(skill.targets.displacement_2s_m[0], skill.targets.displacement_2s_m[1], 0.0);
+    let d = match robot.profile {
+        ScenarioProfile::Paper => d,
+        ScenarioProfile::DynamicSimilarity => d * scale(robot, skill).sqrt(),
+    };
+    [d.x, d.y]
+}
+
+/// A skill retargeted to one robot with theta = (phi, 1/k): paths in the robot's shoulder frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RetargetedSkill {
+    /// Scale s = robot reach / human reach.
+    pub scale: f64,
+    /// Push duration, s.
+    pub duration_s: f64,
+    /// Freemotion hand target, shoulder frame, m.
+    pub freemotion_m: Vector3<f64>,
+    /// phi, degrees.
+    pub phi_deg: f64,
+    /// 1/k, m/N.
+    pub inv_k: f64,
+    skill: ConditionSkill,
+    rotation: UnitQuaternion<f64>,
+}
+
+impl RetargetedSkill {
+    /// Copies `skill`'s pushing trajectory into the robot's CoM frame, expresses it in the
+    /// shoulder frame, scales it by s and rotates it by `phi_deg` about the vertical through the
+    /// shoulder; 1/k = `inv_k` scales the force term.
+    pub fn new(robot: &RobotSummary, skill: &ConditionSkill, phi_deg: f64, inv_k: f64) -> RetargetedSkill {
+        let scale = scale(robot, skill);
+        let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_deg.to_radians());
+        let sh = Vector3::from(skill.human.shoulder_in_com_m);
+        let freemotion_m = rotation * ((Vector3::from(skill.freemotion_hand_in_com_m) - sh) * scale);
+        RetargetedSkill {
+            scale,
+            duration_s: duration_s(robot, skill),
+            freemotion_m,
+            phi_deg,
+            inv_k,
+            skill: skill.clone(),
+            rotation,
+        }
+    }
+
+    /// The human skill it came from.
+    pub fn skill(&self) -> &ConditionSkill {
+        &self.skill
+    }
+
+    /// Push target at normalised time `t` in [0, 1], shoulder frame, m.
+    pub fn push_m(&self, t: f64) -> Vector3<f64> {
+        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
+        let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.inv_k));
+        self.rotation * ((xi - sh) * self.scale)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot() -> RobotSummary {
+        RobotSummary {
+            name: "r".into(),
+            mass_kg: 10.0,
+            reach_m: 0.35,
+            kp_x: 200.0,
+            inv_k_max: 0.01,
+            profile: ScenarioProfile::DynamicSimilarity,
+            approach_mps: [None, Some(0.9)],
+        }
+    }
+
+    fn skill() -> ConditionSkill {
+        let text = include_str!("../../proto/tests/golden/skill_library.json");
+        let lib: pushoff_proto::SkillLibrary = serde_json::from_str(text).unwrap();
+        lib.skills[0].clone()
+    }
+
+    #[test]
+    fn scale_duration_speed_targets_and_copy_and_scale_by_hand() {
+        let (r, k) = (robot(), skill());
+        // Human reach 0.6875 m, mass 70.5 kg, duration 0.35 s, displacement (1.5, 1.25) m.
+        let s = 0.35 / 0.6875;
+        assert!((scale(&r, &k) - s).abs() < 1e-15);
+        assert!((duration_s(&r, &k) - 0.35 * s.sqrt()).abs() < 1e-15);
+        assert!((approach_speed_mps(&r, &k) - 1.3 * s.sqrt()).abs() < 1e-15);
+        let d = target_displacement_m(&r, &k);
+        assert!((d[0] - 1.5 * s.sqrt()).abs() < 1e-15 && (d[1] - 1.25 * s.sqrt()).abs() < 1e-15);
+        let theta = copy_and_scale(&r, &k);
+        assert_eq!((theta.phi_deg, theta.source), (0.0, ThetaSource::CopyAndScale));
+        assert!((theta.inv_k - (10.0 / 70.5) / (s * 200.0)).abs() < 1e-15);
+        let paper = RobotSummary { profile: ScenarioProfile::Paper, ..r.clone() };
+        assert!((approach_speed_mps(&paper, &k) - 1.3).abs() < 1e-15);
+        let d = target_displacement_m(&paper, &k);
+        assert!((d[0] - 1.5).abs() < 1e-15 && (d[1] - 1.25).abs() < 1e-15, "unscaled: {d:?}");
+        let stiff = RobotSummary { inv_k_max: 1e-4, ..r };
+        assert!((dynamic_similarity_inv_k(&stiff, &k) - 1e-4).abs() < 1e-18, "clamped to the bound");
+    }
+
+    #[test]
+    fn phi_rotates_the_push_about_the_shoulder_vertical() {
+        let (r, k) = (robot(), skill());
+        let a = RetargetedSkill::new(&r, &k, 0.0, 0.001);
+        let b = RetargetedSkill::new(&r, &k, 90.0, 0.001);
+        for t in [0.0, 0.5, 1.0] {
+            let (p, q) = (a.push_m(t), b.push_m(t));
+            // A quarter turn about z: (x, y, z) -> (-y, x, z).
+            assert!((q.x + p.y).abs() < 1e-12 && (q.y - p.x).abs() < 1e-12 && (q.z - p.z).abs() < 1e-12);
+        }
+        // The force term moves the target by (1/k) F, scaled by s.
+        let stiff = RetargetedSkill::new(&r, &k, 0.0, 0.0);
+        let f = k.force_in_com.eval(0.3);
+        let d = (a.push_m(0.3) - stiff.push_m(0.3)) / a.scale;
+        for i in 0..3 {
+            assert!((d[i] - 0.001 * f[i]).abs() < 1e-12);
+        }
+    }
+}
