@@ -1,4 +1,5 @@
-//! `pushoff`: the user CLI. One file per subcommand under `cmd/`.
+//! `pushoff`: the user CLI (skill queries and the offline study). One file per subcommand under
+//! `cmd/`; `cmd/mod.rs` holds the clap definitions and what `analyze` and `fit` share.
 
 mod cmd;
 

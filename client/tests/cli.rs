@@ -68,3 +68,103 @@ fn bad_input_fails_with_a_message_naming_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("map.toml") && err.contains("missing field"), "{err}");
 }
+
+/// Three synthetic recordings of one condition (subjects 1-3) in `dir`.
+fn three_recordings(dir: &std::path::Path) -> Vec<pushoff_skill::Recording> {
+    let config = pushoff_skill::SynthConfig::default();
+    let subjects = config.subjects();
+    let condition = pushoff_proto::Condition::study_grid()[1];
+    (0..3)
+        .map(|s| {
+            let (rec, truth) = pushoff_skill::synthesize_push(&config, &subjects[s], s, &condition, 1).unwrap();
+            pushoff_skill::write_recording(&dir.join(format!("{}.mcap", rec.name)), &rec, Some(&truth)).unwrap();
+            rec
+        })
+        .collect()
+}
+
+fn run(args: &[&std::ffi::OsStr]) -> (bool, String, String) {
+    let start = std::time::Instant::now();
+    let out = pushoff().args(args).output().unwrap();
+    // No hang: every refusal below comes back in seconds (a tiny cut-off used to spin forever).
+    assert!(start.elapsed() < std::time::Duration::from_secs(60), "{args:?} took {:?}", start.elapsed());
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn careless_and_hostile_recordings_and_options_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let recs = dir.path().join("recs");
+    std::fs::create_dir_all(&recs).unwrap();
+    let made = three_recordings(&recs);
+    let out = dir.path().join("a");
+    let os = |s: &str| std::ffi::OsString::from(s);
+
+    // A tiny cut-off (it used to hang the filter's SVD) and a bad threshold are refused at once.
+    for (flag, value, needle) in [("--cutoff-hz", "1e-7", "--cutoff-hz"), ("--threshold-n", "0", "--threshold-n")] {
+        let (ok, _, err) = run(&[
+            os("analyze").as_os_str(),
+            recs.as_os_str(),
+            os("--out").as_os_str(),
+            out.as_os_str(),
+            os(flag).as_os_str(),
+            os(value).as_os_str(),
+        ]);
+        assert!(!ok && err.contains(needle) && err.contains("analysis setting"), "{flag} {value}: {err}");
+    }
+
+    // A copy of a recording under another file name is counted once, and said so.
+    std::fs::copy(recs.join(format!("{}.mcap", made[0].name)), recs.join("zz-copy.mcap")).unwrap();
+    let lib = dir.path().join("s.json");
+    let (ok, _, err) = run(&[os("fit").as_os_str(), recs.as_os_str(), os("--out").as_os_str(), lib.as_os_str()]);
+    assert!(ok, "{err}");
+    assert!(err.contains("zz-copy.mcap") && err.contains("is already in") && err.contains("counted once"), "{err}");
+    let library =
+        <pushoff_proto::SkillLibrary as pushoff_proto::Message>::from_json(&std::fs::read(&lib).unwrap()).unwrap();
+    assert_eq!((library.n_recordings, library.skills[0].n_pushes), (3, 3));
+    // The library says what it came from, not a path of this machine.
+    assert_eq!(library.source, "3 recordings (pushoff synth seed 1) from folder recs");
+    std::fs::remove_file(recs.join("zz-copy.mcap")).unwrap();
+
+    // A recording with a huge but finite wall pose (1e308) is skipped naming the file and the
+    // field; Table I and the library stay finite.
+    let mut huge = made[1].clone();
+    huge.world_from_wall.translation_m[0] = 1e308;
+    let bad = recs.join("huge.mcap");
+    std::fs::write(&bad, pushoff_skill::recording_to_mcap(&huge, None).unwrap()).unwrap();
+    let (ok, _, err) = run(&[os("analyze").as_os_str(), recs.as_os_str(), os("--out").as_os_str(), out.as_os_str()]);
+    assert!(ok, "{err}");
+    assert!(err.contains("huge.mcap") && err.contains("world_from_wall.translation_m = 1e308 is beyond"), "{err}");
+    let table = std::fs::read_to_string(out.join("table1.csv")).unwrap();
+    assert!(!table.contains("NaN") && !table.contains("inf"), "{table}");
+    let (ok, _, err) = run(&[
+        os("analyze").as_os_str(),
+        recs.as_os_str(),
+        os("--out").as_os_str(),
+        out.as_os_str(),
+        os("--strict").as_os_str(),
+    ]);
+    assert!(!ok && err.contains("huge.mcap"), "{err}");
+}
+
+#[test]
+fn import_c3d_never_overwrites_its_own_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let c3d = dir.path().join("trial.c3d");
+    std::fs::write(&c3d, b"a C3D file the user cares about").unwrap();
+    let map = dir.path().join("map.toml");
+    std::fs::write(&map, "# a map\n").unwrap();
+    for target in [&c3d, &map] {
+        let out =
+            pushoff().arg("import-c3d").arg(&c3d).arg("--map").arg(&map).arg("--out").arg(target).output().unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("would overwrite its own input"), "{err}");
+    }
+    assert_eq!(std::fs::read(&c3d).unwrap(), b"a C3D file the user cares about");
+    assert_eq!(std::fs::read_to_string(&map).unwrap(), "# a map\n");
+}

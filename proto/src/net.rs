@@ -70,14 +70,33 @@ pub enum NetError {
     },
 }
 
-/// Zenoh's message of `e`, without the ` at path/file.rs:123.` it appends.
+/// Zenoh's message of `e`, without the source locations (` at /path/file.rs:123.`) Zenoh puts
+/// after each of its nested messages.
 pub fn zenoh_message(e: &dyn std::fmt::Display) -> String {
-    let text = e.to_string();
-    let trimmed = match text.rfind(" at ") {
-        Some(i) if text[i..].contains(".rs:") => &text[..i],
-        _ => text.as_str(),
-    };
-    trimmed.trim_end_matches('.').to_owned()
+    let mut text = e.to_string();
+    while let Some(at) = source_location(&text) {
+        text.replace_range(at, "");
+    }
+    text.trim_end_matches('.').trim().to_owned()
+}
+
+/// The byte range of the first ` at <path>.rs:<line>` (with a `.` after it, if any) in `text`.
+fn source_location(text: &str) -> Option<std::ops::Range<usize>> {
+    let mut from = 0;
+    while let Some(i) = text[from..].find(" at ") {
+        let start = from + i;
+        let rest = &text[start + 4..];
+        let word_end = rest.find(|c: char| c.is_whitespace() || c == ']').unwrap_or(rest.len());
+        let word = &rest[..word_end];
+        if let Some(k) = word.find(".rs:") {
+            let digits = word[k + 4..].trim_end_matches('.');
+            if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+                return Some(start..start + 4 + word_end);
+            }
+        }
+        from = start + 4;
+    }
+    None
 }
 
 /// Connection options of every binary.
@@ -174,4 +193,20 @@ impl CommonArgs {
 /// A free TCP port on loopback (for tests and the embedded default): bound, read, released.
 pub fn free_local_port() -> std::io::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn zenoh_messages_lose_their_source_locations() {
+        let raw = "Can not create a new TCP listener bound to tcp/127.0.0.1:17447: [127.0.0.1:17447: Address \
+                   already in use (os error 98) at /root/.cargo/registry/src/zenoh-link-commons-1.10.2/src/tcp.rs:61.] \
+                   at /root/.cargo/registry/src/zenoh-link-tcp-1.10.2/src/unicast.rs:338.";
+        assert_eq!(
+            super::zenoh_message(&raw),
+            "Can not create a new TCP listener bound to tcp/127.0.0.1:17447: [127.0.0.1:17447: Address already in use \
+             (os error 98)]"
+        );
+        assert_eq!(super::zenoh_message(&"meet at noon."), "meet at noon");
+    }
 }

@@ -146,7 +146,8 @@ fn to_external(y: f64, b: [f64; 2]) -> f64 {
 }
 
 impl Cmaes {
-    /// A new optimiser. Panics never; a config with mismatched lengths uses the shortest.
+    /// A new optimiser. Panics never: the dimension is the length of `x0` (at least 1), a missing
+    /// bound means none, extra bounds are ignored.
     pub fn new(config: CmaesConfig) -> Cmaes {
         let n = config.x0.len().max(1);
         let lambda = config.lambda.unwrap_or(4 + (3.0 * (n as f64).ln()).floor() as usize).max(2);

@@ -290,17 +290,17 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         campaigns: results,
     };
     std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;
+    anyhow::ensure!(
+        failed < file.campaigns.len(),
+        "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
+        out.display()
+    );
     let files = pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &out)?;
     outln!(
         "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
         file.campaigns.len(),
         out.display(),
         files.len()
-    );
-    anyhow::ensure!(
-        failed < file.campaigns.len(),
-        "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
-        out.display()
     );
     if failed > 0 {
         tracing::warn!("{failed} of {} campaigns found no successful rollout", file.campaigns.len());

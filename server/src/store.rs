@@ -121,7 +121,8 @@ impl SkillStore {
 
     /// Checks the best thetas of finished campaigns against the served robots, the library and
     /// the robots' bounds, then takes each whose cost beats the one held; returns how many
-    /// changed. Nothing is taken when any is refused.
+    /// changed. Nothing is taken when any is refused; a campaign without a successful rollout
+    /// (no contact, a fall) leaves its condition at copy-and-scale.
     pub fn apply_campaigns(&mut self, results: &[CampaignResult]) -> Result<usize, ThetaError> {
         let mut thetas = Vec::with_capacity(results.len());
         for r in results {
@@ -148,7 +149,12 @@ impl SkillStore {
                 .map_err(|cause| ThetaError::OutOfBounds { campaign: r.campaign.clone(), cause })?;
             thetas.push((b.robot.clone(), b.condition, theta));
         }
-        Ok(thetas.into_iter().filter(|(robot, c, theta)| self.set_theta(robot, c, theta.clone())).count())
+        let usable = results.iter().map(|r| r.best.succeeded());
+        Ok(thetas
+            .into_iter()
+            .zip(usable)
+            .filter(|((robot, c, theta), ok)| *ok && self.set_theta(robot, c, theta.clone()))
+            .count())
     }
 
     /// Sets a robot's theta for a grid condition when it has no cost yet or a higher one; true

@@ -38,3 +38,144 @@ fn serve_names_bad_options_and_robots() {
     let e = run(&["serve", "--campaigns", "/nonexistent/campaigns.json", "--for-s", "0"]);
     assert!(e.contains("/nonexistent/campaigns.json"), "{e}");
 }
+
+fn failing(args: &[&str]) -> String {
+    let start = std::time::Instant::now();
+    let out = server().args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    // Refused before any campaign runs: seconds, where the campaigns would take minutes.
+    assert!(start.elapsed() < std::time::Duration::from_secs(30), "{args:?}: {:?}", start.elapsed());
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn optimize_and_serve_refuse_careless_options_before_working() {
+    let e = failing(&["optimize", "--out", "/tmp/never", "--jobs", "100000"]);
+    assert!(e.contains("--jobs 100000: expected 1 to"), "{e}");
+    let e = failing(&["optimize", "--out", "/tmp/never", "--conditions", "walking-0-45,walking-0-46"]);
+    assert!(e.contains("the skill library has no walking-0-46 (it has walking-0-30, walking-0-45"), "{e}");
+    let e = failing(&["optimize", "--out", "/tmp/never", "--conditions", "walkng-0-45"]);
+    assert!(e.contains("unknown speed \"walkng\""), "{e}");
+    let e = failing(&["optimize", "--out", "/tmp/never", "--robots", "pushbot,robbie"]);
+    assert!(e.contains("unknown robot \"robbie\" (shipped robots: pushbot, ballbot"), "{e}");
+    let e = failing(&["serve", "--for-s", "inf"]);
+    assert!(e.contains("--for-s inf"), "{e}");
+    // An --out that cannot be a folder (its parent is a file) is found before any campaign.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("file");
+    std::fs::write(&file, "").unwrap();
+    let out = file.join("out");
+    let e = failing(&["optimize", "--out", out.to_str().unwrap()]);
+    assert!(e.contains("creating") && e.contains("file/out"), "{e}");
+    // An error of the operating system is said once ("Not a directory", not twice).
+    assert_eq!(e.matches("Not a directory").count(), 1, "{e}");
+    // A library with a condition twice.
+    let lib = pushoff_sim::shipped::library().unwrap();
+    let mut twice = lib.clone();
+    twice.skills.push(lib.skills[0].clone());
+    let path = dir.path().join("twice.json");
+    std::fs::write(&path, pushoff_proto::Message::to_json_pretty(&twice)).unwrap();
+    let e = failing(&["optimize", "--out", "/tmp/never", "--skills", path.to_str().unwrap()]);
+    assert!(e.contains("twice.json") && e.contains("condition \"walking-0-30\" appears more than once"), "{e}");
+}
+
+#[test]
+fn zenoh_refusals_read_without_source_locations() {
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let mut first = server()
+        .args(["serve", "--for-s", "5", "--listen", &listen])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let out = server().args(["serve", "--for-s", "1", "--listen", &listen]).output().unwrap();
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("Address already in use"), "{e}");
+    assert!(!e.contains(".rs:"), "a source location in the message: {e}");
+}
+
+#[test]
+fn optimize_overwrites_its_outputs_and_serve_checks_campaign_thetas() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("opt");
+    let args = [
+        "optimize",
+        "--robots",
+        "pushbot",
+        "--conditions",
+        "walking-0-45",
+        "--max-evals",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    for _ in 0..2 {
+        let o = server().args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert!(out.join("mcap/pushbot.mcap").exists());
+    let campaigns = out.join("campaigns.json");
+    let file: pushoff_proto::CampaignsFile =
+        pushoff_proto::Message::from_json(&std::fs::read(&campaigns).unwrap()).unwrap();
+    // A theta beyond the robot's bounds is refused, naming the campaign and the field.
+    let mut bad = file.clone();
+    bad.campaigns[0].best.inv_k = 0.5;
+    let path = dir.path().join("bad.json");
+    std::fs::write(&path, pushoff_proto::Message::to_json_pretty(&bad)).unwrap();
+    let e = failing(&["serve", "--robots", "pushbot", "--campaigns", path.to_str().unwrap(), "--for-s", "0"]);
+    assert!(e.contains("bad.json") && e.contains("pushbot/walking-0-45") && e.contains("theta.inv_k = 0.5"), "{e}");
+    // A campaign whose rollouts all failed is a valid file: it decodes and serves.
+    let mut failed = file.clone();
+    let c = &mut failed.campaigns[0];
+    c.best = pushoff_proto::RolloutOutcome::failed("pushbot", c.best.condition, 0.0, 0.001);
+    c.copy_and_scale = c.best.clone();
+    let path = dir.path().join("failed.json");
+    std::fs::write(&path, pushoff_proto::Message::to_json_pretty(&failed)).unwrap();
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let o = server()
+        .args([
+            "serve",
+            "--robots",
+            "pushbot",
+            "--campaigns",
+            path.to_str().unwrap(),
+            "--for-s",
+            "0",
+            "--listen",
+            &listen,
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // ... and leaves the condition at copy-and-scale.
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 optimised thetas"));
+}
+
+#[test]
+fn optimize_fails_when_every_rollout_failed() {
+    // A library whose hand reaches away from the wall (3 m to the robot's left): at a 0-degree
+    // entry no theta in the bounds brings the hand to the wall, so every rollout fails.
+    let mut lib = pushoff_sim::shipped::library().unwrap();
+    lib.skills.retain(|s| s.condition.name() == "walking-0-45");
+    for s in &mut lib.skills {
+        s.freemotion_hand_in_com_m[1] = 3.0;
+        s.hand_in_com.y.coeffs = [3.0, 0.0, 0.0, 0.0];
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("away.json");
+    std::fs::write(&path, pushoff_proto::Message::to_json_pretty(&lib)).unwrap();
+    let out = dir.path().join("opt");
+    let o = server()
+        .args(["optimize", "--robots", "pushbot", "--max-evals", "7", "--skills", path.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("every campaign failed"), "{e}");
+    // What was measured is kept for a look.
+    assert!(out.join("campaigns.json").exists());
+}

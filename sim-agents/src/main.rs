@@ -103,8 +103,8 @@ fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -
         outln!("|---|---|---|---|---|---|---|---|---|---|");
     }
     let mut all = Vec::new();
-    for name in robots {
-        let robot = shipped::robot(name)?;
+    let robots: Vec<_> = robots.iter().map(|name| shipped::robot(name)).collect::<Result<_, _>>()?;
+    for robot in robots {
         let summary = robot.summary();
         let rows: Vec<_> = lib
             .skills

@@ -210,6 +210,16 @@ pub enum RobotError {
         /// What fixes the count.
         why: &'static str,
     },
+    /// The pushing hand has no collision shape, so it could never touch the wall.
+    #[error("{path}: arm.end_link = {link:?} has no collision shape in the URDF {urdf} (the hand must touch the wall)")]
+    HandWithoutCollision {
+        /// The TOML file.
+        path: PathBuf,
+        /// The end link.
+        link: String,
+        /// The URDF file.
+        urdf: PathBuf,
+    },
     /// A name that is neither a shipped robot nor a TOML file.
     #[error("unknown robot {name:?} (shipped robots: {known}; or give the path of a robot TOML)")]
     UnknownRobot {
@@ -472,6 +482,7 @@ impl Robot {
             });
         }
         checker.joints(&config, arm.dof())?;
+        checker.hand(&config)?;
         let held_chain = match &config.hold {
             Some(h) if !h.rigid => {
                 let last = h.joints.last().and_then(|n| urdf.joints.iter().find(|j| &j.name == n));
@@ -532,6 +543,18 @@ impl ConfigCheck<'_> {
                     urdf: self.urdf_path.to_owned(),
                 });
             }
+        }
+        Ok(())
+    }
+
+    fn hand(&self, config: &RobotConfig) -> Result<(), RobotError> {
+        let end = &config.arm.end_link;
+        if self.urdf.links.iter().any(|l| &l.name == end && l.collision.is_empty()) {
+            return Err(RobotError::HandWithoutCollision {
+                path: self.toml_path.to_owned(),
+                link: end.clone(),
+                urdf: self.urdf_path.to_owned(),
+            });
         }
         Ok(())
     }

@@ -219,6 +219,13 @@ mod robots {
         assert!((straight.norm() - 0.804).abs() < 1e-12);
     }
 
+    #[test]
+    fn the_shipped_library_says_where_it_came_from_without_a_local_path() {
+        let lib = shipped::library().unwrap();
+        assert_eq!(lib.source, "594 recordings (pushoff synth seed 1) from folder recordings");
+        assert_eq!((lib.skills.len(), lib.n_recordings), (18, 594));
+    }
+
     fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
@@ -759,5 +766,148 @@ mod rollout_logs {
         let logged = logged.unwrap();
         assert_eq!(logged.cost_total.to_bits(), outcome.cost_total.to_bits());
         assert_eq!(logged.impulse_ns.to_bits(), outcome.impulse_ns.to_bits());
+    }
+}
+
+mod hostile_robots {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// Loads the PushBot with `urdf_edit` applied to its URDF and `toml_edit` to its TOML; the
+    /// error text (never a hang: the whole load is bounded by the test's 10 s check).
+    fn load_edited(urdf_edit: impl Fn(&str) -> String, toml_edit: impl Fn(&str) -> String) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let urdf = std::fs::read_to_string(robots_dir().join("pushbot.urdf")).unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("pushbot.toml")).unwrap();
+        std::fs::write(dir.path().join("pushbot.urdf"), urdf_edit(&urdf)).unwrap();
+        let t = dir.path().join("bad.toml");
+        std::fs::write(&t, toml_edit(&toml)).unwrap();
+        let start = Instant::now();
+        let err = Robot::load(&t).map(|_| ()).unwrap_err().to_string();
+        assert!(start.elapsed() < Duration::from_secs(10), "loading took {:?}", start.elapsed());
+        err
+    }
+
+    fn same(s: &str) -> String {
+        s.to_owned()
+    }
+
+    #[test]
+    fn joint_loops_and_impossible_urdfs_are_refused_naming_the_joint_or_link() {
+        // A joint whose child is an ancestor: r_elbow's child becomes the body (a loop
+        // body -> r_upper_arm -> body), which used to hang every simulation command.
+        let e = load_edited(
+            |u| {
+                u.replacen(
+                    "<parent link=\"r_upper_arm\"/>\n    <child link=\"r_forearm\"/>",
+                    "<parent link=\"r_upper_arm\"/>\n    <child link=\"body\"/>",
+                    1,
+                )
+            },
+            same,
+        );
+        assert!(
+            e.contains("pushbot.urdf") && e.contains("body") && (e.contains("two joints") || e.contains("loop")),
+            "{e}"
+        );
+        // A link its own parent.
+        let e = load_edited(|u| u.replacen("<child link=\"r_forearm\"/>", "<child link=\"r_upper_arm\"/>", 1), same);
+        assert!(e.contains("joint \"r_elbow\" makes link \"r_upper_arm\" its own parent"), "{e}");
+        // A pure cycle beside the tree: a -> b -> a.
+        let e = load_edited(
+            |u| {
+                u.replacen(
+                    "</robot>",
+                    "<link name=\"a\"/><link name=\"b\"/>\
+                     <joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>\
+                     <joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>",
+                    1,
+                )
+            },
+            same,
+        );
+        assert!(e.contains("closes a loop"), "{e}");
+        // Negative mass, a negative principal moment, a zero-size collision shape.
+        let e = load_edited(|u| u.replacen("<mass value=\"0.498\"/>", "<mass value=\"-0.498\"/>", 1), same);
+        assert!(e.contains("link \"body\": mass = -0.498"), "{e}");
+        let e = load_edited(|u| u.replacen("izz=\"0.0020169\"", "izz=\"-0.0020169\"", 1), same);
+        assert!(e.contains("link \"body\"") && e.contains("inertia"), "{e}");
+        let e = load_edited(
+            |u| {
+                u.replacen(
+                    "radius=\"0.09\" length=\"0.05\"/></geometry></collision>",
+                    "radius=\"0\" length=\"0.05\"/></geometry></collision>",
+                    1,
+                )
+            },
+            same,
+        );
+        assert!(e.contains("collision size = 0 must be positive"), "{e}");
+        // A moving link without mass.
+        let e = load_edited(|u| u.replacen("<mass value=\"0.04\"/>", "<mass value=\"0\"/>", 1), same);
+        assert!(e.contains("link \"r_upper_arm\" moves on joint \"r_shoulder\" but has no mass"), "{e}");
+    }
+
+    #[test]
+    fn impossible_robot_tomls_are_refused_naming_the_key() {
+        for (from, to, needle) in [
+            ("reach_m = 0.14", "reach_m = 0.0", "reach_m = 0 must be positive"),
+            ("reach_m = 0.14", "reach_m = -1.0", "reach_m = -1 must be positive"),
+            ("kp_x = 100.0", "kp_x = -100.0", "kp_x = -100 must be positive"),
+            ("kd_x = 1.0", "kd_x = -1.0", "gains.kd_x = -1 is outside"),
+            ("inv_k_max = 0.02", "inv_k_max = 0.0", "inv_k_max = 0 must be positive"),
+            ("name = \"pushbot\"", "name = \"../../escape\"", "a robot name is 1-64 characters"),
+            (
+                "joints = [\"l_shoulder\", \"l_elbow\"]",
+                "joints = [\"l_shoulder\", \"l_knee\"]",
+                "hold.joints names \"l_knee\"",
+            ),
+            ("q = [0.9, -1.2]", "q = [0.9]", "hold.q has 1 values, expected 2"),
+            ("wall_friction = 0.5", "wall_friction = -0.5", "scenario.wall_friction = -0.5"),
+            ("model = \"hovercraft\"", "model = \"walker\"", "unknown variant `walker`"),
+        ] {
+            let e = load_edited(same, |t| {
+                assert!(t.contains(from), "{from}");
+                t.replacen(from, to, 1)
+            });
+            assert!(e.contains("bad.toml") && e.contains(needle), "{to}: {e}");
+        }
+        // A pushing hand without a collision shape could never touch the wall.
+        let e = load_edited(
+            |u| {
+                let start = u.find("<link name=\"r_knob\">").unwrap();
+                let end = start + u[start..].find("</link>").unwrap();
+                let link = &u[start..end];
+                let without = link.split("<collision>").next().unwrap().to_owned();
+                u.replacen(link, &without, 1)
+            },
+            same,
+        );
+        assert!(e.contains("arm.end_link = \"r_knob\" has no collision shape"), "{e}");
+    }
+}
+
+mod cli {
+    use std::process::Command;
+
+    #[test]
+    fn agent_errors_name_the_file_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+            .args(["rollout", "--robot", "pushbot", "--condition", "walking-0-45", "--phi", "0", "--inv-k", "0.001"])
+            .arg("--skills")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(&dir.path().display().to_string()), "{e}");
+        assert_eq!(e.matches("Is a directory").count(), 1, "{e}");
+        let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+            .args(["copy-scale", "--robots", "pushbot,robbie"])
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
     }
 }

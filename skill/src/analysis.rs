@@ -2,10 +2,10 @@
 //! change normal to the wall (the paper's III-B and III-C, Table I), plus the per-push samples the
 //! skill fit pools.
 
-use pushoff_proto::{Condition, Num};
+use pushoff_proto::Condition;
 
 use crate::body::{ComMode, Joint, MassModel, dist};
-use crate::error::RecordingError;
+use crate::error::{RecordingError, SettingsError};
 use crate::filter::{Butterworth, central_difference};
 use crate::recording::Recording;
 use crate::table::Table1Row;
@@ -47,18 +47,6 @@ impl Default for AnalysisSettings {
             horizon_s: 2.0,
         }
     }
-}
-
-/// Analysis settings that cannot work.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("analysis setting {field} = {}: {why}", Num(*value))]
-pub struct SettingsError {
-    /// The setting.
-    pub field: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// What it must be.
-    pub why: &'static str,
 }
 
 impl AnalysisSettings {

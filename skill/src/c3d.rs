@@ -500,13 +500,7 @@ type JointSeries = (Vec<String>, Vec<Vec<[f64; 3]>>);
 
 /// The joint centres of pushoff's skeleton per frame (each the mean of its mapped labels, gaps
 /// filled), metres in the lab frame: (joint names, frames).
-fn joint_series(
-    path: &Path,
-    c: &C3d,
-    map: &LabelMap,
-    map_path: &Path,
-    ls: f64,
-) -> Result<JointSeries, FileError> {
+fn joint_series(path: &Path, c: &C3d, map: &LabelMap, map_path: &Path, ls: f64) -> Result<JointSeries, FileError> {
     let map_err = |why: String| FileError::LabelMap { path: map_path.to_owned(), why };
     let frames = c.points.rows();
     let labels: Vec<String> = c.points.labels.iter().map(|l| l.trim().to_owned()).collect();

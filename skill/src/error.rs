@@ -46,7 +46,7 @@ pub enum RecordingError {
     },
     /// The analysis settings cannot work.
     #[error(transparent)]
-    Settings(#[from] crate::analysis::SettingsError),
+    Settings(#[from] SettingsError),
     /// The analysis found no hand-wall contact.
     #[error("recording {recording}: no hand-wall contact (normal force never exceeds {threshold_n} N)")]
     NoContact {
@@ -140,4 +140,16 @@ impl FileError {
     pub fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         FileError::Io { path: path.into(), cause }
     }
+}
+
+/// Analysis settings that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("analysis setting {field} = {}: {why}", Num(*value))]
+pub struct SettingsError {
+    /// The setting.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must be.
+    pub why: &'static str,
 }

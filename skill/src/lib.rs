@@ -54,7 +54,7 @@ pub use analysis::{
 pub use blend::{blend_skills, blend_weights};
 pub use body::{BONES, Bone, ComMode, Cylinder, DENSITY_KG_PER_M3, Joint, MassModel, SegmentKind, dist};
 pub use c3d::{C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap, import_c3d, inspect_c3d};
-pub use error::{FileError, RecordingError};
+pub use error::{FileError, RecordingError, SettingsError};
 pub use filter::{Butterworth, FilterError, central_difference};
 pub use fit::{FOURIER_W_RANGE, FitError, fit_condition, fit_cubic, fit_fourier3, fit_library};
 pub use mcap_io::{read_recording, recording_files, recording_from_mcap, recording_to_mcap, write_recording};

@@ -408,6 +408,56 @@ mod c3d_files {
         assert!(err.contains("map.toml") && err.contains("bad label map"), "{err}");
     }
 
+    fn example_map(name: &str) -> (PathBuf, LabelMap) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/label-maps").join(name);
+        let map = LabelMap::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        for j in Joint::ALL {
+            assert!(map.joints.get(j.name()).is_some_and(|l| !l.is_empty()), "{name}: {} unmapped", j.name());
+        }
+        (path, map)
+    }
+
+    #[test]
+    fn shipped_example_label_maps_import() {
+        // The TYPE-4 plate sample imports with its example map; the plate's 6x6 calibration
+        // gives newtons (the subject's weight, several hundred N, into the "wall").
+        let (path, map) = example_map("ist-gait-type4-plate.toml");
+        let rec = import_c3d(&data("sample00_IST_Gait_with_EMG.c3d"), &map, &path).unwrap();
+        assert_eq!(rec.source, "C3D file sample00_IST_Gait_with_EMG.c3d");
+        let min_fy = rec.wall.iter().map(|w| w.force_n[1]).fold(f64::INFINITY, f64::min);
+        assert!((-1000.0..-400.0).contains(&min_fy), "min Fy {min_fy}");
+        // The Plug-in Gait map names the full-body marker set; no sample is a full-body capture,
+        // so a lower-body Vicon file is refused naming the first marker it lacks.
+        let (path, map) = example_map("plug-in-gait.toml");
+        let err = import_c3d(&data("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d"), &map, &path).unwrap_err().to_string();
+        assert!(err.contains("POINT:LABELS has no \"LFHD\" (mapped to HeadTop)"), "{err}");
+    }
+
+    #[test]
+    fn caught_reader_panics_print_nothing() {
+        // One corrupt byte in the parameter section of Eb015pi (byte 3090 set to 149) makes the
+        // c3dio reader panic. The error names the file, and the panic's own message does not
+        // reach stderr (checked in a child process running this test, whose stderr we read).
+        if let Some(file) = std::env::var_os("PUSHOFF_PANIC_CHILD") {
+            let err = inspect_c3d(Path::new(&file)).unwrap_err().to_string();
+            println!("error: {err}");
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut bytes = std::fs::read(data("sample01_Eb015pi.c3d")).unwrap();
+        bytes[3090] = 149;
+        let corrupt = dir.path().join("corrupt.c3d");
+        std::fs::write(&corrupt, &bytes).unwrap();
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "c3d_files::caught_reader_panics_print_nothing", "--nocapture"])
+            .env("PUSHOFF_PANIC_CHILD", &corrupt)
+            .output()
+            .unwrap();
+        let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(stdout.contains("corrupt.c3d: not a readable C3D file: the C3D reader failed"), "{stdout}");
+        assert!(!stderr.contains("panicked"), "the caught panic was printed: {stderr}");
+    }
+
     #[test]
     fn truncated_c3d_files_are_named_never_panic() {
         let dir = tempfile::tempdir().unwrap();

@@ -1,11 +1,15 @@
-//! `pushoff-tests`: integration tests across crates and over the network.
+//! `pushoff-tests`: integration tests across crates, over the network and with real processes.
 //!
 //! - `tests/pipeline.rs`: a library written by the human side is read back by the wire contract.
 //! - `tests/skill_queries.rs`: a skill server and a client on separate Zenoh sessions, talking
-//!   over TCP on loopback: answers on and off the grid, refusals of bad queries, and the server
-//!   serving on after them.
+//!   over TCP on loopback: answers on and off the grid, refusals of bad queries, the server
+//!   serving on after them, and online refinement published.
+//! - `tests/config.rs`: the shipped Zenoh configurations parse into the values they promise.
+//! - `tests/standalone.rs`: the built binaries run from a temporary folder with the checkout
+//!   hidden (`unshare -m`).
 //!
-//! Helpers shared by the tests live here.
+//! Helpers shared by the tests live here: a [`TestServer`] on a free loopback port, the built
+//! [`binary`] of a workspace program, [`run_without_checkout`].
 #![deny(missing_docs)]
 
 use std::sync::{Arc, RwLock};
@@ -83,4 +87,60 @@ pub fn first_answer(
             other => return other,
         }
     }
+}
+
+/// The path of a workspace binary (`pushoff`, `pushoff-agent`, `pushoff-server`) of the profile
+/// these tests were built with. `cargo test --workspace` (what `scripts/check.sh` and CI run)
+/// builds every binary, up to date, before any test runs; a binary that is missing (e.g. under
+/// `cargo test -p pushoff-tests` on a fresh checkout) is built here first. (Under `-p
+/// pushoff-tests` alone after a source change, build the binaries first: `cargo build --bins`.)
+pub fn binary(name: &str) -> std::path::PathBuf {
+    static BUILD: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // This test executable lives in target/<profile>/deps/.
+    let exe = std::env::current_exe().unwrap_or_else(|e| panic!("no current exe: {e}"));
+    let profile_dir = exe.parent().and_then(std::path::Path::parent).unwrap_or_else(|| panic!("{}", exe.display()));
+    let path = profile_dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    let _guard = BUILD.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !path.exists() {
+        let release = profile_dir.file_name().is_some_and(|n| n == "release");
+        let mut cargo = std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        cargo.args(["build", "--quiet", "--workspace", "--bins"]);
+        if release {
+            cargo.arg("--release");
+        }
+        let status = cargo.status().unwrap_or_else(|e| panic!("cannot run cargo to build {name}: {e}"));
+        assert!(status.success(), "building the binaries failed");
+    }
+    assert!(path.exists(), "{} was not built", path.display());
+    path
+}
+
+/// The workspace's root folder (the checkout).
+pub fn workspace_root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs `binary` copied into a fresh temporary folder, from that folder, with the checkout
+/// hidden (an empty tmpfs mounted over it in a private mount namespace, `unshare -m`), so that
+/// nothing can be found through the source tree's path: what a machine with only the binary
+/// sees. Returns the output and the folder (kept alive for files the run wrote).
+pub fn run_without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let name = binary.file_name().unwrap_or_else(|| panic!("{}", binary.display()));
+    let copy = dir.path().join(name);
+    std::fs::copy(binary, &copy).unwrap_or_else(|e| panic!("copying {}: {e}", binary.display()));
+    let root = workspace_root();
+    assert!(!dir.path().starts_with(&root), "the temporary folder must lie outside the checkout");
+    let script = r#"mount -t tmpfs none "$1" && test ! -e "$1/Cargo.toml" && shift && exec "$@""#;
+    let out = std::process::Command::new("unshare")
+        .args(["-m", "sh", "-c", script, "sh"])
+        .arg(&root)
+        .arg(&copy)
+        .args(args)
+        .current_dir(dir.path())
+        .env_clear()
+        .env("PATH", "/usr/bin:/bin")
+        .output()
+        .unwrap_or_else(|e| panic!("unshare (util-linux) is needed to hide the checkout: {e}"));
+    (out, dir)
 }

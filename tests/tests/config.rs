@@ -9,8 +9,15 @@ fn shipped_server_config_parses_and_bad_options_are_named() {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server.json5");
     let args = CommonArgs { config: Some(file), ..CommonArgs::default() };
     let config = args.zenoh_config().unwrap();
-    let text = format!("{config:?}");
-    assert!(text.contains("7447"), "{text}");
+    // The parsed values, not their text: an empty file would parse too, with other values.
+    assert_eq!(config.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
+    assert_eq!(config.get_json("mode").unwrap(), r#""router""#);
+    assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.json5");
+    std::fs::write(&empty, "{}").unwrap();
+    let defaults = CommonArgs { config: Some(empty), ..CommonArgs::default() }.zenoh_config().unwrap();
+    assert_ne!(defaults.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
 
     // The access-control example parses into Zenoh's typed configuration.
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server-acl.json5");
@@ -18,7 +25,6 @@ fn shipped_server_config_parses_and_bad_options_are_named() {
     let text = format!("{acl:?}");
     assert!(text.contains("skills-in") && text.contains("trials-out") && text.contains("users.example.txt"), "{text}");
     // (and a broken copy does not: the parse checks the rules' fields)
-    let dir = tempfile::tempdir().unwrap();
     let broken = dir.path().join("broken.json5");
     let original =
         std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server-acl.json5"))

@@ -10,6 +10,13 @@ use pushoff_skill::{AnalysisSettings, PushAnalysis, fit_library, plots, table1, 
 
 use super::AnalysisOpts;
 
+/// What agreement with the paper means for synthetic recordings.
+const SYNTHETIC_NOTE: &str = "\nThese recordings are synthetic (`pushoff synth`): each push is drawn around the paper's \
+Table I means for its condition (peak force, J_n, Dp_tn, with subject and repetition variability and sensor noise), \
+so agreement here shows that the analysis recovers what the generator put in: a calibration check of the analysis, \
+not a finding about people. The test `calibration::every_condition_within_15_percent_of_table_i` bounds every mean \
+at 15 %.\n";
+
 /// Per-push results as CSV.
 fn pushes_csv(analyses: &[PushAnalysis]) -> String {
     let mut s = String::from(
@@ -58,7 +65,11 @@ pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path,
     };
     write("table1.csv", table1_csv(&rows))?;
     let source = super::describe_source(dir, analyses);
-    write("table1.md", table1_markdown(&rows, &source, &settings.describe()))?;
+    let mut md = table1_markdown(&rows, &source, &settings.describe());
+    if analyses.iter().all(|a| a.source.starts_with("pushoff synth")) {
+        md.push_str(SYNTHETIC_NOTE);
+    }
+    write("table1.md", md)?;
     write("pushes.csv", pushes_csv(analyses))?;
     let library = fit_library(analyses, &source, settings.describe())?;
     let figures = plots::write_all(analyses, &library.skills, &out.join("plots"))?;

@@ -1,10 +1,9 @@
 //! Subcommands of `pushoff`.
 
-use pushoff_proto::outln;
-
 mod analyze;
 mod fit;
 mod import_c3d;
+mod query;
 mod study;
 mod synth;
 
@@ -146,10 +145,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Query { net, robot, speed, entry, exit, timeout_ms } => {
             let condition = pushoff_proto::Condition::new(speed.parse()?, entry, exit)?;
-            let client = pushoff_client::SkillClient::connect(&net, std::time::Duration::from_millis(timeout_ms))?;
-            let answer = client.skill(&robot, &condition)?;
-            outln!("{}", serde_json::to_string_pretty(&answer)?);
-            Ok(())
+            query::run(&net, &robot, &condition, timeout_ms)
         }
         Command::Synth { out, seed } => synth::run(&out, seed).map(|_| ()),
         Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),
