@@ -67,6 +67,38 @@ impl SkillClient {
         self.get(&key)
     }
 
+    /// Asks a key expression (wildcards allowed, e.g. `pushoff/skill/*/walking/0/45`) and reads
+    /// every reply: one per matching skill, or the server's refusals.
+    pub fn get_all(&self, key: &str) -> Result<Vec<Result<SkillAnswer, ClientError>>, ClientError> {
+        let replies = self
+            .session
+            .get(key)
+            .timeout(self.timeout)
+            .wait()
+            .map_err(|e| NetError::Io { what: "query", key: key.to_owned(), message: zenoh_message(&e) })?;
+        let mut out = Vec::new();
+        while let Ok(reply) = replies.recv() {
+            out.push(Self::read(key, &reply));
+        }
+        if out.is_empty() {
+            return Err(ClientError::NoAnswer { key: key.to_owned(), timeout_ms: self.timeout.as_millis() });
+        }
+        Ok(out)
+    }
+
+    fn read(key: &str, reply: &zenoh::query::Reply) -> Result<SkillAnswer, ClientError> {
+        match reply.result() {
+            Ok(sample) => SkillAnswer::from_json(&sample.payload().to_bytes())
+                .map_err(|cause| ClientError::BadAnswer { key: key.to_owned(), cause }),
+            Err(err) => {
+                let bytes = err.payload().to_bytes();
+                let error = ErrorAnswer::from_json(&bytes)
+                    .map_or_else(|_| String::from_utf8_lossy(&bytes).into_owned(), |e| e.error);
+                Err(ClientError::Refused { key: key.to_owned(), error })
+            }
+        }
+    }
+
     /// Asks one key and reads the first answer.
     pub fn get(&self, key: &str) -> Result<SkillAnswer, ClientError> {
         let replies = self.session.get(key).timeout(self.timeout).wait().map_err(|e| NetError::Io {
@@ -77,15 +109,6 @@ impl SkillClient {
         let Ok(reply) = replies.recv() else {
             return Err(ClientError::NoAnswer { key: key.to_owned(), timeout_ms: self.timeout.as_millis() });
         };
-        match reply.result() {
-            Ok(sample) => SkillAnswer::from_json(&sample.payload().to_bytes())
-                .map_err(|cause| ClientError::BadAnswer { key: key.to_owned(), cause }),
-            Err(err) => {
-                let bytes = err.payload().to_bytes();
-                let error = serde_json::from_slice::<ErrorAnswer>(&bytes)
-                    .map_or_else(|_| String::from_utf8_lossy(&bytes).into_owned(), |e| e.error);
-                Err(ClientError::Refused { key: key.to_owned(), error })
-            }
-        }
+        Self::read(key, &reply)
     }
 }

@@ -27,3 +27,40 @@ macro_rules! outln {
         let _ = writeln!(std::io::stdout(), $($arg)*);
     }};
 }
+
+/// A flag set on Ctrl-C (SIGINT) or SIGTERM, for binaries that finish their work in hand before
+/// they stop. A second signal exits at once (code 130).
+pub fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let flag = std::sync::Arc::new(AtomicBool::new(false));
+    let set = flag.clone();
+    let spawned = std::thread::Builder::new().name("signals".into()).spawn(move || {
+        let runtime = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
+            Ok(r) => r,
+            Err(e) => {
+                tracing::warn!("no signal handling: {e}");
+                return;
+            }
+        };
+        runtime.block_on(async move {
+            let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {
+                tracing::warn!("no SIGTERM handling");
+                return;
+            };
+            loop {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+                if set.swap(true, Ordering::SeqCst) {
+                    std::process::exit(130);
+                }
+                eprintln!("stopping: finishing the work in hand (a second Ctrl-C stops at once)");
+            }
+        });
+    });
+    if let Err(e) = spawned {
+        tracing::warn!("no signal handling: {e}");
+    }
+    flag
+}

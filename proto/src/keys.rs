@@ -2,7 +2,12 @@
 //!
 //! - `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`: the queryable answering a skill (and the
 //!   publications of improved skills).
-//! - `{prefix}/campaign/{robot}/{condition}`: a campaign's status.
+//! - `{prefix}/campaign/{robot}/{condition}`: a campaign's status (queryable and publications).
+//! - `{prefix}/lease/{robot}`: the lease queryable (`*` for any robot the request lists).
+//! - `{prefix}/outcome/{robot}/{condition}/{trial}`: where agents put outcomes.
+//! - `{prefix}/agent/{agent}`: an agent's liveliness token.
+//! - `{prefix}/robot/{name}`: a robot's files.
+//! - `{prefix}/status`: the server's status.
 //!
 //! The prefix is configurable (default [`DEFAULT_PREFIX`]). A key that arrives from the network is
 //! untrusted: [`parse_skill_key`] says exactly what is wrong with it.
@@ -30,6 +35,21 @@ pub fn validate_robot_name(name: &str) -> Result<(), ProtoError> {
     } else {
         Err(ProtoError::BadKey { key: name.to_owned(), why: "a robot name is 1-64 characters of a-z 0-9 _ -" })
     }
+}
+
+/// Checks an agent id: 1 to 64 characters of `A-Z`, `a-z`, `0-9`, `_`, `-` and `.` (a single
+/// key chunk, e.g. a host name with a number).
+pub fn validate_agent_id(id: &str) -> Result<(), ProtoError> {
+    if id.is_empty() {
+        return Err(ProtoError::Empty { field: "agent" });
+    }
+    let ok = id.len() <= 64 && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-' || b == b'.');
+    if ok { Ok(()) } else { Err(ProtoError::BadKey { key: id.to_owned(), why: "an agent id is 1-64 of A-Z a-z 0-9 _ - ." }) }
+}
+
+/// True when `key` holds a Zenoh wildcard (`*`, `**` or `$*`).
+pub fn is_wildcard(key: &str) -> bool {
+    key.contains('*')
 }
 
 /// The key of a skill: `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`.
@@ -63,6 +83,88 @@ pub fn campaign_key_expr(prefix: &str) -> String {
 /// The key expression of every campaign of one robot: `{prefix}/campaign/{robot}/**`.
 pub fn robot_campaigns_key_expr(prefix: &str, robot: &str) -> String {
     format!("{prefix}/campaign/{robot}/**")
+}
+
+/// The lease queryable's key for `robot` (`*`: any).
+pub fn lease_key(prefix: &str, robot: &str) -> String {
+    format!("{prefix}/lease/{robot}")
+}
+
+/// The key expression of the lease queryable: `{prefix}/lease/*`.
+pub fn lease_key_expr(prefix: &str) -> String {
+    format!("{prefix}/lease/*")
+}
+
+/// The robot a lease key asks for (`None` for `*`: any of the request's robots).
+pub fn parse_lease_key(prefix: &str, key: &str) -> Result<Option<String>, ProtoError> {
+    let robot = key
+        .strip_prefix(prefix)
+        .and_then(|r| r.strip_prefix("/lease/"))
+        .filter(|r| !r.contains('/'))
+        .ok_or_else(|| ProtoError::BadKey { key: key.to_owned(), why: "expected PREFIX/lease/ROBOT or PREFIX/lease/*" })?;
+    if robot == "*" {
+        return Ok(None);
+    }
+    validate_robot_name(robot)?;
+    Ok(Some(robot.to_owned()))
+}
+
+/// The key an outcome of `trial` is put on: `{prefix}/outcome/{robot}/{condition}/{trial}`.
+pub fn outcome_key(prefix: &str, robot: &str, condition: &Condition, trial: &crate::TrialId) -> String {
+    format!("{prefix}/outcome/{robot}/{condition}/{}", trial.key_chunk())
+}
+
+/// The key expression of every outcome: `{prefix}/outcome/**`.
+pub fn outcome_key_expr(prefix: &str) -> String {
+    format!("{prefix}/outcome/**")
+}
+
+/// The robot, condition and trial chunk of an outcome key.
+pub fn parse_outcome_key(prefix: &str, key: &str) -> Result<(String, Condition, String), ProtoError> {
+    let bad = |why| ProtoError::BadKey { key: key.to_owned(), why };
+    let rest = key
+        .strip_prefix(prefix)
+        .and_then(|r| r.strip_prefix("/outcome/"))
+        .ok_or_else(|| bad("expected PREFIX/outcome/ROBOT/CONDITION/TRIAL"))?;
+    let parts: Vec<&str> = rest.split('/').collect();
+    let [robot, condition, trial] = parts[..] else { return Err(bad("expected PREFIX/outcome/ROBOT/CONDITION/TRIAL")) };
+    validate_robot_name(robot)?;
+    Ok((robot.to_owned(), condition.parse()?, trial.to_owned()))
+}
+
+/// An agent's liveliness token: `{prefix}/agent/{agent}`.
+pub fn agent_key(prefix: &str, agent: &str) -> String {
+    format!("{prefix}/agent/{agent}")
+}
+
+/// The key expression of every agent token: `{prefix}/agent/*`.
+pub fn agent_key_expr(prefix: &str) -> String {
+    format!("{prefix}/agent/*")
+}
+
+/// The agent of an agent token's key.
+pub fn parse_agent_key(prefix: &str, key: &str) -> Result<String, ProtoError> {
+    let id = key
+        .strip_prefix(prefix)
+        .and_then(|r| r.strip_prefix("/agent/"))
+        .ok_or_else(|| ProtoError::BadKey { key: key.to_owned(), why: "expected PREFIX/agent/AGENT" })?;
+    validate_agent_id(id)?;
+    Ok(id.to_owned())
+}
+
+/// A robot's files: `{prefix}/robot/{name}`.
+pub fn robot_key(prefix: &str, name: &str) -> String {
+    format!("{prefix}/robot/{name}")
+}
+
+/// The key expression of every robot's files: `{prefix}/robot/*`.
+pub fn robot_key_expr(prefix: &str) -> String {
+    format!("{prefix}/robot/*")
+}
+
+/// The server's status: `{prefix}/status`.
+pub fn status_key(prefix: &str) -> String {
+    format!("{prefix}/status")
 }
 
 /// A skill request read from a key.

@@ -13,6 +13,9 @@
 //!   query gets back; [`CampaignStatus`]: a campaign's progress.
 //! - [`RolloutOutcome`]: what one rollout achieved; [`CampaignsFile`] (`campaigns.json`): what
 //!   an optimisation found.
+//! - Trials between the server and its agents: [`LeaseRequest`], [`LeaseReply`], [`Trial`],
+//!   [`TrialOutcome`], [`RobotFiles`]; [`ServerStatus`], [`RunSummary`] (`run-summary.json`) and
+//!   the state folder's [`RunPlan`] and [`JournalEntry`] lines.
 //! - [`channels`]: the messages of pushoff's MCAP files (recordings and rollout logs).
 //! - [`Message`]: the one strict decode of every versioned message (schema version first, then
 //!   the message, then its validation); [`ProtoError`]: what is wrong, naming the field.
@@ -50,6 +53,7 @@ pub mod net;
 mod outcome;
 mod robot;
 mod skill;
+mod trial;
 mod wire;
 
 pub use answer::{ANSWER_SCHEMA_VERSION, BlendPart, ErrorAnswer, SkillAnswer, Theta, ThetaSource};
@@ -64,5 +68,9 @@ pub use robot::{RobotSummary, ScenarioProfile};
 pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,
+};
+pub use trial::{
+    JournalEntry, LeaseReply, LeaseRequest, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, ServerStatus,
+    TRIAL_SCHEMA_VERSION, Trial, TrialId, TrialOutcome, skill_matches,
 };
 pub use wire::Message;

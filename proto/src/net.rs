@@ -188,6 +188,21 @@ impl CommonArgs {
     pub fn open(&self) -> Result<zenoh::Session, NetError> {
         zenoh::open(self.zenoh_config()?).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
     }
+
+    /// Opens a session that does not give up when nothing answers at its endpoints yet (an agent
+    /// started before its server waits for it; Zenoh reconnects by itself when the server
+    /// restarts, and declares the session's tokens and subscribers again).
+    pub fn open_waiting(&self) -> Result<zenoh::Session, NetError> {
+        let mut config = self.zenoh_config()?;
+        for (key, value) in [("connect/timeout_ms", "-1"), ("connect/exit_on_failure", "false")] {
+            config.insert_json5(key, value).map_err(|e| NetError::BadOption {
+                key: "connect",
+                value: format!("{key} = {value}"),
+                message: zenoh_message(&e),
+            })?;
+        }
+        zenoh::open(config).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
+    }
 }
 
 /// A free TCP port on loopback (for tests and the embedded default): bound, read, released.

@@ -13,16 +13,8 @@ use nalgebra::{DMatrix, DVector};
 use pushoff_skill::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Identifies a candidate across processes.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub struct CandidateId {
-    /// Campaign name, e.g. `pushbot/walking-0-45`.
-    pub campaign: String,
-    /// Generation number (0-based).
-    pub generation: u64,
-    /// Index within the generation.
-    pub index: usize,
-}
+/// Identifies a candidate across processes (the wire type [`pushoff_proto::TrialId`]).
+pub use pushoff_proto::TrialId as CandidateId;
 
 /// A point to evaluate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -35,8 +35,11 @@
 
 mod campaign;
 mod cmaes;
+mod broker;
 mod report;
+pub mod run;
 mod service;
+mod state;
 mod store;
 mod table3;
 
@@ -45,10 +48,12 @@ pub use campaign::{
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
+pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use report::{ReportError, write_report};
+pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use service::{
-    RefinePlan, ServiceStats, SkillService, answer_key, campaign_status, publish_json, refine, serve_improvement,
-    serve_skills,
+    MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
+    serve_improvement, serve_skills,
 };
 pub use store::{AnswerError, SkillStore, ThetaError};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

@@ -57,16 +57,6 @@ enum Command {
         /// Stop after this many seconds (default: serve until killed).
         #[arg(long)]
         for_s: Option<f64>,
-        /// Refine online: run one CMA-ES campaign per (robot, condition) on this machine while
-        /// serving; each improvement is served at once and published on its skill key.
-        #[arg(long)]
-        refine: bool,
-        /// Evaluation budget per campaign when refining.
-        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
-        max_evals: u64,
-        /// Seed of the refinement.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
     },
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
     /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
@@ -135,9 +125,6 @@ struct ServeArgs {
     inputs: Inputs,
     campaigns: Option<PathBuf>,
     for_s: Option<f64>,
-    refine: bool,
-    max_evals: u64,
-    seed: u64,
 }
 
 /// `--for-s`: a finite, non-negative number of seconds, at most a year.
@@ -156,9 +143,9 @@ fn read_campaigns(path: &Path) -> anyhow::Result<CampaignsFile> {
 }
 
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let ServeArgs { net, inputs, campaigns, for_s, refine, max_evals, seed } = args;
+    let ServeArgs { net, inputs, campaigns, for_s } = args;
     let duration = serve_duration(for_s)?;
-    let Loaded { robots, library, conditions } = load(&inputs)?;
+    let Loaded { robots, library, .. } = load(&inputs)?;
     let summaries: Vec<_> = robots.iter().map(Robot::summary).collect();
     let mut store = SkillStore::new(library, &summaries);
     if let Some(path) = campaigns {
@@ -176,23 +163,6 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         net.prefix,
         if net.listen.is_empty() { "the configured endpoints".to_owned() } else { net.listen.join(", ") }
     );
-    if refine {
-        let (session, store, prefix) = (session.clone(), store.clone(), net.prefix.clone());
-        let plan = pushoff_server::RefinePlan {
-            robots: robots.iter().map(|r| r.config.name.clone()).collect(),
-            conditions,
-            stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
-            seed,
-        };
-        std::thread::spawn(move || {
-            let start = Instant::now();
-            let evaluator = LocalEvaluator::new(robots);
-            match pushoff_server::refine(&session, &store, &prefix, &evaluator, &plan) {
-                Ok(()) => outln!("serve: refinement done in {:.0} s", start.elapsed().as_secs_f64()),
-                Err(e) => tracing::error!("refinement stopped: {e}"),
-            }
-        });
-    }
     match duration {
         Some(d) => std::thread::sleep(d),
         None => loop {
@@ -311,9 +281,7 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Schemas { out } => write_schemas(&out),
-        Command::Serve { net, inputs, campaigns, for_s, refine, max_evals, seed } => {
-            serve(ServeArgs { net, inputs, campaigns, for_s, refine, max_evals, seed })
-        }
+        Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
         Command::Optimize { inputs, out, seed, jobs, max_evals } => {
             optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals })
         }

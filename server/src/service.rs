@@ -18,7 +18,6 @@ use pushoff_proto::{
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
-use crate::campaign::{CampaignError, Evaluator, Stopping, run_campaign};
 use crate::store::SkillStore;
 
 /// Counters of a running service.
@@ -46,6 +45,51 @@ pub fn answer_key(store: &SkillStore, prefix: &str, key: &str) -> Result<SkillAn
     store.answer(&request.robot, &request.condition).map_err(|e| ErrorAnswer::new(key, e.to_string()))
 }
 
+/// Most replies one wildcard skill query gets (one per matching robot and grid condition); the
+/// rest are left out with an error reply saying how many.
+pub const MAX_WILDCARD_REPLIES: usize = 256;
+
+/// The replies to a skill query of `key`: one answer for a concrete key; for a key with
+/// wildcards (`pushoff/skill/*/walking/0/45`, `pushoff/skill/ballbot/**`) one per served robot
+/// and grid condition whose key it matches, at most [`MAX_WILDCARD_REPLIES`], each with its own
+/// key. A key that matches nothing, or is not a skill key, gets one error reply.
+pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String, Result<SkillAnswer, ErrorAnswer>)> {
+    if !keys::is_wildcard(key) {
+        return vec![(key.to_owned(), answer_key(store, prefix, key))];
+    }
+    let Ok(asked) = zenoh::key_expr::KeyExpr::try_from(key) else {
+        return vec![(key.to_owned(), Err(ErrorAnswer::new(key, "not a valid key expression")))];
+    };
+    let mut replies = Vec::new();
+    let mut more = 0usize;
+    for robot in store.robots() {
+        for skill in &store.library().skills {
+            let candidate = keys::skill_key(prefix, &robot, &skill.condition);
+            let matches = zenoh::key_expr::KeyExpr::try_from(candidate.as_str()).is_ok_and(|k| asked.intersects(&k));
+            if !matches {
+                continue;
+            }
+            if replies.len() >= MAX_WILDCARD_REPLIES {
+                more += 1;
+                continue;
+            }
+            let answer = store.answer(&robot, &skill.condition).map_err(|e| ErrorAnswer::new(&candidate, e.to_string()));
+            replies.push((candidate, answer));
+        }
+    }
+    if replies.is_empty() {
+        let why = format!(
+            "matches no skill of the grid (served robots: {}; wildcards match grid conditions only)",
+            store.robots().join(", ")
+        );
+        replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
+    } else if more > 0 {
+        let why = format!("{more} more matching skills were left out (at most {MAX_WILDCARD_REPLIES} replies per query)");
+        replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
+    }
+    replies
+}
+
 /// Declares the skill queryable on `{prefix}/skill/**` of `session`.
 pub fn serve_skills(
     session: &zenoh::Session,
@@ -60,23 +104,25 @@ pub fn serve_skills(
         .callback(move |query| {
             let key = query.key_expr().as_str().to_owned();
             // A poisoned lock still holds a consistent store (writers replace whole thetas).
-            let result = {
+            let replies = {
                 let guard = st.read().unwrap_or_else(std::sync::PoisonError::into_inner);
-                answer_key(&guard, &pre, &key)
+                answer_query(&guard, &pre, &key)
             };
-            let sent = match result {
-                Ok(answer) => {
-                    sts.answered.fetch_add(1, Ordering::Relaxed);
-                    query.reply(query.key_expr().clone(), answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+            for (reply_key, result) in replies {
+                let sent = match result {
+                    Ok(answer) => {
+                        sts.answered.fetch_add(1, Ordering::Relaxed);
+                        query.reply(reply_key, answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+                    }
+                    Err(err) => {
+                        sts.refused.fetch_add(1, Ordering::Relaxed);
+                        tracing::info!(key = %pushoff_proto::quote_key(&key), error = %err.error, "refused a skill query");
+                        query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+                    }
+                };
+                if let Err(e) = sent {
+                    tracing::warn!(key = %pushoff_proto::quote_key(&key), "could not reply: {}", zenoh_message(&e));
                 }
-                Err(err) => {
-                    sts.refused.fetch_add(1, Ordering::Relaxed);
-                    tracing::info!(key = %pushoff_proto::quote_key(&key), error = %err.error, "refused a skill query");
-                    query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
-                }
-            };
-            if let Err(e) = sent {
-                tracing::warn!(key = %pushoff_proto::quote_key(&key), "could not reply: {}", zenoh_message(&e));
             }
         })
         .wait()
@@ -146,71 +192,4 @@ pub fn serve_improvement(
     if let Some(answer) = answer {
         publish_json(session, &keys::skill_key(prefix, &best.robot, &best.condition), &answer);
     }
-}
-
-/// What [`refine`] refines.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RefinePlan {
-    /// Robots (served ones; others are skipped).
-    pub robots: Vec<String>,
-    /// Conditions (empty: every condition of the library).
-    pub conditions: Vec<Condition>,
-    /// Stopping rules of each campaign.
-    pub stopping: Stopping,
-    /// Seed (campaign k of a robot, in library order, gets seed + k).
-    pub seed: u64,
-}
-
-/// Online refinement while serving, on `evaluator`: one campaign per (robot, condition) of
-/// `plan`, one after another. Every improvement goes into the store (so queries get it at once)
-/// and is published as the new [`SkillAnswer`] on the condition's skill key; a
-/// [`CampaignStatus`] is published on `{prefix}/campaign/{robot}/{condition}` with each
-/// improvement and at the end. Returns when all campaigns have stopped.
-pub fn refine(
-    session: &zenoh::Session,
-    store: &Arc<RwLock<SkillStore>>,
-    prefix: &str,
-    evaluator: &dyn Evaluator,
-    plan: &RefinePlan,
-) -> Result<(), CampaignError> {
-    let (stopping, seed) = (&plan.stopping, plan.seed);
-    let (library, robots) = {
-        let guard = store.read().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let robots: Vec<_> = plan.robots.iter().filter_map(|r| guard.robot(r).cloned()).collect();
-        (guard.library().clone(), robots)
-    };
-    for robot in &robots {
-        for (k, skill) in library.skills.iter().enumerate() {
-            let condition = skill.condition;
-            if !plan.conditions.is_empty() && !plan.conditions.iter().any(|c| c.same_as(&condition, 1e-9)) {
-                continue;
-            }
-            let status_key = keys::campaign_key(prefix, &robot.name, &condition);
-            let max = stopping.max_evaluations;
-            let mut on_improvement = |best: &RolloutOutcome, evaluations: u64| {
-                serve_improvement(session, store, prefix, best, evaluations);
-                let status = campaign_status(
-                    &robot.name,
-                    &condition,
-                    (0, evaluations, max),
-                    Some(best),
-                    false,
-                    TrialCounters::default(),
-                );
-                publish_json(session, &status_key, &status);
-            };
-            let seed = seed.wrapping_add(k as u64);
-            let result = run_campaign(robot, skill, evaluator, seed, stopping, &mut on_improvement)?;
-            let status = campaign_status(
-                &robot.name,
-                &condition,
-                (result.best_cost_per_generation.len() as u64, result.evaluations, max),
-                Some(&result.best),
-                true,
-                TrialCounters::default(),
-            );
-            publish_json(session, &status_key, &status);
-        }
-    }
-    Ok(())
 }

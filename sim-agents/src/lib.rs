@@ -16,8 +16,10 @@
 //! - [`rollout`]: a retargeted skill run on a robot for one condition ([`Platform`]: the body
 //!   of each [`LocomotionModel`]), scored by [`costs`] into a [`pushoff_proto::RolloutOutcome`];
 //!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove.
-//! - The `pushoff-agent` binary: `rollout` (one push, optionally `--json` and `--mcap`) and
-//!   `copy-scale` (the copy-and-scale table).
+//! - [`agent`]: a sim agent over Zenoh: leases trials from a server, runs them, puts their
+//!   outcomes (fetching skills and robots it lacks).
+//! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
+//!   `--mcap`) and `copy-scale` (the copy-and-scale table).
 //!
 //! ```
 //! use pushoff_sim::shipped;
@@ -31,6 +33,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod agent;
 mod balance;
 mod ballbot;
 mod control;

@@ -1,6 +1,6 @@
-//! `pushoff-agent`: runs robot rollouts: one rollout (`rollout`) and the copy-and-scale table
-//! (`copy-scale`). Robots are shipped names or robot TOML paths; skills the shipped library or
-//! `--skills FILE`.
+//! `pushoff-agent`: runs robot rollouts: as a sim agent of a pushoff server (`run`), one rollout
+//! (`rollout`) and the copy-and-scale table (`copy-scale`). Robots are shipped names or robot TOML
+//! paths; skills the shipped library or `--skills FILE` (an agent gets them from its server).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,6 +20,23 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Work for a pushoff server: lease trials, run them, put their outcomes, until Ctrl-C
+    /// (which finishes the trials in hand). Needs only the server's endpoint: skills and robots
+    /// this binary does not ship come from the server.
+    Run {
+        #[command(flatten)]
+        net: pushoff_proto::net::CommonArgs,
+        /// Robots to run, comma separated: shipped names or robot TOML paths (default: any the
+        /// server has; robots this agent lacks are fetched from it).
+        #[arg(long, value_delimiter = ',')]
+        robots: Vec<String>,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        workers: Option<usize>,
+        /// This agent's id (default: host name and process id).
+        #[arg(long)]
+        id: Option<String>,
+    },
     /// Run one rollout and print its outcome.
     Rollout {
         /// Robot: a shipped name (pushbot, ballbot) or the path of a robot TOML.
@@ -141,8 +158,49 @@ fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -
     Ok(())
 }
 
+fn agent(
+    net: pushoff_proto::net::CommonArgs,
+    robots: &[String],
+    workers: Option<usize>,
+    id: Option<String>,
+) -> anyhow::Result<()> {
+    use pushoff_sim::agent::{AgentOptions, default_agent_id, start_agent};
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let workers = workers.unwrap_or(cores);
+    anyhow::ensure!((1..=4 * cores).contains(&workers), "--workers {workers}: expected 1 to {}", 4 * cores);
+    let mut local: Vec<pushoff_sim::Robot> =
+        shipped::NAMES.iter().map(|n| shipped::robot(n)).collect::<Result<_, _>>()?;
+    let mut names = Vec::new();
+    for spec in robots {
+        let robot = shipped::robot(spec)?;
+        names.push(robot.config.name.clone());
+        local.retain(|r| r.config.name != robot.config.name);
+        local.push(robot);
+    }
+    let id = id.unwrap_or_else(default_agent_id);
+    let stop = pushoff_proto::cli::stop_on_signals();
+    let endpoint = net.clone().with_defaults("client").connect.join(", ");
+    let running = start_agent(AgentOptions { net, id: id.clone(), robots: names, workers, local }, stop.clone())?;
+    outln!("agent {id}: {workers} workers, server {endpoint}; Ctrl-C to stop");
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let stats = running.stats.clone();
+    running.join();
+    use std::sync::atomic::Ordering::Relaxed;
+    outln!(
+        "agent {id}: stopped after {} trials ({} robots fetched, {} trials given up, {} unanswered lease requests)",
+        stats.trials.load(Relaxed),
+        stats.robots_fetched.load(Relaxed),
+        stats.given_up.load(Relaxed),
+        stats.unanswered.load(Relaxed)
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run { net, robots, workers, id } => agent(net, &robots, workers, id),
         Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap } => {
             rollout_command(&robot, &condition, (phi, inv_k), skills.as_deref(), json, mcap.as_deref())
         }

@@ -11,7 +11,8 @@
 //!   with [`pushoff_proto::ConditionSkill::xi_push`].
 //! - [`retarget`]: a skill on a robot (scale, duration, scenario, phi, 1/k, copy-and-scale);
 //!   [`blend_skills`]: a skill for any angles, blended from the neighbouring grid conditions.
-//! - [`plots`]: the paper's Figs. 3, 5 and 6 as SVG.
+//! - [`plots`]: the paper's Figs. 3, 5 and 6 as SVG; [`study`]: the steps of the study on
+//!   folders (synthesise, analyse, write Table I, fit).
 //!
 //! ```
 //! use pushoff_skill::{analyze, fit_library, synthesize_push, AnalysisSettings, SynthConfig};
@@ -45,6 +46,7 @@ pub mod plots;
 mod recording;
 pub mod retarget;
 mod rng;
+pub mod study;
 mod synth;
 mod table;
 

@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use pushoff_client::ClientError;
-use pushoff_proto::{CampaignStatus, Condition, Message as _, SkillAnswer, Speed, ThetaSource, keys};
+use pushoff_proto::{Condition, Message as _, SkillAnswer, Speed, ThetaSource, keys};
 use pushoff_tests::{TestServer, first_answer, shipped_library};
 
 #[test]
@@ -68,9 +68,9 @@ fn a_client_without_a_server_says_so_in_time() {
 }
 
 #[test]
-fn online_refinement_is_served_and_published() {
+fn improvements_are_served_at_once_and_published() {
     use zenoh::Wait;
-    let prefix = "refine";
+    let prefix = "improve";
     let server = TestServer::start(prefix);
     let client = server.client(prefix);
     let lib = shipped_library();
@@ -84,41 +84,60 @@ fn online_refinement_is_served_and_published() {
     };
     let listener = args.open().unwrap();
     let skills = listener.declare_subscriber(keys::robot_skills_key_expr(prefix, "pushbot")).wait().unwrap();
-    let statuses = listener.declare_subscriber(keys::robot_campaigns_key_expr(prefix, "pushbot")).wait().unwrap();
     let before = first_answer(Duration::from_secs(10), || client.skill("pushbot", &condition)).unwrap();
     assert_eq!(before.theta.as_ref().unwrap().source, ThetaSource::CopyAndScale);
-    std::thread::sleep(Duration::from_millis(300)); // let the subscriptions reach the router
+    std::thread::sleep(Duration::from_millis(300)); // let the subscription reach the router
 
-    let evaluator = pushoff_server::LocalEvaluator::new(vec![pushoff_tests::shipped_robot("pushbot")]);
-    let plan = pushoff_server::RefinePlan {
-        robots: vec!["pushbot".into()],
-        conditions: vec![condition],
-        stopping: pushoff_server::Stopping { max_evaluations: 13, ..Default::default() },
-        seed: 3,
+    // Three better outcomes and a worse one, as a campaign reports them.
+    let outcome = |phi: f64, cost: f64| pushoff_proto::RolloutOutcome {
+        cost_total: cost,
+        pos_error_m: Some(cost / 100.0),
+        contact: true,
+        first_contact_s: Some(0.5),
+        ..pushoff_proto::RolloutOutcome::failed("pushbot", condition, phi, 0.004)
     };
-    pushoff_server::refine(&server.session, &server.service.store, prefix, &evaluator, &plan).unwrap();
-
-    // Every improvement was published on the condition's skill key, each better than the last.
+    for (k, (phi, cost)) in [(0.0, 90.0), (-10.0, 70.0), (-20.0, 75.0), (-25.0, 50.0)].into_iter().enumerate() {
+        pushoff_server::serve_improvement(&server.session, &server.service.store, prefix, &outcome(phi, cost), 6 * k as u64 + 1);
+    }
     let mut published = Vec::new();
     while let Ok(Some(sample)) = skills.recv_timeout(Duration::from_millis(500)) {
-        assert_eq!(sample.key_expr().as_str(), pushoff_proto::keys::skill_key(prefix, "pushbot", &condition));
+        assert_eq!(sample.key_expr().as_str(), keys::skill_key(prefix, "pushbot", &condition));
         published.push(SkillAnswer::from_json(&sample.payload().to_bytes()).unwrap());
     }
-    assert!(!published.is_empty(), "no improvement was published");
     let costs: Vec<f64> = published.iter().map(|a| a.theta.as_ref().unwrap().cost_total.unwrap()).collect();
-    assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
+    assert_eq!(costs, [90.0, 70.0, 50.0], "the worse one is neither taken nor published");
     let revisions: Vec<u64> = published.iter().map(|a| a.revision).collect();
     assert!(revisions.windows(2).all(|w| w[1] > w[0]), "{revisions:?}");
-    // The last status says done, with the best cost published last.
-    let mut last = None;
-    while let Ok(Some(sample)) = statuses.recv_timeout(Duration::from_millis(500)) {
-        last = Some(CampaignStatus::from_json(&sample.payload().to_bytes()).unwrap());
-    }
-    let last = last.expect("campaign statuses were published");
-    assert!(last.done && last.evaluations >= 13, "{last:?}");
-    assert!((last.best.unwrap().cost_total - costs[costs.len() - 1]).abs() < 1e-9);
-    // A query now gets the refined theta.
+    // A query now gets the best theta.
     let after = client.skill("pushbot", &condition).unwrap();
     assert_eq!(after.theta, published.last().unwrap().theta);
     assert_eq!(after.theta.as_ref().unwrap().source, ThetaSource::Optimised);
+}
+
+#[test]
+fn wildcard_queries_get_one_reply_per_matching_skill() {
+    let server = TestServer::start("wild");
+    let client = server.client("wild");
+    let _ = first_answer(Duration::from_secs(10), || client.skill("human", &shipped_library().skills[0].condition));
+    let answers = client.get_all("wild/skill/*/walking/0/45").unwrap();
+    let mut robots: Vec<String> = answers.iter().map(|a| a.as_ref().unwrap().robot.clone()).collect();
+    robots.sort();
+    assert_eq!(robots, ["ballbot", "human", "pushbot"]);
+    let all = client.get_all("wild/skill/ballbot/**").unwrap();
+    assert_eq!(all.len(), 18);
+    assert!(all.iter().all(|a| a.as_ref().is_ok_and(|a| a.robot == "ballbot" && !a.interpolated)));
+    let jog = client.get_all("wild/skill/pushbot/jogging/45/*").unwrap();
+    assert_eq!(jog.len(), 5);
+    // A wildcard that matches nothing says so.
+    let none = client.get_all("wild/skill/robbie/**").unwrap();
+    match &none[..] {
+        [Err(ClientError::Refused { error, .. })] => assert!(error.contains("matches no skill"), "{error}"),
+        other => panic!("{other:?}"),
+    }
+    // A 5 kB key is quoted back in at most about 200 characters.
+    let long = format!("wild/skill/ballbot/walking/0/{}", "9".repeat(5000));
+    match client.get(&long) {
+        Err(ClientError::Refused { error, .. }) => assert!(error.len() < 400, "{} characters", error.len()),
+        other => panic!("{other:?}"),
+    }
 }

@@ -1,50 +1,12 @@
 //! `pushoff analyze`.
 
 use pushoff_proto::outln;
-use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Context as _;
-use pushoff_skill::{AnalysisSettings, PushAnalysis, fit_library, plots, table1, table1_csv, table1_markdown};
+use pushoff_skill::{AnalysisSettings, PushAnalysis};
 
 use super::AnalysisOpts;
-
-/// What agreement with the paper means for synthetic recordings.
-const SYNTHETIC_NOTE: &str = "\nThese recordings are synthetic (`pushoff synth`): each push is drawn around the paper's \
-Table I means for its condition (peak force, J_n, Dp_tn, with subject and repetition variability and sensor noise), \
-so agreement here shows that the analysis recovers what the generator put in: a calibration check of the analysis, \
-not a finding about people. The test `calibration::every_condition_within_15_percent_of_table_i` bounds every mean \
-at 15 %.\n";
-
-/// Per-push results as CSV.
-fn pushes_csv(analyses: &[PushAnalysis]) -> String {
-    let mut s = String::from(
-        "recording,subject,condition,mass_kg,t0_s,tf_s,peak_force_N,jn_Ns,dptn_Ns,ratio_pct,push_off_angle_deg,heading_end_deg,dx_2s_m,dy_2s_m\n",
-    );
-    for a in analyses {
-        // Writing into a String cannot fail.
-        let _ = writeln!(
-            s,
-            "{},{},{},{:.1},{:.4},{:.4},{:.2},{:.3},{:.3},{:.1},{:.2},{:.2},{:.4},{:.4}",
-            a.recording,
-            a.subject_id,
-            a.condition,
-            a.mass_kg,
-            a.contact_s[0],
-            a.contact_s[1],
-            a.peak_force_n,
-            a.jn_ns,
-            a.dptn_ns,
-            a.ratio_pct(),
-            a.push_off_angle_deg,
-            a.heading_end_deg,
-            a.displacement_m[0],
-            a.displacement_m[1]
-        );
-    }
-    s
-}
 
 /// Analyses `dir` into `out`; returns the analyses and the settings used.
 pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<(Vec<PushAnalysis>, AnalysisSettings)> {
@@ -54,25 +16,10 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<(Vec<P
 }
 
 /// Writes Table I, the per-push CSV and the figures of `analyses` (of the recordings in `dir`)
-/// into `out`.
+/// into `out`, and prints each condition beside the paper.
 pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path, out: &Path) -> anyhow::Result<()> {
     let start = Instant::now();
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let rows = table1(analyses);
-    let write = |name: &str, text: String| -> anyhow::Result<()> {
-        let p = out.join(name);
-        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
-    };
-    write("table1.csv", table1_csv(&rows))?;
-    let source = super::describe_source(dir, analyses);
-    let mut md = table1_markdown(&rows, &source, &settings.describe());
-    if analyses.iter().all(|a| a.source.starts_with("pushoff synth")) {
-        md.push_str(SYNTHETIC_NOTE);
-    }
-    write("table1.md", md)?;
-    write("pushes.csv", pushes_csv(analyses))?;
-    let library = fit_library(analyses, &source, settings.describe())?;
-    let figures = plots::write_all(analyses, &library.skills, &out.join("plots"))?;
+    let (rows, figures) = pushoff_skill::study::write_analysis(analyses, settings, dir, out)?;
     outln!(
         "analyze: {} recordings, {} conditions -> {}/table1.csv, table1.md, pushes.csv and {} figures in plots/ ({:.1} s)",
         analyses.len(),

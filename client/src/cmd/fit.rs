@@ -1,11 +1,10 @@
 //! `pushoff fit`.
 
-use pushoff_proto::{Message as _, outln};
+use pushoff_proto::outln;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Context as _;
-use pushoff_skill::{AnalysisSettings, PushAnalysis, fit_library};
+use pushoff_skill::{AnalysisSettings, PushAnalysis};
 
 use super::AnalysisOpts;
 
@@ -18,11 +17,7 @@ pub fn run(dir: &Path, out: &Path, opts: &AnalysisOpts) -> anyhow::Result<()> {
 /// Fits the skill library of `analyses` (of the recordings in `dir`) and writes it to `out`.
 pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path, out: &Path) -> anyhow::Result<()> {
     let start = Instant::now();
-    let library = fit_library(analyses, &super::describe_source(dir, analyses), settings.describe())?;
-    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    }
-    std::fs::write(out, library.to_json_pretty()).with_context(|| format!("writing {}", out.display()))?;
+    let library = pushoff_skill::study::fit_to(analyses, settings, dir, out)?;
     outln!(
         "fit: {} skills from {} recordings -> {} (schema version {}, {:.1} s)",
         library.skills.len(),

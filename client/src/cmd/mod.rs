@@ -165,72 +165,26 @@ pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// Reads and analyses every recording of `dir` in parallel. Bad recordings are reported and
-/// skipped (or fail the command with `--strict`), and so is a second file holding a recording of
-/// the same name (a copy); at least one must succeed.
+/// Reads and analyses every recording of `dir` in parallel (a progress bar on stderr). Bad
+/// recordings and copies are reported and skipped (or fail the command with `--strict`); at
+/// least one must succeed.
 pub fn load_and_analyze(
     dir: &std::path::Path,
     opts: &AnalysisOpts,
 ) -> anyhow::Result<(Vec<pushoff_skill::PushAnalysis>, pushoff_skill::AnalysisSettings)> {
-    use anyhow::Context as _;
-    use rayon::prelude::*;
     let settings = opts.settings()?;
-    let files = pushoff_skill::recording_files(dir)?;
-    anyhow::ensure!(!files.is_empty(), "{} holds no *.mcap recordings", dir.display());
-    let bar = progress(files.len(), "analyze");
-    let results: Vec<anyhow::Result<pushoff_skill::PushAnalysis>> = files
-        .par_iter()
-        .map(|f| {
-            let r = pushoff_skill::read_recording(f)
-                .map_err(anyhow::Error::from)
-                .and_then(|(rec, _)| pushoff_skill::analyze(&rec, &settings).with_context(|| f.display().to_string()));
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let files = pushoff_skill::recording_files(dir)?.len();
+    let bar = progress(files, "analyze");
+    let result = pushoff_skill::study::analyze_folder(dir, &settings, opts.strict, &|| bar.inc(1));
     bar.finish_and_clear();
-    let mut analyses: Vec<pushoff_skill::PushAnalysis> = Vec::with_capacity(results.len());
-    let mut seen: std::collections::HashMap<String, &std::path::Path> = std::collections::HashMap::new();
-    let mut failed = 0;
-    for (r, file) in results.into_iter().zip(&files) {
-        let r = r.and_then(|a| match seen.get(&a.recording) {
-            Some(first) => Err(anyhow::anyhow!(
-                "{}: recording {} is already in {} (a duplicate is counted once)",
-                file.display(),
-                a.recording,
-                first.display()
-            )),
-            None => {
-                seen.insert(a.recording.clone(), file);
-                Ok(a)
-            }
-        });
-        match r {
-            Ok(a) => analyses.push(a),
-            Err(e) if !opts.strict => {
-                failed += 1;
-                eprintln!("skipped: {e:#}");
-            }
-            Err(e) => return Err(e),
-        }
+    let (analyses, skipped) = result?;
+    for e in &skipped {
+        eprintln!("skipped: {e}");
     }
-    anyhow::ensure!(!analyses.is_empty(), "no recording in {} could be analysed", dir.display());
-    if failed > 0 {
-        eprintln!("warning: {failed} of {} recordings skipped (see above; --strict makes this an error)", files.len());
+    if !skipped.is_empty() {
+        eprintln!("warning: {} of {files} recordings skipped (see above; --strict makes this an error)", skipped.len());
     }
     Ok((analyses, settings))
-}
-
-/// What a skill library or table says it came from: the number of recordings, their sources
-/// (e.g. `pushoff synth seed 1`, `C3D file trial01.c3d`) and the folder's name, never a path
-/// that only means something on this machine.
-pub fn describe_source(dir: &std::path::Path, analyses: &[pushoff_skill::PushAnalysis]) -> String {
-    let folder = dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
-    let mut sources: Vec<&str> = analyses.iter().map(|a| a.source.as_str()).collect();
-    sources.sort_unstable();
-    sources.dedup();
-    let shown = if sources.len() <= 3 { sources.join(", ") } else { format!("{} sources", sources.len()) };
-    format!("{} recordings ({shown}) from folder {folder}", analyses.len())
 }
 
 #[cfg(test)]

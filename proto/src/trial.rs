@@ -1,0 +1,366 @@
+//! Trials between the server and its sim agents (`DESIGN.md` sections 7 and 8): an agent asks
+//! `{prefix}/lease/{robot}` with a [`LeaseRequest`] and gets a [`LeaseReply`] (trials, or no work
+//! now); it puts each [`TrialOutcome`] on `{prefix}/outcome/{robot}/{condition}/{trial}`. An agent
+//! that lacks a robot asks `{prefix}/robot/{name}` for its [`RobotFiles`]. [`ServerStatus`]
+//! answers `{prefix}/status`; [`RunSummary`] is the `run-summary.json` of a run. The state folder
+//! of a server holds [`RunPlan`] (`run.json`) and a journal of [`JournalEntry`] lines.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{in_range, positive};
+use crate::{CampaignResult, Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters};
+
+/// Version of every message of this module.
+pub const TRIAL_SCHEMA_VERSION: u32 = 1;
+
+/// Most trials one lease request may ask for.
+pub const MAX_TRIALS_PER_LEASE: u32 = 64;
+
+/// Identifies a trial across processes: the candidate (campaign run, generation, index) of one
+/// CMA-ES campaign. A re-issued trial keeps its id (and its theta).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+pub struct TrialId {
+    /// The candidate's campaign run, e.g. `pushbot/walking-0-45/run0` or
+    /// `pushbot/walking-0-45/copy-and-scale`.
+    pub campaign: String,
+    /// Generation number (0-based) within the run.
+    pub generation: u64,
+    /// Index within the generation.
+    pub index: usize,
+}
+
+impl TrialId {
+    /// The key chunk of this trial in outcome keys: `{run}~{generation}~{index}`, the run being
+    /// the last part of `campaign` (`run0`, `copy-and-scale`).
+    pub fn key_chunk(&self) -> String {
+        let run = self.campaign.rsplit('/').next().unwrap_or("");
+        format!("{run}~{}~{}", self.generation, self.index)
+    }
+
+    /// The campaign (`robot/condition`) this trial belongs to.
+    pub fn campaign_name(&self) -> &str {
+        self.campaign.rsplit_once('/').map_or(self.campaign.as_str(), |(c, _)| c)
+    }
+}
+
+impl std::fmt::Display for TrialId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}/{}", self.campaign, self.generation, self.index)
+    }
+}
+
+/// What an agent asks the lease queryable for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LeaseRequest {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The agent's id (its liveliness token is `{prefix}/agent/{agent}`).
+    pub agent: String,
+    /// Robots it can run (empty: any; it fetches robots it does not ship).
+    pub robots: Vec<String>,
+    /// How many trials it wants (1 to [`MAX_TRIALS_PER_LEASE`]).
+    pub max_trials: u32,
+}
+
+impl crate::Message for LeaseRequest {
+    const WHAT: &'static str = "lease request";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_agent_id(&self.agent)?;
+        for r in &self.robots {
+            crate::keys::validate_robot_name(r)?;
+        }
+        in_range("max_trials", f64::from(self.max_trials), 1.0, f64::from(MAX_TRIALS_PER_LEASE))?;
+        Ok(())
+    }
+}
+
+/// One trial handed to an agent: run `robot` on `condition` with theta = (`phi_deg`, `inv_k`),
+/// and put the outcome before the lease ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Trial {
+    /// Which trial.
+    pub id: TrialId,
+    /// The lease this hand-out is under (a re-issue gets a new one).
+    pub lease: u64,
+    /// Robot name.
+    pub robot: String,
+    /// Hash of the robot's files ([`RobotFiles::hash`]): an agent whose copy differs fetches
+    /// the server's.
+    pub robot_hash: String,
+    /// Condition.
+    pub condition: Condition,
+    /// Revision of the skill library the trial's skill comes from (the `revision` of the
+    /// `human` skill answers).
+    pub skill_revision: u64,
+    /// phi, degrees.
+    pub phi_deg: f64,
+    /// 1/k, m/N.
+    pub inv_k: f64,
+    /// How long the lease lasts from when it was handed out, ms (then the trial goes to
+    /// another agent).
+    pub lease_ms: u64,
+}
+
+/// The reply of the lease queryable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LeaseReply {
+    /// Trials to run.
+    Trials {
+        /// [`TRIAL_SCHEMA_VERSION`].
+        schema_version: u32,
+        /// The trials (at least one).
+        trials: Vec<Trial>,
+    },
+    /// Nothing to do now.
+    NoWork {
+        /// [`TRIAL_SCHEMA_VERSION`].
+        schema_version: u32,
+        /// Ask again after this long, ms (or earlier, on a campaign publication).
+        retry_after_ms: u64,
+        /// True when every campaign has finished (nothing will come).
+        finished: bool,
+    },
+}
+
+impl crate::Message for LeaseReply {
+    const WHAT: &'static str = "lease reply";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        match self {
+            LeaseReply::Trials { schema_version, .. } | LeaseReply::NoWork { schema_version, .. } => *schema_version,
+        }
+    }
+}
+
+/// What an agent puts on `{prefix}/outcome/{robot}/{condition}/{trial}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TrialOutcome {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The trial.
+    pub trial: TrialId,
+    /// The lease it ran under.
+    pub lease: u64,
+    /// The agent that ran it.
+    pub agent: String,
+    /// What the rollout achieved (a failed rollout carries its documented finite cost and flags).
+    pub outcome: RolloutOutcome,
+}
+
+impl crate::Message for TrialOutcome {
+    const WHAT: &'static str = "trial outcome";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_agent_id(&self.agent)?;
+        self.outcome.validate()?;
+        if self.trial.campaign_name() != CampaignResult::name_of(&self.outcome.robot, &self.outcome.condition) {
+            return Err(ProtoError::Inconsistent {
+                what: "trial outcome",
+                field: "trial",
+                why: "belongs to another robot or condition than the outcome",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A robot's files, served on `{prefix}/robot/{name}` to agents that do not ship it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RobotFiles {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Robot name.
+    pub name: String,
+    /// The robot TOML's text (its `urdf` entry names the URDF; here it is `urdf` below).
+    pub toml: String,
+    /// The URDF's text.
+    pub urdf: String,
+    /// [`RobotFiles::hash_of`] the two texts.
+    pub hash: String,
+}
+
+impl RobotFiles {
+    /// The files of robot `name`, with their hash.
+    pub fn new(name: &str, toml: &str, urdf: &str) -> RobotFiles {
+        RobotFiles {
+            schema_version: TRIAL_SCHEMA_VERSION,
+            name: name.to_owned(),
+            toml: toml.to_owned(),
+            urdf: urdf.to_owned(),
+            hash: Self::hash_of(toml, urdf),
+        }
+    }
+
+    /// SHA-256 (hex) of the TOML's length, the TOML, and the URDF.
+    pub fn hash_of(toml: &str, urdf: &str) -> String {
+        let mut ctx = ring::digest::Context::new(&ring::digest::SHA256);
+        ctx.update(&(toml.len() as u64).to_le_bytes());
+        ctx.update(toml.as_bytes());
+        ctx.update(urdf.as_bytes());
+        ctx.finish().as_ref().iter().map(|b| format!("{b:02x}")).collect()
+    }
+}
+
+impl crate::Message for RobotFiles {
+    const WHAT: &'static str = "robot files";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+    /// A valid name and a hash that matches the texts.
+    fn validate(&self) -> Result<(), ProtoError> {
+        crate::keys::validate_robot_name(&self.name)?;
+        if self.hash != Self::hash_of(&self.toml, &self.urdf) {
+            return Err(ProtoError::Inconsistent { what: "robot files", field: "hash", why: "does not match the files" });
+        }
+        Ok(())
+    }
+}
+
+/// What `{prefix}/status` answers: the run as a whole.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ServerStatus {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Campaigns of the run.
+    pub campaigns: u64,
+    /// Campaigns finished.
+    pub campaigns_done: u64,
+    /// Rollouts told so far over all campaigns.
+    pub evaluations: u64,
+    /// Agents whose liveliness token is up.
+    pub agents: Vec<String>,
+    /// Trials waiting for an agent.
+    pub queued: u64,
+    /// Trials leased out now.
+    pub leased: u64,
+    /// Counters over all campaigns (and refusals that name no campaign).
+    pub trials: TrialCounters,
+}
+
+impl crate::Message for ServerStatus {
+    const WHAT: &'static str = "server status";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+}
+
+/// `run-summary.json`: what a run did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RunSummary {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Campaigns run.
+    pub campaigns: u64,
+    /// Rollouts told over all campaigns.
+    pub evaluations: u64,
+    /// Counters over the whole run (a restarted server adds its counters to those it resumed).
+    pub trials: TrialCounters,
+    /// Times the server started on the state folder (1 for a run without restarts).
+    pub starts: u64,
+    /// Agents seen during the run.
+    pub agents_seen: Vec<String>,
+    /// Wall time of the last start until every campaign was done, s.
+    pub wall_s: f64,
+}
+
+impl crate::Message for RunSummary {
+    const WHAT: &'static str = "run summary";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+}
+
+/// `run.json` of a state folder: what the run is, so that a restart resumes the same run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RunPlan {
+    /// [`TRIAL_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Robots, in order (their files are in the state folder's `robots/`).
+    pub robots: Vec<String>,
+    /// Conditions, in library order.
+    pub conditions: Vec<Condition>,
+    /// Seed (campaign k of a robot, in condition order, is seeded seed + k).
+    pub seed: u64,
+    /// Evaluation budget per campaign.
+    pub max_evaluations: u64,
+    /// Lease length, ms.
+    pub lease_ms: u64,
+}
+
+impl crate::Message for RunPlan {
+    const WHAT: &'static str = "run plan";
+    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    fn schema_version(&self) -> u32 {
+        self.schema_version
+    }
+    fn validate(&self) -> Result<(), ProtoError> {
+        if self.robots.is_empty() {
+            return Err(ProtoError::NoItems { what: "the run plan", items: "robots" });
+        }
+        for r in &self.robots {
+            crate::keys::validate_robot_name(r)?;
+        }
+        for c in &self.conditions {
+            c.validate()?;
+        }
+        positive("max_evaluations", self.max_evaluations as f64, 1e7)?;
+        positive("lease_ms", self.lease_ms as f64, 3.6e6)?;
+        Ok(())
+    }
+}
+
+/// One line of a state folder's journal (`journal.jsonl`), written and synced before it takes
+/// effect: an accepted outcome, or a generation closed early.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum JournalEntry {
+    /// An outcome accepted for a trial.
+    Outcome {
+        /// The accepted outcome.
+        outcome: Box<TrialOutcome>,
+    },
+    /// A campaign's current generation closed at its deadline with the outcomes in so far.
+    Close {
+        /// The campaign (`robot/condition`).
+        campaign: String,
+    },
+}
+
+/// The skill a trial runs, checked against the trial (for agents that cache skills).
+pub fn skill_matches(skill: &ConditionSkill, trial: &Trial) -> bool {
+    skill.condition.same_as(&trial.condition, 1e-9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Message as _;
+
+    #[test]
+    fn trial_ids_make_key_chunks_and_robot_files_check_their_hash() {
+        let id = TrialId { campaign: "pushbot/walking-0-45/run2".into(), generation: 7, index: 3 };
+        assert_eq!(id.key_chunk(), "run2~7~3");
+        assert_eq!(id.campaign_name(), "pushbot/walking-0-45");
+        let files = RobotFiles::new("pushbot", "name = \"pushbot\"", "<robot/>");
+        assert_eq!(files.hash.len(), 64);
+        assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);
+        let mut bad = files.clone();
+        bad.urdf.push(' ');
+        let e = RobotFiles::from_json(&bad.to_json()).unwrap_err().to_string();
+        assert!(e.contains("hash does not match"), "{e}");
+        // The same texts split differently hash differently.
+        assert_ne!(RobotFiles::hash_of("ab", "c"), RobotFiles::hash_of("a", "bc"));
+    }
+}

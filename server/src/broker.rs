@@ -1,0 +1,715 @@
+//! The trial broker: every campaign of a run as [`Campaign`] state machines behind one queue of
+//! trials, leased to agents and told their outcomes (`DESIGN.md` sections 7 and 8). This is the
+//! network evaluator behind the campaign engine, without the network: the Zenoh service
+//! ([`crate::run`]) feeds it lease requests, outcome payloads, liveliness changes and the time.
+//!
+//! - Every campaign runs at once: the queue holds the pending trials of all of them, so agents
+//!   never idle while one campaign waits for the last candidate of a generation.
+//! - A lease request gets up to `max_trials` queued trials of the robots it names, each under a
+//!   new lease with a deadline; a trial past its deadline, or leased to an agent whose liveliness
+//!   token went away, goes back to the front of the queue (a re-issue keeps its id and theta).
+//! - The first outcome per trial wins; a second is a duplicate; an outcome for a trial the
+//!   broker does not know, from an agent that does not hold the trial's lease, with a payload
+//!   that does not decode, or with impossible values is refused; each is counted and changes
+//!   nothing. An outcome is journaled (written and synced) before the campaign is told.
+//! - A trial handed out more than `max_reissues` times closes its generation early when enough
+//!   of it is in (the dropped trials count as lost); in a healthy run that never happens, so the
+//!   result equals the offline optimisation's.
+//!
+//! Time is passed in (milliseconds on the caller's monotonic clock), so tests drive it.
+
+use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
+
+use pushoff_proto::{
+    CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
+    ProtoError, RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial,
+    TrialCounters, TrialId, TrialOutcome, keys,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::{Campaign, CampaignError, Stopping, Told, TrialSpec};
+
+/// Settings of the broker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrokerSettings {
+    /// How long a lease lasts, ms.
+    pub lease_ms: u64,
+    /// Hand-outs of one trial beyond which its generation may close without it.
+    pub max_reissues: u32,
+    /// Share of a generation that must be in to close it early.
+    pub early_close_fraction: f64,
+    /// What a lease request without work is told to wait, ms.
+    pub retry_after_ms: u64,
+}
+
+impl Default for BrokerSettings {
+    fn default() -> Self {
+        BrokerSettings { lease_ms: 60_000, max_reissues: 3, early_close_fraction: 0.85, retry_after_ms: 250 }
+    }
+}
+
+/// Why an outcome was refused (each kind has its counter in [`RejectCounts`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Refusal {
+    /// Not a trial outcome.
+    #[error("malformed outcome on {key}: {cause}")]
+    Malformed {
+        /// The key it came on (cut at 200 characters).
+        key: String,
+        /// What is wrong.
+        cause: ProtoError,
+    },
+    /// A decoded outcome with impossible values, or values that are not its trial's.
+    #[error("invalid outcome for {trial}: {why}")]
+    Invalid {
+        /// The trial.
+        trial: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// A trial the broker does not know (or whose step closed without it).
+    #[error("outcome for unknown trial {trial}")]
+    UnknownTrial {
+        /// The trial.
+        trial: String,
+    },
+    /// From an agent that does not hold the trial's lease.
+    #[error("outcome for {trial} from {agent} under lease {lease}, which it does not hold")]
+    NotLeaseHolder {
+        /// The trial.
+        trial: String,
+        /// The agent.
+        agent: String,
+        /// The lease it named.
+        lease: u64,
+    },
+    /// A second outcome for a trial (ignored; the first one won).
+    #[error("duplicate outcome for {trial} from {agent}")]
+    Duplicate {
+        /// The trial.
+        trial: String,
+        /// The agent.
+        agent: String,
+    },
+    /// The journal could not be written: the outcome is not accepted (the agent's trial will be
+    /// re-issued when its lease ends).
+    #[error("journal: {0}")]
+    Journal(String),
+}
+
+/// What an accepted outcome did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accepted {
+    /// The campaign's index.
+    pub campaign: usize,
+    /// Whether it closed its campaign's step.
+    pub step_closed: bool,
+    /// Whether the campaign's best outcome improved.
+    pub improved: bool,
+    /// Whether the campaign is now done.
+    pub done: bool,
+}
+
+/// Where accepted outcomes and early closes are written before they take effect.
+pub trait Journal: Send {
+    /// Appends and syncs an entry.
+    fn append(&mut self, entry: &JournalEntry) -> std::io::Result<()>;
+}
+
+/// A journal that keeps nothing (a run without a state folder).
+#[derive(Debug, Default)]
+pub struct NoJournal;
+
+impl Journal for NoJournal {
+    fn append(&mut self, _entry: &JournalEntry) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct LeaseInfo {
+    lease: u64,
+    agent: String,
+    deadline_ms: u64,
+}
+
+/// One campaign of the run.
+#[derive(Debug)]
+struct Slot {
+    campaign: Campaign,
+    skill: ConditionSkill,
+    robot_hash: String,
+    counters: TrialCounters,
+    completed: HashSet<TrialId>,
+}
+
+/// The part of the broker a snapshot keeps (the rest is rebuilt from the campaigns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BrokerSnapshot {
+    /// Journal entries the snapshot includes.
+    pub journal_entries: u64,
+    /// Every campaign's state, in run order.
+    pub campaigns: Vec<Campaign>,
+    /// Every campaign's counters.
+    pub counters: Vec<TrialCounters>,
+    /// Every campaign's accepted trials.
+    pub completed: Vec<Vec<TrialId>>,
+    /// Refusals that named no campaign.
+    pub unattributed: TrialCounters,
+    /// Agents seen.
+    pub agents_seen: Vec<String>,
+}
+
+/// The broker.
+pub struct Broker {
+    settings: BrokerSettings,
+    plan: RunPlan,
+    skill_revision: u64,
+    slots: Vec<Slot>,
+    by_name: HashMap<String, usize>,
+    queue: VecDeque<TrialId>,
+    specs: HashMap<TrialId, TrialSpec>,
+    leases: HashMap<TrialId, LeaseInfo>,
+    handouts: HashMap<TrialId, u32>,
+    /// Lease ids are `epoch << 32 | n`: an outcome under a lease of an earlier epoch (a server
+    /// that was restarted since) is an orphan, accepted when nobody holds its trial now.
+    epoch: u64,
+    next_lease: u64,
+    unattributed: TrialCounters,
+    agents: BTreeSet<String>,
+    agents_seen: BTreeSet<String>,
+    journal: Box<dyn Journal>,
+    journal_entries: u64,
+}
+
+impl std::fmt::Debug for Broker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Broker")
+            .field("campaigns", &self.slots.len())
+            .field("queued", &self.queue.len())
+            .field("leased", &self.leases.len())
+            .field("epoch", &self.epoch)
+            .finish_non_exhaustive()
+    }
+}
+
+fn cut(key: &str) -> String {
+    key.chars().take(pushoff_proto::MAX_QUOTED_KEY_CHARS).collect()
+}
+
+impl Broker {
+    /// A broker for `plan`: one campaign per (robot, condition), robots in plan order and
+    /// conditions in plan order, campaign k of a robot seeded `plan.seed + k` (as the offline
+    /// optimisation seeds them). `robots` gives each plan robot's summary and files hash;
+    /// `epoch` numbers this start of the server on its state folder (1 for the first).
+    pub fn new(
+        plan: &RunPlan,
+        library: &SkillLibrary,
+        robots: &[(RobotSummary, String)],
+        settings: BrokerSettings,
+        journal: Box<dyn Journal>,
+        epoch: u64,
+    ) -> Result<Broker, ProtoError> {
+        let mut slots = Vec::new();
+        let stopping = Stopping { max_evaluations: plan.max_evaluations, ..Stopping::default() };
+        for name in &plan.robots {
+            let (summary, hash) = robots.iter().find(|(r, _)| &r.name == name).ok_or_else(|| ProtoError::Unknown {
+                what: "robot",
+                name: name.clone(),
+                known: robots.iter().map(|r| r.0.name.clone()).collect::<Vec<_>>().join(", "),
+            })?;
+            for (k, condition) in plan.conditions.iter().enumerate() {
+                let skill = library.get(condition).ok_or_else(|| ProtoError::Unknown {
+                    what: "condition",
+                    name: condition.name(),
+                    known: library.skills.iter().map(|s| s.condition.name()).collect::<Vec<_>>().join(", "),
+                })?;
+                let campaign = Campaign::new(summary, skill, plan.seed.wrapping_add(k as u64), &stopping);
+                slots.push(Slot {
+                    campaign,
+                    skill: skill.clone(),
+                    robot_hash: hash.clone(),
+                    counters: TrialCounters::default(),
+                    completed: HashSet::new(),
+                });
+            }
+        }
+        let by_name = slots.iter().enumerate().map(|(i, s)| (s.campaign.name.clone(), i)).collect();
+        let mut b = Broker {
+            settings,
+            plan: plan.clone(),
+            skill_revision: 0,
+            slots,
+            by_name,
+            queue: VecDeque::new(),
+            specs: HashMap::new(),
+            leases: HashMap::new(),
+            handouts: HashMap::new(),
+            epoch,
+            next_lease: 1,
+            unattributed: TrialCounters::default(),
+            agents: BTreeSet::new(),
+            agents_seen: BTreeSet::new(),
+            journal,
+            journal_entries: 0,
+        };
+        b.refill();
+        Ok(b)
+    }
+
+    /// The run's plan.
+    pub fn plan(&self) -> &RunPlan {
+        &self.plan
+    }
+
+    /// Takes a snapshot's state (campaigns, counters, accepted trials), then the journal
+    /// entries after it are replayed with [`Broker::replay`].
+    pub fn restore(&mut self, snapshot: BrokerSnapshot) -> Result<(), ProtoError> {
+        if snapshot.campaigns.len() != self.slots.len() {
+            return Err(ProtoError::Inconsistent {
+                what: "snapshot",
+                field: "campaigns",
+                why: "are not the run plan's (another run's state folder?)",
+            });
+        }
+        for (k, (slot, c)) in self.slots.iter_mut().zip(snapshot.campaigns).enumerate() {
+            if slot.campaign.name != c.name {
+                return Err(ProtoError::Inconsistent {
+                    what: "snapshot",
+                    field: "campaigns",
+                    why: "are in another order than the run plan's",
+                });
+            }
+            slot.campaign = c;
+            slot.counters = snapshot.counters.get(k).copied().unwrap_or_default();
+            slot.completed = snapshot.completed.get(k).map(|v| v.iter().cloned().collect()).unwrap_or_default();
+        }
+        self.unattributed = snapshot.unattributed;
+        self.agents_seen = snapshot.agents_seen.into_iter().collect();
+        self.journal_entries = snapshot.journal_entries;
+        self.queue.clear();
+        self.specs.clear();
+        self.refill();
+        Ok(())
+    }
+
+    /// Replays journal entries written by an earlier start (without writing them again): the
+    /// accepted outcomes are told, the early closes done. An entry that no longer applies is
+    /// skipped with a warning.
+    pub fn replay(&mut self, entries: impl IntoIterator<Item = JournalEntry>) {
+        for entry in entries {
+            self.journal_entries += 1;
+            match entry {
+                JournalEntry::Outcome { outcome } => {
+                    let id = outcome.trial.clone();
+                    let Some(&k) = self.by_name.get(id.campaign_name()) else {
+                        tracing::warn!(trial = %id, "journal entry for a campaign not in the plan, skipped");
+                        continue;
+                    };
+                    let slot = &mut self.slots[k];
+                    match slot.campaign.tell(&id, outcome.outcome) {
+                        Ok(_) => {
+                            slot.completed.insert(id);
+                            slot.counters.completed += 1;
+                        }
+                        Err(e) => tracing::warn!("journal entry no longer applies, skipped: {e}"),
+                    }
+                }
+                JournalEntry::Close { campaign } => {
+                    if let Some(&k) = self.by_name.get(&campaign)
+                        && let Err(e) = self.slots[k].campaign.close_step(0.0)
+                    {
+                        tracing::warn!("journaled close no longer applies, skipped: {e}");
+                    }
+                }
+            }
+        }
+        self.queue.clear();
+        self.specs.clear();
+        self.refill();
+    }
+
+    /// What a snapshot keeps now.
+    pub fn snapshot(&self) -> BrokerSnapshot {
+        BrokerSnapshot {
+            journal_entries: self.journal_entries,
+            campaigns: self.slots.iter().map(|s| s.campaign.clone()).collect(),
+            counters: self.slots.iter().map(|s| s.counters).collect(),
+            completed: self
+                .slots
+                .iter()
+                .map(|s| {
+                    let mut v: Vec<TrialId> = s.completed.iter().cloned().collect();
+                    v.sort();
+                    v
+                })
+                .collect(),
+            unattributed: self.unattributed,
+            agents_seen: self.agents_seen.iter().cloned().collect(),
+        }
+    }
+
+    /// Puts every pending trial of every campaign that is neither queued, leased nor done in
+    /// the queue.
+    fn refill(&mut self) {
+        for slot in &mut self.slots {
+            if slot.campaign.is_done() {
+                continue;
+            }
+            for spec in slot.campaign.pending() {
+                if self.specs.contains_key(&spec.id) || slot.completed.contains(&spec.id) {
+                    continue;
+                }
+                self.queue.push_back(spec.id.clone());
+                self.specs.insert(spec.id.clone(), spec);
+            }
+        }
+    }
+
+    /// Hands out up to `request.max_trials` queued trials of the robots the request and the key
+    /// allow (`key_robot`: the robot of the lease key, `None` for `*`).
+    pub fn lease(&mut self, request: &LeaseRequest, key_robot: Option<&str>, now_ms: u64) -> LeaseReply {
+        self.agent_seen(&request.agent);
+        let wanted = |robot: &str| {
+            key_robot.is_none_or(|k| k == robot) && (request.robots.is_empty() || request.robots.iter().any(|r| r == robot))
+        };
+        let mut trials = Vec::new();
+        let mut kept = VecDeque::with_capacity(self.queue.len());
+        while let Some(id) = self.queue.pop_front() {
+            let robot = id.campaign_name().split('/').next().unwrap_or("").to_owned();
+            if trials.len() >= request.max_trials as usize || !wanted(&robot) {
+                kept.push_back(id);
+                continue;
+            }
+            let Some(spec) = self.specs.get(&id) else { continue };
+            let Some(&k) = self.by_name.get(id.campaign_name()) else { continue };
+            let slot = &mut self.slots[k];
+            let lease = self.epoch << 32 | self.next_lease;
+            self.next_lease += 1;
+            let n = self.handouts.entry(id.clone()).or_default();
+            *n += 1;
+            slot.counters.issued += 1;
+            if *n > 1 {
+                slot.counters.reissued += 1;
+            }
+            self.leases.insert(
+                id.clone(),
+                LeaseInfo { lease, agent: request.agent.clone(), deadline_ms: now_ms + self.settings.lease_ms },
+            );
+            trials.push(Trial {
+                id: id.clone(),
+                lease,
+                robot: robot.clone(),
+                robot_hash: slot.robot_hash.clone(),
+                condition: slot.campaign.condition,
+                skill_revision: self.skill_revision,
+                phi_deg: spec.phi_deg,
+                inv_k: spec.inv_k,
+                lease_ms: self.settings.lease_ms,
+            });
+        }
+        self.queue = kept;
+        if trials.is_empty() {
+            LeaseReply::NoWork {
+                schema_version: TRIAL_SCHEMA_VERSION,
+                retry_after_ms: self.settings.retry_after_ms,
+                finished: self.all_done(),
+            }
+        } else {
+            LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials }
+        }
+    }
+
+    /// Counts a refusal on its campaign (or as unattributed).
+    fn count(&mut self, campaign: Option<usize>, f: impl FnOnce(&mut TrialCounters)) {
+        match campaign {
+            Some(k) => f(&mut self.slots[k].counters),
+            None => f(&mut self.unattributed),
+        }
+    }
+
+    /// Takes an outcome put on `key`: accepted (journaled, then told), or refused and counted.
+    pub fn outcome(&mut self, prefix: &str, key: &str, payload: &[u8]) -> Result<Accepted, Refusal> {
+        let (robot, condition, chunk) = match keys::parse_outcome_key(prefix, key) {
+            Ok(parts) => parts,
+            Err(cause) => {
+                self.count(None, |c| c.rejected.malformed += 1);
+                return Err(Refusal::Malformed { key: cut(key), cause });
+            }
+        };
+        let key_campaign = CampaignResult::name_of(&robot, &condition);
+        let by_key = self.by_name.get(&key_campaign).copied();
+        let t = match TrialOutcome::from_json(payload) {
+            Ok(t) => t,
+            Err(cause) => {
+                let invalid = !matches!(cause, ProtoError::Json { .. } | ProtoError::SchemaVersion { .. })
+                    || (matches!(cause, ProtoError::Json { .. }) && non_finite_number(payload));
+                if invalid {
+                    self.count(by_key, |c| c.rejected.invalid += 1);
+                    return Err(Refusal::Invalid { trial: cut(key), why: cause.to_string() });
+                }
+                self.count(by_key, |c| c.rejected.malformed += 1);
+                return Err(Refusal::Malformed { key: cut(key), cause });
+            }
+        };
+        let id = t.trial.clone();
+        if id.key_chunk() != chunk || id.campaign_name() != key_campaign {
+            self.count(by_key, |c| c.rejected.malformed += 1);
+            let cause = ProtoError::Inconsistent {
+                what: "trial outcome",
+                field: "trial",
+                why: "is not the trial its key names",
+            };
+            return Err(Refusal::Malformed { key: cut(key), cause });
+        }
+        let Some(&k) = self.by_name.get(id.campaign_name()) else {
+            self.count(None, |c| c.rejected.unknown_trial += 1);
+            return Err(Refusal::UnknownTrial { trial: id.to_string() });
+        };
+        self.agent_seen(&t.agent);
+        if self.slots[k].completed.contains(&id) {
+            self.slots[k].counters.duplicates += 1;
+            return Err(Refusal::Duplicate { trial: id.to_string(), agent: t.agent });
+        }
+        if !self.slots[k].campaign.is_pending(&id) {
+            self.slots[k].counters.rejected.unknown_trial += 1;
+            return Err(Refusal::UnknownTrial { trial: id.to_string() });
+        }
+        let held = self.leases.get(&id);
+        let holder = held.is_some_and(|l| l.lease == t.lease && l.agent == t.agent);
+        let orphan = held.is_none() && (t.lease >> 32) < self.epoch;
+        if !(holder || orphan) {
+            self.slots[k].counters.rejected.not_lease_holder += 1;
+            return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
+        }
+        if let Some(spec) = self.specs.get(&id)
+            && (spec.phi_deg.to_bits() != t.outcome.phi_deg.to_bits() || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits())
+        {
+            self.slots[k].counters.rejected.invalid += 1;
+            return Err(Refusal::Invalid { trial: id.to_string(), why: "its theta is not the trial's".into() });
+        }
+        self.accept(k, t)
+    }
+
+    fn accept(&mut self, k: usize, t: TrialOutcome) -> Result<Accepted, Refusal> {
+        let id = t.trial.clone();
+        let outcome = t.outcome.clone();
+        self.journal.append(&JournalEntry::Outcome { outcome: Box::new(t) }).map_err(|e| Refusal::Journal(e.to_string()))?;
+        self.journal_entries += 1;
+        let slot = &mut self.slots[k];
+        let told = slot.campaign.tell(&id, outcome).map_err(|e: CampaignError| {
+            // Checked above: a pending trial of this campaign, of its robot and condition.
+            Refusal::Invalid { trial: id.to_string(), why: e.to_string() }
+        })?;
+        slot.completed.insert(id.clone());
+        slot.counters.completed += 1;
+        self.leases.remove(&id);
+        self.specs.remove(&id);
+        self.handouts.remove(&id);
+        let (step_closed, improved) = match told {
+            Told::Stored => (false, false),
+            Told::StepClosed { improved } => (true, improved),
+        };
+        if step_closed {
+            self.drop_stale();
+            self.refill();
+        }
+        Ok(Accepted { campaign: k, step_closed, improved, done: self.slots[k].campaign.is_done() })
+    }
+
+    /// Forgets queued and leased trials whose step closed without them (counted as lost).
+    fn drop_stale(&mut self) {
+        let stale: Vec<TrialId> = self
+            .specs
+            .keys()
+            .filter(|id| self.by_name.get(id.campaign_name()).is_some_and(|&k| !self.slots[k].campaign.is_pending(id)))
+            .cloned()
+            .collect();
+        for id in stale {
+            if let Some(&k) = self.by_name.get(id.campaign_name()) {
+                self.slots[k].counters.lost += 1;
+            }
+            self.specs.remove(&id);
+            self.leases.remove(&id);
+            self.handouts.remove(&id);
+            self.queue.retain(|q| q != &id);
+        }
+    }
+
+    /// Puts the trials of expired leases back at the front of the queue; then closes early a
+    /// generation whose trial was handed out more than `max_reissues` times, if enough of it is
+    /// in. Returns the number of trials put back.
+    pub fn expire(&mut self, now_ms: u64) -> usize {
+        let expired: Vec<TrialId> =
+            self.leases.iter().filter(|(_, l)| l.deadline_ms <= now_ms).map(|(id, _)| id.clone()).collect();
+        let n = expired.len();
+        for id in expired {
+            self.leases.remove(&id);
+            self.queue.push_front(id);
+        }
+        self.close_poisoned();
+        n
+    }
+
+    fn close_poisoned(&mut self) {
+        let max = self.settings.max_reissues;
+        let poisoned: BTreeSet<usize> = self
+            .handouts
+            .iter()
+            .filter(|(id, n)| **n > max && !self.leases.contains_key(*id))
+            .filter_map(|(id, _)| self.by_name.get(id.campaign_name()).copied())
+            .collect();
+        for k in poisoned {
+            let name = self.slots[k].campaign.name.clone();
+            let mut probe = self.slots[k].campaign.clone();
+            if !matches!(probe.close_step(self.settings.early_close_fraction), Ok(true)) {
+                continue;
+            }
+            if let Err(e) = self.journal.append(&JournalEntry::Close { campaign: name.clone() }) {
+                tracing::error!(campaign = %name, "cannot journal an early close: {e}");
+                continue;
+            }
+            self.journal_entries += 1;
+            self.slots[k].campaign = probe;
+            tracing::warn!(campaign = %name, "closed a generation early: a trial failed {max} times");
+            self.drop_stale();
+            self.refill();
+        }
+    }
+
+    /// An agent's liveliness token appeared.
+    pub fn agent_up(&mut self, agent: &str) {
+        self.agents.insert(agent.to_owned());
+        self.agent_seen(agent);
+    }
+
+    fn agent_seen(&mut self, agent: &str) {
+        if !self.agents_seen.contains(agent) {
+            self.agents_seen.insert(agent.to_owned());
+        }
+    }
+
+    /// An agent's liveliness token disappeared: its leased trials go back to the front of the
+    /// queue at once. Returns how many.
+    pub fn agent_gone(&mut self, agent: &str) -> usize {
+        self.agents.remove(agent);
+        let theirs: Vec<TrialId> =
+            self.leases.iter().filter(|(_, l)| l.agent == agent).map(|(id, _)| id.clone()).collect();
+        for id in &theirs {
+            self.leases.remove(id);
+            self.queue.push_front(id.clone());
+        }
+        theirs.len()
+    }
+
+    /// Number of campaigns.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// True when the run has no campaign.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// True when every campaign has stopped.
+    pub fn all_done(&self) -> bool {
+        self.slots.iter().all(|s| s.campaign.is_done())
+    }
+
+    /// Campaign `k`.
+    pub fn campaign(&self, k: usize) -> &Campaign {
+        &self.slots[k].campaign
+    }
+
+    /// The status of campaign `k`.
+    pub fn status(&self, k: usize) -> CampaignStatus {
+        let s = &self.slots[k];
+        let c = &s.campaign;
+        crate::service::campaign_status(
+            &c.robot.name,
+            &c.condition,
+            (c.generations(), c.evaluations(), c.max_evaluations()),
+            c.best(),
+            c.is_done(),
+            s.counters,
+        )
+    }
+
+    /// The counters of all campaigns together, refusals that named none included.
+    pub fn counters(&self) -> TrialCounters {
+        let mut total = self.unattributed;
+        for s in &self.slots {
+            total.add(&s.counters);
+        }
+        total
+    }
+
+    /// The run as a whole.
+    pub fn server_status(&self) -> ServerStatus {
+        ServerStatus {
+            schema_version: TRIAL_SCHEMA_VERSION,
+            campaigns: self.slots.len() as u64,
+            campaigns_done: self.slots.iter().filter(|s| s.campaign.is_done()).count() as u64,
+            evaluations: self.slots.iter().map(|s| s.campaign.evaluations()).sum(),
+            agents: self.agents.iter().cloned().collect(),
+            queued: self.queue.len() as u64,
+            leased: self.leases.len() as u64,
+            trials: self.counters(),
+        }
+    }
+
+    /// Agents seen during the run (this start and those before, from the snapshot).
+    pub fn agents_seen(&self) -> Vec<String> {
+        self.agents_seen.iter().cloned().collect()
+    }
+
+    /// The results of the finished campaigns, in run order.
+    pub fn results(&self) -> Vec<CampaignResult> {
+        self.slots.iter().filter(|s| s.campaign.is_done()).filter_map(|s| s.campaign.result()).collect()
+    }
+
+    /// The skill of campaign `k`.
+    pub fn skill(&self, k: usize) -> &ConditionSkill {
+        &self.slots[k].skill
+    }
+
+    /// Refusals counted so far, over all campaigns.
+    pub fn rejected(&self) -> RejectCounts {
+        self.counters().rejected
+    }
+}
+
+/// Whether a payload that did not decode carries a number JSON cannot hold: a `NaN` or
+/// `Infinity` token (as Python's `json.dumps` writes them) or a `null` cost (as serde writes
+/// NaN): an impossible value rather than a malformed message.
+fn non_finite_number(payload: &[u8]) -> bool {
+    let text = String::from_utf8_lossy(payload);
+    let mut in_string = false;
+    let mut escaped = false;
+    let mut outside = String::with_capacity(text.len());
+    for c in text.chars() {
+        if in_string {
+            if escaped {
+                escaped = false;
+            } else if c == '\\' {
+                escaped = true;
+            } else if c == '"' {
+                in_string = false;
+            }
+            continue;
+        }
+        if c == '"' {
+            in_string = true;
+            outside.push(' ');
+        } else {
+            outside.push(c);
+        }
+    }
+    if outside.contains("NaN") || outside.contains("Infinity") {
+        return true;
+    }
+    serde_json::from_slice::<serde_json::Value>(payload)
+        .is_ok_and(|v| v.pointer("/outcome/cost_total").is_some_and(serde_json::Value::is_null))
+}

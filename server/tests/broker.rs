@@ -1,0 +1,282 @@
+//! The trial broker without the network: leases, the first outcome winning, every kind of
+//! refusal counted and changing nothing, re-issues on expiry and on a lost agent, and a restart
+//! from the journal that loses nothing and ends where an uninterrupted run ends.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::{Arc, Mutex};
+
+use pushoff_proto::{
+    JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, TRIAL_SCHEMA_VERSION,
+    Trial, TrialOutcome, keys,
+};
+use pushoff_server::{Broker, BrokerSettings, Journal, Refusal, Stopping};
+use pushoff_sim::shipped;
+
+/// A journal that keeps its entries in memory.
+#[derive(Clone, Default)]
+struct VecJournal(Arc<Mutex<Vec<JournalEntry>>>);
+
+impl Journal for VecJournal {
+    fn append(&mut self, entry: &JournalEntry) -> std::io::Result<()> {
+        self.0.lock().unwrap().push(entry.clone());
+        Ok(())
+    }
+}
+
+/// A stand-in rollout with a known optimum (phi = 30 deg, 1/k = 0.004).
+fn bowl(trial: &Trial) -> RolloutOutcome {
+    let c = (trial.phi_deg - 30.0).powi(2) / 100.0 + (1e4 * (trial.inv_k - 0.004)).powi(2);
+    RolloutOutcome {
+        cost_total: c.min(9999.0),
+        pos_error_m: Some(c / 100.0),
+        cost_position: Some(c / 100.0),
+        contact: true,
+        first_contact_s: Some(0.5),
+        ..RolloutOutcome::failed(&trial.robot, trial.condition, trial.phi_deg, trial.inv_k)
+    }
+}
+
+fn plan(max_evaluations: u64) -> RunPlan {
+    let lib = shipped::library().unwrap();
+    RunPlan {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        robots: vec!["pushbot".into()],
+        conditions: vec![lib.skills[1].condition, lib.skills[5].condition],
+        seed: 3,
+        max_evaluations,
+        lease_ms: 1000,
+    }
+}
+
+fn broker(plan: &RunPlan, journal: VecJournal, epoch: u64) -> Broker {
+    let lib = shipped::library().unwrap();
+    let robot = shipped::robot("pushbot").unwrap();
+    let hash = RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
+    let settings = BrokerSettings { lease_ms: plan.lease_ms, ..BrokerSettings::default() };
+    Broker::new(plan, &lib, &[(robot.summary(), hash)], settings, Box::new(journal), epoch).unwrap()
+}
+
+fn request(agent: &str, n: u32) -> LeaseRequest {
+    LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.into(), robots: vec![], max_trials: n }
+}
+
+fn trials(reply: LeaseReply) -> Vec<Trial> {
+    match reply {
+        LeaseReply::Trials { trials, .. } => trials,
+        LeaseReply::NoWork { .. } => Vec::new(),
+    }
+}
+
+fn payload(t: &Trial, agent: &str, outcome: RolloutOutcome) -> (String, Vec<u8>) {
+    let m = TrialOutcome {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        trial: t.id.clone(),
+        lease: t.lease,
+        agent: agent.into(),
+        outcome,
+    };
+    (keys::outcome_key("p", &t.robot, &t.condition, &t.id), m.to_json())
+}
+
+/// Runs the broker to its end with one agent, telling each leased batch in reverse order.
+fn drain(b: &mut Broker, agent: &str, now: &mut u64) {
+    while !b.all_done() {
+        let batch = trials(b.lease(&request(agent, 64), None, *now));
+        assert!(!batch.is_empty(), "work must be queued while campaigns run");
+        for t in batch.iter().rev() {
+            let (key, bytes) = payload(t, agent, bowl(t));
+            b.outcome("p", &key, &bytes).unwrap();
+        }
+        *now += 10;
+    }
+}
+
+#[test]
+fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
+    let plan = plan(40);
+    let mut b = broker(&plan, VecJournal::default(), 1);
+    // Both copy-and-scale trials are out at once: the campaigns run side by side.
+    let first = trials(b.lease(&request("a1", 64), None, 0));
+    assert_eq!(first.len(), 2);
+    assert!(matches!(b.lease(&request("a2", 8), None, 0), LeaseReply::NoWork { finished: false, .. }));
+    for t in &first {
+        let (key, bytes) = payload(t, "a1", bowl(t));
+        b.outcome("p", &key, &bytes).unwrap();
+    }
+    let mut now = 10;
+    drain(&mut b, "a1", &mut now);
+    // Out of order, in batches, through the broker: the same result as the offline engine.
+    let lib = shipped::library().unwrap();
+    let summary = shipped::robot("pushbot").unwrap().summary();
+    let stopping = Stopping { max_evaluations: 40, ..Stopping::default() };
+    struct Bowl;
+    impl pushoff_server::Evaluator for Bowl {
+        fn evaluate(
+            &self,
+            robot: &str,
+            skill: &pushoff_proto::ConditionSkill,
+            trials: &[pushoff_server::TrialSpec],
+        ) -> Result<Vec<RolloutOutcome>, pushoff_server::CampaignError> {
+            Ok(trials
+                .iter()
+                .map(|t| {
+                    bowl(&Trial {
+                        id: t.id.clone(),
+                        lease: 0,
+                        robot: robot.into(),
+                        robot_hash: String::new(),
+                        condition: skill.condition,
+                        skill_revision: 0,
+                        phi_deg: t.phi_deg,
+                        inv_k: t.inv_k,
+                        lease_ms: 0,
+                    })
+                })
+                .collect())
+        }
+    }
+    let offline: Vec<_> = plan
+        .conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            pushoff_server::run_campaign(&summary, lib.get(c).unwrap(), &Bowl, 3 + k as u64, &stopping, &mut |_, _| {})
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(b.results(), offline);
+    let s = b.server_status();
+    assert_eq!((s.campaigns, s.campaigns_done), (2, 2));
+    assert_eq!(s.trials.completed, s.evaluations);
+    assert_eq!((s.trials.reissued, s.trials.duplicates, s.trials.lost, s.trials.rejected.total()), (0, 0, 0, 0));
+    assert!(matches!(b.lease(&request("a1", 1), None, now), LeaseReply::NoWork { finished: true, .. }));
+}
+
+#[test]
+fn refused_outcomes_are_counted_by_kind_and_change_nothing() {
+    let mut b = broker(&plan(40), VecJournal::default(), 1);
+    let t = trials(b.lease(&request("a1", 1), None, 0)).remove(0);
+    let before = format!("{:?}", b.campaign(0));
+    let (key, good) = payload(&t, "a1", bowl(&t));
+    // Malformed: not JSON; another message; a key that names another trial.
+    assert!(matches!(b.outcome("p", &key, b"{not json"), Err(Refusal::Malformed { .. })));
+    assert!(matches!(b.outcome("p", &key, br#"{"schema_version": 1}"#), Err(Refusal::Malformed { .. })));
+    let other_key = key.replace("~0~0", "~0~1");
+    assert!(matches!(b.outcome("p", &other_key, &good), Err(Refusal::Malformed { .. })));
+    assert!(matches!(b.outcome("p", "p/outcome/x", &good), Err(Refusal::Malformed { .. })));
+    // Invalid: a NaN cost (JSON null, or Python's NaN token), an infinite one, another theta.
+    let mut nan = bowl(&t);
+    nan.cost_total = f64::NAN;
+    let (_, nan_bytes) = payload(&t, "a1", nan);
+    assert!(matches!(b.outcome("p", &key, &nan_bytes), Err(Refusal::Invalid { .. })));
+    let python = String::from_utf8(good.clone()).unwrap().replacen("\"cost_total\":", "\"cost_total\":NaN,\"x\":", 1);
+    assert!(matches!(b.outcome("p", &key, python.as_bytes()), Err(Refusal::Invalid { .. })));
+    let mut inf = bowl(&t);
+    inf.cost_total = f64::INFINITY;
+    assert!(matches!(b.outcome("p", &key, &payload(&t, "a1", inf).1), Err(Refusal::Invalid { .. })));
+    let mut moved = bowl(&t);
+    moved.phi_deg += 1.0;
+    assert!(matches!(b.outcome("p", &key, &payload(&t, "a1", moved).1), Err(Refusal::Invalid { .. })));
+    // Not the lease holder: another agent, or the right agent under another lease.
+    assert!(matches!(b.outcome("p", &key, &payload(&t, "a2", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
+    let stale = Trial { lease: t.lease + 7, ..t.clone() };
+    assert!(matches!(b.outcome("p", &key, &payload(&stale, "a1", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
+    // Unknown trial: a generation that does not exist.
+    let mut ghost = t.clone();
+    ghost.id.generation = 9;
+    let (gkey, gbytes) = payload(&ghost, "a1", bowl(&t));
+    assert!(matches!(b.outcome("p", &gkey, &gbytes), Err(Refusal::UnknownTrial { .. })));
+    assert_eq!(format!("{:?}", b.campaign(0)), before, "no refusal changed the campaign");
+    // The good one is accepted once; the second is a duplicate.
+    assert!(b.outcome("p", &key, &good).is_ok());
+    assert!(matches!(b.outcome("p", &key, &good), Err(Refusal::Duplicate { .. })));
+    let c = b.status(0).trials;
+    assert_eq!(
+        (c.completed, c.duplicates, c.rejected.malformed, c.rejected.invalid, c.rejected.not_lease_holder, c.rejected.unknown_trial),
+        (1, 1, 3, 4, 2, 1)
+    );
+    assert_eq!(b.counters().rejected.malformed, 4, "the key that names no campaign counts apart");
+}
+
+#[test]
+fn expired_leases_and_lost_agents_give_their_trials_back() {
+    let mut b = broker(&plan(40), VecJournal::default(), 1);
+    let out = trials(b.lease(&request("slow", 2), None, 0));
+    assert_eq!(out.len(), 2);
+    assert_eq!(b.expire(999), 0, "not yet");
+    assert_eq!(b.expire(1000), 2, "the lease lasted 1000 ms");
+    let again = trials(b.lease(&request("quick", 2), None, 1000));
+    assert_eq!(again.iter().map(|t| &t.id).collect::<Vec<_>>(), out.iter().map(|t| &t.id).collect::<Vec<_>>());
+    assert!(again.iter().zip(&out).all(|(a, o)| a.phi_deg.to_bits() == o.phi_deg.to_bits() && a.lease != o.lease));
+    // The slow agent's late outcome: it no longer holds the lease.
+    let (key, bytes) = payload(&out[0], "slow", bowl(&out[0]));
+    assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::NotLeaseHolder { .. })));
+    // The quick agent's is accepted; then the slow one's is a duplicate.
+    let (key, bytes) = payload(&again[0], "quick", bowl(&again[0]));
+    b.outcome("p", &key, &bytes).unwrap();
+    let (key, bytes) = payload(&out[0], "slow", bowl(&out[0]));
+    assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::Duplicate { .. })));
+    // An agent whose token goes away gives its trials back at once.
+    b.agent_up("quick");
+    assert_eq!(b.agent_gone("quick"), 1);
+    let back = trials(b.lease(&request("other", 8), None, 1000));
+    assert!(back.iter().any(|t| t.id == again[1].id));
+    let c = b.counters();
+    assert_eq!((c.issued, c.reissued), (2 + 2 + back.len() as u64, 2 + 1));
+}
+
+#[test]
+fn a_restart_replays_the_journal_and_ends_where_an_uninterrupted_run_ends() {
+    let plan = plan(40);
+    let journal = VecJournal::default();
+    let mut b = broker(&plan, journal.clone(), 1);
+    let mut now = 0;
+    // Half a run, a snapshot on the way, then the "kill": leased trials are lost with the process.
+    let mut snapshot = None;
+    for round in 0..6 {
+        for t in trials(b.lease(&request("a1", 64), None, now)) {
+            let (key, bytes) = payload(&t, "a1", bowl(&t));
+            b.outcome("p", &key, &bytes).unwrap();
+        }
+        if round == 2 {
+            snapshot = Some(b.snapshot());
+        }
+        now += 10;
+    }
+    let snapshot = snapshot.unwrap();
+    assert!(snapshot.journal_entries > 0);
+    let in_hand = trials(b.lease(&request("a1", 3), None, now));
+    let accepted = journal.0.lock().unwrap().clone();
+    let evaluations: u64 = (0..b.len()).map(|k| b.campaign(k).evaluations()).sum();
+    drop(b);
+
+    // Start 2: replay everything, then the agent's outcomes of the trials it had in hand arrive
+    // under leases of start 1 (orphans: nobody holds those trials now), then the rest of the run.
+    let mut b = broker(&plan, journal.clone(), 2);
+    b.replay(accepted.clone());
+    assert_eq!((0..b.len()).map(|k| b.campaign(k).evaluations()).sum::<u64>(), evaluations, "nothing accepted was lost");
+    // From the snapshot and the journal entries after it: the same state.
+    let mut from_snapshot = broker(&plan, VecJournal::default(), 2);
+    let tail = accepted[snapshot.journal_entries as usize..].to_vec();
+    from_snapshot.restore(snapshot).unwrap();
+    from_snapshot.replay(tail);
+    for k in 0..b.len() {
+        assert_eq!(format!("{:?}", from_snapshot.campaign(k)), format!("{:?}", b.campaign(k)));
+    }
+    for t in &in_hand {
+        let (key, bytes) = payload(t, "a1", bowl(t));
+        b.outcome("p", &key, &bytes).unwrap();
+    }
+    drain(&mut b, "a1", &mut now);
+    let resumed = b.results();
+
+    // The same run without the restart.
+    let mut plain = broker(&plan, VecJournal::default(), 1);
+    let mut now = 0;
+    drain(&mut plain, "a1", &mut now);
+    assert_eq!(resumed, plain.results());
+    // Every entry accepted before the kill is still in the journal, first.
+    let full = journal.0.lock().unwrap().clone();
+    assert_eq!(&full[..accepted.len()], &accepted[..]);
+}
