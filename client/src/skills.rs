@@ -70,12 +70,11 @@ impl SkillClient {
     /// Asks a key expression (wildcards allowed, e.g. `pushoff/skill/*/walking/0/45`) and reads
     /// every reply: one per matching skill, or the server's refusals.
     pub fn get_all(&self, key: &str) -> Result<Vec<Result<SkillAnswer, ClientError>>, ClientError> {
-        let replies = self
-            .session
-            .get(key)
-            .timeout(self.timeout)
-            .wait()
-            .map_err(|e| NetError::Io { what: "query", key: key.to_owned(), message: zenoh_message(&e) })?;
+        let replies = self.session.get(key).timeout(self.timeout).wait().map_err(|e| NetError::Io {
+            what: "query",
+            key: key.to_owned(),
+            message: zenoh_message(&e),
+        })?;
         let mut out = Vec::new();
         while let Ok(reply) = replies.recv() {
             out.push(Self::read(key, &reply));

@@ -44,7 +44,11 @@ pub fn validate_agent_id(id: &str) -> Result<(), ProtoError> {
         return Err(ProtoError::Empty { field: "agent" });
     }
     let ok = id.len() <= 64 && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-' || b == b'.');
-    if ok { Ok(()) } else { Err(ProtoError::BadKey { key: id.to_owned(), why: "an agent id is 1-64 of A-Z a-z 0-9 _ - ." }) }
+    if ok {
+        Ok(())
+    } else {
+        Err(ProtoError::BadKey { key: id.to_owned(), why: "an agent id is 1-64 of A-Z a-z 0-9 _ - ." })
+    }
 }
 
 /// True when `key` holds a Zenoh wildcard (`*`, `**` or `$*`).
@@ -97,11 +101,10 @@ pub fn lease_key_expr(prefix: &str) -> String {
 
 /// The robot a lease key asks for (`None` for `*`: any of the request's robots).
 pub fn parse_lease_key(prefix: &str, key: &str) -> Result<Option<String>, ProtoError> {
-    let robot = key
-        .strip_prefix(prefix)
-        .and_then(|r| r.strip_prefix("/lease/"))
-        .filter(|r| !r.contains('/'))
-        .ok_or_else(|| ProtoError::BadKey { key: key.to_owned(), why: "expected PREFIX/lease/ROBOT or PREFIX/lease/*" })?;
+    let robot =
+        key.strip_prefix(prefix).and_then(|r| r.strip_prefix("/lease/")).filter(|r| !r.contains('/')).ok_or_else(
+            || ProtoError::BadKey { key: key.to_owned(), why: "expected PREFIX/lease/ROBOT or PREFIX/lease/*" },
+        )?;
     if robot == "*" {
         return Ok(None);
     }

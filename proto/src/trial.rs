@@ -220,7 +220,11 @@ impl crate::Message for RobotFiles {
     fn validate(&self) -> Result<(), ProtoError> {
         crate::keys::validate_robot_name(&self.name)?;
         if self.hash != Self::hash_of(&self.toml, &self.urdf) {
-            return Err(ProtoError::Inconsistent { what: "robot files", field: "hash", why: "does not match the files" });
+            return Err(ProtoError::Inconsistent {
+                what: "robot files",
+                field: "hash",
+                why: "does not match the files",
+            });
         }
         Ok(())
     }

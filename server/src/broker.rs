@@ -21,9 +21,9 @@
 use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
 
 use pushoff_proto::{
-    CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
-    ProtoError, RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial,
-    TrialCounters, TrialId, TrialOutcome, keys,
+    CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _, ProtoError,
+    RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial, TrialCounters,
+    TrialId, TrialOutcome, keys,
 };
 use serde::{Deserialize, Serialize};
 
@@ -372,7 +372,8 @@ impl Broker {
     pub fn lease(&mut self, request: &LeaseRequest, key_robot: Option<&str>, now_ms: u64) -> LeaseReply {
         self.agent_seen(&request.agent);
         let wanted = |robot: &str| {
-            key_robot.is_none_or(|k| k == robot) && (request.robots.is_empty() || request.robots.iter().any(|r| r == robot))
+            key_robot.is_none_or(|k| k == robot)
+                && (request.robots.is_empty() || request.robots.iter().any(|r| r == robot))
         };
         let mut trials = Vec::new();
         let mut kept = VecDeque::with_capacity(self.queue.len());
@@ -484,7 +485,8 @@ impl Broker {
             return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
         }
         if let Some(spec) = self.specs.get(&id)
-            && (spec.phi_deg.to_bits() != t.outcome.phi_deg.to_bits() || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits())
+            && (spec.phi_deg.to_bits() != t.outcome.phi_deg.to_bits()
+                || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits())
         {
             self.slots[k].counters.rejected.invalid += 1;
             return Err(Refusal::Invalid { trial: id.to_string(), why: "its theta is not the trial's".into() });
@@ -495,7 +497,9 @@ impl Broker {
     fn accept(&mut self, k: usize, t: TrialOutcome) -> Result<Accepted, Refusal> {
         let id = t.trial.clone();
         let outcome = t.outcome.clone();
-        self.journal.append(&JournalEntry::Outcome { outcome: Box::new(t) }).map_err(|e| Refusal::Journal(e.to_string()))?;
+        self.journal
+            .append(&JournalEntry::Outcome { outcome: Box::new(t) })
+            .map_err(|e| Refusal::Journal(e.to_string()))?;
         self.journal_entries += 1;
         let slot = &mut self.slots[k];
         let told = slot.campaign.tell(&id, outcome).map_err(|e: CampaignError| {

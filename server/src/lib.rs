@@ -33,9 +33,9 @@
 //! ```
 #![deny(missing_docs)]
 
+mod broker;
 mod campaign;
 mod cmaes;
-mod broker;
 mod report;
 pub mod run;
 mod service;
@@ -43,17 +43,17 @@ mod state;
 mod store;
 mod table3;
 
+pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use campaign::{
     Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, evaluate_one, id_text, run_campaign,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
-pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use report::{ReportError, write_report};
-pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use service::{
     MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
     serve_improvement, serve_skills,
 };
+pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use store::{AnswerError, SkillStore, ThetaError};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};

@@ -8,8 +8,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, SkillLibrary, outln};
-use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills, table3_csv, table3_markdown};
+use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RunPlan, SkillLibrary, outln};
+use pushoff_server::run::write_results;
+use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills};
 use pushoff_sim::{Robot, shipped};
 
 /// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills, and the skill server.
@@ -37,6 +38,41 @@ struct Inputs {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: the study (or your recordings or skill library), the skills served over
+    /// Zenoh, every (robot, condition) campaign refined through sim agents (in this process and
+    /// anywhere on the network), Table III. Writes into OUT what `pushoff study` and `optimize`
+    /// write, plus run-summary.json; serves on until Ctrl-C unless --exit-when-done. Started
+    /// again on the same state folder, it resumes where it stood.
+    Run {
+        #[command(flatten)]
+        net: CommonArgs,
+        #[command(flatten)]
+        inputs: Inputs,
+        /// Analyse and fit these recordings (a folder of *.mcap) instead of the synthetic study.
+        #[arg(long, conflicts_with = "skills")]
+        recordings: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// State folder (default: OUT/state); a run started again on it resumes.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Sim agents in this process, each its own Zenoh session (default: one per core).
+        #[arg(long)]
+        local_agents: Option<usize>,
+        /// Evaluation budget per campaign (all its restarts together).
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
+        /// Seed of the synthetic study and of the campaigns.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// How long a trial's lease lasts, s (then it goes to another agent).
+        #[arg(long, default_value_t = 60.0)]
+        lease_s: f64,
+        /// Exit once every campaign is done and the results are written.
+        #[arg(long)]
+        exit_when_done: bool,
+    },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files) into OUT.
     Schemas {
@@ -90,13 +126,19 @@ fn load(inputs: &Inputs) -> anyhow::Result<Loaded> {
     let library = shipped::library_file(inputs.skills.as_deref())?;
     let mut robots: Vec<Robot> = Vec::new();
     for spec in &inputs.robots {
-        let robot = shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?;
+        robots.push(shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?);
+    }
+    load_with(inputs, library, robots)
+}
+
+/// Checks robots (none twice) and conditions (each in `library`) against each other.
+fn load_with(inputs: &Inputs, library: SkillLibrary, robots: Vec<Robot>) -> anyhow::Result<Loaded> {
+    for (i, r) in robots.iter().enumerate() {
         anyhow::ensure!(
-            !robots.iter().any(|r| r.config.name == robot.config.name),
+            !robots[..i].iter().any(|o| o.config.name == r.config.name),
             "robot {} is named twice in --robots",
-            robot.config.name
+            r.config.name
         );
-        robots.push(robot);
     }
     anyhow::ensure!(!robots.is_empty(), "--robots names no robot");
     for c in &inputs.conditions {
@@ -197,6 +239,142 @@ fn write_schemas(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What `run` was asked to do.
+struct RunArgs {
+    net: CommonArgs,
+    inputs: Inputs,
+    recordings: Option<PathBuf>,
+    out: PathBuf,
+    state: PathBuf,
+    local_agents: Option<usize>,
+    max_evals: u64,
+    seed: u64,
+    lease_s: f64,
+    exit_when_done: bool,
+}
+
+/// The skill library of a new run: the given file, the given recordings analysed and fitted,
+/// or the synthetic study made, analysed and fitted (Table I, figures, skills.json into OUT).
+fn run_library(inputs: &Inputs, recordings: Option<&Path>, out: &Path, seed: u64) -> anyhow::Result<SkillLibrary> {
+    if let Some(path) = &inputs.skills {
+        return Ok(shipped::library_file(Some(path))?);
+    }
+    let settings = pushoff_skill::AnalysisSettings::default();
+    let dir = match recordings {
+        Some(d) => d.to_owned(),
+        None => {
+            let dir = out.join("recordings");
+            let config = pushoff_skill::SynthConfig { seed, ..pushoff_skill::SynthConfig::default() };
+            let start = Instant::now();
+            let (n, bytes) = pushoff_skill::study::synthesize_to(&dir, &config, &|| {})?;
+            outln!(
+                "run: synthesised {n} recordings ({:.0} MB, seed {seed}) in {:.1} s",
+                bytes as f64 / 1e6,
+                start.elapsed().as_secs_f64()
+            );
+            dir
+        }
+    };
+    let (analyses, skipped) = pushoff_skill::study::analyze_folder(&dir, &settings, false, &|| {})?;
+    for e in &skipped {
+        eprintln!("skipped: {e}");
+    }
+    let (rows, figures) = pushoff_skill::study::write_analysis(&analyses, &settings, &dir, &out.join("analysis"))?;
+    let library = pushoff_skill::study::fit_to(&analyses, &settings, &dir, &out.join("skills.json"))?;
+    outln!(
+        "run: {} recordings analysed -> {}/analysis/table1.md ({} conditions, {} figures) and {}/skills.json",
+        analyses.len(),
+        out.display(),
+        rows.len(),
+        figures.len(),
+        out.display()
+    );
+    Ok(library)
+}
+
+/// The plan, library and robots of the run: those of the state folder when it holds a run
+/// (the options must then agree with it), else new ones (written into the state folder).
+fn run_inputs(args: &RunArgs, state: &pushoff_server::StateDir) -> anyhow::Result<(RunPlan, SkillLibrary, Vec<Robot>)> {
+    let lease_ms = (args.lease_s * 1000.0).round();
+    anyhow::ensure!(
+        args.lease_s.is_finite() && (0.1..=3600.0).contains(&args.lease_s),
+        "--lease-s {}: expected 0.1 to 3600 s",
+        args.lease_s
+    );
+    let mut robots: Vec<Robot> = Vec::new();
+    for spec in &args.inputs.robots {
+        robots.push(shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?);
+    }
+    if let Some(plan) = state.plan()? {
+        let library = state.library()?;
+        let mut stored = Vec::new();
+        for name in &plan.robots {
+            let (toml, urdf) = state.robot(name)?;
+            let path = state.path().join("robots").join(format!("{name}.toml"));
+            stored.push(Robot::from_texts(&path, &toml, &urdf)?);
+        }
+        let names: Vec<String> = robots.iter().map(|r| r.config.name.clone()).collect();
+        let conditions =
+            if args.inputs.conditions.is_empty() { plan.conditions.clone() } else { args.inputs.conditions.clone() };
+        let same = names == plan.robots
+            && conditions.len() == plan.conditions.len()
+            && conditions.iter().zip(&plan.conditions).all(|(a, b)| a.same_as(b, 1e-9))
+            && args.seed == plan.seed
+            && args.max_evals == plan.max_evaluations
+            && args.inputs.skills.is_none()
+            && args.recordings.is_none();
+        anyhow::ensure!(
+            same,
+            "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals and without --skills or --recordings to resume it, or give another --state (or --out) for a new run",
+            state.path().display(),
+            plan.robots.join(","),
+            plan.conditions.len(),
+            plan.seed,
+            plan.max_evaluations
+        );
+        return Ok((plan, library, stored));
+    }
+    let library = run_library(&args.inputs, args.recordings.as_deref(), &args.out, args.seed)?;
+    let loaded = load_with(&args.inputs, library, robots)?;
+    let plan = RunPlan {
+        schema_version: pushoff_proto::TRIAL_SCHEMA_VERSION,
+        robots: loaded.robots.iter().map(|r| r.config.name.clone()).collect(),
+        conditions: loaded.conditions.clone(),
+        seed: args.seed,
+        max_evaluations: args.max_evals,
+        lease_ms: lease_ms as u64,
+    };
+    pushoff_proto::Message::validate(&plan)?;
+    let files: Vec<_> =
+        loaded.robots.iter().map(|r| (r.config.name.clone(), r.toml_text.clone(), r.urdf_text.clone())).collect();
+    state.init(&plan, &loaded.library, &files)?;
+    Ok((plan, loaded.library, loaded.robots))
+}
+
+fn run_command(args: &RunArgs) -> anyhow::Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let local_agents = args.local_agents.unwrap_or(cores);
+    anyhow::ensure!(local_agents <= 4 * cores, "--local-agents {local_agents}: expected 0 to {}", 4 * cores);
+    anyhow::ensure!(args.max_evals >= 1, "--max-evals must be at least 1");
+    prepare_out(&args.out)?;
+    let stop = pushoff_proto::cli::stop_on_signals();
+    let state = pushoff_server::StateDir::open(&args.state)?;
+    let (plan, library, robots) = run_inputs(args, &state)?;
+    let options = pushoff_server::run::RunOptions {
+        net: args.net.clone().with_defaults("router"),
+        out: args.out.clone(),
+        local_agents,
+        exit_when_done: args.exit_when_done,
+        settings: pushoff_server::BrokerSettings { lease_ms: plan.lease_ms, ..Default::default() },
+        snapshot_every: Duration::from_secs(2),
+    };
+    let report = pushoff_server::run::run(&plan, &library, robots, &state, &options, &stop)?;
+    if report.summary.is_none() {
+        outln!("run: stopped before every campaign was done; start it again with the same options to resume");
+    }
+    Ok(())
+}
+
 /// Makes `out` and checks it can be written, before any campaign runs.
 fn prepare_out(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -246,40 +424,63 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         bar.finish_and_clear();
     }
     let secs = start.elapsed().as_secs_f64();
-    let failed = results.iter().filter(|r| !r.best.succeeded()).count();
-    std::fs::write(out.join("table3.csv"), table3_csv(&results))?;
+    let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
     let settings = format!(
-        "{} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall",
-        results.len()
+        "{n} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall"
     );
-    std::fs::write(out.join("table3.md"), table3_markdown(&results, &settings))?;
-    let file = CampaignsFile {
-        schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
-        seed,
-        max_evaluations: max_evals,
-        campaigns: results,
-    };
-    std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;
-    anyhow::ensure!(
-        failed < file.campaigns.len(),
-        "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
-        out.display()
-    );
-    let files = pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &out)?;
+    if failed == n {
+        let file = CampaignsFile {
+            schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+            seed,
+            max_evaluations: max_evals,
+            campaigns: results,
+        };
+        std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;
+        anyhow::bail!(
+            "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
+            out.display()
+        );
+    }
+    let files = write_results(&out, results, evaluator.robots(), &library, (seed, max_evals), &settings)?;
     outln!(
-        "optimize: {} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
-        file.campaigns.len(),
+        "optimize: {n} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
         out.display(),
         files.len()
     );
     if failed > 0 {
-        tracing::warn!("{failed} of {} campaigns found no successful rollout", file.campaigns.len());
+        tracing::warn!("{failed} of {n} campaigns found no successful rollout");
     }
     Ok(())
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run {
+            net,
+            inputs,
+            recordings,
+            out,
+            state,
+            local_agents,
+            max_evals,
+            seed,
+            lease_s,
+            exit_when_done,
+        } => {
+            let state = state.unwrap_or_else(|| out.join("state"));
+            run_command(&RunArgs {
+                net,
+                inputs,
+                recordings,
+                out,
+                state,
+                local_agents,
+                max_evals,
+                seed,
+                lease_s,
+                exit_when_done,
+            })
+        }
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
         Command::Optimize { inputs, out, seed, jobs, max_evals } => {

@@ -1,1 +1,597 @@
-//! placeholder
+//! The distributed run (`pushoff-server run`): the skill server and the trial broker over Zenoh,
+//! with sim agents in this process and anywhere else on the network.
+//!
+//! On a router session it declares the skill queryable (`PREFIX/skill/**`), the lease queryable
+//! (`PREFIX/lease/*`), the outcome subscriber (`PREFIX/outcome/**`), a liveliness subscriber on
+//! `PREFIX/agent/*`, and queryables for robots' files (`PREFIX/robot/*`), campaign statuses
+//! (`PREFIX/campaign/**`) and the server's status (`PREFIX/status`). Every improvement of a
+//! campaign is served at once and published on its skill key; campaign statuses are published as
+//! they change. Local agents are ordinary agents ([`pushoff_sim::agent`]) on their own client
+//! sessions to the server's endpoint. The state folder ([`crate::StateDir`]) makes a restart
+//! resume where the run stood. When every campaign is done the results are written (Table III,
+//! `campaigns.json`, plots, MCAP, `run-summary.json`).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
+use std::time::{Duration, Instant};
+
+use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
+use pushoff_proto::{
+    CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError,
+    RobotFiles, RunPlan, RunSummary, SkillLibrary, TRIAL_SCHEMA_VERSION, keys, outln,
+};
+use pushoff_sim::Robot;
+use pushoff_sim::agent::{AgentError, AgentOptions, RunningAgent, start_agent};
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+
+use crate::broker::{Broker, BrokerSettings, Refusal};
+use crate::service::{publish_json, serve_improvement, serve_skills};
+use crate::state::{StateDir, StateError, write_atomic};
+use crate::store::SkillStore;
+
+/// Why a run stopped with an error.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The state folder.
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// Zenoh.
+    #[error(transparent)]
+    Net(#[from] NetError),
+    /// The plan, library or robots do not fit together.
+    #[error(transparent)]
+    Proto(#[from] ProtoError),
+    /// A local agent could not start.
+    #[error(transparent)]
+    Agent(#[from] AgentError),
+    /// The results could not be written.
+    #[error(transparent)]
+    Report(#[from] crate::ReportError),
+    /// An output file.
+    #[error("{path}: {cause}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        cause: std::io::Error,
+    },
+}
+
+/// How a run serves and where it writes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The server's Zenoh options (router mode and its listen endpoints already set).
+    pub net: CommonArgs,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Agents started in this process (each its own session, one worker).
+    pub local_agents: usize,
+    /// Return once every campaign is done and the results are written, instead of serving on.
+    pub exit_when_done: bool,
+    /// Broker settings (lease length and the rest).
+    pub settings: BrokerSettings,
+    /// How often the state snapshot is written.
+    pub snapshot_every: Duration,
+}
+
+/// What a run ended with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    /// The summary written to `run-summary.json` (when the run finished).
+    pub summary: Option<RunSummary>,
+}
+
+/// The endpoint local agents connect to: the first listen endpoint, with an any-address
+/// (`0.0.0.0`, `[::]`) turned into loopback.
+pub fn local_endpoint(net: &CommonArgs, config: &zenoh::Config) -> Option<String> {
+    let listen = if net.listen.is_empty() {
+        config.get_json("listen/endpoints").ok().and_then(|j| serde_json::from_str::<Vec<String>>(&j).ok())?
+    } else {
+        net.listen.clone()
+    };
+    let first = listen.into_iter().next()?;
+    Some(first.replace("0.0.0.0", "127.0.0.1").replace("[::]", "[::1]"))
+}
+
+/// Everything the callbacks share.
+struct Shared {
+    session: zenoh::Session,
+    prefix: String,
+    broker: Mutex<Broker>,
+    store: Arc<RwLock<SkillStore>>,
+    robots: Vec<(RobotFiles, Robot)>,
+    clock: Instant,
+}
+
+impl Shared {
+    fn now_ms(&self) -> u64 {
+        self.clock.elapsed().as_millis() as u64
+    }
+
+    fn broker(&self) -> std::sync::MutexGuard<'_, Broker> {
+        self.broker.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// After an accepted outcome: serve and publish an improvement, publish the status.
+    fn published_outcome(&self, campaign: usize, improved: bool, done: bool) {
+        let (status, best, evaluations, name) = {
+            let b = self.broker();
+            let c = b.campaign(campaign);
+            (b.status(campaign), c.best().cloned(), c.evaluations(), c.name.clone())
+        };
+        if improved && let Some(best) = &best {
+            serve_improvement(&self.session, &self.store, &self.prefix, best, evaluations);
+        }
+        publish_json(&self.session, &keys::campaign_key(&self.prefix, &status.robot, &status.condition), &status);
+        if done {
+            let (n_done, n) = {
+                let b = self.broker();
+                let s = b.server_status();
+                (s.campaigns_done, s.campaigns)
+            };
+            let (c_t, e_p) = status.best.as_ref().map_or((f64::NAN, None), |b| (b.cost_total, b.pos_error_m));
+            outln!(
+                "campaign {name} done: c_t {c_t:.1}, e_p {} m, {evaluations} rollouts ({n_done}/{n} done)",
+                e_p.map_or_else(|| "-".to_owned(), |e| format!("{e:.2}"))
+            );
+        }
+    }
+}
+
+fn reply_json(query: &zenoh::query::Query, key: &str, value: &impl Message) {
+    if let Err(e) = query.reply(key, value.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
+        tracing::warn!(key, "could not reply: {}", zenoh_message(&e));
+    }
+}
+
+fn reply_error(query: &zenoh::query::Query, key: &str, error: String) {
+    let e = ErrorAnswer::new(key, error);
+    if let Err(err) = query.reply_err(e.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
+        tracing::warn!(key = %pushoff_proto::quote_key(key), "could not reply: {}", zenoh_message(&err));
+    }
+}
+
+/// The declarations of a run (dropping them undeclares).
+struct Declared {
+    _lease: zenoh::query::Queryable<()>,
+    _outcomes: zenoh::pubsub::Subscriber<()>,
+    _agents: zenoh::pubsub::Subscriber<()>,
+    _robots: zenoh::query::Queryable<()>,
+    _campaigns: zenoh::query::Queryable<()>,
+    _status: zenoh::query::Queryable<()>,
+}
+
+fn declare_err<'a>(what: &'static str, key: &'a str) -> impl Fn(zenoh::Error) -> NetError + 'a {
+    move |e| NetError::Declare { what, key: key.to_owned(), message: zenoh_message(&e) }
+}
+
+fn declare_lease(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, NetError> {
+    let key = keys::lease_key_expr(&shared.prefix);
+    let s = shared.clone();
+    shared
+        .session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let asked = query.key_expr().as_str().to_owned();
+            let robot = match keys::parse_lease_key(&s.prefix, &asked) {
+                Ok(r) => r,
+                Err(e) => return reply_error(&query, &asked, e.to_string()),
+            };
+            let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+            let request = match LeaseRequest::from_json(&bytes) {
+                Ok(r) => r,
+                Err(e) => return reply_error(&query, &asked, e.to_string()),
+            };
+            let now = s.now_ms();
+            let reply = s.broker().lease(&request, robot.as_deref(), now);
+            let reply_key = match (&reply, &robot) {
+                (_, Some(r)) => keys::lease_key(&s.prefix, r),
+                (LeaseReply::Trials { trials, .. }, None) => {
+                    keys::lease_key(&s.prefix, trials.first().map_or("any", |t| t.robot.as_str()))
+                }
+                (LeaseReply::NoWork { .. }, None) => keys::lease_key(&s.prefix, "any"),
+            };
+            reply_json(&query, &reply_key, &reply);
+        })
+        .wait()
+        .map_err(declare_err("lease queryable", &key))
+}
+
+fn declare_outcomes(shared: &Arc<Shared>) -> Result<zenoh::pubsub::Subscriber<()>, NetError> {
+    let key = keys::outcome_key_expr(&shared.prefix);
+    let s = shared.clone();
+    shared
+        .session
+        .declare_subscriber(&key)
+        .callback(move |sample| {
+            let key = sample.key_expr().as_str().to_owned();
+            let bytes = sample.payload().to_bytes();
+            let result = s.broker().outcome(&s.prefix, &key, &bytes);
+            match result {
+                Ok(a) => {
+                    if a.step_closed {
+                        s.published_outcome(a.campaign, a.improved, a.done);
+                    }
+                }
+                Err(Refusal::Duplicate { trial, agent }) => {
+                    tracing::info!(%trial, %agent, "duplicate outcome ignored");
+                }
+                Err(Refusal::Journal(e)) => tracing::error!("outcome not accepted, the journal failed: {e}"),
+                Err(e) => tracing::warn!("outcome refused: {e}"),
+            }
+        })
+        .wait()
+        .map_err(declare_err("outcome subscriber", &key))
+}
+
+fn declare_agents(shared: &Arc<Shared>) -> Result<zenoh::pubsub::Subscriber<()>, NetError> {
+    let key = keys::agent_key_expr(&shared.prefix);
+    let s = shared.clone();
+    shared
+        .session
+        .liveliness()
+        .declare_subscriber(&key)
+        .history(true)
+        .callback(move |sample| {
+            let Ok(agent) = keys::parse_agent_key(&s.prefix, sample.key_expr().as_str()) else { return };
+            match sample.kind() {
+                zenoh::sample::SampleKind::Put => {
+                    tracing::info!(%agent, "agent up");
+                    s.broker().agent_up(&agent);
+                }
+                zenoh::sample::SampleKind::Delete => {
+                    let n = s.broker().agent_gone(&agent);
+                    tracing::info!(%agent, "agent gone; {n} of its trials go back to the queue");
+                }
+            }
+        })
+        .wait()
+        .map_err(declare_err("liveliness subscriber", &key))
+}
+
+fn declare_robots(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, NetError> {
+    let key = keys::robot_key_expr(&shared.prefix);
+    let s = shared.clone();
+    shared
+        .session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let asked = query.key_expr().as_str().to_owned();
+            let mut any = false;
+            for (files, _) in &s.robots {
+                let k = keys::robot_key(&s.prefix, &files.name);
+                if zenoh::key_expr::KeyExpr::try_from(k.as_str()).is_ok_and(|ke| query.key_expr().intersects(&ke)) {
+                    reply_json(&query, &k, files);
+                    any = true;
+                }
+            }
+            if !any {
+                let known: Vec<&str> = s.robots.iter().map(|r| r.0.name.as_str()).collect();
+                reply_error(&query, &asked, format!("no such robot (served: {})", known.join(", ")));
+            }
+        })
+        .wait()
+        .map_err(declare_err("robot queryable", &key))
+}
+
+fn declare_campaigns(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, NetError> {
+    let key = keys::campaign_key_expr(&shared.prefix);
+    let s = shared.clone();
+    shared
+        .session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let statuses: Vec<_> = {
+                let b = s.broker();
+                (0..b.len()).map(|k| b.status(k)).collect()
+            };
+            let mut any = false;
+            for st in statuses {
+                let k = keys::campaign_key(&s.prefix, &st.robot, &st.condition);
+                if zenoh::key_expr::KeyExpr::try_from(k.as_str()).is_ok_and(|ke| query.key_expr().intersects(&ke)) {
+                    reply_json(&query, &k, &st);
+                    any = true;
+                }
+            }
+            if !any {
+                reply_error(&query, query.key_expr().as_str(), "no such campaign".into());
+            }
+        })
+        .wait()
+        .map_err(declare_err("campaign queryable", &key))
+}
+
+fn declare_status(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, NetError> {
+    let key = keys::status_key(&shared.prefix);
+    let s = shared.clone();
+    let k = key.clone();
+    shared
+        .session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let status = s.broker().server_status();
+            reply_json(&query, &k, &status);
+        })
+        .wait()
+        .map_err(declare_err("status queryable", &key))
+}
+
+/// The broker of a run on its state folder: campaigns of the plan, resumed from the snapshot and
+/// the journal of earlier starts.
+fn resumed_broker(
+    state: &StateDir,
+    plan: &RunPlan,
+    library: &SkillLibrary,
+    robots: &[(RobotFiles, Robot)],
+    settings: BrokerSettings,
+) -> Result<(Broker, u64), RunError> {
+    let epoch = state.next_start()?;
+    let entries = state.journal_entries()?;
+    let journal = state.journal()?;
+    let pairs: Vec<_> = robots.iter().map(|(f, r)| (r.summary(), f.hash.clone())).collect();
+    let mut broker = Broker::new(plan, library, &pairs, settings, Box::new(journal), epoch)?;
+    let mut skip = 0;
+    if let Some(snapshot) = state.snapshot()? {
+        skip = (snapshot.journal_entries as usize).min(entries.len());
+        broker.restore(snapshot)?;
+    }
+    let replayed = entries.len() - skip;
+    broker.replay(entries.into_iter().skip(skip));
+    if epoch > 1 {
+        let s = broker.server_status();
+        outln!(
+            "run: start {epoch} on {}: resumed {} rollouts ({replayed} from the journal), {}/{} campaigns done",
+            state.path().display(),
+            s.evaluations,
+            s.campaigns_done,
+            s.campaigns
+        );
+    }
+    Ok((broker, epoch))
+}
+
+/// Writes Table III (`table3.csv`, `table3.md`), `campaigns.json`, the plots and the MCAP logs
+/// of `results` into `out`; returns the files of the report.
+pub fn write_results(
+    out: &Path,
+    results: Vec<pushoff_proto::CampaignResult>,
+    robots: &[Robot],
+    library: &SkillLibrary,
+    (seed, max_evaluations): (u64, u64),
+    settings: &str,
+) -> Result<Vec<PathBuf>, RunError> {
+    let write = |name: &str, bytes: &[u8]| {
+        let p = out.join(name);
+        std::fs::write(&p, bytes).map_err(|cause| RunError::Io { path: p, cause })
+    };
+    std::fs::create_dir_all(out).map_err(|cause| RunError::Io { path: out.to_owned(), cause })?;
+    write("table3.csv", crate::table3_csv(&results).as_bytes())?;
+    write("table3.md", crate::table3_markdown(&results, settings).as_bytes())?;
+    let file =
+        CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations, campaigns: results };
+    write("campaigns.json", file.to_json_pretty().as_bytes())?;
+    Ok(crate::write_report(&file.campaigns, robots, library, out)?)
+}
+
+/// Starts `n` local agents on their own sessions to `endpoint`.
+fn local_agents(
+    net: &CommonArgs,
+    endpoint: &str,
+    robots: &[Robot],
+    n: usize,
+    stop: &Arc<AtomicBool>,
+) -> Result<Vec<RunningAgent>, RunError> {
+    let id = pushoff_sim::agent::default_agent_id();
+    (0..n)
+        .map(|k| {
+            let net = CommonArgs {
+                config: None,
+                connect: vec![endpoint.to_owned()],
+                listen: Vec::new(),
+                mode: Some("client".into()),
+                prefix: net.prefix.clone(),
+            };
+            let options = AgentOptions {
+                net,
+                id: format!("{id}-local{k}"),
+                robots: Vec::new(),
+                workers: 1,
+                local: robots.to_vec(),
+            };
+            Ok(start_agent(options, stop.clone())?)
+        })
+        .collect()
+}
+
+/// Runs `plan` (with `library` and `robots`, the state folder `state`) until every campaign is
+/// done (and then serves on until `stop` unless `exit_when_done`), or until `stop` is set.
+pub fn run(
+    plan: &RunPlan,
+    library: &SkillLibrary,
+    robots: Vec<Robot>,
+    state: &StateDir,
+    options: &RunOptions,
+    stop: &Arc<AtomicBool>,
+) -> Result<RunReport, RunError> {
+    let started = Instant::now();
+    let files: Vec<(RobotFiles, Robot)> =
+        robots.into_iter().map(|r| (RobotFiles::new(&r.config.name, &r.toml_text, &r.urdf_text), r)).collect();
+    let (broker, epoch) = resumed_broker(state, plan, library, &files, options.settings)?;
+    let summaries: Vec<_> = files.iter().map(|(_, r)| r.summary()).collect();
+    let mut store = SkillStore::new(library.clone(), &summaries);
+    for k in 0..broker.len() {
+        let c = broker.campaign(k);
+        if let Some(best) = c.best().filter(|b| b.succeeded()) {
+            let theta = pushoff_proto::Theta {
+                phi_deg: best.phi_deg,
+                inv_k: best.inv_k,
+                cost_total: Some(best.cost_total),
+                evaluations: c.evaluations(),
+                source: pushoff_proto::ThetaSource::Optimised,
+            };
+            store.set_theta(&best.robot, &best.condition, theta);
+        }
+    }
+    let config = options.net.zenoh_config()?;
+    let session = options.net.open()?;
+    let store = Arc::new(RwLock::new(store));
+    let service = serve_skills(&session, store.clone(), &options.net.prefix)?;
+    let shared = Arc::new(Shared {
+        session: session.clone(),
+        prefix: options.net.prefix.clone(),
+        broker: Mutex::new(broker),
+        store,
+        robots: files,
+        clock: Instant::now(),
+    });
+    let declared = Declared {
+        _lease: declare_lease(&shared)?,
+        _outcomes: declare_outcomes(&shared)?,
+        _agents: declare_agents(&shared)?,
+        _robots: declare_robots(&shared)?,
+        _campaigns: declare_campaigns(&shared)?,
+        _status: declare_status(&shared)?,
+    };
+    let endpoint = local_endpoint(&options.net, &config);
+    outln!(
+        "run: {} campaigns of {}, serving on {} (prefix {}), state {}",
+        plan.robots.len() * plan.conditions.len(),
+        plan.robots.join(", "),
+        endpoint.as_deref().unwrap_or("the configured endpoints"),
+        options.net.prefix,
+        state.path().display()
+    );
+    let agent_stop = Arc::new(AtomicBool::new(false));
+    let robots_only: Vec<Robot> = shared.robots.iter().map(|(_, r)| r.clone()).collect();
+    let agents = match (&endpoint, options.local_agents) {
+        (_, 0) => Vec::new(),
+        (Some(e), n) => local_agents(&options.net, e, &robots_only, n, &agent_stop)?,
+        (None, _) => {
+            tracing::warn!("no listen endpoint to connect local agents to: none started");
+            Vec::new()
+        }
+    };
+    let summary = supervise(&shared, plan, state, options, stop, (epoch, started), library, &robots_only)?;
+    agent_stop.store(true, Ordering::SeqCst);
+    for a in agents {
+        a.join();
+    }
+    state.save_snapshot(&shared.broker().snapshot())?;
+    drop(declared);
+    drop(service);
+    if let Err(e) = session.close().wait() {
+        tracing::warn!("closing the session: {}", zenoh_message(&e));
+    }
+    Ok(RunReport { summary })
+}
+
+/// The run's main loop: leases past their deadline, snapshots, progress, the results once every
+/// campaign is done.
+#[allow(clippy::too_many_arguments)]
+fn supervise(
+    shared: &Arc<Shared>,
+    plan: &RunPlan,
+    state: &StateDir,
+    options: &RunOptions,
+    stop: &Arc<AtomicBool>,
+    (epoch, started): (u64, Instant),
+    library: &SkillLibrary,
+    robots: &[Robot],
+) -> Result<Option<RunSummary>, RunError> {
+    let bar = indicatif::ProgressBar::new(plan.robots.len() as u64 * plan.conditions.len() as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("campaigns [{bar:30}] {pos}/{len} {msg}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let mut last_snapshot = Instant::now();
+    let mut summary = None;
+    while !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(100));
+        let (status, done) = {
+            let mut b = shared.broker();
+            let n = b.expire(shared.now_ms());
+            if n > 0 {
+                tracing::info!("{n} leases ended without an outcome: their trials go to other agents");
+            }
+            (b.server_status(), b.all_done())
+        };
+        bar.set_position(status.campaigns_done);
+        bar.set_message(format!(
+            "{} rollouts, {} agents, {} queued, {} leased",
+            status.evaluations,
+            status.agents.len(),
+            status.queued,
+            status.leased
+        ));
+        if last_snapshot.elapsed() >= options.snapshot_every {
+            state.save_snapshot(&shared.broker().snapshot())?;
+            last_snapshot = Instant::now();
+        }
+        if done && summary.is_none() {
+            bar.finish_and_clear();
+            state.save_snapshot(&shared.broker().snapshot())?;
+            summary = Some(finish(shared, plan, options, (epoch, started), library, robots)?);
+            if options.exit_when_done {
+                break;
+            }
+            outln!("run: serving on until Ctrl-C");
+        }
+    }
+    Ok(summary)
+}
+
+/// Writes the results and `run-summary.json`.
+fn finish(
+    shared: &Arc<Shared>,
+    plan: &RunPlan,
+    options: &RunOptions,
+    (epoch, started): (u64, Instant),
+    library: &SkillLibrary,
+    robots: &[Robot],
+) -> Result<RunSummary, RunError> {
+    let (results, status, agents_seen) = {
+        let b = shared.broker();
+        (b.results(), b.server_status(), b.agents_seen())
+    };
+    let wall_s = started.elapsed().as_secs_f64();
+    let settings = format!(
+        "{} campaigns through Zenoh agents (start {epoch} of the state folder), seed {}, a budget of {} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts)",
+        results.len(),
+        plan.seed,
+        plan.max_evaluations
+    );
+    let files = write_results(&options.out, results, robots, library, (plan.seed, plan.max_evaluations), &settings)?;
+    let summary = RunSummary {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        campaigns: status.campaigns,
+        evaluations: status.evaluations,
+        trials: status.trials,
+        starts: epoch,
+        agents_seen,
+        wall_s,
+    };
+    write_atomic(&options.out.join("run-summary.json"), summary.to_json_pretty().as_bytes())?;
+    let t = &summary.trials;
+    outln!(
+        "run: {} campaigns done in {wall_s:.0} s -> {}/table3.csv, table3.md, campaigns.json, run-summary.json and {} plots and MCAP files",
+        summary.campaigns,
+        options.out.display(),
+        files.len()
+    );
+    outln!(
+        "run: trials issued {}, outcomes accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}), lost {}",
+        t.issued,
+        t.completed,
+        t.reissued,
+        t.duplicates,
+        t.rejected.total(),
+        t.rejected.unknown_trial,
+        t.rejected.not_lease_holder,
+        t.rejected.malformed,
+        t.rejected.invalid,
+        t.lost
+    );
+    Ok(summary)
+}

@@ -73,7 +73,8 @@ pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String,
                 more += 1;
                 continue;
             }
-            let answer = store.answer(&robot, &skill.condition).map_err(|e| ErrorAnswer::new(&candidate, e.to_string()));
+            let answer =
+                store.answer(&robot, &skill.condition).map_err(|e| ErrorAnswer::new(&candidate, e.to_string()));
             replies.push((candidate, answer));
         }
     }
@@ -84,7 +85,8 @@ pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String,
         );
         replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
     } else if more > 0 {
-        let why = format!("{more} more matching skills were left out (at most {MAX_WILDCARD_REPLIES} replies per query)");
+        let why =
+            format!("{more} more matching skills were left out (at most {MAX_WILDCARD_REPLIES} replies per query)");
         replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
     }
     replies

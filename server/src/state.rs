@@ -98,7 +98,12 @@ impl StateDir {
     }
 
     /// Writes the run, the library and the robots' files of a new run.
-    pub fn init(&self, plan: &RunPlan, library: &SkillLibrary, robots: &[(String, String, String)]) -> Result<(), StateError> {
+    pub fn init(
+        &self,
+        plan: &RunPlan,
+        library: &SkillLibrary,
+        robots: &[(String, String, String)],
+    ) -> Result<(), StateError> {
         for (name, toml, urdf) in robots {
             write_atomic(&self.root.join("robots").join(format!("{name}.toml")), toml.as_bytes())?;
             write_atomic(&self.root.join("robots").join(format!("{name}.urdf")), urdf.as_bytes())?;
@@ -128,7 +133,9 @@ impl StateDir {
     pub fn next_start(&self) -> Result<u64, StateError> {
         let path = self.file("starts");
         let n = match std::fs::read_to_string(&path) {
-            Ok(t) => t.trim().parse::<u64>().map_err(|e| StateError::Corrupt { path: path.clone(), why: e.to_string() })?,
+            Ok(t) => {
+                t.trim().parse::<u64>().map_err(|e| StateError::Corrupt { path: path.clone(), why: e.to_string() })?
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => 0,
             Err(cause) => return Err(StateError::Io { path, cause }),
         };
@@ -150,10 +157,8 @@ impl StateDir {
 
     /// Writes a snapshot atomically.
     pub fn save_snapshot(&self, snapshot: &BrokerSnapshot) -> Result<(), StateError> {
-        let bytes = serde_json::to_vec(snapshot).map_err(|e| StateError::Corrupt {
-            path: self.file("snapshot.json"),
-            why: e.to_string(),
-        })?;
+        let bytes = serde_json::to_vec(snapshot)
+            .map_err(|e| StateError::Corrupt { path: self.file("snapshot.json"), why: e.to_string() })?;
         write_atomic(&self.file("snapshot.json"), &bytes)
     }
 

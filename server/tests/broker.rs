@@ -193,7 +193,14 @@ fn refused_outcomes_are_counted_by_kind_and_change_nothing() {
     assert!(matches!(b.outcome("p", &key, &good), Err(Refusal::Duplicate { .. })));
     let c = b.status(0).trials;
     assert_eq!(
-        (c.completed, c.duplicates, c.rejected.malformed, c.rejected.invalid, c.rejected.not_lease_holder, c.rejected.unknown_trial),
+        (
+            c.completed,
+            c.duplicates,
+            c.rejected.malformed,
+            c.rejected.invalid,
+            c.rejected.not_lease_holder,
+            c.rejected.unknown_trial
+        ),
         (1, 1, 3, 4, 2, 1)
     );
     assert_eq!(b.counters().rejected.malformed, 4, "the key that names no campaign counts apart");
@@ -255,7 +262,11 @@ fn a_restart_replays_the_journal_and_ends_where_an_uninterrupted_run_ends() {
     // under leases of start 1 (orphans: nobody holds those trials now), then the rest of the run.
     let mut b = broker(&plan, journal.clone(), 2);
     b.replay(accepted.clone());
-    assert_eq!((0..b.len()).map(|k| b.campaign(k).evaluations()).sum::<u64>(), evaluations, "nothing accepted was lost");
+    assert_eq!(
+        (0..b.len()).map(|k| b.campaign(k).evaluations()).sum::<u64>(),
+        evaluations,
+        "nothing accepted was lost"
+    );
     // From the snapshot and the journal entries after it: the same state.
     let mut from_snapshot = broker(&plan, VecJournal::default(), 2);
     let tail = accepted[snapshot.journal_entries as usize..].to_vec();

@@ -143,7 +143,10 @@ impl Shared {
         let bytes = self.ask(&k, None).ok_or_else(|| format!("{k}: no answer"))?.map_err(|e| format!("{k}: {e}"))?;
         let files = RobotFiles::from_json(&bytes).map_err(|e| format!("{k}: {e}"))?;
         if files.hash != trial.robot_hash {
-            return Err(format!("{k}: the server sends files of hash {}, the trial names {}", files.hash, trial.robot_hash));
+            return Err(format!(
+                "{k}: the server sends files of hash {}, the trial names {}",
+                files.hash, trial.robot_hash
+            ));
         }
         let path = std::path::PathBuf::from(format!("server/{}.toml", files.name));
         let robot = Robot::from_texts(&path, &files.toml, &files.urdf).map_err(|e| e.to_string())?;
@@ -364,13 +367,5 @@ pub fn start_agent(options: AgentOptions, stop: Arc<AtomicBool>) -> Result<Runni
                 .map_err(|e| NetError::Open { message: format!("cannot start a worker thread: {e}") })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(RunningAgent {
-        workers,
-        _token: token,
-        _wake_sub: wake_sub,
-        session,
-        stats: shared.stats.clone(),
-        stop,
-        shared,
-    })
+    Ok(RunningAgent { workers, _token: token, _wake_sub: wake_sub, session, stats: shared.stats.clone(), stop, shared })
 }

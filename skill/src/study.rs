@@ -97,7 +97,11 @@ pub fn analyze_folder(
         let r = r.and_then(|a| match seen.get(&a.recording) {
             Some(first) => Err(StudyError::Skipped {
                 path: file.clone(),
-                why: format!("recording {} is already in {} (a duplicate is counted once)", a.recording, first.display()),
+                why: format!(
+                    "recording {} is already in {} (a duplicate is counted once)",
+                    a.recording,
+                    first.display()
+                ),
             }),
             None => {
                 seen.insert(a.recording.clone(), file);

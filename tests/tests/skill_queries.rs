@@ -97,7 +97,13 @@ fn improvements_are_served_at_once_and_published() {
         ..pushoff_proto::RolloutOutcome::failed("pushbot", condition, phi, 0.004)
     };
     for (k, (phi, cost)) in [(0.0, 90.0), (-10.0, 70.0), (-20.0, 75.0), (-25.0, 50.0)].into_iter().enumerate() {
-        pushoff_server::serve_improvement(&server.session, &server.service.store, prefix, &outcome(phi, cost), 6 * k as u64 + 1);
+        pushoff_server::serve_improvement(
+            &server.session,
+            &server.service.store,
+            prefix,
+            &outcome(phi, cost),
+            6 * k as u64 + 1,
+        );
     }
     let mut published = Vec::new();
     while let Ok(Some(sample)) = skills.recv_timeout(Duration::from_millis(500)) {
