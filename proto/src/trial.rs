@@ -247,6 +247,8 @@ pub struct ServerStatus {
     pub queued: u64,
     /// Trials leased out now.
     pub leased: u64,
+    /// Trials leased out now, by agent.
+    pub leased_by_agent: std::collections::BTreeMap<String, u64>,
     /// Counters over all campaigns (and refusals that name no campaign).
     pub trials: TrialCounters,
 }

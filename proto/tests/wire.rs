@@ -172,7 +172,93 @@ fn samples() -> Vec<Sample> {
         wall_start_s: 0.0,
         joint_names: vec!["Pelvis".into(), "RHand".into()],
     };
+    let trial_id = TrialId { campaign: "pushbot/walking-0-45/run0".into(), generation: 3, index: 2 };
+    let trial = Trial {
+        id: trial_id.clone(),
+        lease: (2 << 32) | 17,
+        robot: "pushbot".into(),
+        robot_hash: "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08".into(),
+        condition: condition("walking-0-45"),
+        skill_revision: 0,
+        phi_deg: -20.5,
+        inv_k: 0.005,
+        lease_ms: 60000,
+    };
+    let trial_outcome = TrialOutcome {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        trial: trial_id,
+        lease: trial.lease,
+        agent: "lab-pc-4211".into(),
+        outcome: outcome(),
+    };
+    let server_status = ServerStatus {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        campaigns: 36,
+        campaigns_done: 12,
+        evaluations: 2890,
+        agents: vec!["lab-pc-4211".into(), "vm-2027-local0".into()],
+        queued: 40,
+        leased: 2,
+        leased_by_agent: [("lab-pc-4211".to_owned(), 1), ("vm-2027-local0".to_owned(), 1)].into(),
+        trials: TrialCounters { issued: 2892, completed: 2890, ..TrialCounters::default() },
+    };
+    let summary_msg = RunSummary {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        campaigns: 36,
+        evaluations: 8604,
+        trials: TrialCounters { issued: 8610, completed: 8604, reissued: 6, ..TrialCounters::default() },
+        starts: 2,
+        agents_seen: vec!["lab-pc-4211".into()],
+        wall_s: 275.5,
+    };
+    let run_plan = RunPlan {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        robots: vec!["pushbot".into(), "ballbot".into()],
+        conditions: vec![condition("walking-0-45"), condition("jogging-45-90")],
+        seed: 1,
+        max_evaluations: 240,
+        lease_ms: 60000,
+    };
     vec![
+        entry(
+            "lease_request",
+            LeaseRequest {
+                schema_version: TRIAL_SCHEMA_VERSION,
+                agent: "lab-pc-4211".into(),
+                robots: vec!["pushbot".into()],
+                max_trials: 1,
+            },
+            msg::<LeaseRequest>,
+        ),
+        entry(
+            "lease_reply_trials",
+            LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials: vec![trial] },
+            msg::<LeaseReply>,
+        ),
+        entry(
+            "lease_reply_no_work",
+            LeaseReply::NoWork { schema_version: TRIAL_SCHEMA_VERSION, retry_after_ms: 250, finished: false },
+            msg::<LeaseReply>,
+        ),
+        entry("trial_outcome", trial_outcome.clone(), msg::<TrialOutcome>),
+        entry(
+            "robot_files",
+            RobotFiles::new("tinybot", "name = \"tinybot\"\nurdf = \"tinybot.urdf\"\n", "<robot name=\"tinybot\"/>"),
+            msg::<RobotFiles>,
+        ),
+        entry("server_status", server_status, msg::<ServerStatus>),
+        entry("run_summary", summary_msg, msg::<RunSummary>),
+        entry("run_plan", run_plan, msg::<RunPlan>),
+        entry(
+            "journal_entry_outcome",
+            JournalEntry::Outcome { outcome: Box::new(trial_outcome) },
+            serde::<JournalEntry>,
+        ),
+        entry(
+            "journal_entry_close",
+            JournalEntry::Close { campaign: "pushbot/walking-0-45".into() },
+            serde::<JournalEntry>,
+        ),
         entry("skill_library", library, msg::<SkillLibrary>),
         entry("skill_answer", answer, msg::<SkillAnswer>),
         entry(
@@ -434,6 +520,31 @@ mod round_trip {
             serde_round_trip(&RecordingHeader { schema_version: 1, name: "r".into(), subject: Subject { id: "S".into(), mass_kg: t, height_m: h, sex: Sex::Female },
                 condition: "walking-0-45".parse().unwrap(), repetition: idx, source: String::new(), world_from_wall: pose,
                 mocap_rate_hz: t, mocap_start_s: h, wall_rate_hz: f[0], wall_start_s: f[1], joint_names: vec!["a".into()] });
+        }
+
+        #[test]
+        fn trials_leases_and_state(agent in "[A-Za-z0-9_.-]{1,20}", robots in prop::collection::vec(name(), 0..3), n in any::<u32>(),
+                                   run in "[a-z0-9-]{1,12}", g in any::<u64>(), i in any::<u32>(), lease in any::<u64>(),
+                                   th in (num(), num()), o in outcome_s(), retry in any::<u64>(), done in any::<bool>(),
+                                   text in (".{0,40}", ".{0,40}"), counters in counters(), seed in any::<u64>()) {
+            serde_round_trip(&LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.clone(), robots: robots.clone(), max_trials: n });
+            let id = TrialId { campaign: format!("{}/{}/{run}", o.robot, o.condition), generation: g, index: i as usize };
+            let trial = Trial { id: id.clone(), lease, robot: o.robot.clone(), robot_hash: text.0.clone(), condition: o.condition,
+                skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2 };
+            serde_round_trip(&LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials: vec![trial] });
+            serde_round_trip(&LeaseReply::NoWork { schema_version: TRIAL_SCHEMA_VERSION, retry_after_ms: retry, finished: done });
+            let t = TrialOutcome { schema_version: TRIAL_SCHEMA_VERSION, trial: id, lease, agent: agent.clone(), outcome: o.clone() };
+            serde_round_trip(&t);
+            serde_round_trip(&JournalEntry::Outcome { outcome: Box::new(t) });
+            serde_round_trip(&JournalEntry::Close { campaign: text.1.clone() });
+            let files = RobotFiles::new(&o.robot, &text.0, &text.1);
+            prop_assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);
+            serde_round_trip(&ServerStatus { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, campaigns_done: g / 2, evaluations: lease,
+                agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters });
+            serde_round_trip(&RunSummary { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, evaluations: lease, trials: counters,
+                starts: seed, agents_seen: robots.clone(), wall_s: th.0 });
+            serde_round_trip(&RunPlan { schema_version: TRIAL_SCHEMA_VERSION, robots, conditions: vec![o.condition], seed,
+                max_evaluations: g, lease_ms: lease });
         }
 
         #[test]

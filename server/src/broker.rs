@@ -660,6 +660,10 @@ impl Broker {
             agents: self.agents.iter().cloned().collect(),
             queued: self.queue.len() as u64,
             leased: self.leases.len() as u64,
+            leased_by_agent: self.leases.values().fold(std::collections::BTreeMap::new(), |mut m, l| {
+                *m.entry(l.agent.clone()).or_default() += 1;
+                m
+            }),
             trials: self.counters(),
         }
     }

@@ -320,18 +320,30 @@ fn run_inputs(args: &RunArgs, state: &pushoff_server::StateDir) -> anyhow::Resul
             && conditions.len() == plan.conditions.len()
             && conditions.iter().zip(&plan.conditions).all(|(a, b)| a.same_as(b, 1e-9))
             && args.seed == plan.seed
-            && args.max_evals == plan.max_evaluations
-            && args.inputs.skills.is_none()
-            && args.recordings.is_none();
+            && args.max_evals == plan.max_evaluations;
         anyhow::ensure!(
             same,
-            "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals and without --skills or --recordings to resume it, or give another --state (or --out) for a new run",
+            "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals to resume it, or give another --state (or --out) for a new run",
             state.path().display(),
             plan.robots.join(","),
             plan.conditions.len(),
             plan.seed,
             plan.max_evaluations
         );
+        if let Some(path) = &args.inputs.skills {
+            let given = shipped::library_file(Some(path))?;
+            anyhow::ensure!(
+                given == library,
+                "{}: not the skill library of the run in {} (give the same file, or another --state for a new run)",
+                path.display(),
+                state.path().display()
+            );
+        }
+        if args.recordings.is_some() {
+            outln!(
+                "run: resuming; the skill library fitted when the run began is served (--recordings is not read again)"
+            );
+        }
         return Ok((plan, library, stored));
     }
     let library = run_library(&args.inputs, args.recordings.as_deref(), &args.out, args.seed)?;

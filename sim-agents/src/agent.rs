@@ -66,6 +66,15 @@ pub struct AgentStats {
     pub given_up: AtomicU64,
     /// Robots fetched from the server.
     pub robots_fetched: AtomicU64,
+    /// Time spent in rollouts, us.
+    pub rollout_us: AtomicU64,
+    /// Time spent talking to the server for trials that were run: lease requests that brought
+    /// work, skill and robot look-ups, outcome puts, us.
+    pub protocol_us: AtomicU64,
+}
+
+fn micros(d: Duration) -> u64 {
+    u64::try_from(d.as_micros()).unwrap_or(u64::MAX)
 }
 
 /// A default agent id: the host name and the process id, as a key chunk.
@@ -179,6 +188,7 @@ impl Shared {
 
     /// Runs `trial` and puts its outcome.
     fn run(&self, trial: &Trial) {
+        let asked = std::time::Instant::now();
         let (robot, skill) = match (self.robot(trial), self.skill(trial)) {
             (Ok(r), Ok(s)) => (r, s),
             (Err(e), _) | (_, Err(e)) => {
@@ -188,6 +198,8 @@ impl Shared {
                 return;
             }
         };
+        let started = std::time::Instant::now();
+        let lookups = started - asked;
         let outcome = match crate::rollout(&robot, &skill, trial.phi_deg, trial.inv_k) {
             Ok((o, _)) => o,
             Err(e) => {
@@ -205,13 +217,17 @@ impl Shared {
             agent: self.options.id.clone(),
             outcome,
         };
+        let rolled = started.elapsed();
         let key = keys::outcome_key(&self.prefix, &trial.robot, &trial.condition, &trial.id);
+        let put_at = std::time::Instant::now();
         match self.session.put(&key, message.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
             Ok(()) => {
                 self.stats.trials.fetch_add(1, Ordering::Relaxed);
             }
             Err(e) => tracing::warn!(key, "could not put the outcome: {}", zenoh_message(&e)),
         }
+        self.stats.rollout_us.fetch_add(micros(rolled), Ordering::Relaxed);
+        self.stats.protocol_us.fetch_add(micros(lookups + put_at.elapsed()), Ordering::Relaxed);
     }
 
     /// Waits up to `d`, or until a campaign publication or a stop wakes us.
@@ -235,6 +251,7 @@ impl Shared {
         let lease_key = keys::lease_key(&self.prefix, "*");
         let mut backoff = Duration::from_millis(100);
         while !self.stop.load(Ordering::Relaxed) {
+            let asked = std::time::Instant::now();
             let reply = match self.ask(&lease_key, Some(request.to_json())) {
                 None => {
                     self.stats.unanswered.fetch_add(1, Ordering::Relaxed);
@@ -252,6 +269,7 @@ impl Shared {
             backoff = Duration::from_millis(100);
             match reply {
                 Ok(LeaseReply::Trials { trials, .. }) => {
+                    self.stats.protocol_us.fetch_add(micros(asked.elapsed()), Ordering::Relaxed);
                     for t in &trials {
                         self.run(t);
                     }

@@ -29,11 +29,16 @@ pub enum StudyError {
     #[error(transparent)]
     Fit(#[from] FitError),
     /// A folder without recordings.
-    #[error("{0} holds no *.mcap recordings")]
+    #[error("{} holds no *.mcap recordings", .0.display())]
     NoRecordings(PathBuf),
     /// A folder none of whose recordings could be analysed.
-    #[error("no recording in {0} could be analysed")]
-    NoneAnalysed(PathBuf),
+    #[error("no recording in {} could be analysed: {}", .dir.display(), first_reasons(.reasons))]
+    NoneAnalysed {
+        /// The folder.
+        dir: PathBuf,
+        /// Why each was skipped.
+        reasons: Vec<String>,
+    },
     /// A recording that cannot be used (strict mode stops at the first).
     #[error("{path}: {why}")]
     Skipped {
@@ -42,6 +47,12 @@ pub enum StudyError {
         /// Why.
         why: String,
     },
+}
+
+fn first_reasons(reasons: &[String]) -> String {
+    let shown: Vec<&str> = reasons.iter().take(3).map(String::as_str).collect();
+    let more = reasons.len().saturating_sub(3);
+    if more > 0 { format!("{}; and {more} more", shown.join("; ")) } else { shown.join("; ") }
 }
 
 /// Writes the synthetic study (`config`: subjects, conditions, repetitions, seed) into `dir`,
@@ -115,7 +126,8 @@ pub fn analyze_folder(
         }
     }
     if analyses.is_empty() {
-        return Err(StudyError::NoneAnalysed(dir.to_owned()));
+        let reasons = skipped.iter().map(ToString::to_string).collect();
+        return Err(StudyError::NoneAnalysed { dir: dir.to_owned(), reasons });
     }
     Ok((analyses, skipped))
 }

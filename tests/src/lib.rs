@@ -89,11 +89,33 @@ pub fn first_answer(
     }
 }
 
+/// The newest modification time of the sources the binaries are built from.
+fn newest_source() -> Option<std::time::SystemTime> {
+    let root = workspace_root();
+    let mut newest = None;
+    let mut stack: Vec<std::path::PathBuf> =
+        ["proto", "skill", "sim-agents", "server", "client"].iter().map(|c| root.join(c)).collect();
+    stack.push(root.join("Cargo.toml"));
+    stack.push(root.join("Cargo.lock"));
+    while let Some(p) = stack.pop() {
+        let Ok(meta) = std::fs::metadata(&p) else { continue };
+        if meta.is_dir() {
+            let skip = p.file_name().is_some_and(|n| n == "tests" || n == "benches" || n == "target");
+            if !skip && let Ok(entries) = std::fs::read_dir(&p) {
+                stack.extend(entries.filter_map(Result::ok).map(|e| e.path()));
+            }
+        } else if let Ok(m) = meta.modified() {
+            newest = newest.max(Some(m));
+        }
+    }
+    newest
+}
+
 /// The path of a workspace binary (`pushoff`, `pushoff-agent`, `pushoff-server`) of the profile
 /// these tests were built with. `cargo test --workspace` (what `scripts/check.sh` and CI run)
-/// builds every binary, up to date, before any test runs; a binary that is missing (e.g. under
-/// `cargo test -p pushoff-tests` on a fresh checkout) is built here first. (Under `-p
-/// pushoff-tests` alone after a source change, build the binaries first: `cargo build --bins`.)
+/// builds every binary before any test runs; a binary that is missing or older than a source of
+/// the workspace (e.g. under `cargo test -p pushoff-tests` after an edit) is built here first,
+/// so a test never runs a stale binary.
 pub fn binary(name: &str) -> std::path::PathBuf {
     static BUILD: std::sync::Mutex<()> = std::sync::Mutex::new(());
     // This test executable lives in target/<profile>/deps/.
@@ -101,7 +123,13 @@ pub fn binary(name: &str) -> std::path::PathBuf {
     let profile_dir = exe.parent().and_then(std::path::Path::parent).unwrap_or_else(|| panic!("{}", exe.display()));
     let path = profile_dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
     let _guard = BUILD.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if !path.exists() {
+    let built = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+    let stale = match (built, newest_source()) {
+        (Some(b), Some(s)) => b < s,
+        (None, _) => true,
+        (Some(_), None) => false,
+    };
+    if stale {
         let release = profile_dir.file_name().is_some_and(|n| n == "release");
         let mut cargo = std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
         cargo.args(["build", "--quiet", "--workspace", "--bins"]);
@@ -120,11 +148,11 @@ pub fn workspace_root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Runs `binary` copied into a fresh temporary folder, from that folder, with the checkout
-/// hidden (an empty tmpfs mounted over it in a private mount namespace, `unshare -m`), so that
-/// nothing can be found through the source tree's path: what a machine with only the binary
-/// sees. Returns the output and the folder (kept alive for files the run wrote).
-pub fn run_without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
+/// The command that runs `binary` copied into a fresh temporary folder, from that folder, with
+/// the checkout hidden (an empty tmpfs mounted over it in a private mount namespace, `unshare
+/// -m`), so that nothing can be found through the source tree's path: what a machine with only
+/// the binary sees. The folder is returned with it (kept alive for files the run writes).
+fn without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::process::Command, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let name = binary.file_name().unwrap_or_else(|| panic!("{}", binary.display()));
     let copy = dir.path().join(name);
@@ -132,15 +160,162 @@ pub fn run_without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::pr
     let root = workspace_root();
     assert!(!dir.path().starts_with(&root), "the temporary folder must lie outside the checkout");
     let script = r#"mount -t tmpfs none "$1" && test ! -e "$1/Cargo.toml" && shift && exec "$@""#;
-    let out = std::process::Command::new("unshare")
-        .args(["-m", "sh", "-c", script, "sh"])
+    let mut cmd = std::process::Command::new("unshare");
+    cmd.args(["-m", "sh", "-c", script, "sh"])
         .arg(&root)
         .arg(&copy)
         .args(args)
         .current_dir(dir.path())
         .env_clear()
-        .env("PATH", "/usr/bin:/bin")
-        .output()
-        .unwrap_or_else(|e| panic!("unshare (util-linux) is needed to hide the checkout: {e}"));
+        .env("PATH", "/usr/bin:/bin");
+    (cmd, dir)
+}
+
+/// Runs `binary` without the checkout (see [`spawn_without_checkout`]) to its end.
+pub fn run_without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
+    let (mut cmd, dir) = without_checkout(binary, args);
+    let out = cmd.output().unwrap_or_else(|e| panic!("unshare (util-linux) is needed to hide the checkout: {e}"));
     (out, dir)
+}
+
+/// Starts `binary` copied into a temporary folder, from there, with the checkout hidden, its
+/// stdout and stderr piped.
+pub fn spawn_without_checkout(binary: &std::path::Path, args: &[&str]) -> (std::process::Child, tempfile::TempDir) {
+    let (mut cmd, dir) = without_checkout(binary, args);
+    let child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("unshare (util-linux) is needed to hide the checkout: {e}"));
+    (child, dir)
+}
+
+/// A child process of a built binary, its stdout and stderr in a log file; killed (`kill -9`)
+/// when dropped, so a failing test leaves nothing running.
+#[derive(Debug)]
+pub struct Proc {
+    child: std::process::Child,
+    /// What it is, for messages.
+    pub name: String,
+    /// Its log (stdout and stderr).
+    pub log: std::path::PathBuf,
+}
+
+impl Proc {
+    /// Starts `binary` with `args` from `dir`, logging to `dir/NAME.log`.
+    pub fn spawn(binary: &std::path::Path, args: &[&str], dir: &std::path::Path, name: &str) -> Proc {
+        let log = dir.join(format!("{name}.log"));
+        let file = std::fs::File::create(&log).unwrap_or_else(|e| panic!("{}: {e}", log.display()));
+        let err = file.try_clone().unwrap_or_else(|e| panic!("{e}"));
+        let child = std::process::Command::new(binary)
+            .args(args)
+            .current_dir(dir)
+            .env("RUST_LOG", "warn,pushoff_server=info,zenoh=error")
+            .stdout(file)
+            .stderr(err)
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {}: {e}", binary.display()));
+        Proc { child, name: name.to_owned(), log }
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Its log so far.
+    pub fn output(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// Sends a signal (`STOP`, `CONT`, `TERM`, `KILL`) with `kill(1)`.
+    pub fn signal(&self, sig: &str) {
+        let ok = std::process::Command::new("kill")
+            .arg(format!("-{sig}"))
+            .arg(self.pid().to_string())
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "kill -{sig} {} failed", self.pid());
+    }
+
+    /// `kill -9` and reap.
+    pub fn kill9(&mut self) {
+        let _ignored = self.child.kill();
+        let _reaped = self.child.wait();
+    }
+
+    /// Waits for it to exit, at most `within`; its exit status.
+    pub fn wait_exit(&mut self, within: Duration) -> std::process::ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return status;
+            }
+            assert!(start.elapsed() < within, "{} did not exit within {within:?}:\n{}", self.name, self.output());
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// True while it runs.
+    pub fn running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.running() {
+            self.kill9();
+        }
+    }
+}
+
+/// A Zenoh client session of a test, to ask a server what it holds.
+#[derive(Debug)]
+pub struct Probe {
+    /// The session.
+    pub session: zenoh::Session,
+    /// The key prefix.
+    pub prefix: String,
+}
+
+impl Probe {
+    /// A client of the server at `endpoint`.
+    pub fn connect(endpoint: &str, prefix: &str) -> Probe {
+        let args = CommonArgs {
+            connect: vec![endpoint.to_owned()],
+            mode: Some("client".into()),
+            prefix: prefix.into(),
+            ..CommonArgs::default()
+        };
+        let session = args.open_waiting().unwrap_or_else(|e| panic!("probe session: {e}"));
+        Probe { session, prefix: prefix.to_owned() }
+    }
+
+    /// The server's status, if it answers within a second.
+    pub fn status(&self) -> Option<pushoff_proto::ServerStatus> {
+        use pushoff_proto::Message as _;
+        use zenoh::Wait;
+        let key = pushoff_proto::keys::status_key(&self.prefix);
+        let replies = self.session.get(&key).timeout(Duration::from_secs(1)).wait().ok()?;
+        let reply = replies.recv().ok()?;
+        let sample = reply.result().ok()?;
+        pushoff_proto::ServerStatus::from_json(&sample.payload().to_bytes()).ok()
+    }
+}
+
+/// Polls `f` every 50 ms until it gives `Some`, at most `within`; panics naming `what` (and
+/// showing `logs`) otherwise.
+pub fn wait_for<T>(within: Duration, what: &str, logs: &[&Proc], mut f: impl FnMut() -> Option<T>) -> T {
+    let start = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        if start.elapsed() > within {
+            let text: Vec<String> = logs.iter().map(|p| format!("--- {} ---\n{}", p.name, p.output())).collect();
+            panic!("waited {within:?} for {what}\n{}", text.join("\n"));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }

@@ -6,6 +6,7 @@ mod import_c3d;
 mod query;
 mod study;
 mod synth;
+mod watch;
 
 use std::path::PathBuf;
 
@@ -38,6 +39,26 @@ enum Command {
         #[arg(long)]
         exit: f64,
         /// How long to wait for the answer, ms.
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
+    /// Print every skill improvement and campaign status a running server publishes, a line
+    /// each, until Ctrl-C.
+    Watch {
+        #[command(flatten)]
+        net: pushoff_proto::net::CommonArgs,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        for_s: Option<f64>,
+    },
+    /// A running server's campaigns, agents alive and trial counters.
+    Status {
+        #[command(flatten)]
+        net: pushoff_proto::net::CommonArgs,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// How long to wait for the answers, ms.
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
@@ -146,6 +167,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Query { net, robot, speed, entry, exit, timeout_ms } => {
             let condition = pushoff_proto::Condition::new(speed.parse()?, entry, exit)?;
             query::run(&net, &robot, &condition, timeout_ms)
+        }
+        Command::Watch { net, for_s } => watch::watch(&net, for_s),
+        Command::Status { net, json, timeout_ms } => {
+            watch::status(&net, json, std::time::Duration::from_millis(timeout_ms))
         }
         Command::Synth { out, seed } => synth::run(&out, seed).map(|_| ()),
         Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),

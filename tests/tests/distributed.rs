@@ -1,0 +1,339 @@
+//! The distributed run the way it fails in a lab: real `pushoff-server run` and `pushoff-agent
+//! run` processes on loopback (free ports, Zenoh itself), `kill -9`, `SIGSTOP`, refused
+//! outcomes, an agent that has only its binary. With deterministic rollouts every run's
+//! `table3.csv` equals the offline `optimize` result for the same seed and settings, byte for
+//! byte, whatever failed on the way. The tests run one at a time (they share the cores).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+use std::time::Duration;
+
+use pushoff_proto::{
+    LeaseReply, LeaseRequest, Message as _, RolloutOutcome, RunSummary, TRIAL_SCHEMA_VERSION, TrialOutcome, keys,
+};
+use pushoff_tests::{Probe, Proc, binary, wait_for};
+use zenoh::Wait;
+
+/// The reduced run of these tests: both robots, two conditions, 60 rollouts a campaign.
+const ROBOTS: &str = "pushbot,ballbot";
+const CONDITIONS: &str = "walking-0-45,jogging-45-60";
+const MAX_EVALS: &str = "60";
+const LONG: Duration = Duration::from_secs(240);
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A folder, a free port and the shipped skill library as a file.
+struct Lab {
+    dir: tempfile::TempDir,
+    endpoint: String,
+    skills: PathBuf,
+}
+
+impl Lab {
+    fn new() -> Lab {
+        let dir = tempfile::tempdir().unwrap();
+        let skills = dir.path().join("skills.json");
+        std::fs::write(&skills, pushoff_sim::shipped::DEFAULT_LIBRARY_JSON).unwrap();
+        let port = pushoff_proto::net::free_local_port().unwrap();
+        Lab { dir, endpoint: format!("tcp/127.0.0.1:{port}"), skills }
+    }
+
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    fn out(&self) -> PathBuf {
+        self.path().join("out")
+    }
+
+    /// `pushoff-server run` of the reduced run, no local agents, plus `extra`.
+    fn server(&self, name: &str, extra: &[&str]) -> Proc {
+        let out = self.out();
+        let mut args = vec![
+            "run",
+            "--listen",
+            &self.endpoint,
+            "--local-agents",
+            "0",
+            "--skills",
+            self.skills.to_str().unwrap(),
+            "--robots",
+            ROBOTS,
+            "--conditions",
+            CONDITIONS,
+            "--max-evals",
+            MAX_EVALS,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        Proc::spawn(&binary("pushoff-server"), &args, self.path(), name)
+    }
+
+    fn agent(&self, id: &str) -> Proc {
+        let args = ["run", "--connect", &self.endpoint, "--id", id, "--workers", "1"];
+        Proc::spawn(&binary("pushoff-agent"), &args, self.path(), id)
+    }
+
+    fn summary(&self) -> Option<RunSummary> {
+        RunSummary::from_json(&std::fs::read(self.out().join("run-summary.json")).ok()?).ok()
+    }
+
+    fn table3(&self) -> String {
+        std::fs::read_to_string(self.out().join("table3.csv")).unwrap()
+    }
+}
+
+/// The offline `optimize` result of the reduced run (computed once).
+fn offline_table3() -> &'static str {
+    static OFFLINE: OnceLock<String> = OnceLock::new();
+    OFFLINE.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("offline");
+        let status = std::process::Command::new(binary("pushoff-server"))
+            .args(["optimize", "--robots", ROBOTS, "--conditions", CONDITIONS, "--max-evals", MAX_EVALS, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+        std::fs::read_to_string(out.join("table3.csv")).unwrap()
+    })
+}
+
+/// Waits until the server has told at least `n` rollouts.
+fn wait_evaluations(probe: &Probe, n: u64, logs: &[&Proc]) {
+    wait_for(LONG, &format!("{n} rollouts told"), logs, || probe.status().filter(|s| s.evaluations >= n));
+}
+
+/// SIGSTOPs `agent` at a moment it holds a lease (asking the server), and returns.
+fn stop_while_holding(agent: &Proc, id: &str, probe: &Probe, logs: &[&Proc]) {
+    wait_for(LONG, &format!("{id} stopped holding a lease"), logs, || {
+        agent.signal("STOP");
+        std::thread::sleep(Duration::from_millis(100));
+        let held = probe.status().is_some_and(|s| s.leased_by_agent.get(id).copied().unwrap_or(0) > 0);
+        if !held {
+            agent.signal("CONT");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        held.then_some(())
+    });
+}
+
+#[test]
+fn two_agents_complete_the_run_and_equal_the_offline_optimisation() {
+    let _one = serial();
+    let lab = Lab::new();
+    let mut server = lab.server("server", &["--exit-when-done"]);
+    let (a, b) = (lab.agent("agent-a"), lab.agent("agent-b"));
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    let s = lab.summary().unwrap();
+    assert_eq!((s.campaigns, s.trials.lost, s.trials.rejected.total()), (4, 0, 0));
+    assert_eq!(s.trials.completed, s.evaluations);
+    assert_eq!(s.agents_seen, ["agent-a", "agent-b"]);
+    assert_eq!(lab.table3(), offline_table3(), "distributed and offline results differ");
+    for f in ["table3.md", "campaigns.json", "mcap/pushbot.mcap", "plots/fig_paths_ballbot.svg"] {
+        assert!(lab.out().join(f).exists(), "{f}");
+    }
+    drop((a, b));
+}
+
+#[test]
+fn kill_9_of_an_agent_re_issues_its_trials_and_loses_nothing() {
+    let _one = serial();
+    let lab = Lab::new();
+    let mut server = lab.server("server", &["--exit-when-done"]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let mut a = lab.agent("agent-a");
+    let b = lab.agent("agent-b");
+    wait_evaluations(&probe, 20, &[&server, &a, &b]);
+    // kill -9 while it surely holds a trial: the token goes with the process, the trial back.
+    stop_while_holding(&a, "agent-a", &probe, &[&server, &a, &b]);
+    a.kill9();
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    let s = lab.summary().unwrap();
+    assert!(s.trials.reissued >= 1, "{s:?}");
+    assert_eq!(s.trials.lost, 0);
+    assert_eq!(lab.table3(), offline_table3(), "a re-issued trial keeps its candidate");
+    drop(b);
+}
+
+#[test]
+fn kill_9_of_the_server_then_a_restart_resumes_and_loses_no_accepted_outcome() {
+    let _one = serial();
+    let lab = Lab::new();
+    let mut server = lab.server("server-1", &["--exit-when-done"]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let a = lab.agent("agent-a");
+    let b = lab.agent("agent-b");
+    wait_evaluations(&probe, 40, &[&server, &a, &b]);
+    server.kill9();
+    let journal = lab.out().join("state/journal.jsonl");
+    let before = std::fs::read_to_string(&journal).unwrap();
+    let accepted_before = before.lines().filter(|l| l.contains("\"kind\":\"outcome\"")).count();
+    assert!(accepted_before >= 40, "{accepted_before}");
+    std::thread::sleep(Duration::from_millis(500));
+    // The same command on the same folder; the same agent processes reconnect by themselves.
+    let mut again = lab.server("server-2", &["--exit-when-done"]);
+    let status = again.wait_exit(LONG);
+    assert!(status.success(), "{}", again.output());
+    assert!(again.output().contains("start 2 on"), "{}", again.output());
+    let after = std::fs::read_to_string(&journal).unwrap();
+    let complete: Vec<&str> = before.lines().filter(|l| !l.is_empty()).collect();
+    // Every entry accepted before the kill is in the final journal, in order (a torn last line
+    // of the kill, if any, was cut).
+    let after_lines: Vec<&str> = after.lines().collect();
+    assert!(complete.len() <= after_lines.len() + 1);
+    for (x, y) in complete.iter().zip(&after_lines).take(accepted_before.saturating_sub(1)) {
+        assert_eq!(x, y);
+    }
+    let s = lab.summary().unwrap();
+    assert_eq!((s.starts, s.trials.lost), (2, 0));
+    assert_eq!(lab.table3(), offline_table3());
+    assert!(a.output().is_empty() || !a.output().contains("panicked"));
+    drop((a, b));
+}
+
+#[test]
+fn a_sigstopped_agent_past_its_lease_is_re_issued_and_its_late_outcome_is_a_duplicate() {
+    let _one = serial();
+    let lab = Lab::new();
+    let server = lab.server("server", &["--lease-s", "1.5"]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let a = lab.agent("agent-a");
+    let b = lab.agent("agent-b");
+    wait_evaluations(&probe, 10, &[&server, &a, &b]);
+    stop_while_holding(&a, "agent-a", &probe, &[&server, &a, &b]);
+    // Past its lease the trial goes to agent-b, which finishes the run.
+    wait_for(LONG, "every campaign done", &[&server, &a, &b], || {
+        probe.status().filter(|s| s.campaigns_done == s.campaigns && s.trials.reissued >= 1)
+    });
+    a.signal("CONT");
+    let s = wait_for(LONG, "the late outcome counted", &[&server, &a, &b], || {
+        probe.status().filter(|s| s.trials.duplicates >= 1)
+    });
+    assert_eq!(s.trials.lost, 0);
+    assert_eq!(lab.table3(), offline_table3());
+    drop((server, a, b));
+}
+
+/// A trial leased by the test itself (acting as agent `tester`).
+fn lease_one(probe: &Probe) -> pushoff_proto::Trial {
+    let request =
+        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "tester".into(), robots: vec![], max_trials: 1 };
+    wait_for(LONG, "a lease", &[], || {
+        let replies = probe
+            .session
+            .get(keys::lease_key(&probe.prefix, "*"))
+            .payload(request.to_json())
+            .timeout(Duration::from_secs(2))
+            .wait()
+            .ok()?;
+        let reply = replies.recv().ok()?;
+        match LeaseReply::from_json(&reply.result().ok()?.payload().to_bytes()).ok()? {
+            LeaseReply::Trials { mut trials, .. } => trials.pop(),
+            LeaseReply::NoWork { .. } => None,
+        }
+    })
+}
+
+#[test]
+fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
+    let _one = serial();
+    let lab = Lab::new();
+    let server = lab.server("server", &[]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let t = lease_one(&probe);
+    let put = |key: &str, bytes: Vec<u8>| probe.session.put(key, bytes).wait().unwrap();
+    let key = keys::outcome_key("pushoff", &t.robot, &t.condition, &t.id);
+    let good = |agent: &str, outcome: RolloutOutcome| TrialOutcome {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        trial: t.id.clone(),
+        lease: t.lease,
+        agent: agent.into(),
+        outcome,
+    };
+    // A failed rollout (no contact) carries its documented finite cost and flags: not refused.
+    let failed = RolloutOutcome { steps: 3001, ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k) };
+    let mut nan = failed.clone();
+    nan.cost_total = f64::NAN;
+    let mut ghost = good("tester", failed.clone());
+    ghost.trial.generation = 99;
+    put(&keys::outcome_key("pushoff", &t.robot, &t.condition, &ghost.trial), ghost.to_json());
+    put(&key, good("intruder", failed.clone()).to_json());
+    put(&key, b"{\"schema_version\": 1, \"trial\": 7".to_vec());
+    put(&key, good("tester", nan).to_json());
+    put(&key, good("tester", failed.clone()).to_json());
+    let s = wait_for(LONG, "five outcomes handled", &[&server], || {
+        probe.status().filter(|s| s.trials.rejected.total() + s.trials.completed >= 5)
+    });
+    let r = s.trials.rejected;
+    assert_eq!((r.unknown_trial, r.not_lease_holder, r.malformed, r.invalid), (1, 1, 1, 1), "{s:?}");
+    assert_eq!((s.trials.completed, s.evaluations), (1, 1), "only the holder's valid outcome counted");
+    drop(server);
+}
+
+#[test]
+fn an_agent_with_only_its_binary_runs_a_robot_only_the_server_has() {
+    let _one = serial();
+    let lab = Lab::new();
+    // A robot nobody ships: the PushBot's files under another name, stiffer.
+    let robots = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim-agents/robots");
+    let toml = std::fs::read_to_string(robots.join("pushbot.toml")).unwrap();
+    let toml = toml.replace("name = \"pushbot\"", "name = \"tinybot\"").replace("kp_x = 100.0", "kp_x = 120.0");
+    std::fs::write(lab.path().join("tinybot.toml"), toml).unwrap();
+    std::fs::copy(robots.join("pushbot.urdf"), lab.path().join("pushbot.urdf")).unwrap();
+    let out = lab.out();
+    let args = [
+        "run",
+        "--listen",
+        &lab.endpoint,
+        "--local-agents",
+        "0",
+        "--skills",
+        lab.skills.to_str().unwrap(),
+        "--robots",
+        "tinybot.toml",
+        "--conditions",
+        "walking-0-45",
+        "--max-evals",
+        "13",
+        "--out",
+        out.to_str().unwrap(),
+        "--exit-when-done",
+    ];
+    let mut server = Proc::spawn(&binary("pushoff-server"), &args, lab.path(), "server");
+    let (agent, _agent_dir) = pushoff_tests::spawn_without_checkout(
+        &binary("pushoff-agent"),
+        &["run", "--connect", &lab.endpoint, "--id", "remote", "--workers", "1"],
+    );
+    // Killed if the test fails before it stops it.
+    struct KillOnDrop(Option<std::process::Child>);
+    impl Drop for KillOnDrop {
+        fn drop(&mut self) {
+            if let Some(c) = &mut self.0 {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+    let mut guard = KillOnDrop(Some(agent));
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    let s = lab.summary().unwrap();
+    assert_eq!((s.campaigns, s.agents_seen.as_slice()), (1, ["remote".to_owned()].as_slice()));
+    assert!(std::fs::read_to_string(out.join("table3.csv")).unwrap().contains("\ntinybot,walking,0,45,"));
+    // Stopped with SIGTERM, the agent says what it did: it fetched the robot.
+    let agent = guard.0.take().unwrap();
+    let _ = std::process::Command::new("kill").arg("-TERM").arg(agent.id().to_string()).status();
+    let output = agent.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("1 robots fetched"), "{text}\n{}", String::from_utf8_lossy(&output.stderr));
+}
