@@ -545,15 +545,22 @@ impl Broker {
     /// generation whose trial was handed out more than `max_reissues` times, if enough of it is
     /// in. Returns the number of trials put back.
     pub fn expire(&mut self, now_ms: u64) -> usize {
-        let expired: Vec<TrialId> =
-            self.leases.iter().filter(|(_, l)| l.deadline_ms <= now_ms).map(|(id, _)| id.clone()).collect();
-        let n = expired.len();
-        for id in expired {
-            self.leases.remove(&id);
-            self.queue.push_front(id);
-        }
+        let n = self.give_back(|l| l.deadline_ms <= now_ms);
         self.close_poisoned();
         n
+    }
+
+    /// Ends the leases `which` selects and puts their trials at the front of the queue, in the
+    /// order they were handed out. Returns how many.
+    fn give_back(&mut self, which: impl Fn(&LeaseInfo) -> bool) -> usize {
+        let mut back: Vec<(u64, TrialId)> =
+            self.leases.iter().filter(|(_, l)| which(l)).map(|(id, l)| (l.lease, id.clone())).collect();
+        back.sort();
+        for (_, id) in back.iter().rev() {
+            self.leases.remove(id);
+            self.queue.push_front(id.clone());
+        }
+        back.len()
     }
 
     fn close_poisoned(&mut self) {
@@ -598,13 +605,7 @@ impl Broker {
     /// queue at once. Returns how many.
     pub fn agent_gone(&mut self, agent: &str) -> usize {
         self.agents.remove(agent);
-        let theirs: Vec<TrialId> =
-            self.leases.iter().filter(|(_, l)| l.agent == agent).map(|(id, _)| id.clone()).collect();
-        for id in &theirs {
-            self.leases.remove(id);
-            self.queue.push_front(id.clone());
-        }
-        theirs.len()
+        self.give_back(|l| l.agent == agent)
     }
 
     /// Number of campaigns.

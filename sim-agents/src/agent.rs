@@ -111,20 +111,24 @@ struct Shared {
 }
 
 impl Shared {
-    /// The first reply to a query of `key` (with `payload`), as the answer's bytes or the error
-    /// reply's text; `None` when nothing answered.
-    fn ask(&self, key: &str, payload: Option<Vec<u8>>) -> Option<Result<Vec<u8>, String>> {
+    /// Sends a query of `key` (with `payload`); its replies arrive while the caller goes on.
+    fn send(&self, key: &str, payload: Option<Vec<u8>>) -> Option<Replies> {
         let mut get = self.session.get(key).timeout(QUERY_TIMEOUT);
         if let Some(p) = payload {
             get = get.payload(p).encoding(Encoding::APPLICATION_JSON);
         }
-        let replies = match get.wait() {
-            Ok(r) => r,
+        match get.wait() {
+            Ok(r) => Some(r),
             Err(e) => {
                 tracing::warn!(key, "query failed: {}", zenoh_message(&e));
-                return None;
+                None
             }
-        };
+        }
+    }
+
+    /// The first reply of a sent query, as the answer's bytes or the error reply's text; `None`
+    /// when nothing answered in time.
+    fn first_reply(replies: &Replies) -> Option<Result<Vec<u8>, String>> {
         let reply = replies.recv().ok()?;
         Some(match reply.result() {
             Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
@@ -134,6 +138,11 @@ impl Shared {
                     .map_or_else(|_| String::from_utf8_lossy(&bytes).into_owned(), |e| e.error))
             }
         })
+    }
+
+    /// The first reply to a query of `key` (with `payload`), waiting for it.
+    fn ask(&self, key: &str, payload: Option<Vec<u8>>) -> Option<Result<Vec<u8>, String>> {
+        Self::first_reply(&self.send(key, payload)?)
     }
 
     /// The robot of `trial`: ours if its files hash as the server's, else the server's
@@ -240,7 +249,10 @@ impl Shared {
             .unwrap_or_else(std::sync::PoisonError::into_inner);
     }
 
-    /// One worker: lease, run, put, until told to stop.
+    /// One worker: lease, run, put, until told to stop. While it runs a trial, the lease
+    /// request of the next one is already on its way (its reply waits in the receiver), so the
+    /// round trip to the server overlaps the rollout. When told to stop, a worker finishes the
+    /// trial it runs; a trial that arrived for later is given back with the agent's token.
     fn work(&self) {
         let request = LeaseRequest {
             schema_version: TRIAL_SCHEMA_VERSION,
@@ -250,9 +262,19 @@ impl Shared {
         };
         let lease_key = keys::lease_key(&self.prefix, "*");
         let mut backoff = Duration::from_millis(100);
+        let mut next: Option<Replies> = None;
+        let mut held: std::collections::VecDeque<Trial> = std::collections::VecDeque::new();
         while !self.stop.load(Ordering::Relaxed) {
-            let asked = std::time::Instant::now();
-            let reply = match self.ask(&lease_key, Some(request.to_json())) {
+            if let Some(trial) = held.pop_front() {
+                if held.is_empty() && next.is_none() {
+                    next = self.send(&lease_key, Some(request.to_json()));
+                }
+                self.run(&trial);
+                continue;
+            }
+            let waited = std::time::Instant::now();
+            let replies = next.take().or_else(|| self.send(&lease_key, Some(request.to_json())));
+            let reply = match replies.as_ref().and_then(Self::first_reply) {
                 None => {
                     self.stats.unanswered.fetch_add(1, Ordering::Relaxed);
                     self.pause(backoff);
@@ -269,10 +291,8 @@ impl Shared {
             backoff = Duration::from_millis(100);
             match reply {
                 Ok(LeaseReply::Trials { trials, .. }) => {
-                    self.stats.protocol_us.fetch_add(micros(asked.elapsed()), Ordering::Relaxed);
-                    for t in &trials {
-                        self.run(t);
-                    }
+                    self.stats.protocol_us.fetch_add(micros(waited.elapsed()), Ordering::Relaxed);
+                    held.extend(trials);
                 }
                 Ok(LeaseReply::NoWork { retry_after_ms, .. }) => {
                     self.pause(Duration::from_millis(retry_after_ms.clamp(10, 10_000)));
@@ -285,6 +305,9 @@ impl Shared {
         }
     }
 }
+
+/// The replies of a query in flight.
+type Replies = zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>;
 
 /// A running agent (its token, subscriber and workers). [`RunningAgent::join`] waits for the
 /// workers after the stop flag is set.

@@ -93,7 +93,8 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
     Ok((summary.evaluations, summary.wall_s, protocol, rollout))
 }
 
-/// A fake agent: leases, waits `work`, puts a valid outcome, until `stop`.
+/// A fake agent: leases, waits `work`, puts a valid outcome, until `stop`. The costs fall with
+/// every outcome any fake agent puts (`done`), so no campaign stalls and stops.
 fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done: &AtomicU64) -> Result<(), Error> {
     let session = client(endpoint).open_waiting()?;
     let request =
@@ -114,7 +115,7 @@ fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done:
         };
         for t in trials {
             std::thread::sleep(work);
-            let cost = (t.phi_deg - 30.0).powi(2) / 100.0 + (1e4 * t.inv_k).powi(2);
+            let cost = (9000.0 - 0.25 * done.load(Ordering::Relaxed) as f64).max(0.0);
             let outcome = RolloutOutcome {
                 cost_total: cost.min(9999.0),
                 pos_error_m: Some(0.1),
@@ -157,6 +158,7 @@ fn ceiling(sessions: usize, work: Duration, measure: Duration) -> Result<f64, Er
         settings: BrokerSettings::default(),
         snapshot_every: Duration::from_secs(5),
     };
+    let options = RunOptions { exit_when_done: false, ..options };
     let state = StateDir::open(&dir.path().join("state"))?;
     let stop = Arc::new(AtomicBool::new(false));
     let server_stop = stop.clone();
