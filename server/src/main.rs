@@ -74,7 +74,8 @@ enum Command {
         exit_when_done: bool,
     },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
-    /// campaign status, outcomes, skill libraries, campaigns files) into OUT.
+    /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
+    /// trial outcomes, robot files, server status, run summary) into OUT.
     Schemas {
         /// Output folder.
         #[arg(long)]
@@ -229,6 +230,12 @@ fn write_schemas(out: &Path) -> anyhow::Result<()> {
         ("rollout_outcome", <pushoff_proto::RolloutOutcome as Message>::schema()),
         ("skill_library", <pushoff_proto::SkillLibrary as Message>::schema()),
         ("campaigns_file", <pushoff_proto::CampaignsFile as Message>::schema()),
+        ("lease_request", <pushoff_proto::LeaseRequest as Message>::schema()),
+        ("lease_reply", <pushoff_proto::LeaseReply as Message>::schema()),
+        ("trial_outcome", <pushoff_proto::TrialOutcome as Message>::schema()),
+        ("robot_files", <pushoff_proto::RobotFiles as Message>::schema()),
+        ("server_status", <pushoff_proto::ServerStatus as Message>::schema()),
+        ("run_summary", <pushoff_proto::RunSummary as Message>::schema()),
     ];
     for (name, schema) in &schemas {
         let path = out.join(format!("{name}.schema.json"));

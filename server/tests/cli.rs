@@ -19,8 +19,13 @@ fn schemas_describe_what_the_server_sends() {
     for field in ["schema_version", "robot", "condition", "interpolated", "blend", "skill", "revision"] {
         assert!(required.contains(&field), "{field} not required: {required:?}");
     }
-    for name in ["error_answer", "campaign_status"] {
-        assert!(dir.path().join(format!("{name}.schema.json")).exists());
+    for name in ["error_answer", "campaign_status", "lease_request", "trial_outcome", "server_status"] {
+        assert!(dir.path().join(format!("{name}.schema.json")).exists(), "{name}");
+    }
+    // An agent in another language needs the trial's fields from the lease reply's schema.
+    let reply = std::fs::read_to_string(dir.path().join("lease_reply.schema.json")).unwrap();
+    for field in ["skill_revision", "phi_deg", "inv_k", "lease_ms", "retry_after_ms"] {
+        assert!(reply.contains(&format!("\"{field}\"")), "{field} missing from lease_reply");
     }
 }
 

@@ -226,16 +226,22 @@ fn main() -> Result<(), Error> {
         overhead.push((n, protocol_us as f64 / rollouts as f64, rollout_us as f64 / rollouts as f64));
     }
     for (n, p, r) in &overhead {
+        // The target is for as many agents as cores; more agents than cores wait for a core
+        // between lease and outcome, which counts as talking.
+        let mark = match (*n).cmp(&cores) {
+            std::cmp::Ordering::Greater => format!("{n} agents on {cores} cores, no target"),
+            _ if p / r < 0.01 => "target < 1 %: met".to_owned(),
+            _ => "target < 1 %: MISSED".to_owned(),
+        };
         println!(
-            "{n} agents: per trial {:.0} us talking to the server (lease, skill look-up, outcome put) against {:.1} ms of rollout: {:.2} % (target < 1 %: {})",
+            "{n} agents: per trial {:.0} us talking to the server (lease, skill look-up, outcome put) against {:.1} ms of rollout: {:.2} % ({mark})",
             p,
             r / 1000.0,
             100.0 * p / r,
-            if p / r < 0.01 { "met" } else { "MISSED" }
         );
     }
     let rate = ceiling(64, Duration::from_millis(5), Duration::from_secs(10))?;
-    let ballbot_ms = overhead.last().map_or(90.0, |o| o.2 / 1000.0);
+    let ballbot_ms = overhead.iter().find(|o| o.0 == cores).or(overhead.first()).map_or(90.0, |o| o.2 / 1000.0);
     println!(
         "broker ceiling: 64 agent sessions, a fixed 5 ms \"rollout\": {rate:.0} trials/s handed out and taken back by one server, \
          i.e. about {:.0} agents running {ballbot_ms:.0} ms Ballbot rollouts",

@@ -282,7 +282,14 @@ pub struct Probe {
 impl Probe {
     /// A client of the server at `endpoint`.
     pub fn connect(endpoint: &str, prefix: &str) -> Probe {
+        Probe::connect_with(endpoint, prefix, None)
+    }
+
+    /// A client of the server at `endpoint` with a Zenoh configuration file read first (for
+    /// example credentials).
+    pub fn connect_with(endpoint: &str, prefix: &str, config: Option<&std::path::Path>) -> Probe {
         let args = CommonArgs {
+            config: config.map(std::path::Path::to_path_buf),
             connect: vec![endpoint.to_owned()],
             mode: Some("client".into()),
             prefix: prefix.into(),

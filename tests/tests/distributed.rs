@@ -337,3 +337,79 @@ fn an_agent_with_only_its_binary_runs_a_robot_only_the_server_has() {
     let text = String::from_utf8_lossy(&output.stdout);
     assert!(text.contains("1 robots fetched"), "{text}\n{}", String::from_utf8_lossy(&output.stderr));
 }
+
+/// A Zenoh client configuration with the credentials of `user` (of `config/users.example.txt`).
+fn credentials(dir: &Path, user: &str, password: &str) -> PathBuf {
+    let file = dir.join(format!("{user}.json5"));
+    let text = format!("{{ transport: {{ auth: {{ usrpwd: {{ user: \"{user}\", password: \"{password}\" }} }} }} }}");
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
+    let _one = serial();
+    let lab = Lab::new();
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+    let users = config.join("users.example.txt").canonicalize().unwrap();
+    let acl = std::fs::read_to_string(config.join("server-acl.json5"))
+        .unwrap()
+        .replace("\"config/users.example.txt\"", &format!("{:?}", users.to_str().unwrap()));
+    let acl_file = lab.path().join("acl.json5");
+    std::fs::write(&acl_file, acl).unwrap();
+    let out = lab.out();
+    let args = [
+        "run",
+        "--config",
+        acl_file.to_str().unwrap(),
+        "--listen",
+        &lab.endpoint,
+        "--local-agents",
+        "0",
+        "--skills",
+        lab.skills.to_str().unwrap(),
+        "--robots",
+        "pushbot",
+        "--conditions",
+        "walking-0-45",
+        "--max-evals",
+        "13",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let server = Proc::spawn(&binary("pushoff-server"), &args, lab.path(), "server");
+    // Without credentials nobody gets in.
+    let anonymous = pushoff_proto::net::CommonArgs {
+        connect: vec![lab.endpoint.clone()],
+        mode: Some("client".into()),
+        ..pushoff_proto::net::CommonArgs::default()
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(anonymous.open().is_err(), "a session without credentials was let in");
+    // A client may ask for skills and the status, but cannot lease trials or put outcomes.
+    let client = Probe::connect_with(&lab.endpoint, "pushoff", Some(&credentials(lab.path(), "client", "change-me")));
+    wait_for(LONG, "the server's status, for a client", &[&server], || client.status());
+    let skill =
+        client.session.get("pushoff/skill/pushbot/walking/0/45").timeout(Duration::from_secs(2)).wait().unwrap();
+    assert!(skill.recv().unwrap().result().is_ok(), "a client may ask for a skill");
+    let request =
+        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "sneaky".into(), robots: vec![], max_trials: 1 };
+    let lease =
+        client.session.get(keys::lease_key("pushoff", "*")).payload(request.to_json()).timeout(Duration::from_secs(2));
+    assert!(lease.wait().unwrap().recv().is_err(), "a client got an answer to a lease request");
+    client.session.put("pushoff/outcome/pushbot/walking-0-45/run-1~0~0", b"{}".to_vec()).wait().unwrap();
+    // An agent with its credentials runs the campaign.
+    let agent_config = credentials(lab.path(), "agent", "change-me-too");
+    let agent = Proc::spawn(
+        &binary("pushoff-agent"),
+        &["run", "--config", agent_config.to_str().unwrap(), "--connect", &lab.endpoint, "--id", "lab-agent"],
+        lab.path(),
+        "agent",
+    );
+    let s = wait_for(LONG, "the campaign done", &[&server, &agent], || {
+        client.status().filter(|s| s.campaigns_done == s.campaigns)
+    });
+    assert_eq!(s.trials.rejected.total(), 0, "the client's outcome must not reach the broker: {s:?}");
+    assert_eq!(s.trials.completed, 13);
+    drop((server, agent));
+}

@@ -1,0 +1,134 @@
+"""A pushoff sim agent in Python: leases trials from a pushoff server over Zenoh, runs them and
+puts their outcomes back, with the same protocol as `pushoff-agent run` (the JSON Schemas are
+written by `pushoff-server schemas --out schemas`: lease_request, lease_reply, trial_outcome,
+rollout_outcome, skill_answer).
+
+Each trial is run here by the `pushoff-agent rollout --json` binary (on PATH, or give its path
+with --rollout-binary) on the skill the server serves for the trial's condition: replace
+`run_trial` by a call into your own simulator to take part with it.
+
+    pip install eclipse-zenoh
+    python3 examples/python_agent.py --connect tcp/127.0.0.1:7447
+
+Stop it with Ctrl-C: the trial in hand is finished and its outcome put first.
+"""
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import zenoh
+
+SCHEMA_VERSION = 1  # TRIAL_SCHEMA_VERSION of pushoff_proto
+
+
+def condition_name(c):
+    def angle(a):
+        return f"{a:g}"
+
+    return f"{c['speed']}-{angle(c['entry_deg'])}-{angle(c['exit_deg'])}"
+
+
+def ask(session, key, payload=None, timeout=5.0):
+    """The first reply's JSON, or raises with the server's error text."""
+    for reply in session.get(key, payload=payload, timeout=timeout):
+        if reply.ok is not None:
+            return json.loads(reply.ok.payload.to_bytes())
+        raise RuntimeError(f"{key}: {json.loads(reply.err.payload.to_bytes())['error']}")
+    return None
+
+
+def human_skill(session, prefix, trial):
+    """The skill of the trial's condition (the unretargeted human one: retargeting is the
+    simulator's job), checked against the revision the trial was made from."""
+    c = trial["condition"]
+    key = f"{prefix}/skill/human/{c['speed']}/{c['entry_deg']:g}/{c['exit_deg']:g}"
+    answer = ask(session, key)
+    if answer is None or answer["revision"] != trial["skill_revision"]:
+        return None
+    return answer["skill"]
+
+
+def run_trial(binary, trial, skill):
+    """One rollout of the trial: the outcome as a dict (pushoff_proto::RolloutOutcome)."""
+    library = {
+        "schema_version": 1,
+        "source": "one skill from a pushoff server",
+        "n_recordings": skill["n_pushes"],
+        "settings": [],
+        "skills": [skill],
+    }
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump(library, f)
+    try:
+        done = subprocess.run(
+            [binary, "rollout", "--robot", trial["robot"], "--condition", condition_name(trial["condition"]),
+             "--phi", repr(trial["phi_deg"]), "--inv-k", repr(trial["inv_k"]), "--skills", f.name, "--json"],
+            capture_output=True, text=True, check=True)
+    finally:
+        os.unlink(f.name)
+    return json.loads(done.stdout)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--connect", default="tcp/127.0.0.1:7447")
+    p.add_argument("--prefix", default="pushoff")
+    p.add_argument("--id", default=f"py-{socket.gethostname()}-{os.getpid()}")
+    p.add_argument("--robots", default="pushbot,ballbot", help="robots the rollout binary ships")
+    p.add_argument("--rollout-binary", default="pushoff-agent")
+    p.add_argument("--max-trials", type=int, default=0, help="stop after this many (0: never)")
+    args = p.parse_args()
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
+    conf.insert_json5("connect/timeout_ms", "-1")  # wait for a server that is not up yet
+    request = json.dumps({"schema_version": SCHEMA_VERSION, "agent": args.id,
+                          "robots": args.robots.split(","), "max_trials": 1})
+    done = 0
+    with zenoh.open(conf) as session:
+        # The server watches this token: if this process dies, its trials go to other agents.
+        token = session.liveliness().declare_token(f"{args.prefix}/agent/{args.id}")
+        print(f"agent {args.id} working for {args.connect}", flush=True)
+        try:
+            while args.max_trials == 0 or done < args.max_trials:
+                try:
+                    reply = ask(session, f"{args.prefix}/lease/*", payload=request)
+                except RuntimeError as e:
+                    print(f"lease refused: {e}", file=sys.stderr)
+                    time.sleep(1.0)
+                    continue
+                if reply is None:  # no server yet, or it restarts: wait
+                    time.sleep(1.0)
+                    continue
+                if reply["kind"] == "no_work":
+                    if reply["finished"]:
+                        break
+                    time.sleep(reply["retry_after_ms"] / 1000.0)
+                    continue
+                for trial in reply["trials"]:
+                    skill = human_skill(session, args.prefix, trial)
+                    if skill is None:  # a newer library: leave the trial, its lease runs out
+                        continue
+                    outcome = run_trial(args.rollout_binary, trial, skill)
+                    message = {"schema_version": SCHEMA_VERSION, "trial": trial["id"], "lease": trial["lease"],
+                               "agent": args.id, "outcome": outcome}
+                    chunk = f"{trial['id']['campaign'].rsplit('/', 1)[1]}~{trial['id']['generation']}~{trial['id']['index']}"
+                    key = f"{args.prefix}/outcome/{trial['robot']}/{condition_name(trial['condition'])}/{chunk}"
+                    session.put(key, json.dumps(message))
+                    done += 1
+                    print(f"{trial['id']['campaign']} {chunk}: cost {outcome['cost_total']:.2f}", flush=True)
+        except KeyboardInterrupt:
+            pass
+        token.undeclare()
+    print(f"agent {args.id}: {done} trials run")
+
+
+if __name__ == "__main__":
+    main()
