@@ -79,3 +79,33 @@ pub fn library_file(path: Option<&Path>) -> Result<SkillLibrary, LibraryError> {
     let text = std::fs::read(path).map_err(|cause| LibraryError::Io { path: path.to_owned(), cause })?;
     SkillLibrary::from_json(&text).map_err(|cause| LibraryError::Invalid { path: path.to_owned(), cause })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every Fourier coefficient of the shipped library's force term is within a few times the
+    /// condition's peak force: the coefficients mean something on their own, so a client may
+    /// differentiate, blend or truncate them.
+    #[test]
+    fn shipped_force_coefficients_stay_within_a_few_times_the_peak_force() {
+        let library = library().unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(library.skills.len(), 18);
+        for s in &library.skills {
+            let peak = (0..=200)
+                .map(|i| s.force_in_com.eval(f64::from(i) / 200.0))
+                .map(|f| f.iter().map(|v| v * v).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            assert!(peak > 50.0, "{}: peak {peak} N", s.condition.name());
+            let f = &s.force_in_com;
+            for (axis, c) in [("x", &f.x), ("y", &f.y), ("z", &f.z)] {
+                let largest = c.a.iter().chain(&c.b).fold(c.a0.abs(), |m, v| m.max(v.abs()));
+                assert!(
+                    largest <= 3.0 * peak,
+                    "{} force {axis}: coefficient {largest:.0} against a peak force of {peak:.0} N",
+                    s.condition.name()
+                );
+            }
+        }
+    }
+}

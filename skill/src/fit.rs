@@ -12,8 +12,11 @@ use pushoff_proto::{
 
 use crate::analysis::{PushAnalysis, conditions_of, mean_std, wrap_deg};
 
-/// Search range of the Fourier fundamental, radians per unit normalised time.
-pub const FOURIER_W_RANGE: [f64; 2] = [0.5, 8.0];
+/// Search range of the Fourier fundamental, radians per unit normalised time. The lower bound is
+/// half a period over the push: below it the seven basis functions are nearly collinear on
+/// [0, 1], and a fit reaches the same residual with coefficients of 1e5 that cancel each other
+/// (meaningless to a client that differentiates, blends or truncates them).
+pub const FOURIER_W_RANGE: [f64; 2] = [std::f64::consts::PI, 8.0];
 
 /// A fit that cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -98,12 +101,15 @@ fn sse_of(f: &Fourier3, t: &[f64], y: &[f64]) -> f64 {
 /// Three-term Fourier fit with the fundamental `w` fitted in [`FOURIER_W_RANGE`], with the RMS
 /// residual.
 pub fn fit_fourier3(t: &[f64], y: &[f64]) -> Result<(Fourier3, f64), FitError> {
+    fit_fourier3_in(t, y, FOURIER_W_RANGE)
+}
+
+fn fit_fourier3_in(t: &[f64], y: &[f64], [w_lo, w_hi]: [f64; 2]) -> Result<(Fourier3, f64), FitError> {
     if t.len() < 8 {
         return Err(FitError::TooFewSamples { what: "Fourier series".into(), n: t.len(), need: 8 });
     }
     all_finite("Fourier series", t, y)?;
     // 1. Grid over w.
-    let [w_lo, w_hi] = FOURIER_W_RANGE;
     let n_grid = 32;
     let grid: Vec<f64> = (0..=n_grid).map(|i| w_lo + (w_hi - w_lo) * i as f64 / n_grid as f64).collect();
     let sses: Vec<f64> = grid.iter().map(|&w| fourier_at(w, t, y).1).collect();
@@ -160,7 +166,7 @@ pub fn fit_fourier3(t: &[f64], y: &[f64]) -> Result<(Fourier3, f64), FitError> {
             w_rad: fit.w_rad + step[7],
         };
         let cand_sse = sse_of(&cand, t, y);
-        if cand_sse.partial_cmp(&sse) != Some(std::cmp::Ordering::Less) || !cand.w_rad.is_finite() {
+        if cand_sse.partial_cmp(&sse) != Some(std::cmp::Ordering::Less) || !(w_lo..=w_hi).contains(&cand.w_rad) {
             break;
         }
         let done = sse - cand_sse <= 1e-15 * sse.max(1e-300);
@@ -336,5 +342,24 @@ mod tests {
         assert!(worst < 1.5, "worst {worst}");
         assert!((f.w_rad - truth.w_rad).abs() / truth.w_rad < 0.02, "{}", f.w_rad);
         assert!((rms - 2.0).abs() < 0.2);
+    }
+
+    /// A push-like hump (a half sine with a late shoulder, plus noise): free down to w = 0.5 the
+    /// fit finds coefficients far above the peak that cancel; bounded at half a period it keeps
+    /// them within the peak at the same residual.
+    #[test]
+    fn bounded_frequency_keeps_coefficients_within_the_peak_at_equal_residual() {
+        let mut rng = Rng::new(9);
+        let t: Vec<f64> = (0..3000).map(|i| f64::from(i % 100) / 99.0).collect();
+        let hump = |t: f64| -300.0 * (std::f64::consts::PI * t).sin().powf(1.5) * (1.0 + 0.3 * t);
+        let y: Vec<f64> = t.iter().map(|&t| hump(t) + 15.0 * rng.normal()).collect();
+        let peak = (0..=100).map(|i| hump(f64::from(i) / 100.0).abs()).fold(0.0, f64::max);
+        let (free, rms_free) = fit_fourier3_in(&t, &y, [0.5, 8.0]).unwrap();
+        let (bounded, rms) = fit_fourier3(&t, &y).unwrap();
+        let largest = |f: &Fourier3| f.a.iter().chain(&f.b).fold(f.a0.abs(), |m, c| m.max(c.abs()));
+        assert!(largest(&free) > 3.0 * peak, "the free fit was expected to cancel: {free:?}");
+        assert!(largest(&bounded) < 3.0 * peak, "{bounded:?} against a peak of {peak} N");
+        assert!(bounded.w_rad >= std::f64::consts::PI);
+        assert!(rms <= 1.01 * rms_free, "residual {rms} against {rms_free}");
     }
 }
