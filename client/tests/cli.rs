@@ -28,10 +28,14 @@ fn synth_analyze_fit_write_tables_plots_and_skills() {
     assert_eq!(csv.lines().count(), 19);
     let md = std::fs::read_to_string(a.join("table1.md")).unwrap();
     assert!(md.contains("walking-45-60") || md.contains("| walking | 45 | 60 |"));
-    for fig in ["fig3_com_paths.svg", "fig5_momentum.svg", "fig6_walking-0-45.svg"] {
+    for fig in ["fig3_com_paths.svg", "fig4_body_model.svg", "fig5_momentum.svg", "fig6_walking-0-45.svg"] {
         let svg = std::fs::read_to_string(a.join("plots").join(fig)).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("<text"), "{fig}");
     }
+    let fig4 = std::fs::read_to_string(a.join("plots/fig4_body_model.svg")).unwrap();
+    assert!(fig4.contains("CoM (") && fig4.contains("bone CoM"), "Fig. 4 marks the CoMs");
+    let fig6 = std::fs::read_to_string(a.join("plots/fig6_walking-0-45.svg")).unwrap();
+    assert!(fig6.contains("combined, 1/k"), "Fig. 6 shows the combined path");
 
     let out = pushoff().arg("fit").arg(&d).arg("--out").arg(&s).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

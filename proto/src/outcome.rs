@@ -47,12 +47,17 @@ pub struct RolloutOutcome {
     pub cost_heading: Option<f64>,
     /// Position error e_p (= c_p), m.
     pub pos_error_m: Option<f64>,
-    /// Impulse of the hand-wall contact, N s.
+    /// Impulse J of the hand-wall contact, N s.
     pub impulse_ns: f64,
-    /// Peak contact force F+, N: the largest mean over 1/240 s windows (the paper's simulator
-    /// rate), so that one-step impact spikes of the 1 kHz rigid contact do not dominate it.
+    /// Peak hand-wall contact force F+, N: the largest mean over 1/240 s windows (the paper's
+    /// simulator rate), so that one-step impact spikes of the 1 kHz rigid contact do not
+    /// dominate it.
     pub max_force_n: f64,
-    /// Total time in contact with the wall, s.
+    /// Impulse of every other contact of the robot with the wall (its body, its ball, its other
+    /// links bumping into it), N s; not part of J.
+    #[serde(default)]
+    pub other_impulse_ns: f64,
+    /// Total time the hand touched the wall, s.
     pub contact_duration_s: f64,
     /// Whether the robot touched the wall at all.
     pub contact: bool,
@@ -83,6 +88,7 @@ impl RolloutOutcome {
             pos_error_m: None,
             impulse_ns: 0.0,
             max_force_n: 0.0,
+            other_impulse_ns: 0.0,
             contact_duration_s: 0.0,
             contact: false,
             fell: false,
@@ -134,6 +140,7 @@ impl crate::Message for RolloutOutcome {
         for (field, v) in [
             ("impulse_ns", self.impulse_ns),
             ("max_force_n", self.max_force_n),
+            ("other_impulse_ns", self.other_impulse_ns),
             ("contact_duration_s", self.contact_duration_s),
         ] {
             finite(field, v)?;

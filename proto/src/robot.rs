@@ -11,11 +11,29 @@ use crate::error::positive;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum ScenarioProfile {
-    /// The paper's reading: the humans' approach speeds and targets, unscaled.
+    /// The paper's reading (its section V: "average target locations, angles and heading values
+    /// for each push from our motion capture study"): the humans' approach speeds and targets,
+    /// unscaled. The default, so that Table III compares like for like.
+    #[default]
     Paper,
     /// Approach speed and target displacement scaled by sqrt(s) (dynamic similarity).
-    #[default]
     DynamicSimilarity,
+}
+
+impl std::str::FromStr for ScenarioProfile {
+    type Err = ProtoError;
+
+    fn from_str(s: &str) -> Result<Self, ProtoError> {
+        match s {
+            "paper" => Ok(ScenarioProfile::Paper),
+            "dynamic-similarity" => Ok(ScenarioProfile::DynamicSimilarity),
+            _ => Err(ProtoError::Unknown {
+                what: "scenario profile",
+                name: crate::error::quote_key(s),
+                known: "paper, dynamic-similarity".into(),
+            }),
+        }
+    }
 }
 
 impl ScenarioProfile {

@@ -33,6 +33,12 @@ impl Cubic {
         let [_, c1, c2, c3] = self.coeffs;
         c1 + t * (2.0 * c2 + 3.0 * t * c3)
     }
+
+    /// The second derivative with respect to `t`.
+    pub fn deriv2(&self, t: f64) -> f64 {
+        let [_, _, c2, c3] = self.coeffs;
+        2.0 * c2 + 6.0 * t * c3
+    }
 }
 
 /// A three-term Fourier series, `a0 + sum_j a_j cos(j w t) + b_j sin(j w t)`, j = 1..3.
@@ -55,6 +61,28 @@ impl Fourier3 {
         for j in 0..3 {
             let arg = (j + 1) as f64 * self.w_rad * t;
             v += self.a[j] * arg.cos() + self.b[j] * arg.sin();
+        }
+        v
+    }
+
+    /// The derivative with respect to `t`.
+    pub fn deriv(&self, t: f64) -> f64 {
+        let mut v = 0.0;
+        for j in 0..3 {
+            let jw = (j + 1) as f64 * self.w_rad;
+            let (s, c) = (jw * t).sin_cos();
+            v += jw * (-self.a[j] * s + self.b[j] * c);
+        }
+        v
+    }
+
+    /// The second derivative with respect to `t`.
+    pub fn deriv2(&self, t: f64) -> f64 {
+        let mut v = 0.0;
+        for j in 0..3 {
+            let jw = (j + 1) as f64 * self.w_rad;
+            let (s, c) = (jw * t).sin_cos();
+            v -= jw * jw * (self.a[j] * c + self.b[j] * s);
         }
         v
     }
@@ -122,6 +150,10 @@ pub struct SkillTargets {
     pub push_off_angle_deg: f64,
     /// Mean heading (yaw of B in W) 2 s after first contact, degrees.
     pub heading_deg: f64,
+    /// Mean horizontal CoM speed in the window before contact, m/s: the approach the scenario
+    /// starts a robot with (absent in libraries written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approach_speed_mps: Option<f64>,
 }
 
 /// The humans behind a skill, as needed to retarget it.
@@ -167,6 +199,18 @@ impl ConditionSkill {
         [hand[0] + inv_k_m_per_n * force[0], hand[1] + inv_k_m_per_n * force[1], hand[2] + inv_k_m_per_n * force[2]]
     }
 
+    /// The first derivative of [`xi_push`](Self::xi_push) with respect to normalised time, and
+    /// the second derivative of its hand path alone, analytic (the cubics' and the Fourier
+    /// series' own). The force displacement moves the target into the wall, not the hand, so a
+    /// controller feeds forward its rate (a damping force) but not its acceleration, which for
+    /// the third harmonic is (3 w)^2 times the displacement.
+    pub fn xi_push_rates(&self, t: f64, inv_k_m_per_n: f64) -> [[f64; 3]; 2] {
+        let (h, f) = (&self.hand_in_com, &self.force_in_com);
+        let d1 = [(h.x, f.x), (h.y, f.y), (h.z, f.z)].map(|(c, s)| c.deriv(t) + inv_k_m_per_n * s.deriv(t));
+        let d2 = [h.x, h.y, h.z].map(|c| c.deriv2(t));
+        [d1, d2]
+    }
+
     /// Checks every number against its physical range (an untrusted file is checked here, once):
     /// counts at least 1; a contact duration in (0, 10] s with a finite, non-negative spread;
     /// the demonstrators' mass in (0, 500] kg and reach in (0, 3] m; hand-path coefficients,
@@ -209,6 +253,9 @@ impl ConditionSkill {
         bounded("targets.displacement_2s_m", &self.targets.displacement_2s_m, 100.0)?;
         in_range("targets.push_off_angle_deg", self.targets.push_off_angle_deg, -360.0, 360.0)?;
         in_range("targets.heading_deg", self.targets.heading_deg, -360.0, 360.0)?;
+        if let Some(v) = self.targets.approach_speed_mps {
+            positive("targets.approach_speed_mps", v, 20.0)?;
+        }
         Ok(())
     }
 }
@@ -279,7 +326,12 @@ mod tests {
             force_in_com: FourierForce { x: f, y: f, z: f, rms_n: [1.0; 3], n_samples: 10000 },
             duration_s: MeanStd { mean: 0.35, std: 0.05 },
             freemotion_hand_in_com_m: [0.3, -0.4, 0.3],
-            targets: SkillTargets { displacement_2s_m: [1.5, 1.2], push_off_angle_deg: 44.0, heading_deg: 40.0 },
+            targets: SkillTargets {
+                displacement_2s_m: [1.5, 1.2],
+                push_off_angle_deg: 44.0,
+                heading_deg: 40.0,
+                approach_speed_mps: Some(1.3),
+            },
             human: HumanBody { mass_kg: 70.0, shoulder_in_com_m: [0.0, -0.18, 0.35], arm_reach_m: 0.7 },
         }
     }

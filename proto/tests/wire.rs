@@ -41,7 +41,12 @@ fn skill() -> ConditionSkill {
         force_in_com: FourierForce { x: f(10.0), y: f(-80.0), z: f(5.0), rms_n: [4.0, 8.5, 2.25], n_samples: 3333 },
         duration_s: MeanStd { mean: 0.35, std: 0.05 },
         freemotion_hand_in_com_m: [0.25, -0.375, 0.3125],
-        targets: SkillTargets { displacement_2s_m: [1.5, 1.25], push_off_angle_deg: 44.5, heading_deg: 40.25 },
+        targets: SkillTargets {
+            displacement_2s_m: [1.5, 1.25],
+            push_off_angle_deg: 44.5,
+            heading_deg: 40.25,
+            approach_speed_mps: Some(1.25),
+        },
         human: HumanBody { mass_kg: 70.5, shoulder_in_com_m: [0.0, -0.1875, 0.375], arm_reach_m: 0.6875 },
     }
 }
@@ -60,6 +65,7 @@ fn outcome() -> RolloutOutcome {
         pos_error_m: Some(0.25),
         impulse_ns: 0.625,
         max_force_n: 27.5,
+        other_impulse_ns: 1.25,
         contact_duration_s: 0.049,
         contact: true,
         fell: false,
@@ -422,7 +428,12 @@ mod round_trip {
                 force_in_com: FourierForce { x: fx, y: fy, z: fz, rms_n: r, n_samples: n * 101 },
                 duration_s: MeanStd { mean: d.0, std: d.1 },
                 freemotion_hand_in_com_m: free,
-                targets: SkillTargets { displacement_2s_m: [t.0, t.1], push_off_angle_deg: t.2, heading_deg: t.3 },
+                targets: SkillTargets {
+                    displacement_2s_m: [t.0, t.1],
+                    push_off_angle_deg: t.2,
+                    heading_deg: t.3,
+                    approach_speed_mps: Some(t.1.abs() + 0.5),
+                },
                 human: HumanBody { mass_kg: h.0, shoulder_in_com_m: h.1, arm_reach_m: h.2 },
             }
         }
@@ -435,7 +446,7 @@ mod round_trip {
             RolloutOutcome {
                 schema_version: OUTCOME_SCHEMA_VERSION, robot, condition, phi_deg: th.0, inv_k: th.1, cost_total: th.2,
                 cost_position: costs.0, cost_angle: costs.1, cost_heading: costs.2, pos_error_m: costs.3,
-                impulse_ns: rest.0, max_force_n: rest.1, contact_duration_s: rest.2,
+                impulse_ns: rest.0, max_force_n: rest.1, other_impulse_ns: rest.2 * 0.5, contact_duration_s: rest.2,
                 contact: flags.0, fell: flags.1, blew_up: flags.2, first_contact_s: first, steps,
             }
         }

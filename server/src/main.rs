@@ -112,6 +112,10 @@ enum Command {
         /// Evaluation budget per campaign (all its restarts together).
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
+        /// Scenario profile of every robot, overriding its TOML: paper (the humans' approach
+        /// speeds and targets; the default of robot TOMLs) or dynamic-similarity.
+        #[arg(long)]
+        profile: Option<pushoff_proto::ScenarioProfile>,
     },
 }
 
@@ -410,10 +414,11 @@ struct OptimizeArgs {
     seed: u64,
     jobs: Option<usize>,
     max_evals: u64,
+    profile: Option<pushoff_proto::ScenarioProfile>,
 }
 
 fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
-    let OptimizeArgs { inputs, out, seed, jobs, max_evals } = args;
+    let OptimizeArgs { inputs, out, seed, jobs, max_evals, profile } = args;
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     if let Some(j) = jobs {
         anyhow::ensure!(
@@ -424,7 +429,12 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(j).build_global().context("setting up the worker threads")?;
     }
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
-    let Loaded { robots, library, conditions } = load(&inputs)?;
+    let Loaded { mut robots, library, conditions } = load(&inputs)?;
+    if let Some(p) = profile {
+        for r in &mut robots {
+            r.config.scenario.profile = p;
+        }
+    }
     prepare_out(&out)?;
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let start = Instant::now();
@@ -502,8 +512,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
-        Command::Optimize { inputs, out, seed, jobs, max_evals } => {
-            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals })
+        Command::Optimize { inputs, out, seed, jobs, max_evals, profile } => {
+            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile })
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use pushoff_proto::{CampaignResult, StopReason};
+use pushoff_proto::{CampaignResult, ScenarioProfile, StopReason};
 
 /// The paper's Table III as shipped in `../shared/reference/table3.csv` (copied into the repo).
 pub const PAPER_TABLE3_CSV: &str = include_str!("../../skill/data/table3.csv");
@@ -81,11 +81,20 @@ pub fn table3_csv(results: &[CampaignResult]) -> String {
 
 /// Markdown: each case beside the paper's, the improvement over copy-and-scale, and a summary
 /// per robot (mean e_p and cases with e_p < 0.2 m).
-pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
+pub fn table3_markdown(results: &[CampaignResult], settings: &str, profiles: &[(String, ScenarioProfile)]) -> String {
     let paper = paper_table3();
     let mut s = String::new();
     let _ = writeln!(s, "# Table III: ours beside the paper's\n");
     let _ = writeln!(s, "{settings}\n");
+    let named: Vec<String> = profiles.iter().map(|(r, p)| format!("{r} on \"{}\"", p.as_str())).collect();
+    let _ = writeln!(
+        s,
+        "Scenario profile (robot TOML `[scenario] profile`): {}. \"paper\" is the paper's scenario: the humans' \
+         approach speed of each condition and their target displacement, push-off angle and heading, unscaled; \
+         \"dynamic-similarity\" scales approach speed and target displacement by sqrt(s). The paper's column \
+         is its own scenario, so only \"paper\" rows compare like for like.\n",
+        named.join(", ")
+    );
     let _ = writeln!(
         s,
         "Each cell is ours / paper. c_t gain = how much the optimisation lowered c_t against copy-and-scale (phi = 0, starting 1/k).\n"
@@ -123,9 +132,9 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
     let _ = writeln!(summary, "\n## Summary per robot\n");
     let _ = writeln!(
         summary,
-        "| robot | mean e_p ours (m) | cases e_p < 0.2 m ours | mean e_p paper (m) | cases e_p < 0.2 m paper |"
+        "Each cell is ours / paper.\n\n| robot | profile | mean e_p (m) | cases e_p < 0.2 m | mean c_t | F+ range (N) | J range (N s) |"
     );
-    let _ = writeln!(summary, "|---|---|---|---|---|");
+    let _ = writeln!(summary, "|---|---|---|---|---|---|---|");
     let mut shortfalls = Vec::new();
     let mut robots: Vec<&str> = results.iter().map(|r| r.best.robot.as_str()).collect();
     robots.dedup();
@@ -135,17 +144,54 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
         let theirs: Vec<f64> = paper.iter().filter(|p| p.robot == robot).map(|p| p.values[2]).collect();
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         let below = |v: &[f64]| v.iter().filter(|e| **e < 0.2).count();
+        let range = |v: &[f64], prec: usize| {
+            let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+            if v.is_empty() { "-".to_owned() } else { format!("{lo:.prec$}-{hi:.prec$}") }
+        };
+        let of = |k: usize| -> Vec<f64> {
+            let mine = results.iter().filter(|r| r.best.robot == robot).map(|r| &r.best);
+            match k {
+                1 => mine.map(|b| b.cost_total).collect(),
+                3 => mine.map(|b| b.impulse_ns).collect(),
+                _ => mine.map(|b| b.max_force_n).collect(),
+            }
+        };
+        let paper_of =
+            |k: usize| -> Vec<f64> { paper.iter().filter(|p| p.robot == robot).map(|p| p.values[k]).collect() };
+        let profile = profiles.iter().find(|(r, _)| r == robot).map_or("-", |(_, p)| p.as_str());
+        if theirs.is_empty() {
+            // A robot the paper did not run: ours alone.
+            let _ = writeln!(
+                summary,
+                "| {robot} | {profile} | {:.2} / - | {} of {} / - | {:.1} / - | {} / - | {} / - |",
+                mean(&ours),
+                below(&ours),
+                ours.len(),
+                mean(&of(1)),
+                range(&of(4), 0),
+                range(&of(3), 2),
+            );
+            continue;
+        }
         let _ = writeln!(
             summary,
-            "| {robot} | {:.2} | {} of {} | {:.2} | {} of {} |",
+            "| {robot} | {profile} | {:.2} / {:.2} | {} of {} / {} of {} | {:.1} / {:.1} | {} / {} | {} / {} |",
             mean(&ours),
+            mean(&theirs),
             below(&ours),
             ours.len(),
-            mean(&theirs),
             below(&theirs),
-            theirs.len()
+            theirs.len(),
+            mean(&of(1)),
+            mean(&paper_of(1)),
+            range(&of(4), 0),
+            range(&paper_of(4), 0),
+            range(&of(3), 2),
+            range(&paper_of(3), 2),
         );
-        if ours.len() == theirs.len() && (mean(&ours) > mean(&theirs) || below(&ours) < below(&theirs)) {
+        if ours.len() == theirs.len()
+            && (mean(&ours) > mean(&theirs) || below(&ours) < below(&theirs) || mean(&of(1)) > mean(&paper_of(1)))
+        {
             let mine: Vec<&CampaignResult> = results.iter().filter(|r| r.best.robot == robot).collect();
             let w = pushoff_proto::COST_WEIGHTS;
             // What c_t spends besides position: w_a c_a + w_h c_h = c_t - w_p e_p.
@@ -158,7 +204,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
             let out_of_budget =
                 mine.iter().filter(|r| r.stopped_by.last() == Some(&StopReason::MaxEvaluations)).count();
             shortfalls.push(format!(
-                "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m. \
+                "- {robot}: mean e_p {:.2} m against the paper's {:.2} m, {} against {} cases below 0.2 m, mean c_t {:.1} against {:.1}. \
                  CMA-ES minimises c_t, of which position is one term: the angle and heading terms \
                  (c_t - {} e_p) average {:.1} here against {:.1} in the paper (our mean heading error c_h: {:.1} \
                  deg); {near} of our cases are just above the line (0.2 m <= e_p < 0.3 m); {out_of_budget} of {} \
@@ -167,6 +213,8 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str) -> String {
                 mean(&theirs),
                 below(&ours),
                 below(&theirs),
+                mean(&of(1)),
+                mean(&paper_of(1)),
                 w[0],
                 mean(&rest_ours),
                 mean(&rest_paper),

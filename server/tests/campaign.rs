@@ -4,8 +4,12 @@
 // Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use pushoff_proto::{CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, SkillLibrary, StopReason};
-use pushoff_server::{CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, table3_csv, table3_markdown};
+use pushoff_proto::{
+    CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, ScenarioProfile, SkillLibrary, StopReason,
+};
+use pushoff_server::{
+    CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, paper_table3, table3_csv, table3_markdown,
+};
 use pushoff_sim::{Robot, shipped};
 
 fn pushbot() -> Robot {
@@ -130,7 +134,7 @@ fn campaign_finds_the_known_optimum_and_reports_it() {
     let paper_header =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../skill/data/table3.csv")).unwrap();
     assert_eq!(csv.lines().next(), paper_header.lines().next());
-    let md = table3_markdown(&[r], "test");
+    let md = table3_markdown(&[r], "test", &[]);
     assert!(md.contains("walking-0-45") && md.contains("/ -85.8") && md.contains("3 of 18"), "{md}");
 }
 
@@ -142,10 +146,16 @@ fn report_writes_paths_convergence_and_best_rollout_mcaps() {
     let results: Vec<_> = [0, 6].iter().map(|&k| run_campaign(&robot, &lib.skills[k], &Bowl, 1, &stop)).collect();
     let dir = tempfile::tempdir().unwrap();
     let files = pushoff_server::write_report(&results, &[pushbot()], &lib, dir.path()).unwrap();
-    assert_eq!(files.len(), 3, "{files:?}");
+    assert_eq!(files.len(), 5, "{files:?}");
     let fig = std::fs::read_to_string(dir.path().join("plots/fig_paths_pushbot.svg")).unwrap();
     assert!(fig.contains("walking, entry 45 deg") && fig.contains("exit 45"));
     assert!(dir.path().join("plots/convergence_pushbot.svg").exists());
+    // Fig. 9: the optimised pushes with their targets and push-off directions; Fig. 8: the skill
+    // on the human and the robot.
+    let fig9 = std::fs::read_to_string(dir.path().join("plots/fig9_pushbot.svg")).unwrap();
+    assert!(fig9.contains("target, 0.2 m") && fig9.contains("target push-off") && fig9.contains("achieved"), "fig9");
+    let fig8 = std::fs::read_to_string(dir.path().join("plots/fig8_skill_on_bodies.svg")).unwrap();
+    assert!(fig8.contains("the human") && fig8.contains("pushbot (") && fig8.contains("workspace"), "fig8");
     // One MCAP for the robot, holding both cases one after the other.
     let bytes = std::fs::read(dir.path().join("mcap/pushbot.mcap")).unwrap();
     let (mut cases, mut outcomes, mut last_time) = (Vec::new(), 0, 0);
@@ -208,7 +218,8 @@ fn table3_md_says_where_and_why_we_fall_short() {
             }
         })
         .collect();
-    let md = table3_markdown(&results, "test");
+    let md = table3_markdown(&results, "test", &[("pushbot".into(), ScenarioProfile::Paper)]);
+    assert!(md.contains("Scenario profile (robot TOML `[scenario] profile`): pushbot on \"paper\""), "{md}");
     let why = md.split("## Where we do worse than the paper, and why").nth(1).expect("a shortfall section");
     assert!(why.contains("pushbot: mean e_p 0.50 m against the paper's 0.56 m, 0 against 3 cases"), "{why}");
     assert!(why.contains("average 50.0 here"), "{why}");
@@ -216,5 +227,11 @@ fn table3_md_says_where_and_why_we_fall_short() {
     assert!(why.contains("18 of 18 campaigns ended on the evaluation budget"), "{why}");
     // ... and the file ends with the summary per robot.
     let summary = md.rsplit("## Summary per robot").next().unwrap();
-    assert!(summary.trim_end().ends_with("| pushbot | 0.50 | 0 of 18 | 0.56 | 3 of 18 |"), "{summary}");
+    // ours / paper: mean e_p, cases under 0.2 m, mean c_t, F+ range, J range.
+    let paper_ct = paper_table3().iter().filter(|p| p.robot == "pushbot").map(|p| p.values[1]).sum::<f64>() / 18.0;
+    let row = format!(
+        "| pushbot | paper | 0.50 / 0.56 | 0 of 18 / 3 of 18 | 100.0 / {paper_ct:.1} | 0-0 / 3-49 | 0.00-0.00 / 0.05-1.51 |"
+    );
+    assert!(summary.trim_end().ends_with(&row), "{summary}\nexpected {row}");
+    assert!(why.contains("mean c_t 100.0 against"), "{why}");
 }

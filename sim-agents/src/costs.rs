@@ -53,9 +53,11 @@ pub struct RolloutRecord {
     pub inv_k: f64,
     /// Time of the hand's first contact, s.
     pub first_contact_s: Option<f64>,
-    /// Normal wall impulse over the run, N s.
+    /// Hand-wall impulse over the run, N s.
     pub impulse_ns: f64,
-    /// Steps with wall contact.
+    /// Impulse of the robot's other contacts with the wall, N s.
+    pub other_impulse_ns: f64,
+    /// Steps with hand-wall contact.
     pub contact_steps: u64,
     /// The simulation blew up.
     pub blew_up: bool,
@@ -111,6 +113,7 @@ pub fn outcome(record: &RolloutRecord, trace: &[TraceSample], targets: &CostTarg
     let mut o = RolloutOutcome {
         impulse_ns: r.impulse_ns,
         max_force_n: peak_at_cost_rate(trace),
+        other_impulse_ns: r.other_impulse_ns,
         contact_duration_s: r.contact_steps as f64 * DT_S,
         contact: r.first_contact_s.is_some(),
         blew_up: r.blew_up,
@@ -143,4 +146,90 @@ pub fn outcome(record: &RolloutRecord, trace: &[TraceSample], targets: &CostTarg
         o.blew_up = true;
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A straight-line CoM path at constant velocity from t = 0.5 s, heading constant, with a
+    /// wall-force pulse: every cost term is known by hand.
+    fn straight_trace(angle_deg: f64, speed_mps: f64, heading_deg: f64, n_steps: usize) -> Vec<TraceSample> {
+        let dir = Vector3::new(angle_deg.to_radians().cos(), angle_deg.to_radians().sin(), 0.0);
+        (0..n_steps)
+            .map(|i| {
+                let t = (i + 1) as f64 * DT_S;
+                TraceSample {
+                    t_s: t,
+                    com_m: Vector3::new(1.0, 2.0, 0.5) + dir * (speed_mps * t),
+                    velocity_mps: dir * speed_mps,
+                    heading_rad: heading_deg.to_radians(),
+                    // 100 N for 8 steps from 0.6 s: two full 240 Hz windows and a bit.
+                    wall_force_n: if (600..608).contains(&(i + 1)) { 100.0 } else { 0.0 },
+                    hand_command_m: Vector3::zeros(),
+                    hand_m: Vector3::zeros(),
+                    mode: ReflexModeName::Push,
+                    link_poses: Vec::new(),
+                }
+            })
+            .collect()
+    }
+
+    fn record(first_contact_s: Option<f64>) -> RolloutRecord {
+        RolloutRecord {
+            robot: "r".into(),
+            condition: "walking-0-45".parse().unwrap_or_else(|e| panic!("{e}")),
+            phi_deg: 0.0,
+            inv_k: 0.0,
+            first_contact_s,
+            impulse_ns: 0.8,
+            other_impulse_ns: 0.25,
+            contact_steps: 8,
+            blew_up: false,
+            fell: false,
+            steps: 3000,
+        }
+    }
+
+    #[test]
+    fn costs_of_a_straight_line_path_are_the_hand_computed_ones() {
+        // Velocity at 30 degrees, 1.5 m/s; heading 20 degrees. Targets: push-off at 40 degrees,
+        // heading 25 degrees, displacement (2.0, 1.0) m in 2 s.
+        let trace = straight_trace(30.0, 1.5, 20.0, 3000);
+        let targets = CostTargets { displacement_m: [2.0, 1.0], push_off_angle_deg: 40.0, heading_deg: 25.0 };
+        let o = outcome(&record(Some(0.5)), &trace, &targets);
+        // c_p: the CoM moves 3 m along 30 degrees in 2 s: (2.598, 1.5) against (2.0, 1.0).
+        let moved = Vector3::new(30f64.to_radians().cos(), 30f64.to_radians().sin(), 0.0) * 3.0;
+        let c_p = ((moved.x - 2.0).powi(2) + (moved.y - 1.0).powi(2)).sqrt();
+        assert!((o.cost_position.unwrap_or(f64::NAN) - c_p).abs() < 1e-9, "{o:?}");
+        // c_a: 10 degrees at each of the 480 samples of 2 s at 240 Hz.
+        assert!((o.cost_angle.unwrap_or(f64::NAN) - 480.0 * 10.0).abs() < 1e-6, "{o:?}");
+        // c_h: 5 degrees.
+        assert!((o.cost_heading.unwrap_or(f64::NAN) - 5.0).abs() < 1e-9, "{o:?}");
+        // c_t with the paper's weights.
+        let c_t = COST_WEIGHTS[0] * c_p + COST_WEIGHTS[1] * 4800.0 + COST_WEIGHTS[2] * 5.0;
+        assert!((o.cost_total - c_t).abs() < 1e-6, "{} vs {c_t}", o.cost_total);
+        assert_eq!(o.pos_error_m, o.cost_position);
+        // F+: the largest 240 Hz window mean of the pulse is 100 N (a full window inside it);
+        // J and the other contacts come from the record.
+        assert!((o.max_force_n - 100.0).abs() < 1e-9, "{}", o.max_force_n);
+        assert_eq!((o.impulse_ns, o.other_impulse_ns, o.contact_duration_s), (0.8, 0.25, 8.0 * DT_S));
+    }
+
+    #[test]
+    fn angles_wrap_and_a_rollout_without_contact_or_that_fell_is_failed() {
+        assert!((angle_diff_deg(170.0, -170.0) - 20.0).abs() < 1e-12);
+        assert!((angle_diff_deg(-90.0, 270.0)).abs() < 1e-12);
+        assert!((angle_diff_deg(10.0, 370.0)).abs() < 1e-12);
+        // Heading 350 against a target of -5: 5 degrees, not 355.
+        let trace = straight_trace(0.0, 1.0, 350.0, 3000);
+        let targets = CostTargets { displacement_m: [2.0, 0.0], push_off_angle_deg: 0.0, heading_deg: -5.0 };
+        let o = outcome(&record(Some(0.5)), &trace, &targets);
+        assert!((o.cost_heading.unwrap_or(f64::NAN) - 5.0).abs() < 1e-9);
+        assert!(o.cost_position.unwrap_or(f64::NAN) < 1e-9 && o.cost_angle.unwrap_or(f64::NAN) < 1e-9);
+        let none = outcome(&record(None), &trace, &targets);
+        assert_eq!((none.cost_total, none.contact, none.cost_position), (FAILED_ROLLOUT_COST, false, None));
+        let fell = outcome(&RolloutRecord { fell: true, ..record(Some(0.5)) }, &trace, &targets);
+        assert_eq!((fell.cost_total, fell.fell, fell.cost_angle), (FAILED_ROLLOUT_COST, true, None));
+    }
 }

@@ -73,6 +73,8 @@ struct Hovercraft {
     arm: Vec<usize>,
     hold: Vec<(usize, f64)>,
     controller: CartesianImpedance,
+    /// The yaw joint and its start position, when the robot holds its heading on approach.
+    yaw: Option<(usize, f64)>,
 }
 
 impl Hovercraft {
@@ -97,7 +99,14 @@ impl Hovercraft {
         };
         let controller =
             CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
-        Ok(Hovercraft { world, sim, arm, hold, controller })
+        let yaw = match loco.approach_yaw_hold {
+            Some(_) => {
+                let i = sim.joint(&loco.yaw_joint)?;
+                sim.joint_state(&world, i).map(|(q, _)| (i, q))
+            }
+            None => None,
+        };
+        Ok(Hovercraft { world, sim, arm, hold, controller, yaw })
     }
 }
 
@@ -114,7 +123,7 @@ impl Platform for Hovercraft {
     fn arm(&self) -> &[usize] {
         &self.arm
     }
-    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, _t_s: f64, _after: bool) -> Result<(), SimError> {
+    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, _t_s: f64, after: bool) -> Result<(), SimError> {
         let base_pose =
             self.sim.link_pose(&self.world, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
         let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
@@ -127,6 +136,11 @@ impl Platform for Hovercraft {
                     self.sim.apply_joint_effort(&mut self.world, i, h.kp * (q_ref - q) - h.kd * qd);
                 }
             }
+        }
+        if let (Some([kp, kd]), false, Some((i, yaw0))) = (robot.config.locomotion.approach_yaw_hold, after, self.yaw)
+            && let Some((q, qd)) = self.sim.joint_state(&self.world, i)
+        {
+            self.sim.apply_joint_effort(&mut self.world, i, kp * (yaw0 - q) - kd * qd);
         }
         self.world.step();
         Ok(())
@@ -215,7 +229,12 @@ pub fn start_clearance(platform: &dyn Platform) -> (f64, f64) {
             .colliders()
             .iter()
             .filter_map(|c| world.colliders.get(*c))
-            .map(|c| c.compute_aabb().mins.y)
+            // From the body's pose, not the collider's: a collider follows its body only at
+            // the next step, and the arm was just set to its rest pose.
+            .map(|c| {
+                let at = c.position_wrt_parent().map_or(*c.position(), |rel| *b.position() * *rel);
+                c.shape().compute_aabb(&at).mins.y
+            })
             .fold(f64::INFINITY, f64::min);
         if moved_by_arm(h) { arm = arm.min(gap) } else { body = body.min(gap) }
     }

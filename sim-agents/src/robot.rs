@@ -285,6 +285,12 @@ pub struct Locomotion {
     pub yaw_joint: String,
     /// The link whose pose is the body (heading, CoM frame of the skill).
     pub body_link: String,
+    /// Hovercraft: gains `[kp (N m/rad), kd (N m s/rad)]` of a drive that holds the heading
+    /// during the approach, until first contact (then the yaw is passive, as the Ballbot's); by
+    /// default none (the PushBot's yaw is passive throughout). A heavy arm on a light base needs
+    /// it: swinging to its freemotion pose would turn the base away from the wall.
+    #[serde(default)]
+    pub approach_yaw_hold: Option<[f64; 2]>,
 }
 
 /// The optional `[hold]` table: joints held at a pose by joint-space PD (e.g. the other arm).
@@ -309,13 +315,14 @@ pub struct Hold {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
-    /// `paper` (the human approach speeds and targets) or `dynamic-similarity` (both scaled by
-    /// sqrt(s)).
+    /// `paper` (default: the human approach speeds and targets of each condition) or
+    /// `dynamic-similarity` (both scaled by sqrt(s)).
     #[serde(default)]
     pub profile: ScenarioProfile,
-    /// Approach speed at walking speed, m/s (default: 1.3 m/s x sqrt(s)).
+    /// Approach speed at walking speed, m/s (default: the profile's, from the condition's human
+    /// approach).
     pub walking_mps: Option<f64>,
-    /// Approach speed at jogging speed, m/s (default: 2.0 m/s x sqrt(s)).
+    /// Approach speed at jogging speed, m/s (default: the profile's).
     pub jogging_mps: Option<f64>,
     /// Friction coefficient of the robot's colliders against the wall.
     #[serde(default = "default_friction")]

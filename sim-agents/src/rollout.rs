@@ -13,7 +13,7 @@ use crate::costs::{CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, o
 use crate::platform::{Platform, Start, build, start_clearance};
 use crate::reflex::Reflex;
 use crate::robot::Robot;
-use crate::world::{DT_S, SimError, SimRobot, add_wall, from_vec, wall_normal_impulse};
+use crate::world::{DT_S, SimError, SimRobot, add_wall, from_vec, wall_impulse_by_contact};
 
 /// Longest wait for a first contact, s.
 pub const MAX_WAIT_S: f64 = 3.0;
@@ -97,10 +97,10 @@ fn check_theta(robot: &Robot, phi_deg: f64, inv_k: f64) -> Result<(), RolloutErr
 /// The platform at the start of the scenario: heading along the entry angle, moving at the
 /// approach speed, placed so that its freemotion hand reaches the wall about 0.5 s after the
 /// start (at once, for a 0-degree entry, aimed [`CONTACT_MARGIN`] x reach into the wall so that
-/// it touches). The robot must start clear of the wall: the arm starts in its neutral pose,
-/// which can be nearer the wall than the freemotion target, and a phi of 90 degrees can swing
-/// the target behind the shoulder; if it does not start clear, it starts further away, and a
-/// hand that then cannot reach the wall gives a rollout without contact.
+/// it touches). The robot must start clear of the wall: the arm starts in its URDF zero pose (a
+/// hovercraft) or its rest pose (a Ballbot), which can be nearer the wall than the freemotion
+/// target; if it does not start clear, it starts further away, and a hand that then cannot reach
+/// the wall gives a rollout without contact.
 fn place(robot: &Robot, skill: &ConditionSkill, target: &RetargetedSkill) -> Result<Box<dyn Platform>, SimError> {
     let summary = robot.summary();
     let speed = retarget::approach_speed_mps(&summary, skill);
@@ -118,7 +118,10 @@ fn place(robot: &Robot, skill: &ConditionSkill, target: &RetargetedSkill) -> Res
 
 /// What the sensors read after a step.
 struct Reading {
+    /// Hand-wall impulse of the step.
     wall_impulse_ns: f64,
+    /// The other contacts' impulse of the step.
+    other_impulse_ns: f64,
     hand_touching: bool,
     com_m: Vector3<f64>,
     velocity_mps: Vector3<f64>,
@@ -128,7 +131,7 @@ struct Reading {
 fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hand: ColliderHandle) -> Reading {
     let world = platform.world();
     let sim = platform.sim();
-    let j = wall_normal_impulse(world, wall);
+    let (j, other) = wall_impulse_by_contact(world, wall, hand);
     let hand_touching = world.narrow_phase.contact_pair(hand, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
     let (mut com, mut mom) = (Vector3::zeros(), Vector3::zeros());
     for h in &sim.bodies {
@@ -139,6 +142,7 @@ fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hand: Coll
     }
     Reading {
         wall_impulse_ns: j.norm(),
+        other_impulse_ns: other.norm(),
         hand_touching,
         com_m: com / robot.total_mass_kg,
         velocity_mps: mom / robot.total_mass_kg,
@@ -174,13 +178,13 @@ pub fn rollout(
         inv_k,
         first_contact_s: None,
         impulse_ns: 0.0,
+        other_impulse_ns: 0.0,
         contact_steps: 0,
         blew_up: false,
         fell: false,
         steps: 0,
     };
     let mut hand_touching = false;
-    let mut prev_target = target.freemotion_m;
     loop {
         let t = record.steps as f64 * DT_S;
         let end = record.first_contact_s.map_or(MAX_WAIT_S, |tc| tc + crate::costs::HORIZON_S);
@@ -189,12 +193,10 @@ pub fn rollout(
         }
         // Reflex target -> impedance command in the arm's base frame.
         let shoulder_target = reflex.update(t, hand_touching);
-        let velocity = (shoulder_target - prev_target) / DT_S;
-        prev_target = shoulder_target;
         let command = CartesianCommand {
-            position_m: robot.base_from_shoulder.translation.vector + shoulder_target,
-            velocity_mps: velocity,
-            acceleration_mps2: Vector3::zeros(),
+            position_m: robot.base_from_shoulder.translation.vector + shoulder_target.position_m,
+            velocity_mps: shoulder_target.velocity_mps,
+            acceleration_mps2: shoulder_target.acceleration_mps2,
         };
         platform.tick(robot, &command, t, record.first_contact_s.is_some()).map_err(sim_err)?;
         record.steps += 1;
@@ -204,6 +206,7 @@ pub fn rollout(
             record.contact_steps += 1;
             record.impulse_ns += r.wall_impulse_ns;
         }
+        record.other_impulse_ns += r.other_impulse_ns;
         // The push starts when the hand touches (the body bumping into the wall is not a push).
         if hand_touching && record.first_contact_s.is_none() {
             record.first_contact_s = Some(t + DT_S);

@@ -11,12 +11,14 @@ use pushoff_proto::{Message as _, ProtoError, SkillLibrary};
 
 use crate::robot::{Robot, RobotError};
 
-/// The shipped robots.
-pub const NAMES: [&str; 2] = ["pushbot", "ballbot"];
+/// The shipped robots: the paper's two, and the KUKA iiwa arm of pybullet's data on a
+/// hovercraft base (a public URDF nobody here designed).
+pub const NAMES: [&str; 3] = ["pushbot", "ballbot", "iiwabot"];
 
-const FILES: [(&str, &str, &str); 2] = [
+const FILES: [(&str, &str, &str); 3] = [
     ("pushbot", include_str!("../robots/pushbot.toml"), include_str!("../robots/pushbot.urdf")),
     ("ballbot", include_str!("../robots/ballbot.toml"), include_str!("../robots/ballbot.urdf")),
+    ("iiwabot", include_str!("../robots/iiwabot.toml"), include_str!("../robots/iiwabot.urdf")),
 ];
 
 /// The default skill library's JSON (the synthetic study with seed 1, see README).

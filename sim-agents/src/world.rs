@@ -659,7 +659,8 @@ impl SimRobot {
     }
 }
 
-/// Adds the URDF collision shapes (spheres, cylinders, boxes; meshes are skipped) of every link
+/// Adds the URDF collision shapes (spheres, cylinders, boxes; a mesh as a capsule of its link's
+/// inertia, [`mesh_stand_in`]) of every link
 /// as colliders of zero density (masses come from the URDF inertials), with `friction`, and
 /// records each with its link's name in `sim.colliders`.
 pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut SimRobot, friction: f64) {
@@ -679,6 +680,21 @@ pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut 
                 urdf_rs::Geometry::Box { size } => {
                     (ColliderBuilder::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0), Isometry3::identity())
                 }
+                // A mesh file is not read (a robot travels to agents as URDF and TOML text): the
+                // link collides as the capsule of its inertia along its kinematic segment.
+                urdf_rs::Geometry::Mesh { .. } => {
+                    let Some((shape, at)) = mesh_stand_in(urdf, link) else { continue };
+                    let collider = ColliderBuilder::new(shape)
+                        .position(to_pose(&(body_from_link * at)))
+                        .density(0.0)
+                        .friction(friction)
+                        .build();
+                    out.push((
+                        link.name.clone(),
+                        world.colliders.insert_with_parent(collider, body, &mut world.bodies),
+                    ));
+                    continue;
+                }
                 _ => continue,
             };
             let collider = builder.position(to_pose(&(pose * extra))).density(0.0).friction(friction).build();
@@ -686,6 +702,32 @@ pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut 
         }
     }
     sim.colliders.extend(out);
+}
+
+/// The collision stand-in of a link whose collision is a mesh, in the link frame: a capsule from
+/// the link's origin to its first child joint (rounded ends within them), of the radius a
+/// uniform cylinder of the link's mass and smallest principal moment would have (`I = m r^2 /
+/// 2`, at least 1 cm, at most a quarter of the segment); a sphere of that radius at the inertial origin for a link without a child. `None`
+/// for a massless link (nothing to stand in for).
+pub fn mesh_stand_in(urdf: &urdf_rs::Robot, link: &urdf_rs::Link) -> Option<(SharedShape, Isometry3<f64>)> {
+    let m = link.inertial.mass.value;
+    if m <= 0.0 {
+        return None;
+    }
+    let i = &link.inertial.inertia;
+    let r = (2.0 * i.ixx.min(i.iyy).min(i.izz) / m).max(0.0).sqrt().max(0.01);
+    let child = urdf.joints.iter().find(|j| j.parent.link == link.name).map(|j| Vector3::from(j.origin.xyz.0));
+    match child.filter(|p| p.norm() > 0.02) {
+        Some(p) => {
+            // Within the segment, rounded ends included: the next link (a hand, say) stays the
+            // one that touches first at the joint.
+            let r = r.min(0.25 * p.norm());
+            let (a, b) = (p * (r / p.norm()), p * (1.0 - r / p.norm()));
+            let shape = SharedShape::capsule(Vector::new(a.x, a.y, a.z), Vector::new(b.x, b.y, b.z), r);
+            Some((shape, Isometry3::identity()))
+        }
+        None => Some((SharedShape::ball(r), urdf_pose(&link.inertial.origin))),
+    }
 }
 
 /// Adds the wall: a fixed slab whose surface is the plane y = 0 of the wall frame W (the room is
@@ -707,6 +749,22 @@ pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector
         if pair.collider1 == wall { total += imp } else { total -= imp }
     }
     total
+}
+
+/// The impulse of the last step on the wall split into the contact of collider `hand` and all
+/// the others (body, ball, other links), N s, world frame.
+pub fn wall_impulse_by_contact(
+    world: &PhysicsWorld,
+    wall: ColliderHandle,
+    hand: ColliderHandle,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut on_hand, mut others) = (Vector3::zeros(), Vector3::zeros());
+    for pair in world.narrow_phase.contact_pairs_with(wall) {
+        let imp = from_vec(pair.total_impulse());
+        let (imp, other) = if pair.collider1 == wall { (imp, pair.collider2) } else { (-imp, pair.collider1) };
+        if other == hand { on_hand += imp } else { others += imp }
+    }
+    (on_hand, others)
 }
 
 /// Total linear momentum of a robot's links, N s, world frame.

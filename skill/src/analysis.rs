@@ -119,6 +119,8 @@ pub struct PushAnalysis {
     pub dptn_ns: f64,
     /// Mean normal velocity in the before and after windows, m/s.
     pub normal_velocity_mps: [f64; 2],
+    /// Mean horizontal CoM speed in the before window, m/s.
+    pub approach_speed_mps: f64,
     /// Right hand in B during the contact: (normalised time, position m).
     pub hand_samples: Vec<(f64, [f64; 3])>,
     /// Force on the wall in B during the contact, time-normalised to
@@ -130,6 +132,11 @@ pub struct PushAnalysis {
     pub shoulder_at_contact_m: [f64; 3],
     /// Right arm length (shoulder-elbow-wrist-palm), m.
     pub arm_reach_m: f64,
+    /// The joint centres (unfiltered, W) at the mocap frame of first contact, m, indexed by
+    /// [`crate::body::Joint::index`].
+    pub joints_at_contact_m: [[f64; 3]; 19],
+    /// The body model's cylinders at that frame (the paper's Fig. 4).
+    pub cylinders_at_contact: Vec<crate::body::Cylinder>,
     /// CoM displacement in W (x, y) from t0 to t0 + horizon, m.
     pub displacement_m: [f64; 2],
     /// Direction of the after-window CoM velocity in W, degrees.
@@ -302,15 +309,15 @@ impl Contact {
     }
 }
 
-/// Step 4: mean velocities in the before and after windows (normal: y; tangential x after), which
-/// together with the horizon must lie inside the recording.
+/// Step 4: mean velocities in the before and after windows (normal: y; tangential x after; the
+/// horizontal speed before), which together with the horizon must lie inside the recording.
 fn window_velocities(
     rec: &Recording,
     settings: &AnalysisSettings,
     k: &Kinematics,
     t0: f64,
     tf: f64,
-) -> Result<[f64; 3], RecordingError> {
+) -> Result<[f64; 4], RecordingError> {
     let too_short = |what: String| RecordingError::TooShort { recording: rec.name.clone(), what };
     let t_first = k.times[0];
     let t_last = k.times[k.times.len() - 1];
@@ -332,7 +339,9 @@ fn window_velocities(
         mean_in(&k.times, &vy, before[0], before[1]).ok_or_else(|| too_short("empty before window".into()))?;
     let v_after = mean_in(&k.times, &vy, after[0], after[1]).ok_or_else(|| too_short("empty after window".into()))?;
     let vx_after = mean_in(&k.times, &vx, after[0], after[1]).unwrap_or(0.0);
-    Ok([v_before, v_after, vx_after])
+    let speed: Vec<f64> = k.vel.iter().map(|v| v[0].hypot(v[1])).collect();
+    let approach = mean_in(&k.times, &speed, before[0], before[1]).unwrap_or(0.0);
+    Ok([v_before, v_after, vx_after, approach])
 }
 
 /// What the skill fit pools from one push, in the CoM frame B.
@@ -412,13 +421,16 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
     let contact = detect_contact(rec, settings)?;
     let (t0, tf) = (rec.wall_time_s(contact.s), rec.wall_time_s(contact.e));
     let (jn, peak) = contact.impulse_and_peak(rec);
-    let [v_before, v_after, vx_after] = window_velocities(rec, settings, &k, t0, tf)?;
+    let [v_before, v_after, vx_after, approach] = window_velocities(rec, settings, &k, t0, tf)?;
     let dptn = rec.subject.mass_kg * (v_after - v_before);
     let samples = push_samples(rec, &joints, &filter, &k, &contact);
     let t_first = k.times[0];
     let c_at = |t: f64| [0, 1].map(|d| interp(&k.com_axes[d], t_first, rate, t));
     let (ca, cb) = (c_at(t0), c_at(t0 + settings.horizon_s));
     let heading_end = interp(&k.heading, t_first, rate, t0 + settings.horizon_s);
+    let contact_frame = (((t0 - t_first) * rate).round().max(0.0) as usize).min(joints.len() - 1);
+    let joints_at_contact_m = joints[contact_frame];
+    let cylinders_at_contact = model.cylinders(&joints_at_contact_m);
     let a = PushAnalysis {
         recording: rec.name.clone(),
         source: rec.source.clone(),
@@ -433,11 +445,14 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         peak_force_n: peak,
         dptn_ns: dptn,
         normal_velocity_mps: [v_before, v_after],
+        approach_speed_mps: approach,
         hand_samples: samples.hand,
         force_samples: samples.force,
         hand_at_contact_m: samples.hand_at_contact_m,
         shoulder_at_contact_m: samples.shoulder_at_contact_m,
         arm_reach_m: samples.arm_reach_m,
+        joints_at_contact_m,
+        cylinders_at_contact,
         displacement_m: [cb[0] - ca[0], cb[1] - ca[1]],
         push_off_angle_deg: v_after.atan2(vx_after).to_degrees(),
         heading_end_deg: wrap_deg(heading_end.to_degrees()),
@@ -456,6 +471,7 @@ impl PushAnalysis {
             ("Delta p_tn", self.dptn_ns),
             ("arm reach", self.arm_reach_m),
             ("push-off angle", self.push_off_angle_deg),
+            ("approach speed", self.approach_speed_mps),
             ("heading", self.heading_end_deg),
             ("displacement", self.displacement_m[0] + self.displacement_m[1]),
         ];

@@ -110,7 +110,12 @@ pub fn blend_skills(parts: &[(&ConditionSkill, f64)], condition: Condition) -> O
         },
         duration_s: MeanStd { mean: 0.0, std: 0.0 },
         freemotion_hand_in_com_m: [0.0; 3],
-        targets: SkillTargets { displacement_2s_m: [0.0; 2], push_off_angle_deg: 0.0, heading_deg: 0.0 },
+        targets: SkillTargets {
+            displacement_2s_m: [0.0; 2],
+            push_off_angle_deg: 0.0,
+            heading_deg: 0.0,
+            approach_speed_mps: Some(0.0),
+        },
         human: HumanBody { mass_kg: 0.0, shoulder_in_com_m: [0.0; 3], arm_reach_m: 0.0 },
     };
     for (part, w) in parts {
@@ -144,10 +149,13 @@ pub fn blend_skills(parts: &[(&ConditionSkill, f64)], condition: Condition) -> O
         out.duration_s.mean += w * mean;
         out.duration_s.std += w * std;
         add(&mut out.freemotion_hand_in_com_m, freemotion_hand_in_com_m, w);
-        let SkillTargets { displacement_2s_m, push_off_angle_deg, heading_deg } = targets;
+        let SkillTargets { displacement_2s_m, push_off_angle_deg, heading_deg, approach_speed_mps } = targets;
         add(&mut out.targets.displacement_2s_m, displacement_2s_m, w);
         out.targets.push_off_angle_deg += w * push_off_angle_deg;
         out.targets.heading_deg += w * heading_deg;
+        // Known only when every part knows it.
+        out.targets.approach_speed_mps =
+            out.targets.approach_speed_mps.zip(*approach_speed_mps).map(|(a, v)| a + w * v);
         let HumanBody { mass_kg, shoulder_in_com_m, arm_reach_m } = human;
         out.human.mass_kg += w * mass_kg;
         add(&mut out.human.shoulder_in_com_m, shoulder_in_com_m, w);

@@ -245,6 +245,7 @@ pub fn fit_condition(pushes: &[&PushAnalysis]) -> Result<ConditionSkill, FitErro
             displacement_2s_m: [disp[0], disp[1]],
             push_off_angle_deg: circ_mean(&|p| p.push_off_angle_deg),
             heading_deg: circ_mean(&|p| p.heading_end_deg),
+            approach_speed_mps: Some(mean1(&|p| p.approach_speed_mps)),
         },
         human: HumanBody {
             mass_kg: mean1(&|p| p.mass_kg),

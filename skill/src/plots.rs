@@ -1,11 +1,15 @@
-//! SVG figures: the paper's Fig. 3 (top-view CoM paths), Fig. 5 (momentum over time, contact
-//! shaded) and Fig. 6 (force and hand-path fits over the data). Text is laid out with the DejaVu
+//! SVG figures: the paper's Fig. 3 (top-view CoM paths), Fig. 4 (the cylinder body model with
+//! the CoM), Fig. 5 (momentum over time, contact shaded) and Fig. 6 (force and hand-path fits
+//! over the data, and the combined path with the scaled force offsets), and [`sketches`], the
+//! drawing of Figs. 8 and 9 (skills on bodies, optimised pushes with targets). Text is laid out with the DejaVu
 //! Sans font kept in the repository (`assets/fonts`), so no system font is needed.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::prelude::*;
+/// The colour type of [`Sketch`].
+pub use plotters::style::RGBColor;
 use pushoff_proto::{ConditionSkill, Speed};
 
 use crate::analysis::PushAnalysis;
@@ -197,8 +201,29 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
     }
     draw_legend(&mut chart, path)?;
 
-    let xr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[0])).chain([0.0]), 0.08);
-    let yr = range_of(pushes.iter().flat_map(|p| p.hand_samples.iter().map(|s| s.1[1])).chain([0.0]), 0.08);
+    let peak = (0..=100)
+        .map(|i| skill.force_in_com.eval(f64::from(i) / 100.0))
+        .map(|f| f[0].hypot(f[1]))
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let inv_k = 0.1 / peak;
+    let combined: Vec<[f64; 3]> = (0..=100).map(|i| skill.xi_push(f64::from(i) / 100.0, inv_k)).collect();
+    let xr = range_of(
+        pushes
+            .iter()
+            .flat_map(|p| p.hand_samples.iter().map(|s| s.1[0]))
+            .chain(combined.iter().map(|c| c[0]))
+            .chain([0.0]),
+        0.08,
+    );
+    let yr = range_of(
+        pushes
+            .iter()
+            .flat_map(|p| p.hand_samples.iter().map(|s| s.1[1]))
+            .chain(combined.iter().map(|c| c[1]))
+            .chain([0.0]),
+        0.08,
+    );
     let mut chart = ChartBuilder::on(&right)
         .caption("right hand in B, top view", ("sans-serif", 18))
         .margin(10)
@@ -221,12 +246,199 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         .map_err(|x| e(x.to_string()))?
         .label("cubic fit")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+    // The combined path xi_push = xi_hand + (1/k) F with 1/k scaled so that the largest offset
+    // is 0.1 m (the paper's Fig. 6 right), the offsets as arrows.
+    let purple = RGBColor(148, 103, 189);
+    chart
+        .draw_series(LineSeries::new(combined.iter().map(|x| (x[1], x[0])), purple.stroke_width(3)))
+        .map_err(|x| e(x.to_string()))?
+        .label(format!("combined, 1/k = {inv_k:.5} m/N"))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], purple.stroke_width(3)));
+    for i in 0..=10 {
+        let t = f64::from(i) / 10.0;
+        let (a, b) = (skill.hand_in_com.eval(t), skill.xi_push(t, inv_k));
+        chart
+            .draw_series(LineSeries::new([(a[1], a[0]), (b[1], b[0])], purple.mix(0.7).stroke_width(1)))
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .draw_series(std::iter::once(Circle::new((b[1], b[0]), 2, purple.filled())))
+            .map_err(|x| e(x.to_string()))?;
+    }
     chart
         .draw_series(std::iter::once(Circle::new((0.0, 0.0), 6, RED.filled())))
         .map_err(|x| e(x.to_string()))?
         .label("CoM")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
     draw_legend(&mut chart, path)?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// A range of `v` padded by `pad` of its span, widened so that one metre takes as many pixels
+/// along it as along `other` (equal axes), given the pixel sizes of both.
+fn equal_ranges(xs: &[f64], ys: &[f64], px: (f64, f64), pad: f64) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (x, y) = (range_of(xs.iter().copied(), pad), range_of(ys.iter().copied(), pad));
+    let (sx, sy) = ((x.end - x.start) / px.0, (y.end - y.start) / px.1);
+    let s = sx.max(sy);
+    let grow = |r: std::ops::Range<f64>, span: f64| {
+        let mid = 0.5 * (r.start + r.end);
+        (mid - span / 2.0)..(mid + span / 2.0)
+    };
+    (grow(x, s * px.0), grow(y, s * px.1))
+}
+
+/// Fig. 4: the body model of one push at first contact, front view (y, z) and side view (x, z)
+/// in the wall frame: each bone a cylinder of its radius (drawn as a band of that width), the
+/// bone CoMs and the whole-body CoM.
+pub fn fig4_body_model(a: &PushAnalysis, path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let (front, side) = root.split_horizontally(500);
+    let com = a.com_m.get(frame_at(a, a.contact_s[0])).copied().unwrap_or([0.0; 3]);
+    let j = &a.joints_at_contact_m;
+    for (area, (h, name)) in [(&front, (1usize, "front view: y (m)")), (&side, (0usize, "side view: x (m)"))] {
+        let hs: Vec<f64> = j.iter().map(|p| p[h]).collect();
+        let zs: Vec<f64> = j.iter().map(|p| p[2]).collect();
+        let (hr, zr) = equal_ranges(&hs, &zs, (420.0, 600.0), 0.15);
+        let px_per_m = 420.0 / (hr.end - hr.start);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{}: body model at contact", a.recording), ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(hr, zr)
+            .map_err(|x| e(x.to_string()))?;
+        chart.configure_mesh().x_desc(name).y_desc("z, up (m)").draw().map_err(|x| e(x.to_string()))?;
+        for c in &a.cylinders_at_contact {
+            let (p, d) = (j[c.bone.proximal.index()], j[c.bone.distal.index()]);
+            let width = (2.0 * c.radius_m * px_per_m).round().max(1.0) as u32;
+            chart
+                .draw_series(LineSeries::new([(p[h], p[2]), (d[h], d[2])], RGBColor(120, 150, 200).stroke_width(width)))
+                .map_err(|x| e(x.to_string()))?;
+            chart
+                .draw_series(std::iter::once(Circle::new((c.com_m[h], c.com_m[2]), 3, BLACK.filled())))
+                .map_err(|x| e(x.to_string()))?;
+        }
+        chart
+            .draw_series(std::iter::once(Circle::new((com[h], com[2]), 8, RED.filled())))
+            .map_err(|x| e(x.to_string()))?
+            .label(format!("CoM ({:.1} kg)", a.mass_kg))
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.filled()));
+        chart
+            .draw_series(std::iter::once(Circle::new((j[0][h], j[0][2]), 0, BLACK)))
+            .map_err(|x| e(x.to_string()))?
+            .label("bone CoM")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
+        draw_legend(&mut chart, path)?;
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// A point of a sketch, metres.
+pub type Xy = (f64, f64);
+
+/// One panel of [`sketches`]: lines, circles (radius in metres), arrows and labelled points on
+/// equal axes.
+#[derive(Debug, Clone, Default)]
+pub struct Sketch {
+    /// Title.
+    pub title: String,
+    /// Axis names (horizontal, vertical).
+    pub axes: (String, String),
+    /// Polylines: label (empty: none), colour, points.
+    pub lines: Vec<(String, RGBColor, Vec<Xy>)>,
+    /// Circles: label (empty: none), colour, centre, radius (m).
+    pub circles: Vec<(String, RGBColor, (f64, f64), f64)>,
+    /// Arrows: label (empty: none), colour, from, to.
+    pub arrows: Vec<(String, RGBColor, Xy, Xy)>,
+    /// Points: label (empty: none), colour, at.
+    pub points: Vec<(String, RGBColor, (f64, f64))>,
+}
+
+/// Panels of lines, circles, arrows and points on equal axes, `cols` per row (the paper's Figs.
+/// 8 and 9 are drawn with it).
+pub fn sketches(panels: &[Sketch], cols: usize, path: &Path) -> Result<(), FileError> {
+    register_font();
+    let e = plot_err(path);
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let (w, h) = (520u32, 480u32);
+    let root = SVGBackend::new(path, (w * cols as u32, h * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let areas = root.split_evenly((rows, cols));
+    for (p, area) in panels.iter().zip(areas.iter()) {
+        let mut xs: Vec<f64> = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0)).collect();
+        let mut ys: Vec<f64> = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.1)).collect();
+        for (_, _, c, r) in &p.circles {
+            xs.extend([c.0 - r, c.0 + r]);
+            ys.extend([c.1 - r, c.1 + r]);
+        }
+        for (_, _, a, b) in &p.arrows {
+            xs.extend([a.0, b.0]);
+            ys.extend([a.1, b.1]);
+        }
+        for (_, _, q) in &p.points {
+            xs.push(q.0);
+            ys.push(q.1);
+        }
+        let (xr, yr) = equal_ranges(&xs, &ys, (f64::from(w) - 70.0, f64::from(h) - 80.0), 0.08);
+        let px_per_m = (f64::from(w) - 70.0) / (xr.end - xr.start);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, ("sans-serif", 15))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(xr, yr)
+            .map_err(|x| e(x.to_string()))?;
+        chart.configure_mesh().x_desc(&p.axes.0).y_desc(&p.axes.1).draw().map_err(|x| e(x.to_string()))?;
+        for (label, c, pts) in &p.lines {
+            let c = *c;
+            let s = chart
+                .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+                .map_err(|x| e(x.to_string()))?;
+            if !label.is_empty() {
+                s.label(label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            }
+        }
+        for (label, c, at, r) in &p.circles {
+            let c = *c;
+            let radius = (r * px_per_m).round().max(2.0) as i32;
+            let s = chart
+                .draw_series(std::iter::once(Circle::new(*at, radius, c.stroke_width(2))))
+                .map_err(|x| e(x.to_string()))?;
+            if !label.is_empty() {
+                s.label(label.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 5, c.stroke_width(2)));
+            }
+        }
+        for (label, c, a, b) in &p.arrows {
+            let c = *c;
+            // The shaft, and a head of two strokes a fifth of its length.
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let head = |ang: f64| {
+                let (s, co) = ang.sin_cos();
+                (b.0 - 0.2 * (dx * co - dy * s), b.1 - 0.2 * (dx * s + dy * co))
+            };
+            let shape = vec![*a, *b, head(0.4), *b, head(-0.4)];
+            let s = chart.draw_series(LineSeries::new(shape, c.stroke_width(2))).map_err(|x| e(x.to_string()))?;
+            if !label.is_empty() {
+                s.label(label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            }
+        }
+        for (label, c, at) in &p.points {
+            let c = *c;
+            let s =
+                chart.draw_series(std::iter::once(Circle::new(*at, 5, c.filled()))).map_err(|x| e(x.to_string()))?;
+            if !label.is_empty() {
+                s.label(label.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+            }
+        }
+        if !(p.lines.is_empty() && p.points.is_empty()) {
+            draw_legend(&mut chart, path)?;
+        }
+    }
     root.present().map_err(|x| e(x.to_string()))
 }
 
@@ -237,6 +449,11 @@ pub fn write_all(analyses: &[PushAnalysis], skills: &[ConditionSkill], dir: &Pat
     let p = dir.join("fig3_com_paths.svg");
     fig3_com_paths(analyses, &p)?;
     out.push(p);
+    if let Some(first) = analyses.first() {
+        let p = dir.join("fig4_body_model.svg");
+        fig4_body_model(first, &p)?;
+        out.push(p);
+    }
     // Fig. 5 examples as in the paper: shallow and acute cases at both speeds.
     let wanted = ["walking-0-30", "walking-45-90", "jogging-0-45", "jogging-45-60"];
     let mut examples: Vec<&PushAnalysis> =

@@ -46,13 +46,21 @@ fn speed_index(speed: Speed) -> usize {
     usize::from(speed == Speed::Jogging)
 }
 
-/// The scenario's approach speed, m/s: the robot TOML's when it sets one, else the human speed
-/// of the condition's speed class, scaled by sqrt(s) under the dynamic-similarity profile.
+/// The human approach speed of the condition, m/s: the study's mean for this condition (its
+/// entry angle's own approach), or, for a library that does not record it, the nominal speed of
+/// the speed class ([`HUMAN_SPEED_MPS`]).
+pub fn human_approach_mps(skill: &ConditionSkill) -> f64 {
+    skill.targets.approach_speed_mps.unwrap_or(HUMAN_SPEED_MPS[speed_index(skill.condition.speed)])
+}
+
+/// The scenario's approach speed, m/s: the robot TOML's when it sets one, else the human
+/// approach of the condition ([`human_approach_mps`]), scaled by sqrt(s) under the
+/// dynamic-similarity profile.
 pub fn approach_speed_mps(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
     let i = speed_index(skill.condition.speed);
     robot.approach_mps[i].unwrap_or_else(|| match robot.profile {
-        ScenarioProfile::Paper => HUMAN_SPEED_MPS[i],
-        ScenarioProfile::DynamicSimilarity => HUMAN_SPEED_MPS[i] * scale(robot, skill).sqrt(),
+        ScenarioProfile::Paper => human_approach_mps(skill),
+        ScenarioProfile::DynamicSimilarity => human_approach_mps(skill) * scale(robot, skill).sqrt(),
     })
 }
 
@@ -65,6 +73,30 @@ pub fn target_displacement_m(robot: &RobotSummary, skill: &ConditionSkill) -> [f
         ScenarioProfile::DynamicSimilarity => d * scale(robot, skill).sqrt(),
     };
     [d.x, d.y]
+}
+
+/// Push targets are kept within this fraction of the robot's reach from the shoulder (the
+/// paper: "scale them to lie within the robot arm workspace"): a target beyond it would stretch
+/// the arm straight, and a straight arm pushes as a rigid strut instead of a spring.
+pub const WORKSPACE_FRACTION: f64 = 0.95;
+
+/// A hand target with its rates, shoulder frame: position (m), velocity (m/s), acceleration
+/// (m/s^2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    /// Position, m.
+    pub position_m: Vector3<f64>,
+    /// Velocity, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Acceleration, m/s^2.
+    pub acceleration_mps2: Vector3<f64>,
+}
+
+impl PathPoint {
+    /// A point at rest.
+    pub fn at_rest(position_m: Vector3<f64>) -> PathPoint {
+        PathPoint { position_m, velocity_mps: Vector3::zeros(), acceleration_mps2: Vector3::zeros() }
+    }
 }
 
 /// A skill retargeted to one robot with theta = (phi, 1/k): paths in the robot's shoulder frame.
@@ -80,6 +112,9 @@ pub struct RetargetedSkill {
     pub phi_deg: f64,
     /// 1/k, m/N.
     pub inv_k: f64,
+    /// Largest distance of a push target from the shoulder, m ([`WORKSPACE_FRACTION`] of the
+    /// reach).
+    pub workspace_m: f64,
     skill: ConditionSkill,
     rotation: UnitQuaternion<f64>,
 }
@@ -87,18 +122,22 @@ pub struct RetargetedSkill {
 impl RetargetedSkill {
     /// Copies `skill`'s pushing trajectory into the robot's CoM frame, expresses it in the
     /// shoulder frame, scales it by s and rotates it by `phi_deg` about the vertical through the
-    /// shoulder; 1/k = `inv_k` scales the force term.
+    /// shoulder (paper IV-D: "rotating the complete pushing trajectory, including force
+    /// displacements"); 1/k = `inv_k` scales the force term. The freemotion pose, where the hand
+    /// waits for the wall, is scaled but not rotated: phi shapes the push, not where it starts.
     pub fn new(robot: &RobotSummary, skill: &ConditionSkill, phi_deg: f64, inv_k: f64) -> RetargetedSkill {
         let scale = scale(robot, skill);
         let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_deg.to_radians());
         let sh = Vector3::from(skill.human.shoulder_in_com_m);
-        let freemotion_m = rotation * ((Vector3::from(skill.freemotion_hand_in_com_m) - sh) * scale);
+        let workspace_m = WORKSPACE_FRACTION * robot.reach_m;
+        let freemotion_m = clamp_to_sphere((Vector3::from(skill.freemotion_hand_in_com_m) - sh) * scale, workspace_m);
         RetargetedSkill {
             scale,
             duration_s: duration_s(robot, skill),
             freemotion_m,
             phi_deg,
             inv_k,
+            workspace_m,
             skill: skill.clone(),
             rotation,
         }
@@ -109,12 +148,48 @@ impl RetargetedSkill {
         &self.skill
     }
 
-    /// Push target at normalised time `t` in [0, 1], shoulder frame, m.
+    /// Push target at normalised time `t` in [0, 1], shoulder frame, m: within
+    /// [`workspace_m`](Self::workspace_m) of the shoulder.
     pub fn push_m(&self, t: f64) -> Vector3<f64> {
+        clamp_to_sphere(self.unclamped_push_m(t), self.workspace_m)
+    }
+
+    /// The push path as the skill gives it, before it is kept inside the workspace.
+    pub fn unclamped_push_m(&self, t: f64) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
         let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.inv_k));
         self.rotation * ((xi - sh) * self.scale)
     }
+
+    /// The push target at normalised time `t` with its velocity and acceleration in real time
+    /// (the analytic derivatives of the path, divided by the duration and its square; where the
+    /// path is held on the workspace sphere, their tangential parts).
+    pub fn push_point(&self, t: f64) -> PathPoint {
+        let t = t.clamp(0.0, 1.0);
+        let [d1, d2] = self.skill.xi_push_rates(t, self.inv_k);
+        let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
+        let p = self.unclamped_push_m(t);
+        let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
+        let r = p.norm();
+        if r <= self.workspace_m {
+            return PathPoint { position_m: p, velocity_mps: v, acceleration_mps2: a };
+        }
+        // d/dt (R p / |p|) = (R / |p|) (I - u u') p'; the curvature term of the second
+        // derivative is left out (it is second order in the small tangential motion).
+        let u = p / r;
+        let f = self.workspace_m / r;
+        PathPoint {
+            position_m: u * self.workspace_m,
+            velocity_mps: (v - u * u.dot(&v)) * f,
+            acceleration_mps2: (a - u * u.dot(&a)) * f,
+        }
+    }
+}
+
+/// `p` scaled back onto the sphere of radius `r` when it lies outside.
+fn clamp_to_sphere(p: Vector3<f64>, r: f64) -> Vector3<f64> {
+    let n = p.norm();
+    if n > r { p * (r / n) } else { p }
 }
 
 #[cfg(test)]
@@ -146,14 +221,20 @@ mod tests {
         let s = 0.35 / 0.6875;
         assert!((scale(&r, &k) - s).abs() < 1e-15);
         assert!((duration_s(&r, &k) - 0.35 * s.sqrt()).abs() < 1e-15);
-        assert!((approach_speed_mps(&r, &k) - 1.3 * s.sqrt()).abs() < 1e-15);
+        // The condition's own human approach (1.25 m/s in the sample), not the speed class's.
+        assert!((approach_speed_mps(&r, &k) - 1.25 * s.sqrt()).abs() < 1e-15);
         let d = target_displacement_m(&r, &k);
         assert!((d[0] - 1.5 * s.sqrt()).abs() < 1e-15 && (d[1] - 1.25 * s.sqrt()).abs() < 1e-15);
         let theta = copy_and_scale(&r, &k);
         assert_eq!((theta.phi_deg, theta.source), (0.0, ThetaSource::CopyAndScale));
         assert!((theta.inv_k - (10.0 / 70.5) / (s * 200.0)).abs() < 1e-15);
         let paper = RobotSummary { profile: ScenarioProfile::Paper, ..r.clone() };
-        assert!((approach_speed_mps(&paper, &k) - 1.3).abs() < 1e-15);
+        assert!((approach_speed_mps(&paper, &k) - 1.25).abs() < 1e-15);
+        let old = ConditionSkill {
+            targets: pushoff_proto::SkillTargets { approach_speed_mps: None, ..k.targets.clone() },
+            ..k.clone()
+        };
+        assert!((approach_speed_mps(&paper, &old) - 1.3).abs() < 1e-15, "a library without it: the class speed");
         let d = target_displacement_m(&paper, &k);
         assert!((d[0] - 1.5).abs() < 1e-15 && (d[1] - 1.25).abs() < 1e-15, "unscaled: {d:?}");
         let stiff = RobotSummary { inv_k_max: 1e-4, ..r };

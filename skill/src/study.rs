@@ -155,13 +155,13 @@ at 15 %.\n";
 pub fn pushes_csv(analyses: &[PushAnalysis]) -> String {
     use std::fmt::Write as _;
     let mut s = String::from(
-        "recording,subject,condition,mass_kg,t0_s,tf_s,peak_force_N,jn_Ns,dptn_Ns,ratio_pct,push_off_angle_deg,heading_end_deg,dx_2s_m,dy_2s_m\n",
+        "recording,subject,condition,mass_kg,t0_s,tf_s,peak_force_N,jn_Ns,dptn_Ns,ratio_pct,push_off_angle_deg,heading_end_deg,dx_2s_m,dy_2s_m,approach_speed_mps\n",
     );
     for a in analyses {
         // Writing into a String cannot fail.
         let _ = writeln!(
             s,
-            "{},{},{},{:.1},{:.4},{:.4},{:.2},{:.3},{:.3},{:.1},{:.2},{:.2},{:.4},{:.4}",
+            "{},{},{},{:.1},{:.4},{:.4},{:.2},{:.3},{:.3},{:.1},{:.2},{:.2},{:.4},{:.4},{:.3}",
             a.recording,
             a.subject_id,
             a.condition,
@@ -175,7 +175,8 @@ pub fn pushes_csv(analyses: &[PushAnalysis]) -> String {
             a.push_off_angle_deg,
             a.heading_end_deg,
             a.displacement_m[0],
-            a.displacement_m[1]
+            a.displacement_m[1],
+            a.approach_speed_mps
         );
     }
     s
