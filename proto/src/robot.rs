@@ -46,6 +46,47 @@ impl ScenarioProfile {
     }
 }
 
+/// How the skill's force term reaches the robot (the paper's IV-D and the alternative it
+/// compares with).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceModel {
+    /// The paper's: the force displaces the impedance target, `xi_push = xi_hand + (1/k) F`, and
+    /// the spring makes the force where the wall stops the hand.
+    #[default]
+    Offset,
+    /// The alternative: the target follows the hand path alone and the controller adds the
+    /// force as a separate feed-forward term, `Kp_x s (1/k) F` (the force the offset would
+    /// make against a rigid wall, so theta keeps its meaning and its bounds).
+    FeedForward,
+}
+
+impl ForceModel {
+    /// The name in robot TOMLs, options and tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ForceModel::Offset => "offset",
+            ForceModel::FeedForward => "feed-forward",
+        }
+    }
+}
+
+impl std::str::FromStr for ForceModel {
+    type Err = ProtoError;
+
+    fn from_str(s: &str) -> Result<Self, ProtoError> {
+        match s {
+            "offset" => Ok(ForceModel::Offset),
+            "feed-forward" => Ok(ForceModel::FeedForward),
+            _ => Err(ProtoError::Unknown {
+                what: "force model",
+                name: crate::error::quote_key(s),
+                known: "offset, feed-forward".into(),
+            }),
+        }
+    }
+}
+
 /// A robot as the method sees it: name, mass, reach, Cartesian stiffness, skill bounds and
 /// scenario settings. Built from a robot TOML and its URDF by `pushoff_sim::Robot`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -64,6 +105,9 @@ pub struct RobotSummary {
     pub profile: ScenarioProfile,
     /// Approach speeds (walking, jogging) when the robot's TOML fixes them, m/s.
     pub approach_mps: [Option<f64>; 2],
+    /// How the force term is executed.
+    #[serde(default)]
+    pub force_model: ForceModel,
 }
 
 impl RobotSummary {

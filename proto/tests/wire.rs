@@ -163,6 +163,7 @@ fn samples() -> Vec<Sample> {
         inv_k_max: 0.02,
         profile: ScenarioProfile::DynamicSimilarity,
         approach_mps: [None, Some(0.9)],
+        force_model: ForceModel::FeedForward,
     };
     let header = RecordingHeader {
         schema_version: channels::RECORDING_SCHEMA_VERSION,
@@ -514,7 +515,7 @@ mod round_trip {
                 best: best.map(|b| BestTheta { phi_deg: b.0, inv_k: b.1, cost_total: b.2, pos_error_m: b.3 }), done, trials };
             serde_round_trip(&status);
             let summary = RobotSummary { name: robot, mass_kg: m.0, reach_m: m.1, kp_x: m.2, inv_k_max: m.3,
-                profile: ScenarioProfile::Paper, approach_mps: speeds };
+                profile: ScenarioProfile::Paper, approach_mps: speeds, force_model: ForceModel::Offset };
             serde_round_trip(&summary);
         }
 

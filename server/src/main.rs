@@ -116,6 +116,11 @@ enum Command {
         /// speeds and targets; the default of robot TOMLs) or dynamic-similarity.
         #[arg(long)]
         profile: Option<pushoff_proto::ScenarioProfile>,
+        /// Force model of every robot, overriding its TOML: offset (the paper's: the force
+        /// displaces the impedance target) or feed-forward (its alternative: a separate force
+        /// term).
+        #[arg(long)]
+        force_model: Option<pushoff_proto::ForceModel>,
     },
 }
 
@@ -415,10 +420,11 @@ struct OptimizeArgs {
     jobs: Option<usize>,
     max_evals: u64,
     profile: Option<pushoff_proto::ScenarioProfile>,
+    force_model: Option<pushoff_proto::ForceModel>,
 }
 
 fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
-    let OptimizeArgs { inputs, out, seed, jobs, max_evals, profile } = args;
+    let OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model } = args;
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     if let Some(j) = jobs {
         anyhow::ensure!(
@@ -430,9 +436,12 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     }
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let Loaded { mut robots, library, conditions } = load(&inputs)?;
-    if let Some(p) = profile {
-        for r in &mut robots {
+    for r in &mut robots {
+        if let Some(p) = profile {
             r.config.scenario.profile = p;
+        }
+        if let Some(m) = force_model {
+            r.config.skill.force_model = m;
         }
     }
     prepare_out(&out)?;
@@ -512,8 +521,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
-        Command::Optimize { inputs, out, seed, jobs, max_evals, profile } => {
-            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile })
+        Command::Optimize { inputs, out, seed, jobs, max_evals, profile, force_model } => {
+            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model })
         }
     }
 }

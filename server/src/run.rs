@@ -369,8 +369,8 @@ pub fn write_results(
     };
     std::fs::create_dir_all(out).map_err(|cause| RunError::Io { path: out.to_owned(), cause })?;
     write("table3.csv", crate::table3_csv(&results).as_bytes())?;
-    let profiles: Vec<_> = robots.iter().map(|r| (r.config.name.clone(), r.summary().profile)).collect();
-    write("table3.md", crate::table3_markdown(&results, settings, &profiles).as_bytes())?;
+    let summaries: Vec<_> = robots.iter().map(Robot::summary).collect();
+    write("table3.md", crate::table3_markdown(&results, settings, &summaries).as_bytes())?;
     let file =
         CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations, campaigns: results };
     write("campaigns.json", file.to_json_pretty().as_bytes())?;

@@ -263,6 +263,7 @@ mod tests {
             inv_k_max: 0.005,
             profile: ScenarioProfile::Paper,
             approach_mps: [None, None],
+            force_model: pushoff_proto::ForceModel::Offset,
         };
         let store = SkillStore::new(library.clone(), std::slice::from_ref(&summary));
         assert_eq!(store.robots(), ["human", "paperbot"]);

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use pushoff_proto::{CampaignResult, ScenarioProfile, StopReason};
+use pushoff_proto::{CampaignResult, RobotSummary, StopReason};
 
 /// The paper's Table III as shipped in `../shared/reference/table3.csv` (copied into the repo).
 pub const PAPER_TABLE3_CSV: &str = include_str!("../../skill/data/table3.csv");
@@ -79,17 +79,22 @@ pub fn table3_csv(results: &[CampaignResult]) -> String {
     s
 }
 
-/// Markdown: each case beside the paper's, the improvement over copy-and-scale, and a summary
-/// per robot (mean e_p and cases with e_p < 0.2 m).
-pub fn table3_markdown(results: &[CampaignResult], settings: &str, profiles: &[(String, ScenarioProfile)]) -> String {
+/// Markdown: the scenario profile and force model of each robot of `summaries`, each case beside
+/// the paper's, the improvement over copy-and-scale, where we do worse and why, and a summary per
+/// robot (mean e_p, cases with e_p < 0.2 m, mean c_t, F+ and J ranges, ours / the paper's).
+pub fn table3_markdown(results: &[CampaignResult], settings: &str, summaries: &[RobotSummary]) -> String {
     let paper = paper_table3();
     let mut s = String::new();
     let _ = writeln!(s, "# Table III: ours beside the paper's\n");
     let _ = writeln!(s, "{settings}\n");
-    let named: Vec<String> = profiles.iter().map(|(r, p)| format!("{r} on \"{}\"", p.as_str())).collect();
+    let named: Vec<String> = summaries
+        .iter()
+        .map(|r| format!("{} on \"{}\" with the force as {}", r.name, r.profile.as_str(), r.force_model.as_str()))
+        .collect();
     let _ = writeln!(
         s,
-        "Scenario profile (robot TOML `[scenario] profile`): {}. \"paper\" is the paper's scenario: the humans' \
+        "Scenario profile (robot TOML `[scenario] profile`) and force model (`[skill] force_model`: offset, the \
+         paper's position offset, or feed-forward, its alternative): {}. \"paper\" is the paper's scenario: the humans' \
          approach speed of each condition and their target displacement, push-off angle and heading, unscaled; \
          \"dynamic-similarity\" scales approach speed and target displacement by sqrt(s). The paper's column \
          is its own scenario, so only \"paper\" rows compare like for like.\n",
@@ -158,7 +163,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str, profiles: &[(
         };
         let paper_of =
             |k: usize| -> Vec<f64> { paper.iter().filter(|p| p.robot == robot).map(|p| p.values[k]).collect() };
-        let profile = profiles.iter().find(|(r, _)| r == robot).map_or("-", |(_, p)| p.as_str());
+        let profile = summaries.iter().find(|r| r.name == robot).map_or("-", |r| r.profile.as_str());
         if theirs.is_empty() {
             // A robot the paper did not run: ours alone.
             let _ = writeln!(

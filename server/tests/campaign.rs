@@ -4,9 +4,7 @@
 // Test helpers outside #[test] functions may unwrap too: a panic is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use pushoff_proto::{
-    CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, ScenarioProfile, SkillLibrary, StopReason,
-};
+use pushoff_proto::{CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, SkillLibrary, StopReason};
 use pushoff_server::{
     CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, paper_table3, table3_csv, table3_markdown,
 };
@@ -218,8 +216,8 @@ fn table3_md_says_where_and_why_we_fall_short() {
             }
         })
         .collect();
-    let md = table3_markdown(&results, "test", &[("pushbot".into(), ScenarioProfile::Paper)]);
-    assert!(md.contains("Scenario profile (robot TOML `[scenario] profile`): pushbot on \"paper\""), "{md}");
+    let md = table3_markdown(&results, "test", &[pushbot().summary()]);
+    assert!(md.contains("pushbot on \"paper\" with the force as offset"), "{md}");
     let why = md.split("## Where we do worse than the paper, and why").nth(1).expect("a shortfall section");
     assert!(why.contains("pushbot: mean e_p 0.50 m against the paper's 0.56 m, 0 against 3 cases"), "{why}");
     assert!(why.contains("average 50.0 here"), "{why}");

@@ -1,5 +1,5 @@
 //! The Cartesian impedance controller of the paper's IV-B (gains in Table II):
-//! `tau = C qd + G + J^T (xdd_d + Kp e + Kd ed) + N (Kpq eq + Kdq eqd)`, with
+//! `tau = C qd + G + J^T (xdd_d + Kp e + Kd ed + F_ff) + N (Kpq eq + Kdq eqd)`, with
 //! `N = I - J# J` for redundant arms and `N = I` otherwise. It reads the control model
 //! ([`Chain`]), never the simulator, as on a real robot. Position task, shoulder/base frame.
 
@@ -26,6 +26,21 @@ pub struct CartesianCommand {
     pub velocity_mps: Vector3<f64>,
     /// Desired (feed-forward) acceleration, m/s^2.
     pub acceleration_mps2: Vector3<f64>,
+    /// Feed-forward force at the end effector, N (the alternative force model; zero for the
+    /// paper's).
+    pub force_n: Vector3<f64>,
+}
+
+impl CartesianCommand {
+    /// Holding `position_m` at rest, no feed-forward.
+    pub fn hold(position_m: Vector3<f64>) -> CartesianCommand {
+        CartesianCommand {
+            position_m,
+            velocity_mps: Vector3::zeros(),
+            acceleration_mps2: Vector3::zeros(),
+            force_n: Vector3::zeros(),
+        }
+    }
 }
 
 impl CartesianImpedance {
@@ -47,7 +62,7 @@ impl CartesianImpedance {
         let xd = &jac * &qd_v;
         let e = command.position_m - x;
         let ed = command.velocity_mps - Vector3::new(xd[0], xd[1], xd[2]);
-        let f = command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x;
+        let f = command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x + command.force_n;
         let tau_cmd = jac.transpose() * DVector::from_column_slice(f.as_slice());
         let tau_f = chain.coriolis(q, qd) + chain.gravity(q, gravity_in_base);
         let tau_q = DVector::from_iterator(n, (0..n).map(|i| g.kp_q * (self.neutral_q[i] - q[i]) - g.kd_q * qd[i]));

@@ -100,6 +100,7 @@ impl Reflex {
             position_m: p.position_m + offset * g,
             velocity_mps: p.velocity_mps + offset * (dg / tau),
             acceleration_mps2: p.acceleration_mps2 + offset * (ddg / (tau * tau)),
+            force_n: p.force_n,
         }
     }
 
@@ -122,6 +123,7 @@ impl Reflex {
                     } else {
                         Vector3::zeros()
                     },
+                    force_n: Vector3::zeros(),
                 }
             }
         }

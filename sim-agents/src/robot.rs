@@ -350,6 +350,9 @@ impl Default for ScenarioConfig {
 pub struct SkillBounds {
     /// Upper bound of 1/k, m/N.
     pub inv_k_max: f64,
+    /// How the force term is executed: `offset` (the paper's, default) or `feed-forward`.
+    #[serde(default)]
+    pub force_model: pushoff_proto::ForceModel,
 }
 
 /// A robot TOML.
@@ -439,6 +442,7 @@ impl Robot {
             inv_k_max: self.config.skill.inv_k_max,
             profile: sc.profile,
             approach_mps: [sc.walking_mps, sc.jogging_mps],
+            force_model: self.config.skill.force_model,
         }
     }
 

@@ -197,6 +197,7 @@ pub fn rollout(
             position_m: robot.base_from_shoulder.translation.vector + shoulder_target.position_m,
             velocity_mps: shoulder_target.velocity_mps,
             acceleration_mps2: shoulder_target.acceleration_mps2,
+            force_n: shoulder_target.force_n,
         };
         platform.tick(robot, &command, t, record.first_contact_s.is_some()).map_err(sim_err)?;
         record.steps += 1;

@@ -433,6 +433,7 @@ mod pushbot_contact {
                 position_m: target,
                 velocity_mps: Vector3::zeros(),
                 acceleration_mps2: Vector3::zeros(),
+                force_n: Vector3::zeros(),
             };
             let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
             let mut impulse = Vector3::zeros();
@@ -481,6 +482,7 @@ mod pushbot_contact {
             position_m: target,
             velocity_mps: Vector3::zeros(),
             acceleration_mps2: Vector3::zeros(),
+            force_n: Vector3::zeros(),
         };
         let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
         // One step first: rapier updates the links' velocities from the joint velocities in a step.
@@ -594,6 +596,30 @@ mod rollouts {
                 assert!(c.position_m.norm() <= r.workspace_m + 1e-12, "outside the workspace at t {t}");
             }
         }
+    }
+
+    /// The alternative force model: the target follows the hand path alone, and the force comes
+    /// as `Kp_x s (1/k) R F`, the force the offset would make against a rigid wall; a rollout
+    /// with it pushes.
+    #[test]
+    fn the_feed_forward_force_model_moves_the_force_out_of_the_target() {
+        let lib = library();
+        let skill = &lib.skills[1];
+        let mut robot = pushbot();
+        let offset = RetargetedSkill::new(&robot.summary(), skill, 20.0, 0.004);
+        robot.config.skill.force_model = pushoff_proto::ForceModel::FeedForward;
+        let summary = robot.summary();
+        let ff = RetargetedSkill::new(&summary, skill, 20.0, 0.004);
+        let plain = RetargetedSkill::new(&summary, skill, 20.0, 0.0);
+        for t in [0.0, 0.3, 0.7, 1.0] {
+            assert!((ff.unclamped_push_m(t) - plain.unclamped_push_m(t)).norm() < 1e-12);
+            // The force is the spring force of the offset model's target displacement.
+            let displacement = offset.unclamped_push_m(t) - plain.unclamped_push_m(t);
+            assert!((ff.push_force_n(t) - displacement * summary.kp_x).norm() < 1e-9, "t {t}");
+            assert!(offset.push_force_n(t).norm() == 0.0);
+        }
+        let (o, _) = rollout(&robot, skill, 0.0, 0.01).unwrap();
+        assert!(o.succeeded() && o.impulse_ns > 0.05, "{o:?}");
     }
 
     /// Every push target of every shipped condition at the 1/k bound lies inside the arm's
@@ -716,7 +742,7 @@ mod ballbot_world {
 
     fn hold_command(robot: &Robot) -> CartesianCommand {
         let p = robot.arm.forward_kinematics(&robot.config.arm.neutral_q_rad).translation.vector;
-        CartesianCommand { position_m: p, velocity_mps: Vector3::zeros(), acceleration_mps2: Vector3::zeros() }
+        CartesianCommand::hold(p)
     }
 
     #[test]

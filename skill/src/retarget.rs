@@ -8,7 +8,7 @@
 //! adds its own shoulder offset.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use pushoff_proto::{ConditionSkill, RobotSummary, ScenarioProfile, Speed, Theta, ThetaSource};
+use pushoff_proto::{ConditionSkill, ForceModel, RobotSummary, ScenarioProfile, Speed, Theta, ThetaSource};
 
 /// Human approach speeds of the study, m/s: walking, jogging.
 pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
@@ -90,12 +90,19 @@ pub struct PathPoint {
     pub velocity_mps: Vector3<f64>,
     /// Acceleration, m/s^2.
     pub acceleration_mps2: Vector3<f64>,
+    /// Feed-forward force at the hand, N ([`ForceModel::FeedForward`]; zero otherwise).
+    pub force_n: Vector3<f64>,
 }
 
 impl PathPoint {
     /// A point at rest.
     pub fn at_rest(position_m: Vector3<f64>) -> PathPoint {
-        PathPoint { position_m, velocity_mps: Vector3::zeros(), acceleration_mps2: Vector3::zeros() }
+        PathPoint {
+            position_m,
+            velocity_mps: Vector3::zeros(),
+            acceleration_mps2: Vector3::zeros(),
+            force_n: Vector3::zeros(),
+        }
     }
 }
 
@@ -115,6 +122,10 @@ pub struct RetargetedSkill {
     /// Largest distance of a push target from the shoulder, m ([`WORKSPACE_FRACTION`] of the
     /// reach).
     pub workspace_m: f64,
+    /// How the force term is executed.
+    pub force_model: ForceModel,
+    /// Cartesian stiffness, N/m (the feed-forward force is the one the offset would make).
+    kp_x: f64,
     skill: ConditionSkill,
     rotation: UnitQuaternion<f64>,
 }
@@ -138,8 +149,31 @@ impl RetargetedSkill {
             phi_deg,
             inv_k,
             workspace_m,
+            force_model: robot.force_model,
+            kp_x: robot.kp_x,
             skill: skill.clone(),
             rotation,
+        }
+    }
+
+    /// The 1/k of the position path: the skill's under [`ForceModel::Offset`], 0 under
+    /// [`ForceModel::FeedForward`] (the force comes as a force then).
+    fn path_inv_k(&self) -> f64 {
+        match self.force_model {
+            ForceModel::Offset => self.inv_k,
+            ForceModel::FeedForward => 0.0,
+        }
+    }
+
+    /// The feed-forward force at normalised time `t`, shoulder frame, N: `Kp_x s (1/k) R F(t)`
+    /// under [`ForceModel::FeedForward`], zero under [`ForceModel::Offset`].
+    pub fn push_force_n(&self, t: f64) -> Vector3<f64> {
+        match self.force_model {
+            ForceModel::Offset => Vector3::zeros(),
+            ForceModel::FeedForward => {
+                let f = Vector3::from(self.skill.force_in_com.eval(t.clamp(0.0, 1.0)));
+                self.rotation * f * (self.kp_x * self.scale * self.inv_k)
+            }
         }
     }
 
@@ -157,7 +191,7 @@ impl RetargetedSkill {
     /// The push path as the skill gives it, before it is kept inside the workspace.
     pub fn unclamped_push_m(&self, t: f64) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
-        let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.inv_k));
+        let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.path_inv_k()));
         self.rotation * ((xi - sh) * self.scale)
     }
 
@@ -166,13 +200,14 @@ impl RetargetedSkill {
     /// path is held on the workspace sphere, their tangential parts).
     pub fn push_point(&self, t: f64) -> PathPoint {
         let t = t.clamp(0.0, 1.0);
-        let [d1, d2] = self.skill.xi_push_rates(t, self.inv_k);
+        let [d1, d2] = self.skill.xi_push_rates(t, self.path_inv_k());
+        let force_n = self.push_force_n(t);
         let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
         let p = self.unclamped_push_m(t);
         let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
         let r = p.norm();
         if r <= self.workspace_m {
-            return PathPoint { position_m: p, velocity_mps: v, acceleration_mps2: a };
+            return PathPoint { position_m: p, velocity_mps: v, acceleration_mps2: a, force_n };
         }
         // d/dt (R p / |p|) = (R / |p|) (I - u u') p'; the curvature term of the second
         // derivative is left out (it is second order in the small tangential motion).
@@ -182,6 +217,7 @@ impl RetargetedSkill {
             position_m: u * self.workspace_m,
             velocity_mps: (v - u * u.dot(&v)) * f,
             acceleration_mps2: (a - u * u.dot(&a)) * f,
+            force_n,
         }
     }
 }
@@ -205,6 +241,7 @@ mod tests {
             inv_k_max: 0.01,
             profile: ScenarioProfile::DynamicSimilarity,
             approach_mps: [None, Some(0.9)],
+            force_model: ForceModel::Offset,
         }
     }
 
