@@ -11,8 +11,8 @@ use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::dynamics::Chain;
 use crate::robot::{Robot, urdf_pose};
 use crate::world::{
-    DT_S, GRAVITY_MPS2, SimError, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts, drive_arm,
-    from_pose, from_vec, new_world, to_vec,
+    DT_S, GRAVITY_MPS2, HandSpring, SimError, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts,
+    drive_arm, from_pose, from_vec, new_world, to_vec,
 };
 
 /// LQR weights of `DESIGN.md` section 5.
@@ -41,6 +41,8 @@ pub struct BallbotSim {
     pub held: Option<(Chain, Vec<(usize, f64)>)>,
     /// Impedance controller of the pushing arm.
     pub controller: CartesianImpedance,
+    /// The sprung hand, if any.
+    pub spring: Option<HandSpring>,
     total_mass: f64,
 }
 
@@ -144,6 +146,7 @@ impl BallbotSim {
         };
         let controller =
             CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
+        let spring = HandSpring::of(robot, &sim)?;
         // Arms start at their rest poses.
         let mut start_q: Vec<(usize, f64)> =
             arm.iter().copied().zip(robot.config.arm.neutral_q_rad.iter().copied()).collect();
@@ -165,6 +168,7 @@ impl BallbotSim {
             arm,
             held,
             controller,
+            spring,
             total_mass: robot.total_mass_kg,
         };
         s.set_velocity(velocity_mps);
@@ -259,6 +263,9 @@ impl BallbotSim {
                     self.sim.apply_joint_effort(&mut self.world, *i, tau);
                 }
             }
+        }
+        if let Some(s) = &self.spring {
+            s.apply(&mut self.world, &self.sim);
         }
         self.world.step();
     }

@@ -10,7 +10,8 @@ use crate::ballbot::BallbotSim;
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::robot::{LocomotionModel, Robot};
 use crate::world::{
-    DT_S, GRAVITY_MPS2, SimError, SimRobot, add_colliders, add_robot_locked, clear_efforts, drive_arm, new_world,
+    DT_S, GRAVITY_MPS2, HandSpring, SimError, SimRobot, add_colliders, add_robot_locked, clear_efforts, drive_arm,
+    new_world,
 };
 
 /// Lean beyond which a Ballbot has fallen, rad.
@@ -75,6 +76,8 @@ struct Hovercraft {
     controller: CartesianImpedance,
     /// The yaw joint and its start position, when the robot holds its heading on approach.
     yaw: Option<(usize, f64)>,
+    /// The sprung hand, if any.
+    spring: Option<HandSpring>,
 }
 
 impl Hovercraft {
@@ -106,7 +109,8 @@ impl Hovercraft {
             }
             None => None,
         };
-        Ok(Hovercraft { world, sim, arm, hold, controller, yaw })
+        let spring = HandSpring::of(robot, &sim)?;
+        Ok(Hovercraft { world, sim, arm, hold, controller, yaw, spring })
     }
 }
 
@@ -141,6 +145,9 @@ impl Platform for Hovercraft {
             && let Some((q, qd)) = self.sim.joint_state(&self.world, i)
         {
             self.sim.apply_joint_effort(&mut self.world, i, kp * (yaw0 - q) - kd * qd);
+        }
+        if let Some(s) = &self.spring {
+            s.apply(&mut self.world, &self.sim);
         }
         self.world.step();
         Ok(())

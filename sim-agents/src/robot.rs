@@ -242,6 +242,23 @@ pub struct ArmConfig {
     pub reach_m: Option<f64>,
     /// Joint-space rest pose, one value per arm joint.
     pub neutral_q_rad: Vec<f64>,
+    /// A sprung hand: a prismatic joint on the arm's path whose spring and damper the simulator
+    /// applies (the controller's model holds it at 0), so that the hand's impact on the wall is
+    /// a spring's, not a rigid strut's.
+    #[serde(default)]
+    pub compliance: Option<Compliance>,
+}
+
+/// The optional `[arm.compliance]` table.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Compliance {
+    /// The prismatic joint (between the hand and its contact link, say).
+    pub joint: String,
+    /// Spring stiffness, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Damping, N s/m.
+    pub damping_ns_per_m: f64,
 }
 
 /// The `[gains]` table (Table II).
@@ -484,7 +501,11 @@ impl Robot {
         let checker = ConfigCheck { toml_path, urdf_path, urdf: &urdf };
         checker.links(&config)?;
         let chain_err = |cause| RobotError::Chain { path: toml_path.to_owned(), cause };
-        let arm = build_chain(&urdf, &config.arm.base_link, &config.arm.end_link).map_err(chain_err)?;
+        if let Some(c) = &config.arm.compliance {
+            checker.movable("arm.compliance.joint", &c.joint)?;
+        }
+        let passive: Vec<&str> = config.arm.compliance.iter().map(|c| c.joint.as_str()).collect();
+        let arm = build_chain(&urdf, &config.arm.base_link, &config.arm.end_link, &passive).map_err(chain_err)?;
         if arm.dof() == 0 {
             return Err(RobotError::NoMovableJoint {
                 path: toml_path.to_owned(),
@@ -498,7 +519,7 @@ impl Robot {
             Some(h) if !h.rigid => {
                 let last = h.joints.last().and_then(|n| urdf.joints.iter().find(|j| &j.name == n));
                 match last {
-                    Some(j) => Some(build_chain(&urdf, &config.arm.base_link, &j.child.link).map_err(chain_err)?),
+                    Some(j) => Some(build_chain(&urdf, &config.arm.base_link, &j.child.link, &[]).map_err(chain_err)?),
                     None => None,
                 }
             }
@@ -633,6 +654,10 @@ impl ConfigCheck<'_> {
             for &q in &h.q {
                 in_range("hold.q", q, -100.0, 100.0)?;
             }
+        }
+        if let Some(c) = &config.arm.compliance {
+            in_range("arm.compliance.stiffness_n_per_m", c.stiffness_n_per_m, 1.0, 1e8)?;
+            in_range("arm.compliance.damping_ns_per_m", c.damping_ns_per_m, 0.0, 1e6)?;
         }
         in_range("scenario.wall_friction", config.scenario.wall_friction, 0.0, 10.0)
     }
@@ -787,7 +812,10 @@ fn validate_masses(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
 
 /// The serial chain from `base` down to `end`: movable joints with the inertia of every link
 /// rigidly attached to the body each one moves.
-pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain, ChainError> {
+/// The serial chain from link `base` to link `end`; joints named in `passive` are held at 0 as if
+/// fixed (a sprung joint the controller does not drive).
+pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str, passive: &[&str]) -> Result<Chain, ChainError> {
+    let fixed = |j: &urdf_rs::Joint| j.joint_type == urdf_rs::JointType::Fixed || passive.contains(&j.name.as_str());
     let parent_joint: HashMap<&str, &urdf_rs::Joint> = urdf.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
     let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
     // Path from end up to base.
@@ -808,6 +836,13 @@ pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain
     let mut inertias: Vec<SpatialInertia> = Vec::new();
     let mut pending = Isometry3::identity(); // fixed transforms since the last movable joint
     for j in &path {
+        if fixed(j) {
+            pending *= urdf_pose(&j.origin);
+            if let (Some(body), Some(l)) = (inertias.last_mut(), links.get(j.child.link.as_str())) {
+                *body += transform_inertia(&pending, &link_inertia(l));
+            }
+            continue;
+        }
         match j.joint_type {
             urdf_rs::JointType::Fixed => pending *= urdf_pose(&j.origin),
             urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic => {
@@ -852,7 +887,7 @@ pub fn build_chain(urdf: &urdf_rs::Robot, base: &str, end: &str) -> Result<Chain
         let mut body = None::<usize>;
         let mut offset = Isometry3::identity();
         for j in &path {
-            if j.joint_type == urdf_rs::JointType::Fixed {
+            if fixed(j) {
                 offset *= urdf_pose(&j.origin);
             } else {
                 body = Some(body.map_or(0, |b| b + 1));

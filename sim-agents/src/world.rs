@@ -730,6 +730,37 @@ pub fn mesh_stand_in(urdf: &urdf_rs::Robot, link: &urdf_rs::Link) -> Option<(Sha
     }
 }
 
+/// The simulator side of a robot's sprung hand ([`crate::robot::Compliance`]): its joint and
+/// coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandSpring {
+    /// Index of the prismatic joint in the robot's simulated joints.
+    pub joint: usize,
+    /// Stiffness, N/m.
+    pub stiffness: f64,
+    /// Damping, N s/m.
+    pub damping: f64,
+}
+
+impl HandSpring {
+    /// The spring of `robot` in `sim`, if it has one.
+    pub fn of(robot: &crate::Robot, sim: &SimRobot) -> Result<Option<HandSpring>, SimError> {
+        let Some(c) = &robot.config.arm.compliance else { return Ok(None) };
+        Ok(Some(HandSpring {
+            joint: sim.joint(&c.joint)?,
+            stiffness: c.stiffness_n_per_m,
+            damping: c.damping_ns_per_m,
+        }))
+    }
+
+    /// Applies `-k q - c qd` for this step.
+    pub fn apply(&self, world: &mut PhysicsWorld, sim: &SimRobot) {
+        if let Some((q, qd)) = sim.joint_state(world, self.joint) {
+            sim.apply_joint_effort(world, self.joint, -self.stiffness * q - self.damping * qd);
+        }
+    }
+}
+
 /// Adds the wall: a fixed slab whose surface is the plane y = 0 of the wall frame W (the room is
 /// y > 0), placed at `world_from_wall`.
 pub fn add_wall(world: &mut PhysicsWorld, world_from_wall: &Isometry3<f64>, friction: f64) -> ColliderHandle {

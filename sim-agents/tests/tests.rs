@@ -59,7 +59,7 @@ mod planar_two_link {
 </robot>"#
         );
         let robot = urdf_rs::read_from_string(&urdf).unwrap();
-        build_chain(&robot, "base", "l2").unwrap()
+        build_chain(&robot, "base", "l2", &[]).unwrap()
     }
 
     #[test]
@@ -321,7 +321,7 @@ mod rapier_world {
         assert!(sim.joint_index("l_elbow").is_none() && sim.joint_index("r_elbow").is_some());
         // The left knob sits where the control model puts the held pose.
         let hold = robot.config.hold.as_ref().unwrap();
-        let chain = build_chain(&robot.urdf, "body", "l_knob").unwrap();
+        let chain = build_chain(&robot.urdf, "body", "l_knob", &[]).unwrap();
         let expected = start * chain.forward_kinematics(&hold.q);
         let got = sim.link_pose(&world, "l_knob").unwrap();
         assert!((got.translation.vector - expected.translation.vector).norm() < 1e-9);
@@ -376,7 +376,10 @@ mod rapier_world {
         // measured: 0.08 %).
         let robot = ballbot();
         let mut world = new_world(0.001);
-        let sim = add_robot(&mut world, &robot.urdf, "body", &nalgebra::Isometry3::identity(), true).unwrap();
+        // The sprung knob locked at 0, as the control model holds it.
+        let slide = robot.config.arm.compliance.as_ref().map(|c| (c.joint.clone(), 0.0)).into_iter().collect();
+        let sim =
+            add_robot_locked(&mut world, &robot.urdf, "body", &nalgebra::Isometry3::identity(), true, &slide).unwrap();
         let index: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint_index(&j.name).unwrap()).collect();
         let qd0 = [1.2, -0.8, 0.5, 1.5, -1.0, 0.7, 0.9];
         for (k, &i) in index.iter().enumerate() {
@@ -842,6 +845,27 @@ mod iiwabot_rollouts {
 
 mod ballbot_rollouts {
     use super::*;
+
+    /// The Ballbot's knob sits on a sprung slide: its 45 degree jogging entry meets the wall at
+    /// about 1 m/s, and the sprung hand keeps F+ near the paper's range (measured 893 N; with a
+    /// rigid knob 3305 N); a compliance joint the URDF lacks is refused by name.
+    #[test]
+    fn the_sprung_knob_takes_the_impact() {
+        let lib = shipped::library().unwrap();
+        let robot = ballbot();
+        let skill = lib.get(&"jogging-45-90".parse().unwrap()).unwrap();
+        let (o, _) = rollout(&robot, skill, 45.0, 0.001).unwrap();
+        assert!(o.succeeded(), "{o:?}");
+        assert!(o.max_force_n < 1200.0, "F+ {}", o.max_force_n);
+        let dir = tempfile::tempdir().unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("ballbot.toml"))
+            .unwrap()
+            .replace("\"r_knob_slide\"", "\"r_knob_spring\"");
+        std::fs::write(dir.path().join("b.toml"), toml).unwrap();
+        std::fs::copy(robots_dir().join("ballbot.urdf"), dir.path().join("ballbot.urdf")).unwrap();
+        let err = Robot::load(&dir.path().join("b.toml")).unwrap_err().to_string();
+        assert!(err.contains("arm.compliance.joint") && err.contains("r_knob_spring"), "{err}");
+    }
 
     #[test]
     fn ballbot_survives_jogging_45_90_at_the_parameter_bounds() {
