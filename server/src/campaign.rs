@@ -387,7 +387,11 @@ impl Campaign {
             seed: self.seed.wrapping_add(u64::from(self.restarts)),
         });
         let n = es.ask().len();
-        Phase::Run { es: Box::new(es), outcomes: vec![None; n], run_best: f64::INFINITY, run_history: Vec::new() }
+        // No cost exceeds FAILED_ROLLOUT_COST (outcomes are validated), so it starts the minimum
+        // as infinity would, and stays finite: a snapshot taken now must encode it (JSON has no
+        // infinity; serde_json would write null and the restart could not read it back).
+        let run_best = pushoff_proto::FAILED_ROLLOUT_COST;
+        Phase::Run { es: Box::new(es), outcomes: vec![None; n], run_best, run_history: Vec::new() }
     }
 
     /// The stopping rules after a generation: go on, restart or stop.

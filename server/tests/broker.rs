@@ -291,3 +291,27 @@ fn a_restart_replays_the_journal_and_ends_where_an_uninterrupted_run_ends() {
     let full = journal.0.lock().unwrap().clone();
     assert_eq!(&full[..accepted.len()], &accepted[..]);
 }
+
+/// A snapshot taken after any outcome, a restart's first generation included (whose best so far
+/// was once infinity, which JSON cannot hold), reads back through JSON into the same broker.
+#[test]
+fn every_snapshot_of_a_run_reads_back_through_json() {
+    let plan = plan(40);
+    let mut b = broker(&plan, VecJournal::default(), 1);
+    let mut now = 0;
+    let mut snapshots = 0;
+    while !b.all_done() {
+        for t in trials(b.lease(&request("a1", 1), None, now)) {
+            let (key, bytes) = payload(&t, "a1", bowl(&t));
+            b.outcome("p", &key, &bytes).unwrap();
+            let snapshot = b.snapshot();
+            let text = serde_json::to_string(&snapshot).unwrap();
+            let back: pushoff_server::BrokerSnapshot =
+                serde_json::from_str(&text).unwrap_or_else(|e| panic!("snapshot {snapshots}: {e}"));
+            assert_eq!(back, snapshot);
+            snapshots += 1;
+        }
+        now += 10;
+    }
+    assert!(snapshots >= 80, "{snapshots}");
+}
