@@ -2,9 +2,8 @@
 
 use std::time::Duration;
 
-use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
+use pushoff_proto::net::{CommonArgs, NetError, query};
 use pushoff_proto::{Condition, ErrorAnswer, Message as _, ProtoError, SkillAnswer, keys};
-use zenoh::Wait;
 
 /// Why a skill query failed.
 #[derive(Debug, thiserror::Error)]
@@ -70,11 +69,7 @@ impl SkillClient {
     /// Asks a key expression (wildcards allowed, e.g. `pushoff/skill/*/walking/0/45`) and reads
     /// every reply: one per matching skill, or the server's refusals.
     pub fn get_all(&self, key: &str) -> Result<Vec<Result<SkillAnswer, ClientError>>, ClientError> {
-        let replies = self.session.get(key).timeout(self.timeout).wait().map_err(|e| NetError::Io {
-            what: "query",
-            key: key.to_owned(),
-            message: zenoh_message(&e),
-        })?;
+        let replies = query(&self.session, key, self.timeout)?;
         let mut out = Vec::new();
         while let Ok(reply) = replies.recv() {
             out.push(Self::read(key, &reply));
@@ -100,11 +95,7 @@ impl SkillClient {
 
     /// Asks one key and reads the first answer.
     pub fn get(&self, key: &str) -> Result<SkillAnswer, ClientError> {
-        let replies = self.session.get(key).timeout(self.timeout).wait().map_err(|e| NetError::Io {
-            what: "query",
-            key: key.to_owned(),
-            message: zenoh_message(&e),
-        })?;
+        let replies = query(&self.session, key, self.timeout)?;
         let Ok(reply) = replies.recv() else {
             return Err(ClientError::NoAnswer { key: key.to_owned(), timeout_ms: self.timeout.as_millis() });
         };

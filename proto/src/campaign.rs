@@ -88,6 +88,28 @@ impl TrialCounters {
     }
 }
 
+/// One line for people: `issued N, accepted N, re-issued N, duplicates N, refused N (unknown N,
+/// not the lease holder N, malformed N, invalid N), lost N`.
+impl std::fmt::Display for TrialCounters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = &self.rejected;
+        write!(
+            f,
+            "issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}), lost {}",
+            self.issued,
+            self.completed,
+            self.reissued,
+            self.duplicates,
+            r.total(),
+            r.unknown_trial,
+            r.not_lease_holder,
+            r.malformed,
+            r.invalid,
+            self.lost
+        )
+    }
+}
+
 /// The best theta of a campaign so far and its cost.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct BestTheta {

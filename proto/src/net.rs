@@ -70,6 +70,19 @@ pub enum NetError {
     },
 }
 
+/// Sends a query on `key` that waits at most `timeout` for replies; an error names the key.
+pub fn query(
+    session: &zenoh::Session,
+    key: &str,
+    timeout: std::time::Duration,
+) -> Result<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, NetError> {
+    session.get(key).timeout(timeout).wait().map_err(|e| NetError::Io {
+        what: "query",
+        key: key.to_owned(),
+        message: zenoh_message(&e),
+    })
+}
+
 /// Zenoh's message of `e`, without the source locations (` at /path/file.rs:123.`) Zenoh puts
 /// after each of its nested messages.
 pub fn zenoh_message(e: &dyn std::fmt::Display) -> String {

@@ -581,18 +581,6 @@ fn finish(
         options.out.display(),
         files.len()
     );
-    outln!(
-        "run: trials issued {}, outcomes accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}), lost {}",
-        t.issued,
-        t.completed,
-        t.reissued,
-        t.duplicates,
-        t.rejected.total(),
-        t.rejected.unknown_trial,
-        t.rejected.not_lease_holder,
-        t.rejected.malformed,
-        t.rejected.invalid,
-        t.lost
-    );
+    outln!("run: trials {t}");
     Ok(summary)
 }

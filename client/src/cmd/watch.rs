@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
+use pushoff_proto::net::{CommonArgs, NetError, query, zenoh_message};
 use pushoff_proto::{CampaignStatus, Message, ServerStatus, SkillAnswer, keys, outln};
 use zenoh::Wait;
 
@@ -95,11 +95,7 @@ pub fn watch(net: &CommonArgs, for_s: Option<f64>) -> anyhow::Result<()> {
 
 /// Every reply to `key` decoded as `M`.
 fn ask_all<M: Message>(session: &zenoh::Session, key: &str, timeout: Duration) -> anyhow::Result<Vec<M>> {
-    let replies = session.get(key).timeout(timeout).wait().map_err(|e| NetError::Io {
-        what: "query",
-        key: key.to_owned(),
-        message: zenoh_message(&e),
-    })?;
+    let replies = query(session, key, timeout)?;
     let mut out = Vec::new();
     while let Ok(reply) = replies.recv() {
         if let Ok(sample) = reply.result() {
@@ -137,21 +133,7 @@ pub fn status(net: &CommonArgs, json: bool, timeout: Duration) -> anyhow::Result
         server.agents.len(),
         server.agents.join(", ")
     );
-    outln!(
-        "trials: {} queued, {} leased; issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}), lost {}",
-        server.queued,
-        server.leased,
-        t.issued,
-        t.completed,
-        t.reissued,
-        t.duplicates,
-        t.rejected.total(),
-        t.rejected.unknown_trial,
-        t.rejected.not_lease_holder,
-        t.rejected.malformed,
-        t.rejected.invalid,
-        t.lost
-    );
+    outln!("trials: {} queued, {} leased; {t}", server.queued, server.leased);
     for c in &campaigns {
         outln!("  {}", campaign_line(c));
     }
