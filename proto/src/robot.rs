@@ -29,7 +29,7 @@ impl std::str::FromStr for ScenarioProfile {
             "dynamic-similarity" => Ok(ScenarioProfile::DynamicSimilarity),
             _ => Err(ProtoError::Unknown {
                 what: "scenario profile",
-                name: crate::error::quote_key(s),
+                name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),
                 known: "paper, dynamic-similarity".into(),
             }),
         }
@@ -80,7 +80,7 @@ impl std::str::FromStr for ForceModel {
             "feed-forward" => Ok(ForceModel::FeedForward),
             _ => Err(ProtoError::Unknown {
                 what: "force model",
-                name: crate::error::quote_key(s),
+                name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),
                 known: "offset, feed-forward".into(),
             }),
         }
@@ -124,5 +124,19 @@ impl RobotSummary {
             positive("approach speed", *v, 20.0)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_profile_and_force_model_names_are_quoted_once_with_the_known_ones() {
+        let e = "human".parse::<ScenarioProfile>().unwrap_err().to_string();
+        assert_eq!(e, "unknown scenario profile \"human\" (known: paper, dynamic-similarity)");
+        let e = "push".parse::<ForceModel>().unwrap_err().to_string();
+        assert_eq!(e, "unknown force model \"push\" (known: offset, feed-forward)");
+        assert_eq!("feed-forward".parse::<ForceModel>().ok(), Some(ForceModel::FeedForward));
     }
 }
