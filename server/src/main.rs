@@ -27,7 +27,7 @@ struct Inputs {
     /// Skill library (default: the shipped one).
     #[arg(long)]
     skills: Option<PathBuf>,
-    /// Robots, comma separated: shipped names (pushbot, ballbot) or paths to robot TOMLs.
+    /// Robots, comma separated: shipped names (pushbot, ballbot, iiwabot) or paths to robot TOMLs.
     #[arg(long, value_delimiter = ',', default_value = "pushbot,ballbot")]
     robots: Vec<String>,
     /// Only these conditions (comma separated, e.g. walking-0-45,jogging-45-90); default all of

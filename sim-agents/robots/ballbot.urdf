@@ -250,10 +250,12 @@
     <visual><origin xyz="0 0 -0.133" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.266"/></geometry></visual>
     <collision><origin xyz="0 0 -0.133" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.266"/></geometry></collision>
   </link>
-  <joint name="l_knob_mount" type="fixed">
+  <joint name="l_knob_slide" type="prismatic">
     <parent link="l_hand"/>
     <child link="l_knob"/>
     <origin xyz="0 0 -0.266" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-0.01" upper="0.04" effort="0" velocity="10"/>
   </joint>
   <link name="l_knob">
     <inertial>

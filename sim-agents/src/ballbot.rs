@@ -1,7 +1,8 @@
 //! The Ballbot in the rapier world: the ball is a free root on a floor with friction, the body
 //! rides on it through a spherical joint, and every tick the balancer's drive torque is applied
 //! as a couple between ball and body. The pushing arm runs the Cartesian impedance controller,
-//! the other arm is held by joint PD with gravity compensation.
+//! the other arm is locked, held by joint PD with gravity compensation, or follows the reflex
+//! controller as a second pushing arm ([`crate::robot::HoldMode`]).
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
@@ -9,10 +10,10 @@ use rapier3d_f64::prelude::*;
 use crate::balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::dynamics::Chain;
-use crate::robot::{Robot, urdf_pose};
+use crate::robot::{HoldMode, Robot, urdf_pose};
 use crate::world::{
-    DT_S, GRAVITY_MPS2, HandSpring, SimError, SimRobot, add_colliders, add_floor, add_robot_locked, clear_efforts,
-    drive_arm, from_pose, from_vec, new_world, to_vec,
+    DT_S, GRAVITY_MPS2, HandSpring, SecondArmDrive, SimError, SimRobot, add_colliders, add_floor, add_robot_locked,
+    clear_efforts, drive_arm, from_pose, from_vec, new_world, to_vec,
 };
 
 /// LQR weights of `DESIGN.md` section 5.
@@ -41,8 +42,10 @@ pub struct BallbotSim {
     pub held: Option<(Chain, Vec<(usize, f64)>)>,
     /// Impedance controller of the pushing arm.
     pub controller: CartesianImpedance,
-    /// The sprung hand, if any.
-    pub spring: Option<HandSpring>,
+    /// The sprung hands.
+    pub springs: Vec<HandSpring>,
+    /// A second arm following the reflex controller, if any.
+    pub second: Option<SecondArmDrive>,
     total_mass: f64,
 }
 
@@ -136,7 +139,7 @@ impl BallbotSim {
 
         let arm: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint(&j.name)).collect::<Result<_, _>>()?;
         let held = match (&robot.config.hold, &robot.held_chain) {
-            (Some(h), Some(chain)) if !h.rigid => {
+            (Some(h), Some(chain)) if h.mode() == HoldMode::Pd => {
                 let idx: Vec<(usize, f64)> =
                     h.joints.iter().zip(&h.q).map(|(j, q)| Ok((sim.joint(j)?, *q))).collect::<Result<_, SimError>>()?;
                 // The chain of the held joints, for gravity compensation.
@@ -146,12 +149,16 @@ impl BallbotSim {
         };
         let controller =
             CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: robot.config.arm.neutral_q_rad.clone() };
-        let spring = HandSpring::of(robot, &sim)?;
+        let springs = HandSpring::of(robot, &sim)?;
+        let second = SecondArmDrive::of(robot, &sim)?;
         // Arms start at their rest poses.
         let mut start_q: Vec<(usize, f64)> =
             arm.iter().copied().zip(robot.config.arm.neutral_q_rad.iter().copied()).collect();
         if let Some((_, idx)) = &held {
             start_q.extend(idx.iter().copied());
+        }
+        if let (Some(d), Some(h)) = (&second, &robot.config.hold) {
+            start_q.extend(d.joints.iter().copied().zip(h.q.iter().copied()));
         }
         sim.set_joint_positions(&mut world, &start_q)
             .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;
@@ -168,7 +175,8 @@ impl BallbotSim {
             arm,
             held,
             controller,
-            spring,
+            springs,
+            second,
             total_mass: robot.total_mass_kg,
         };
         s.set_velocity(velocity_mps);
@@ -238,8 +246,21 @@ impl BallbotSim {
         (body.rotation * Vector3::z()).z.clamp(-1.0, 1.0).acos()
     }
 
-    /// One 1 kHz tick: balancer, pushing arm towards `command` (body frame), held arm, physics.
+    /// One 1 kHz tick: balancer, pushing arm towards `command` (body frame), held arm (a second
+    /// arm that follows the reflex controller at rest), physics.
     pub fn step(&mut self, goal: &BalanceGoal, command: &CartesianCommand, robot: &Robot) {
+        self.step_arms(goal, command, None, robot);
+    }
+
+    /// [`BallbotSim::step`] with a second arm that follows the reflex controller driven towards
+    /// `second` (body frame; `None` holds it at rest).
+    pub fn step_arms(
+        &mut self,
+        goal: &BalanceGoal,
+        command: &CartesianCommand,
+        second: Option<&CartesianCommand>,
+        robot: &Robot,
+    ) {
         clear_efforts(&mut self.world, &self.sim);
         let s = self.state();
         let (on_ball, on_body) = self.balancer.torques(&s, goal);
@@ -252,6 +273,9 @@ impl BallbotSim {
         let body_pose = self.world.bodies.get(self.body).map_or_else(Isometry3::identity, |b| from_pose(b.position()));
         let g_body = body_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
         drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &g_body);
+        if let Some(d) = &self.second {
+            d.drive(&mut self.world, &self.sim, robot, second, &g_body);
+        }
         if let Some((chain, idx)) = &self.held {
             let state: Vec<(f64, f64)> =
                 idx.iter().map(|(i, _)| self.sim.joint_state(&self.world, *i).unwrap_or((0.0, 0.0))).collect();
@@ -264,7 +288,7 @@ impl BallbotSim {
                 }
             }
         }
-        if let Some(s) = &self.spring {
+        for s in &self.springs {
             s.apply(&mut self.world, &self.sim);
         }
         self.world.step();

@@ -24,8 +24,10 @@ pub struct TraceSample {
     pub velocity_mps: Vector3<f64>,
     /// Body heading, rad.
     pub heading_rad: f64,
-    /// Normal wall force on the robot, N.
+    /// Hand-wall force on the robot, N (both hands', with a second arm following the reflex).
     pub wall_force_n: f64,
+    /// The second hand's part of it, N (0 without a second arm).
+    pub second_hand_force_n: f64,
     /// Commanded hand position, W, m.
     pub hand_command_m: Vector3<f64>,
     /// Actual hand position, W, m.
@@ -166,6 +168,7 @@ mod tests {
                     heading_rad: heading_deg.to_radians(),
                     // 100 N for 8 steps from 0.6 s: two full 240 Hz windows and a bit.
                     wall_force_n: if (600..608).contains(&(i + 1)) { 100.0 } else { 0.0 },
+                    second_hand_force_n: 0.0,
                     hand_command_m: Vector3::zeros(),
                     hand_m: Vector3::zeros(),
                     mode: ReflexModeName::Push,

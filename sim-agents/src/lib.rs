@@ -59,11 +59,12 @@ pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use reflex::{Reflex, ReflexMode};
 pub use robot::{
-    ArmConfig, ChainError, Gains, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError, ScenarioConfig,
-    SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
+    ArmConfig, ChainError, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
+    ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
 pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, rollout};
 pub use world::{
     DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, add_colliders, add_floor, add_robot, add_robot_locked, add_wall,
-    clear_efforts, drive_arm, from_pose, from_vec, linear_momentum, new_world, to_pose, to_vec, wall_normal_impulse,
+    clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec, linear_momentum, new_world, to_pose,
+    to_vec, wall_impulse_by_contact, wall_normal_impulse,
 };

@@ -39,7 +39,7 @@ enum Command {
     },
     /// Run one rollout and print its outcome.
     Rollout {
-        /// Robot: a shipped name (pushbot, ballbot) or the path of a robot TOML.
+        /// Robot: a shipped name (pushbot, ballbot, iiwabot) or the path of a robot TOML.
         #[arg(long)]
         robot: String,
         /// Condition, e.g. walking-0-45.

@@ -8,10 +8,10 @@ use rapier3d_f64::prelude::*;
 
 use crate::ballbot::BallbotSim;
 use crate::control::{CartesianCommand, CartesianImpedance};
-use crate::robot::{LocomotionModel, Robot};
+use crate::robot::{HoldMode, LocomotionModel, Robot};
 use crate::world::{
-    DT_S, GRAVITY_MPS2, HandSpring, SimError, SimRobot, add_colliders, add_robot_locked, clear_efforts, drive_arm,
-    new_world,
+    DT_S, GRAVITY_MPS2, HandSpring, SecondArmDrive, SimError, SimRobot, add_colliders, add_robot_locked, clear_efforts,
+    drive_arm, new_world,
 };
 
 /// Lean beyond which a Ballbot has fallen, rad.
@@ -28,11 +28,13 @@ pub trait Platform {
     /// Pushing arm joints (indices into `sim().joints`).
     fn arm(&self) -> &[usize];
     /// One tick: body control (approach before contact, `after_contact` after), the arm towards
-    /// `command` (arm base frame), physics.
+    /// `command` and a second arm that follows the reflex controller towards `second` (arm base
+    /// frame; `None` holds it at rest), physics.
     fn tick(
         &mut self,
         robot: &Robot,
         command: &CartesianCommand,
+        second: Option<&CartesianCommand>,
         t_s: f64,
         after_contact: bool,
     ) -> Result<(), SimError>;
@@ -76,8 +78,10 @@ struct Hovercraft {
     controller: CartesianImpedance,
     /// The yaw joint and its start position, when the robot holds its heading on approach.
     yaw: Option<(usize, f64)>,
-    /// The sprung hand, if any.
-    spring: Option<HandSpring>,
+    /// The sprung hands.
+    springs: Vec<HandSpring>,
+    /// A second arm following the reflex controller, if any.
+    second: Option<SecondArmDrive>,
 }
 
 impl Hovercraft {
@@ -95,7 +99,7 @@ impl Hovercraft {
             .ok_or_else(|| SimError::NoJointState { joint: loco.planar_joints[0].clone() })?;
         let arm: Vec<usize> = robot.arm.joints.iter().map(|j| sim.joint(&j.name)).collect::<Result<_, _>>()?;
         let hold: Vec<(usize, f64)> = match &robot.config.hold {
-            Some(h) if !h.rigid => {
+            Some(h) if h.mode() == HoldMode::Pd => {
                 h.joints.iter().zip(&h.q).map(|(j, q)| Ok((sim.joint(j)?, *q))).collect::<Result<_, SimError>>()?
             }
             _ => Vec::new(),
@@ -109,8 +113,14 @@ impl Hovercraft {
             }
             None => None,
         };
-        let spring = HandSpring::of(robot, &sim)?;
-        Ok(Hovercraft { world, sim, arm, hold, controller, yaw, spring })
+        let springs = HandSpring::of(robot, &sim)?;
+        let second = SecondArmDrive::of(robot, &sim)?;
+        if let (Some(d), Some(h)) = (&second, &robot.config.hold) {
+            let at_rest: Vec<(usize, f64)> = d.joints.iter().copied().zip(h.q.iter().copied()).collect();
+            sim.set_joint_positions(&mut world, &at_rest)
+                .ok_or_else(|| SimError::NoJointState { joint: h.joints[0].clone() })?;
+        }
+        Ok(Hovercraft { world, sim, arm, hold, controller, yaw, springs, second })
     }
 }
 
@@ -127,13 +137,23 @@ impl Platform for Hovercraft {
     fn arm(&self) -> &[usize] {
         &self.arm
     }
-    fn tick(&mut self, robot: &Robot, command: &CartesianCommand, _t_s: f64, after: bool) -> Result<(), SimError> {
+    fn tick(
+        &mut self,
+        robot: &Robot,
+        command: &CartesianCommand,
+        second: Option<&CartesianCommand>,
+        _t_s: f64,
+        after: bool,
+    ) -> Result<(), SimError> {
         let base_pose =
             self.sim.link_pose(&self.world, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
         let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
         clear_efforts(&mut self.world, &self.sim);
         drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
             .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;
+        if let Some(d) = &self.second {
+            d.drive(&mut self.world, &self.sim, robot, second, &gravity);
+        }
         if let Some(h) = &robot.config.hold {
             for &(i, q_ref) in &self.hold {
                 if let Some((q, qd)) = self.sim.joint_state(&self.world, i) {
@@ -146,7 +166,7 @@ impl Platform for Hovercraft {
         {
             self.sim.apply_joint_effort(&mut self.world, i, kp * (yaw0 - q) - kd * qd);
         }
-        if let Some(s) = &self.spring {
+        for s in &self.springs {
             s.apply(&mut self.world, &self.sim);
         }
         self.world.step();
@@ -185,6 +205,7 @@ impl Platform for BallbotRun {
         &mut self,
         robot: &Robot,
         command: &CartesianCommand,
+        second: Option<&CartesianCommand>,
         t_s: f64,
         after_contact: bool,
     ) -> Result<(), SimError> {
@@ -200,7 +221,7 @@ impl Platform for BallbotRun {
                 yaw_rad: Some(self.heading),
             }
         };
-        self.bb.step(&goal, command, robot);
+        self.bb.step_arms(&goal, command, second, robot);
         Ok(())
     }
     fn fell(&self) -> bool {

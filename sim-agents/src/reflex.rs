@@ -104,6 +104,29 @@ impl Reflex {
         }
     }
 
+    /// How far a second arm is engaged in the push at `t_s` and its first two time derivatives:
+    /// 0 in freemotion, rising to 1 over the push's blend ([`PUSH_BLEND_FRACTION`], the same
+    /// smooth step that moves the pushing hand from the freemotion pose onto the push path),
+    /// falling back to 0 over the recovery.
+    pub fn engagement(&self, t_s: f64) -> (f64, f64, f64) {
+        match self.mode {
+            ReflexMode::Freemotion => (0.0, 0.0, 0.0),
+            ReflexMode::Push { start_s } => {
+                let tau = PUSH_BLEND_FRACTION * self.skill.duration_s;
+                let (g, dg, ddg) = fade_out((t_s - start_s) / tau);
+                (1.0 - g, -dg / tau, -ddg / (tau * tau))
+            }
+            ReflexMode::Recovery { start_s, .. } => {
+                let u = (t_s - start_s) / self.recovery_s;
+                let (g, dg, ddg) = fade_out(u);
+                let r = self.recovery_s;
+                // The smooth step's second derivative jumps at its ends: 0 outside.
+                let ddg = if u > 0.0 && u < 1.0 { ddg } else { 0.0 };
+                (g, dg / r, ddg / (r * r))
+            }
+        }
+    }
+
     /// The hand target of the current mode at `t_s`, shoulder frame.
     pub fn target(&self, t_s: f64) -> PathPoint {
         match self.mode {

@@ -10,6 +10,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use pushoff_proto::{Num, ProtoError, RobotSummary, ScenarioProfile};
 use serde::Deserialize;
 
+use crate::control::CartesianCommand;
 use crate::dynamics::{Chain, ChainJoint, JointKind, SpatialInertia, spatial_inertia, transform_inertia};
 
 /// A serial chain that cannot be built from a URDF.
@@ -220,6 +221,14 @@ pub enum RobotError {
         /// The URDF file.
         urdf: PathBuf,
     },
+    /// A `[hold]` table whose settings do not fit together or the URDF.
+    #[error("{path}: {why}")]
+    Hold {
+        /// The TOML file.
+        path: PathBuf,
+        /// What is wrong, naming the keys.
+        why: String,
+    },
     /// A name that is neither a shipped robot nor a TOML file.
     #[error("unknown robot {name:?} (shipped robots: {known}; or give the path of a robot TOML)")]
     UnknownRobot {
@@ -310,22 +319,132 @@ pub struct Locomotion {
     pub approach_yaw_hold: Option<[f64; 2]>,
 }
 
-/// The optional `[hold]` table: joints held at a pose by joint-space PD (e.g. the other arm).
+/// What the held joints (the other arm, say) do during a rollout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HoldMode {
+    /// Locked at `q` in simulation: a rigid hold removes their DoFs from rapier's multibody,
+    /// which makes each step cheaper.
+    Locked,
+    /// Held at `q` by joint-space PD with gravity compensation (the default).
+    #[default]
+    Pd,
+    /// The held joints are a second arm that follows the reflex controller (paper Fig. 9,
+    /// bottom: the Ballbot's second arm meets the wall and shares the impact): a Cartesian
+    /// impedance controller with the pushing arm's gains and `q` as its rest pose. It holds its
+    /// rest pose in freemotion (the approach is the held arm's), and from the start of the push
+    /// moves, blended in as the pushing hand's target is, onto the pushing hand's target moved
+    /// by `hand_offset_m` and kept within its own workspace ([`SecondArm::follow`]); in recovery
+    /// it returns to rest. Its hand's contact starts the push as the pushing hand's does, and
+    /// its wall impulse is part of J and F+.
+    Reflex,
+}
+
+impl std::str::FromStr for HoldMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<HoldMode, String> {
+        match s {
+            "locked" => Ok(HoldMode::Locked),
+            "pd" => Ok(HoldMode::Pd),
+            "reflex" => Ok(HoldMode::Reflex),
+            _ => Err(format!("unknown hold mode {s:?} (known: locked, pd, reflex)")),
+        }
+    }
+}
+
+/// The optional `[hold]` table: joints held at a pose (e.g. the other arm), locked, by PD, or
+/// as a second arm that follows the reflex controller ([`HoldMode`]).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Hold {
-    /// Joint names.
+    /// Joint names (for `mode = "reflex"`: the second arm's chain, in order).
     pub joints: Vec<String>,
-    /// Target positions, rad or m.
+    /// Target positions, rad or m (the rest pose of a reflex-following arm).
     pub q: Vec<f64>,
     /// Stiffness.
     pub kp: f64,
     /// Damping.
     pub kd: f64,
-    /// Lock the joints at `q` in simulation instead of holding them by PD (default false): a
-    /// rigid hold removes their DoFs from rapier's multibody, which makes each step cheaper.
+    /// Older spelling of `mode = "locked"` (default false: `mode` decides).
     #[serde(default)]
     pub rigid: bool,
+    /// What the held joints do (default `pd`, or `locked` when `rigid = true`).
+    #[serde(default)]
+    pub mode: Option<HoldMode>,
+    /// `mode = "reflex"`: the second arm's hand link (it must have a collision shape).
+    #[serde(default)]
+    pub end_link: Option<String>,
+    /// `mode = "reflex"`: where the second hand's target lies from the pushing hand's, in the
+    /// arm base frame, m (default zero: both hands go for the same point).
+    #[serde(default)]
+    pub hand_offset_m: [f64; 3],
+    /// A sprung second hand (`[hold.compliance]`, as `[arm.compliance]`): applied in `pd` and
+    /// `reflex` modes; a locked hold locks the slide at 0 too.
+    #[serde(default)]
+    pub compliance: Option<Compliance>,
+}
+
+impl Hold {
+    /// The mode the table asks for.
+    pub fn mode(&self) -> HoldMode {
+        match self.mode {
+            Some(m) => m,
+            None if self.rigid => HoldMode::Locked,
+            None => HoldMode::Pd,
+        }
+    }
+}
+
+/// A second arm that follows the reflex controller (`[hold] mode = "reflex"`).
+#[derive(Debug, Clone)]
+pub struct SecondArm {
+    /// Its chain from `arm.base_link` to `hold.end_link` (the held joints).
+    pub chain: Chain,
+    /// Its shoulder (first joint at q = 0) in `arm.base_link`.
+    pub shoulder_m: Vector3<f64>,
+    /// Largest distance of its target from its shoulder, m (the same fraction of its chain
+    /// length as the pushing arm's workspace, `retarget::WORKSPACE_FRACTION`).
+    pub workspace_m: f64,
+    /// Its target's offset from the pushing hand's, arm base frame, m.
+    pub hand_offset_m: Vector3<f64>,
+    /// Its hand link.
+    pub end_link: String,
+    /// Its hand at the held pose `hold.q`, arm base frame, m.
+    pub rest_hand_m: Vector3<f64>,
+}
+
+impl SecondArm {
+    /// The second hand's command (arm base frame) for the pushing hand's `command` and the
+    /// reflex controller's engagement `(w, dw/dt, d2w/dt2)` ([`crate::Reflex::engagement`]):
+    /// from its rest position (w = 0, freemotion: the approach is the held arm's) towards the
+    /// pushing hand's target moved by the offset and held within its workspace sphere (w = 1,
+    /// the push), with the velocity and acceleration of that blend and the force feed-forward
+    /// scaled by w.
+    pub fn follow(&self, command: &CartesianCommand, engagement: (f64, f64, f64)) -> CartesianCommand {
+        let (w, dw, ddw) = engagement;
+        let p = command.position_m + self.hand_offset_m - self.shoulder_m;
+        let r = p.norm();
+        let (goal, v, a) = if r <= self.workspace_m {
+            (p + self.shoulder_m, command.velocity_mps, command.acceleration_mps2)
+        } else {
+            // On the sphere: the tangential parts of velocity and acceleration.
+            let u = p / r;
+            let f = self.workspace_m / r;
+            let tangential = |v: Vector3<f64>| (v - u * u.dot(&v)) * f;
+            (
+                self.shoulder_m + u * self.workspace_m,
+                tangential(command.velocity_mps),
+                tangential(command.acceleration_mps2),
+            )
+        };
+        let d = goal - self.rest_hand_m;
+        CartesianCommand {
+            position_m: self.rest_hand_m + d * w,
+            velocity_mps: v * w + d * dw,
+            acceleration_mps2: a * w + v * (2.0 * dw) + d * ddw,
+            force_n: command.force_n * w,
+        }
+    }
 }
 
 /// The optional `[scenario]` table.
@@ -408,6 +527,9 @@ pub struct Robot {
     pub arm: Chain,
     /// The held joints' chain from `arm.base_link` (for gravity compensation of a PD hold).
     pub held_chain: Option<Chain>,
+    /// The held joints as a second arm following the reflex controller (`[hold] mode =
+    /// "reflex"`).
+    pub second_arm: Option<SecondArm>,
     /// Pose of the shoulder frame (the first arm joint at q = 0) in `arm.base_link`.
     pub base_from_shoulder: Isometry3<f64>,
     /// Total mass of all links, kg.
@@ -440,10 +562,16 @@ pub fn link_inertia(link: &urdf_rs::Link) -> SpatialInertia {
 }
 
 impl Robot {
-    /// Joints locked in simulation at their positions: the held joints when `hold.rigid`.
+    /// Joints locked in simulation at their positions: the held joints in `locked` mode.
     pub fn locked_joints(&self) -> std::collections::BTreeMap<String, f64> {
         match &self.config.hold {
-            Some(h) if h.rigid => h.joints.iter().cloned().zip(h.q.iter().copied()).collect(),
+            Some(h) if h.mode() == HoldMode::Locked => h
+                .joints
+                .iter()
+                .cloned()
+                .zip(h.q.iter().copied())
+                .chain(h.compliance.iter().map(|c| (c.joint.clone(), 0.0)))
+                .collect(),
             _ => Default::default(),
         }
     }
@@ -504,6 +632,9 @@ impl Robot {
         if let Some(c) = &config.arm.compliance {
             checker.movable("arm.compliance.joint", &c.joint)?;
         }
+        if let Some(c) = config.hold.as_ref().and_then(|h| h.compliance.as_ref()) {
+            checker.movable("hold.compliance.joint", &c.joint)?;
+        }
         let passive: Vec<&str> = config.arm.compliance.iter().map(|c| c.joint.as_str()).collect();
         let arm = build_chain(&urdf, &config.arm.base_link, &config.arm.end_link, &passive).map_err(chain_err)?;
         if arm.dof() == 0 {
@@ -515,8 +646,9 @@ impl Robot {
         }
         checker.joints(&config, arm.dof())?;
         checker.hand(&config)?;
+        let second_arm = checker.second_arm(&config)?;
         let held_chain = match &config.hold {
-            Some(h) if !h.rigid => {
+            Some(h) if h.mode() == HoldMode::Pd => {
                 let last = h.joints.last().and_then(|n| urdf.joints.iter().find(|j| &j.name == n));
                 match last {
                     Some(j) => Some(build_chain(&urdf, &config.arm.base_link, &j.child.link, &[]).map_err(chain_err)?),
@@ -539,6 +671,7 @@ impl Robot {
             urdf_path: urdf_path.to_owned(),
             arm,
             held_chain,
+            second_arm,
             base_from_shoulder,
             total_mass_kg,
             reach_m,
@@ -558,6 +691,59 @@ struct ConfigCheck<'a> {
 }
 
 impl ConfigCheck<'_> {
+    /// The second arm of `[hold] mode = "reflex"`: `hold.end_link` a link with a collision
+    /// shape, the chain to it from `arm.base_link` moved by exactly `hold.joints`, in order.
+    fn second_arm(&self, config: &RobotConfig) -> Result<Option<SecondArm>, RobotError> {
+        let Some(h) = &config.hold else { return Ok(None) };
+        let err = |why: String| RobotError::Hold { path: self.toml_path.to_owned(), why };
+        if h.rigid && h.mode.is_some_and(|m| m != HoldMode::Locked) {
+            return Err(err(format!("hold.rigid = true contradicts hold.mode = {:?}", h.mode())));
+        }
+        if h.mode() != HoldMode::Reflex {
+            return Ok(None);
+        }
+        let Some(end) = &h.end_link else {
+            return Err(err("hold.mode = \"reflex\" needs hold.end_link (the second arm's hand link)".into()));
+        };
+        let Some(link) = self.urdf.links.iter().find(|l| &l.name == end) else {
+            return Err(RobotError::UnknownLink {
+                path: self.toml_path.to_owned(),
+                key: "hold.end_link",
+                link: end.clone(),
+                urdf: self.urdf_path.to_owned(),
+            });
+        };
+        if link.collision.is_empty() {
+            return Err(err(format!(
+                "hold.end_link = {end:?} has no collision shape (the second hand must touch the wall)"
+            )));
+        }
+        if !h.hand_offset_m.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
+            return Err(err(format!("hold.hand_offset_m = {:?} must be finite, within 10 m", h.hand_offset_m)));
+        }
+        let passive: Vec<&str> = h.compliance.iter().map(|c| c.joint.as_str()).collect();
+        let chain = build_chain(self.urdf, &config.arm.base_link, end, &passive)
+            .map_err(|cause| RobotError::Chain { path: self.toml_path.to_owned(), cause })?;
+        let names: Vec<&str> = chain.joints.iter().map(|j| j.name.as_str()).collect();
+        if names != h.joints.iter().map(String::as_str).collect::<Vec<_>>() {
+            return Err(err(format!(
+                "hold.joints = {:?} must be the joints from arm.base_link {:?} to hold.end_link {end:?}, in order: {names:?}",
+                h.joints, config.arm.base_link
+            )));
+        }
+        let length: f64 =
+            chain.joints.iter().skip(1).map(|j| j.parent_from_joint.translation.vector.norm()).sum::<f64>()
+                + chain.tip.translation.vector.norm();
+        Ok(Some(SecondArm {
+            rest_hand_m: chain.forward_kinematics(&h.q).translation.vector,
+            shoulder_m: chain.joints[0].parent_from_joint.translation.vector,
+            workspace_m: pushoff_skill::retarget::WORKSPACE_FRACTION * length,
+            hand_offset_m: Vector3::from(h.hand_offset_m),
+            end_link: end.clone(),
+            chain,
+        }))
+    }
+
     fn links(&self, config: &RobotConfig) -> Result<(), RobotError> {
         let has = |l: &str| self.urdf.links.iter().any(|k| k.name == l);
         let loco = &config.locomotion;
@@ -658,6 +844,10 @@ impl ConfigCheck<'_> {
         if let Some(c) = &config.arm.compliance {
             in_range("arm.compliance.stiffness_n_per_m", c.stiffness_n_per_m, 1.0, 1e8)?;
             in_range("arm.compliance.damping_ns_per_m", c.damping_ns_per_m, 0.0, 1e6)?;
+        }
+        if let Some(c) = config.hold.as_ref().and_then(|h| h.compliance.as_ref()) {
+            in_range("hold.compliance.stiffness_n_per_m", c.stiffness_n_per_m, 1.0, 1e8)?;
+            in_range("hold.compliance.damping_ns_per_m", c.damping_ns_per_m, 0.0, 1e6)?;
         }
         in_range("scenario.wall_friction", config.scenario.wall_friction, 0.0, 10.0)
     }

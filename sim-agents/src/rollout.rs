@@ -118,8 +118,10 @@ fn place(robot: &Robot, skill: &ConditionSkill, target: &RetargetedSkill) -> Res
 
 /// What the sensors read after a step.
 struct Reading {
-    /// Hand-wall impulse of the step.
+    /// Hand-wall impulse of the step (both hands, when a second arm follows the reflex).
     wall_impulse_ns: f64,
+    /// The second hand's part of it.
+    second_hand_impulse_ns: f64,
     /// The other contacts' impulse of the step.
     other_impulse_ns: f64,
     hand_touching: bool,
@@ -127,12 +129,19 @@ struct Reading {
     velocity_mps: Vector3<f64>,
 }
 
-/// Wall impulse of the last step, hand contact, and the robot's CoM and its velocity.
-fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hand: ColliderHandle) -> Reading {
+/// Wall impulse of the last step, hand contact (of any of the `hands`), and the robot's CoM and
+/// its velocity.
+fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[ColliderHandle]) -> Reading {
     let world = platform.world();
     let sim = platform.sim();
-    let (j, other) = wall_impulse_by_contact(world, wall, hand);
-    let hand_touching = world.narrow_phase.contact_pair(hand, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
+    let (j, other) = wall_impulse_by_contact(world, wall, hands);
+    let touching =
+        |h: ColliderHandle| world.narrow_phase.contact_pair(h, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
+    let hand_touching = hands.iter().any(|h| touching(*h));
+    let second_hand_impulse_ns = hands
+        .get(1)
+        .and_then(|h| world.narrow_phase.contact_pair(*h, wall))
+        .map_or(0.0, ContactPair::total_impulse_magnitude);
     let (mut com, mut mom) = (Vector3::zeros(), Vector3::zeros());
     for h in &sim.bodies {
         if let Some(b) = world.bodies.get(*h).filter(|b| b.mass() > 0.0) {
@@ -142,6 +151,7 @@ fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hand: Coll
     }
     Reading {
         wall_impulse_ns: j.norm(),
+        second_hand_impulse_ns,
         other_impulse_ns: other.norm(),
         hand_touching,
         com_m: com / robot.total_mass_kg,
@@ -168,6 +178,12 @@ pub fn rollout(
     let hand_collider = platform.sim().collider_of(end_link).ok_or_else(|| {
         sim_err(SimError::NoCollisionShape { link: end_link.clone(), shape: "any", role: "the pushing hand" })
     })?;
+    let mut hands = vec![hand_collider];
+    if let Some(arm) = &robot.second_arm {
+        hands.push(platform.sim().collider_of(&arm.end_link).ok_or_else(|| {
+            sim_err(SimError::NoCollisionShape { link: arm.end_link.clone(), shape: "any", role: "the second hand" })
+        })?);
+    }
     let body_link = &robot.config.locomotion.body_link;
     let mut reflex = Reflex::new(target.clone());
     let mut trace = Vec::new();
@@ -199,16 +215,17 @@ pub fn rollout(
             acceleration_mps2: shoulder_target.acceleration_mps2,
             force_n: shoulder_target.force_n,
         };
-        platform.tick(robot, &command, t, record.first_contact_s.is_some()).map_err(sim_err)?;
+        let second = robot.second_arm.as_ref().map(|a| a.follow(&command, reflex.engagement(t)));
+        platform.tick(robot, &command, second.as_ref(), t, record.first_contact_s.is_some()).map_err(sim_err)?;
         record.steps += 1;
-        let r = read(platform.as_ref(), robot, wall, hand_collider);
+        let r = read(platform.as_ref(), robot, wall, &hands);
         hand_touching = r.hand_touching;
         if r.wall_impulse_ns > 0.0 {
             record.contact_steps += 1;
             record.impulse_ns += r.wall_impulse_ns;
         }
         record.other_impulse_ns += r.other_impulse_ns;
-        // The push starts when the hand touches (the body bumping into the wall is not a push).
+        // The push starts when a hand touches (the body bumping into the wall is not a push).
         if hand_touching && record.first_contact_s.is_none() {
             record.first_contact_s = Some(t + DT_S);
         }
@@ -230,6 +247,7 @@ pub fn rollout(
             velocity_mps: r.velocity_mps,
             heading_rad: yaw_of(&body_pose.rotation),
             wall_force_n: r.wall_impulse_ns / DT_S,
+            second_hand_force_n: r.second_hand_impulse_ns / DT_S,
             hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
             hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
             link_poses: link_poses(world, sim, record.steps),

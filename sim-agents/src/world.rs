@@ -743,14 +743,29 @@ pub struct HandSpring {
 }
 
 impl HandSpring {
-    /// The spring of `robot` in `sim`, if it has one.
-    pub fn of(robot: &crate::Robot, sim: &SimRobot) -> Result<Option<HandSpring>, SimError> {
-        let Some(c) = &robot.config.arm.compliance else { return Ok(None) };
-        Ok(Some(HandSpring {
-            joint: sim.joint(&c.joint)?,
-            stiffness: c.stiffness_n_per_m,
-            damping: c.damping_ns_per_m,
-        }))
+    /// The springs of `robot` in `sim`: the pushing hand's (`[arm.compliance]`) and the held
+    /// arm's (`[hold.compliance]`, unless the hold is locked, which locks its slide too).
+    pub fn of(robot: &crate::Robot, sim: &SimRobot) -> Result<Vec<HandSpring>, SimError> {
+        let held = robot
+            .config
+            .hold
+            .as_ref()
+            .filter(|h| h.mode() != crate::robot::HoldMode::Locked)
+            .and_then(|h| h.compliance.as_ref());
+        robot
+            .config
+            .arm
+            .compliance
+            .iter()
+            .chain(held)
+            .map(|c| {
+                Ok(HandSpring {
+                    joint: sim.joint(&c.joint)?,
+                    stiffness: c.stiffness_n_per_m,
+                    damping: c.damping_ns_per_m,
+                })
+            })
+            .collect()
     }
 
     /// Applies `-k q - c qd` for this step.
@@ -782,20 +797,43 @@ pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector
     total
 }
 
-/// The impulse of the last step on the wall split into the contact of collider `hand` and all
-/// the others (body, ball, other links), N s, world frame.
+/// The impulse of the last step on the wall split into the contacts of the `hands` colliders
+/// (the pushing hand, and a second arm's that follows the reflex controller) and all the others
+/// (body, ball, other links), N s, world frame.
 pub fn wall_impulse_by_contact(
     world: &PhysicsWorld,
     wall: ColliderHandle,
-    hand: ColliderHandle,
+    hands: &[ColliderHandle],
 ) -> (Vector3<f64>, Vector3<f64>) {
     let (mut on_hand, mut others) = (Vector3::zeros(), Vector3::zeros());
     for pair in world.narrow_phase.contact_pairs_with(wall) {
         let imp = from_vec(pair.total_impulse());
         let (imp, other) = if pair.collider1 == wall { (imp, pair.collider2) } else { (-imp, pair.collider1) };
-        if other == hand { on_hand += imp } else { others += imp }
+        if hands.contains(&other) { on_hand += imp } else { others += imp }
     }
     (on_hand, others)
+}
+
+/// The normal impulse of the last step of every contact between a collider of `sim` and one
+/// that is not the robot's (floor, wall), on the robot, N s, world frame. Friction is left
+/// out: rapier 0.36 keeps a contact's friction impulse only as its warm-start vector, which in
+/// rolling (sticking) contact reads near zero while the friction acts (a balancing Ballbot's
+/// momentum changed by about 40 N s/s more than it showed).
+pub fn external_normal_impulse(world: &PhysicsWorld, sim: &SimRobot) -> Vector3<f64> {
+    let ours: std::collections::HashSet<ColliderHandle> = sim.colliders.iter().map(|(_, c)| *c).collect();
+    let mut total = Vector3::zeros();
+    for &c in &ours {
+        for pair in world.narrow_phase.contact_pairs_with(c) {
+            let (a, b) = (pair.collider1, pair.collider2);
+            if ours.contains(&a) && ours.contains(&b) {
+                continue;
+            }
+            // The normal points from collider1 to collider2: it pushes collider2 along it.
+            let on2 = from_vec(pair.total_impulse());
+            total += if b == c { on2 } else { -on2 };
+        }
+    }
+    total
 }
 
 /// Total linear momentum of a robot's links, N s, world frame.
@@ -843,6 +881,45 @@ pub fn drive_arm(
         sim.apply_joint_effort(world, i, tau[k])?;
     }
     Some(tau)
+}
+
+/// The simulator side of a second arm that follows the reflex controller
+/// ([`crate::robot::SecondArm`]): its joints in the simulated robot and its impedance
+/// controller (the pushing arm's gains, the held pose as its rest pose).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SecondArmDrive {
+    /// Its joints (indices into the robot's simulated joints), chain order.
+    pub joints: Vec<usize>,
+    /// Its controller.
+    pub controller: crate::control::CartesianImpedance,
+}
+
+impl SecondArmDrive {
+    /// The drive of `robot`'s second arm in `sim`, if it has one.
+    pub fn of(robot: &crate::Robot, sim: &SimRobot) -> Result<Option<SecondArmDrive>, SimError> {
+        let (Some(arm), Some(h)) = (&robot.second_arm, &robot.config.hold) else { return Ok(None) };
+        let joints = arm.chain.joints.iter().map(|j| sim.joint(&j.name)).collect::<Result<_, _>>()?;
+        let controller =
+            crate::control::CartesianImpedance { gains: robot.config.gains.clone(), neutral_q: h.q.clone() };
+        Ok(Some(SecondArmDrive { joints, controller }))
+    }
+
+    /// One control tick: the second hand towards `command` (arm base frame; `None` holds its
+    /// rest position).
+    pub fn drive(
+        &self,
+        world: &mut PhysicsWorld,
+        sim: &SimRobot,
+        robot: &crate::Robot,
+        command: Option<&crate::control::CartesianCommand>,
+        gravity_in_base: &Vector3<f64>,
+    ) {
+        if let Some(arm) = &robot.second_arm {
+            let rest = crate::control::CartesianCommand::hold(arm.rest_hand_m);
+            let command = command.unwrap_or(&rest);
+            drive_arm(world, sim, &self.joints, &arm.chain, &self.controller, command, gravity_in_base);
+        }
+    }
 }
 
 /// Adds a fixed floor: a slab whose top is the plane z = 0, with `friction`.

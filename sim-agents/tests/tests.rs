@@ -278,7 +278,8 @@ mod rapier_world {
             let start = nalgebra::Isometry3::translation(0.3, 0.2, 0.1);
             let sim = add_robot(&mut world, &robot.urdf, root, &start, true).unwrap();
             let fixed = robot.urdf.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Fixed)).count();
-            assert!(fixed > 0);
+            // The PushBot's knobs sit on fixed joints (the Ballbot's on sprung slides).
+            assert!(fixed > 0 || name == "ballbot", "{name}");
             // The PushBot's planar base (prismatic x, prismatic y, yaw) runs through two virtual
             // links, which become part of one three-DoF rapier joint.
             let virtual_links = if name == "pushbot" { 2 } else { 0 };
@@ -311,17 +312,17 @@ mod rapier_world {
     fn a_rigid_hold_locks_the_held_arm_at_its_pose() {
         let robot = ballbot();
         let locked = robot.locked_joints();
-        assert_eq!(locked.len(), 7, "ballbot.toml holds the left arm rigidly");
+        assert_eq!(locked.len(), 8, "ballbot.toml holds the left arm and its knob's slide rigidly");
         let mut world = new_world(0.001);
         world.gravity = rapier3d_f64::math::Vector::ZERO;
         let start = nalgebra::Isometry3::translation(0.0, 0.0, 0.1);
         let free = add_robot(&mut world, &robot.urdf, "body", &start, true).unwrap();
         let sim = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &locked).unwrap();
-        assert_eq!(sim.bodies.len(), free.bodies.len() - 7);
+        assert_eq!(sim.bodies.len(), free.bodies.len() - 8);
         assert!(sim.joint_index("l_elbow").is_none() && sim.joint_index("r_elbow").is_some());
         // The left knob sits where the control model puts the held pose.
         let hold = robot.config.hold.as_ref().unwrap();
-        let chain = build_chain(&robot.urdf, "body", "l_knob", &[]).unwrap();
+        let chain = build_chain(&robot.urdf, "body", "l_knob", &["l_knob_slide"]).unwrap();
         let expected = start * chain.forward_kinematics(&hold.q);
         let got = sim.link_pose(&world, "l_knob").unwrap();
         assert!((got.translation.vector - expected.translation.vector).norm() < 1e-9);
@@ -330,8 +331,9 @@ mod rapier_world {
         let bad = std::collections::BTreeMap::from([("l_elbw".to_owned(), 0.0)]);
         let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
         assert!(e.to_string().contains("l_elbw"), "{e}");
+        let pushbot = shipped::robot("pushbot").unwrap();
         let bad = std::collections::BTreeMap::from([("l_knob_mount".to_owned(), 0.0)]);
-        let e = add_robot_locked(&mut world, &robot.urdf, "body", &start, true, &bad).unwrap_err();
+        let e = add_robot_locked(&mut world, &pushbot.urdf, "body", &start, true, &bad).unwrap_err();
         assert!(e.to_string().contains("l_knob_mount"), "{e}");
     }
 
@@ -749,6 +751,68 @@ mod ballbot_world {
     }
 
     #[test]
+    fn wall_impulse_equals_the_momentum_change_of_a_ballbot_on_a_frictionless_floor() {
+        // As the PushBot's test: the Ballbot (ball root, spherical joint, 7-DoF arm under the
+        // impedance controller, sprung knob) drifts sideways at 0.5 m/s into a wall at y = 0, its
+        // right knob held out towards it; the knob hits, its slide's spring and the arm take the
+        // impact and push off. Floor and wall are frictionless and the balancer is off (it would
+        // need the floor's friction, whose impulse rapier 0.36 does not report in rolling
+        // contact), so the wall's normal impulse is the only horizontal external one: it must
+        // equal the robot's momentum change within 2 %, and gravity plus the floor's the
+        // vertical one.
+        let robot = ballbot();
+        let mut bb = BallbotSim::new(&robot, 0.0, 1.0, 0.0, [0.0, -0.5]).unwrap();
+        for (_, c) in bb.world.colliders.iter_mut() {
+            c.set_friction(0.0);
+            c.set_friction_combine_rule(rapier3d_f64::prelude::CoefficientCombineRule::Min);
+        }
+        let wall = add_wall(&mut bb.world, &nalgebra::Isometry3::identity(), 0.0);
+        let knob = bb.sim.collider_of("r_knob").unwrap();
+        let shoulder = robot.base_from_shoulder.translation.vector;
+        let cmd = CartesianCommand::hold(shoulder + Vector3::new(0.1, -0.6, -0.3));
+        let tick = |bb: &mut BallbotSim| {
+            clear_efforts(&mut bb.world, &bb.sim);
+            let body = *bb.world.bodies[bb.body].position();
+            let g = from_pose(&body).rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+            drive_arm(&mut bb.world, &bb.sim, &bb.arm, &robot.arm, &bb.controller, &cmd, &g).unwrap();
+            for s in &bb.springs {
+                s.apply(&mut bb.world, &bb.sim);
+            }
+            bb.world.step();
+        };
+        // One step first: the start's link velocities settle into the multibody's.
+        tick(&mut bb);
+        let p0 = linear_momentum(&bb.world, &bb.sim);
+        let steps: u32 = 800;
+        let (mut on_knob, mut others, mut external) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let mut peak = 0.0f64;
+        for _ in 0..steps {
+            tick(&mut bb);
+            let (k, o) = wall_impulse_by_contact(&bb.world, wall, &[knob]);
+            peak = peak.max(k.norm() / DT_S);
+            on_knob += k;
+            others += o;
+            external += external_normal_impulse(&bb.world, &bb.sim);
+        }
+        let dp = linear_momentum(&bb.world, &bb.sim) - p0;
+        let gravity = -GRAVITY_MPS2 * robot.total_mass_kg * f64::from(steps) * DT_S;
+        eprintln!(
+            "knob on the wall {on_knob:.3?} N s (peak {peak:.0} N), other wall contacts {others:.3?}, \
+             momentum change {dp:.3?} N s, lean {:.3} rad",
+            bb.lean_rad()
+        );
+        assert!(on_knob.y > 20.0, "the knob must push on the wall: {on_knob:?}");
+        assert!(others.norm() < 1e-9, "only the knob touches the wall: {others:?}");
+        assert!(dp.y > 0.2 * 0.5 * robot.total_mass_kg, "the wall must stop a good part of its momentum: {dp:?}");
+        let tolerance = 0.02 * dp.y;
+        assert!((on_knob.y - dp.y).abs() < tolerance, "y: impulse {} vs momentum change {}", on_knob.y, dp.y);
+        assert!(dp.x.abs() < tolerance, "x: no horizontal force along the wall, momentum change {}", dp.x);
+        // Vertically, the floor's normal impulse (from the contacts) balances gravity's.
+        let z = external.z + gravity;
+        assert!((dp.z - z).abs() < tolerance, "z: impulses {z} vs momentum change {}", dp.z);
+    }
+
+    #[test]
     fn ballbot_balances_10_s_standing_and_recovers_from_a_push() {
         let robot = ballbot();
         let cmd = hold_command(&robot);
@@ -884,6 +948,145 @@ mod ballbot_rollouts {
             let last = trace.last().unwrap();
             assert!(last.com_m.z > 0.7, "phi {phi}, 1/k {inv_k}: CoM at {:?}", last.com_m);
         }
+    }
+}
+
+mod two_arms {
+    use super::*;
+
+    /// The shipped Ballbot with its `[hold]` mode replaced by `mode`, loaded from a temporary
+    /// folder (plus `extra` edits of the TOML).
+    fn ballbot_with(mode: &str, extra: impl Fn(String) -> String) -> Result<Robot, RobotError> {
+        let dir = tempfile::tempdir().unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("ballbot.toml"))
+            .unwrap()
+            .replace("mode = \"locked\"", &format!("mode = \"{mode}\""));
+        std::fs::write(dir.path().join("b.toml"), extra(toml)).unwrap();
+        std::fs::copy(robots_dir().join("ballbot.urdf"), dir.path().join("ballbot.urdf")).unwrap();
+        Robot::load(&dir.path().join("b.toml"))
+    }
+
+    #[test]
+    fn engagement_rises_over_the_push_blend_and_falls_over_the_recovery() {
+        let lib = shipped::library().unwrap();
+        let robot = ballbot();
+        let skill = lib.get(&"jogging-45-60".parse().unwrap()).unwrap();
+        let mut reflex = Reflex::new(RetargetedSkill::new(&robot.summary(), skill, 0.0, 0.001));
+        assert_eq!(reflex.engagement(0.1), (0.0, 0.0, 0.0), "freemotion");
+        reflex.update(1.0, true);
+        let d = reflex.skill.duration_s;
+        // Derivatives by central differences, inside the blend and inside the recovery.
+        let fd = |r: &Reflex, t: f64| {
+            let h = 1e-5;
+            let (a, b) = (r.engagement(t - h), r.engagement(t + h));
+            ((b.0 - a.0) / (2.0 * h), (b.1 - a.1) / (2.0 * h))
+        };
+        let t = 1.0 + 0.1 * d;
+        let (w, dw, ddw) = reflex.engagement(t);
+        assert!(w > 0.1 && w < 0.9, "half way through the blend: {w}");
+        let (dw_fd, ddw_fd) = fd(&reflex, t);
+        assert!((dw - dw_fd).abs() < 1e-4 * dw.abs().max(1.0), "{dw} vs {dw_fd}");
+        assert!((ddw - ddw_fd).abs() < 1e-3 * ddw.abs().max(1.0), "{ddw} vs {ddw_fd}");
+        assert_eq!(reflex.engagement(1.0 + 0.5 * d), (1.0, 0.0, 0.0), "after the blend, fully engaged");
+        reflex.update(1.0 + d, false);
+        assert!(matches!(reflex.mode, ReflexMode::Recovery { .. }));
+        let t = 1.0 + d + 0.3 * reflex.recovery_s;
+        let (w, dw, _) = reflex.engagement(t);
+        assert!(w > 0.1 && w < 0.9 && dw < 0.0, "recovering: {w}, {dw}");
+        assert!((dw - fd(&reflex, t).0).abs() < 1e-4 * dw.abs().max(1.0));
+        assert!(reflex.engagement(1.0 + d + reflex.recovery_s).0.abs() < 1e-12, "back at rest");
+    }
+
+    #[test]
+    fn the_second_arm_follows_from_rest_onto_the_offset_target_within_its_workspace() {
+        let robot =
+            ballbot_with("reflex", |t| t.replace("hand_offset_m = [0.0, 0.0, 0.0]", "hand_offset_m = [0.0, 0.1, 0.0]"))
+                .unwrap();
+        let arm = robot.second_arm.as_ref().unwrap();
+        assert_eq!(arm.hand_offset_m, Vector3::new(0.0, 0.1, 0.0));
+        let hold = robot.config.hold.as_ref().unwrap();
+        assert_eq!(arm.rest_hand_m, arm.chain.forward_kinematics(&hold.q).translation.vector);
+        let command = CartesianCommand {
+            position_m: Vector3::new(0.4, 0.0, 1.0),
+            velocity_mps: Vector3::new(0.2, 0.0, 0.0),
+            acceleration_mps2: Vector3::new(0.0, 1.0, 0.0),
+            force_n: Vector3::new(0.0, 10.0, 0.0),
+        };
+        assert_eq!(arm.follow(&command, (0.0, 0.0, 0.0)), CartesianCommand::hold(arm.rest_hand_m));
+        let full = arm.follow(&command, (1.0, 0.0, 0.0));
+        assert!((full.position_m - (command.position_m + arm.hand_offset_m)).norm() < 1e-12, "reachable: as offset");
+        assert_eq!(full.velocity_mps, command.velocity_mps);
+        assert_eq!(full.force_n, command.force_n);
+        // Out of reach: on the workspace sphere of its own shoulder.
+        let far = CartesianCommand::hold(Vector3::new(0.0, -2.0, 1.3));
+        let p = arm.follow(&far, (1.0, 0.0, 0.0)).position_m;
+        assert!(((p - arm.shoulder_m).norm() - arm.workspace_m).abs() < 1e-12);
+        // Half way, moving: position, velocity and acceleration of the blend.
+        let (w, dw, ddw) = (0.5, 2.0, 3.0);
+        let half = arm.follow(&command, (w, dw, ddw));
+        let d = command.position_m + arm.hand_offset_m - arm.rest_hand_m;
+        assert!((half.position_m - (arm.rest_hand_m + d * w)).norm() < 1e-12);
+        assert!((half.velocity_mps - (command.velocity_mps * w + d * dw)).norm() < 1e-12);
+        let a = command.acceleration_mps2 * w + command.velocity_mps * (2.0 * dw) + d * ddw;
+        assert!((half.acceleration_mps2 - a).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_second_arm_meets_the_wall_and_takes_part_of_the_impact() {
+        let lib = shipped::library().unwrap();
+        let skill = lib.get(&"jogging-45-60".parse().unwrap()).unwrap();
+        let locked = ballbot();
+        let two = ballbot_with("reflex", |t| t).unwrap();
+        let (one_arm, locked_trace) = rollout(&locked, skill, 88.0, 0.001).unwrap();
+        let (o, trace) = rollout(&two, skill, 88.0, 0.001).unwrap();
+        assert!(o.succeeded() && !o.fell, "{o:?}");
+        let tc = o.first_contact_s.unwrap();
+        // Freemotion: the left arm holds its rest pose, so the approach is the locked arm's.
+        assert!((tc - one_arm.first_contact_s.unwrap()).abs() < 0.005, "first contact {tc} vs {one_arm:?}");
+        let second_j: f64 = trace.iter().map(|s| s.second_hand_force_n * DT_S).sum();
+        let second_peak = trace.iter().map(|s| s.second_hand_force_n).fold(0.0, f64::max);
+        // A real share of the push, through the sprung knob (its spring, not a strut).
+        assert!(second_j > 0.1 * o.impulse_ns, "the second hand pushes: {second_j} of {} N s", o.impulse_ns);
+        assert!(second_peak > 100.0 && second_peak < 2000.0, "second hand's peak {second_peak} N");
+        assert!(second_j < o.impulse_ns, "the second hand's impulse is part of J");
+        let first_second = trace.iter().find(|s| s.second_hand_force_n > 0.0).map(|s| s.t_s).unwrap();
+        assert!(first_second > tc && first_second < tc + 0.5, "it meets the wall during the push: {first_second}");
+        // The locked arm never pushes.
+        assert!(locked_trace.iter().all(|s| s.second_hand_force_n == 0.0));
+    }
+
+    #[test]
+    fn second_arm_settings_that_do_not_fit_are_named() {
+        let err = ballbot_with("reflex", |t| t.replace("end_link = \"l_knob\"\n", "")).unwrap_err().to_string();
+        assert!(err.contains("hold.end_link") && err.contains("reflex"), "{err}");
+        let err = ballbot_with("reflex", |t| t.replace("end_link = \"l_knob\"", "end_link = \"l_wr2\""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("hold.end_link") && err.contains("l_wr2") && err.contains("collision"), "{err}");
+        let err = ballbot_with("reflex", |t| t.replace("end_link = \"l_knob\"", "end_link = \"l_nob\""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("hold.end_link") && err.contains("l_nob"), "{err}");
+        let err =
+            ballbot_with("reflex", |t| t.replace("\"l_sh_pitch\", \"l_sh_roll\"", "\"l_sh_roll\", \"l_sh_pitch\""))
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("hold.joints") && err.contains("in order"), "{err}");
+        let err = ballbot_with("reflex", |t| t.replace("end_link = \"l_knob\"", "end_link = \"l_knob\"\nrigid = true"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("hold.rigid") && err.contains("Reflex"), "{err}");
+        let err = ballbot_with("flailing", |t| t).unwrap_err().to_string();
+        assert!(err.contains("flailing") && err.contains("mode"), "{err}");
+        let err =
+            ballbot_with("reflex", |t| t.replace("hand_offset_m = [0.0, 0.0, 0.0]", "hand_offset_m = [0.0, nan, 0.0]"))
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("hold.hand_offset_m"), "{err}");
+        // The older spelling still locks.
+        let old = ballbot_with("locked", |t| t.replace("mode = \"locked\"", "rigid = true")).unwrap();
+        assert_eq!(old.locked_joints().len(), 8);
+        assert!(old.second_arm.is_none());
     }
 }
 
