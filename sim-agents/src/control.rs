@@ -1,9 +1,16 @@
 //! The Cartesian impedance controller of the paper's IV-B (gains in Table II):
-//! `tau = C qd + G + J^T (xdd_d + Kp e + Kd ed + F_ff) + N (Kpq eq + Kdq eqd)`, with
+//! `tau = C qd + G + J^T (Lambda xdd_d + Kp e + Kd ed + F_ff) + N (Kpq eq + Kdq eqd)`, with
 //! `N = I - J# J` for redundant arms and `N = I` otherwise. It reads the control model
 //! ([`Chain`]), never the simulator, as on a real robot. Position task, shoulder/base frame.
+//!
+//! The paper (and `DESIGN.md` section 5) write `J^T (xdd_d + Kp e + Kd ed)`: an acceleration
+//! added to forces, right only for a hand of 1 kg effective mass. Here the desired acceleration
+//! is scaled by the task-space inertia `Lambda = (J M^-1 J^T)^-1` (the force that accelerates
+//! the hand so), see [`task_inertia`]. Unscaled, the 0.08 kg PushBot arm got about twelve times
+//! the force its push path asks for: its elbow spun at up to 770 rad/s and rapier's multibody
+//! then lost a third of the robot's momentum in free flight.
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::dynamics::Chain;
 use crate::robot::Gains;
@@ -62,7 +69,7 @@ impl CartesianImpedance {
         let xd = &jac * &qd_v;
         let e = command.position_m - x;
         let ed = command.velocity_mps - Vector3::new(xd[0], xd[1], xd[2]);
-        let f = command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x + command.force_n;
+        let f = task_inertia(chain, q, &jac) * command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x + command.force_n;
         let tau_cmd = jac.transpose() * DVector::from_column_slice(f.as_slice());
         let tau_f = chain.coriolis(q, qd) + chain.gravity(q, gravity_in_base);
         let tau_q = DVector::from_iterator(n, (0..n).map(|i| g.kp_q * (self.neutral_q[i] - q[i]) - g.kd_q * qd[i]));
@@ -74,4 +81,30 @@ impl CartesianImpedance {
         };
         tau_f + tau_cmd + tau_n
     }
+}
+
+/// Smallest singular value of `J M^-1 J^T` kept, relative to its largest, in [`task_inertia`]:
+/// a direction the arm can hardly move in (stretched straight, or out of a planar arm's plane)
+/// gets no acceleration feed-forward instead of an unbounded one.
+pub const TASK_INERTIA_RCOND: f64 = 1e-2;
+
+/// The hand's task-space inertia `Lambda = (J M^-1 J^T)^-1` at `q` (3x3, kg), `jac` the position
+/// rows of the Jacobian: the inverse over the singular directions of `J M^-1 J^T` at least
+/// [`TASK_INERTIA_RCOND`] of its largest (zero in the others).
+pub fn task_inertia(chain: &Chain, q: &[f64], jac: &DMatrix<f64>) -> Matrix3<f64> {
+    let m = chain.mass_matrix(q);
+    let Some(m_inv) = m.cholesky().map(|c| c.inverse()) else { return Matrix3::zeros() };
+    let a = jac * m_inv * jac.transpose();
+    let a = Matrix3::from_iterator(a.iter().copied());
+    let svd = a.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else { return Matrix3::zeros() };
+    let largest = svd.singular_values.max();
+    let mut inv = Matrix3::zeros();
+    for i in 0..3 {
+        let s = svd.singular_values[i];
+        if s > TASK_INERTIA_RCOND * largest && s > 0.0 {
+            inv += v_t.row(i).transpose() * u.column(i).transpose() / s;
+        }
+    }
+    inv
 }

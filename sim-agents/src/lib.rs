@@ -49,7 +49,7 @@ mod world;
 
 pub use balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
-pub use control::{CartesianCommand, CartesianImpedance};
+pub use control::{CartesianCommand, CartesianImpedance, TASK_INERTIA_RCOND, task_inertia};
 pub use costs::{COST_RATE_HZ, HORIZON_S, SCENE_EVERY_STEPS, TraceSample};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,

@@ -671,6 +671,64 @@ mod rollouts {
     }
 
     #[test]
+    fn task_inertia_inverts_the_hand_mobility_where_the_arm_can_move() {
+        // Lambda (J M^-1 J^T) is the identity for the 7-DoF arm and the projector onto the
+        // arm's plane for the planar 2-DoF one; a point mass on a light arm weighs as itself.
+        for (robot, planar) in [(ballbot(), false), (pushbot(), true)] {
+            let q = robot.config.arm.neutral_q_rad.clone();
+            let jac: nalgebra::DMatrix<f64> = robot.arm.jacobian(&q).rows(0, 3).into_owned();
+            let m_inv = robot.arm.mass_matrix(&q).try_inverse().unwrap();
+            let a = &jac * m_inv * jac.transpose();
+            let a = nalgebra::Matrix3::from_iterator(a.iter().copied());
+            let lambda = task_inertia(&robot.arm, &q, &jac);
+            let expected = if planar {
+                nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0))
+            } else {
+                nalgebra::Matrix3::identity()
+            };
+            assert!((lambda * a - expected).norm() < 1e-9, "{}: {}", robot.config.name, lambda * a);
+            assert!((lambda - lambda.transpose()).norm() < 1e-9 * lambda.norm(), "symmetric");
+            let e = lambda.symmetric_eigen().eigenvalues;
+            assert!(e.iter().all(|v| *v > -1e-9), "positive semidefinite: {e}");
+            eprintln!("{}: hand inertia eigenvalues {e:.3} kg", robot.config.name);
+        }
+    }
+
+    #[test]
+    fn a_pushbot_rollout_changes_momentum_only_by_its_wall_impulse() {
+        // On the frictionless floor only wall contacts change the PushBot's momentum: normal
+        // to the wall by the normal impulse J (+ the body's bumps). This failed when the
+        // desired acceleration was fed forward unscaled: the elbow spun at hundreds of rad/s
+        // and rapier's multibody lost momentum in free flight (walking-0-30, phi -73.1, 1/k
+        // 0.0157: 0.26 N s of momentum change for J = 0.56 N s).
+        let lib = library();
+        let robot = pushbot();
+        let m = robot.total_mass_kg;
+        let cases = [
+            ("walking-0-30", -73.1, 0.0157),
+            ("walking-0-90", -19.3, 0.0004),
+            ("walking-45-90", -78.6, 0.0169),
+            ("jogging-0-45", -49.3, 0.0078),
+            ("jogging-45-90", 81.4, 0.0070),
+            ("jogging-45-45", 32.3, 0.0092),
+        ];
+        for (condition, phi, inv_k) in cases {
+            let skill = lib.get(&condition.parse().unwrap()).unwrap();
+            let (o, trace) = rollout(&robot, skill, phi, inv_k).unwrap();
+            let tc = o.first_contact_s.unwrap();
+            let at_contact = trace.iter().rposition(|s| s.t_s < tc).unwrap();
+            let dp = (trace.last().unwrap().velocity_mps - trace[at_contact].velocity_mps) * m;
+            let j = o.impulse_ns + o.other_impulse_ns;
+            eprintln!("{condition} phi {phi} 1/k {inv_k}: J {j:.3} N s, momentum change {dp:.3?}");
+            // Within 10 %: rapier reports a hard impact's normal impulse up to 7 % short (the part
+            // that pushes a penetration out is not in it; 1.3 % in a gentle contact).
+            assert!((dp.y - j).abs() < 0.1 * j + 0.01, "{condition}: J {j} vs momentum change {}", dp.y);
+            // Coulomb friction (0.5) bounds the change along the wall.
+            assert!(dp.x.abs() <= 0.5 * dp.y * 1.1 + 0.01, "{condition}: along the wall {} for {}", dp.x, dp.y);
+        }
+    }
+
+    #[test]
     fn copy_and_scale_pushes_off_in_every_condition_and_repeats_exactly() {
         let lib = library();
         let robot = pushbot();
