@@ -10,9 +10,10 @@
 //! - The rapier world ([`add_robot`], [`add_colliders`], [`add_wall`]): the URDF as a rapier3d-f64
 //!   multibody stepping [`DT_S`] (fixed links merged, virtual-link runs collapsed, rigid holds
 //!   locked).
-//! - Controllers: [`CartesianImpedance`], the Ballbot's [`Balancer`] (LQR on [`PlanarBallbot`]) in
-//!   [`BallbotSim`], and the [`Reflex`] state machine over a retargeted skill
-//!   ([`pushoff_skill::retarget`]).
+//! - Controllers: [`CartesianImpedance`] (the desired acceleration scaled by the hand's
+//!   [`task_inertia`]), the Ballbot's [`Balancer`] (LQR on [`PlanarBallbot`]) in [`BallbotSim`],
+//!   and the [`Reflex`] state machine over a retargeted skill ([`pushoff_skill::retarget`]); the
+//!   other arm is locked, held by PD or a [`SecondArm`] following the reflex ([`HoldMode`]).
 //! - [`rollout`]: a retargeted skill run on a robot for one condition ([`Platform`]: the body
 //!   of each [`LocomotionModel`]), scored by [`costs`] into a [`pushoff_proto::RolloutOutcome`];
 //!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove.
@@ -57,14 +58,14 @@ pub use dynamics::{
 pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap};
 pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
-pub use reflex::{Reflex, ReflexMode};
+pub use reflex::{PUSH_BLEND_FRACTION, Reflex, ReflexMode};
 pub use robot::{
     ArmConfig, ChainError, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
     ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
 pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, rollout};
 pub use world::{
-    DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, add_colliders, add_floor, add_robot, add_robot_locked, add_wall,
-    clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec, linear_momentum, new_world, to_pose,
-    to_vec, wall_impulse_by_contact, wall_normal_impulse,
+    DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_floor, add_robot,
+    add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,
+    linear_momentum, mesh_stand_in, new_world, to_pose, to_vec, wall_impulse_by_contact, wall_normal_impulse,
 };
