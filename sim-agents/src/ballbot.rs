@@ -157,8 +157,8 @@ impl BallbotSim {
         if let Some((_, idx)) = &held {
             start_q.extend(idx.iter().copied());
         }
-        if let (Some(d), Some(h)) = (&second, &robot.config.hold) {
-            start_q.extend(d.joints.iter().copied().zip(h.q.iter().copied()));
+        if let Some(d) = &second {
+            start_q.extend(d.rest_pose());
         }
         sim.set_joint_positions(&mut world, &start_q)
             .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;

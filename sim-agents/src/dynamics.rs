@@ -124,6 +124,13 @@ impl Chain {
         self.joints.len()
     }
 
+    /// Length from the first joint to the end effector along the chain's joint origins, m (the
+    /// arm's reach when stretched).
+    pub fn length_m(&self) -> f64 {
+        self.joints.iter().skip(1).map(|j| j.parent_from_joint.translation.vector.norm()).sum::<f64>()
+            + self.tip.translation.vector.norm()
+    }
+
     /// Pose of every moved body in the chain base frame, base to tip.
     pub fn body_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
         let mut t = Isometry3::identity();

@@ -115,10 +115,9 @@ impl Hovercraft {
         };
         let springs = HandSpring::of(robot, &sim)?;
         let second = SecondArmDrive::of(robot, &sim)?;
-        if let (Some(d), Some(h)) = (&second, &robot.config.hold) {
-            let at_rest: Vec<(usize, f64)> = d.joints.iter().copied().zip(h.q.iter().copied()).collect();
-            sim.set_joint_positions(&mut world, &at_rest)
-                .ok_or_else(|| SimError::NoJointState { joint: h.joints[0].clone() })?;
+        if let (Some(d), Some(arm)) = (&second, &robot.second_arm) {
+            sim.set_joint_positions(&mut world, &d.rest_pose().collect::<Vec<_>>())
+                .ok_or_else(|| SimError::NoJointState { joint: arm.chain.joints[0].name.clone() })?;
         }
         Ok(Hovercraft { world, sim, arm, hold, controller, yaw, springs, second })
     }

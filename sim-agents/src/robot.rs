@@ -340,18 +340,6 @@ pub enum HoldMode {
     Reflex,
 }
 
-impl std::str::FromStr for HoldMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<HoldMode, String> {
-        match s {
-            "locked" => Ok(HoldMode::Locked),
-            "pd" => Ok(HoldMode::Pd),
-            "reflex" => Ok(HoldMode::Reflex),
-            _ => Err(format!("unknown hold mode {s:?} (known: locked, pd, reflex)")),
-        }
-    }
-}
-
 /// The optional `[hold]` table: joints held at a pose (e.g. the other arm), locked, by PD, or
 /// as a second arm that follows the reflex controller ([`HoldMode`]).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -422,22 +410,13 @@ impl SecondArm {
     /// scaled by w.
     pub fn follow(&self, command: &CartesianCommand, engagement: (f64, f64, f64)) -> CartesianCommand {
         let (w, dw, ddw) = engagement;
-        let p = command.position_m + self.hand_offset_m - self.shoulder_m;
-        let r = p.norm();
-        let (goal, v, a) = if r <= self.workspace_m {
-            (p + self.shoulder_m, command.velocity_mps, command.acceleration_mps2)
-        } else {
-            // On the sphere: the tangential parts of velocity and acceleration.
-            let u = p / r;
-            let f = self.workspace_m / r;
-            let tangential = |v: Vector3<f64>| (v - u * u.dot(&v)) * f;
-            (
-                self.shoulder_m + u * self.workspace_m,
-                tangential(command.velocity_mps),
-                tangential(command.acceleration_mps2),
-            )
-        };
-        let d = goal - self.rest_hand_m;
+        let (p, v, a) = pushoff_skill::retarget::within_sphere(
+            command.position_m + self.hand_offset_m - self.shoulder_m,
+            command.velocity_mps,
+            command.acceleration_mps2,
+            self.workspace_m,
+        );
+        let d = p + self.shoulder_m - self.rest_hand_m;
         CartesianCommand {
             position_m: self.rest_hand_m + d * w,
             velocity_mps: v * w + d * dw,
@@ -660,10 +639,7 @@ impl Robot {
         let base_from_shoulder =
             Isometry3::from_parts(arm.joints[0].parent_from_joint.translation, UnitQuaternion::identity());
         let total_mass_kg = urdf.links.iter().map(|l| l.inertial.mass.value).sum();
-        let chain_length: f64 =
-            arm.joints.iter().skip(1).map(|j| j.parent_from_joint.translation.vector.norm()).sum::<f64>()
-                + arm.tip.translation.vector.norm();
-        let reach_m = config.arm.reach_m.unwrap_or(chain_length);
+        let reach_m = config.arm.reach_m.unwrap_or_else(|| arm.length_m());
         checker.numbers(&config)?;
         let robot = Robot {
             config,
@@ -731,13 +707,10 @@ impl ConfigCheck<'_> {
                 h.joints, config.arm.base_link
             )));
         }
-        let length: f64 =
-            chain.joints.iter().skip(1).map(|j| j.parent_from_joint.translation.vector.norm()).sum::<f64>()
-                + chain.tip.translation.vector.norm();
         Ok(Some(SecondArm {
             rest_hand_m: chain.forward_kinematics(&h.q).translation.vector,
             shoulder_m: chain.joints[0].parent_from_joint.translation.vector,
-            workspace_m: pushoff_skill::retarget::WORKSPACE_FRACTION * length,
+            workspace_m: pushoff_skill::retarget::WORKSPACE_FRACTION * chain.length_m(),
             hand_offset_m: Vector3::from(h.hand_offset_m),
             end_link: end.clone(),
             chain,

@@ -904,6 +904,11 @@ impl SecondArmDrive {
         Ok(Some(SecondArmDrive { joints, controller }))
     }
 
+    /// Its joints at its rest pose (the held pose), to start from.
+    pub fn rest_pose(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.joints.iter().copied().zip(self.controller.neutral_q.iter().copied())
+    }
+
     /// One control tick: the second hand towards `command` (arm base frame; `None` holds its
     /// rest position).
     pub fn drive(

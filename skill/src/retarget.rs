@@ -205,21 +205,28 @@ impl RetargetedSkill {
         let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
         let p = self.unclamped_push_m(t);
         let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
-        let r = p.norm();
-        if r <= self.workspace_m {
-            return PathPoint { position_m: p, velocity_mps: v, acceleration_mps2: a, force_n };
-        }
-        // d/dt (R p / |p|) = (R / |p|) (I - u u') p'; the curvature term of the second
-        // derivative is left out (it is second order in the small tangential motion).
-        let u = p / r;
-        let f = self.workspace_m / r;
-        PathPoint {
-            position_m: u * self.workspace_m,
-            velocity_mps: (v - u * u.dot(&v)) * f,
-            acceleration_mps2: (a - u * u.dot(&a)) * f,
-            force_n,
-        }
+        let (position_m, velocity_mps, acceleration_mps2) = within_sphere(p, v, a, self.workspace_m);
+        PathPoint { position_m, velocity_mps, acceleration_mps2, force_n }
     }
+}
+
+/// A moving point `p` (velocity `v`, acceleration `a`) kept within the sphere of radius `r`
+/// about the origin: unchanged inside; outside, scaled back onto the sphere with the tangential
+/// parts of its rates, `d/dt (r p / |p|) = (r / |p|) (I - u u') p'` (the curvature term of the
+/// second derivative is left out: it is second order in the small tangential motion).
+pub fn within_sphere(
+    p: Vector3<f64>,
+    v: Vector3<f64>,
+    a: Vector3<f64>,
+    r: f64,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let n = p.norm();
+    if n <= r {
+        return (p, v, a);
+    }
+    let u = p / n;
+    let f = r / n;
+    (u * r, (v - u * u.dot(&v)) * f, (a - u * u.dot(&a)) * f)
 }
 
 /// `p` scaled back onto the sphere of radius `r` when it lies outside.
