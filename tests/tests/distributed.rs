@@ -220,6 +220,8 @@ fn a_sigstopped_agent_past_its_lease_is_re_issued_and_its_late_outcome_is_a_dupl
         probe.status().filter(|s| s.trials.duplicates >= 1)
     });
     assert_eq!(s.trials.lost, 0);
+    // The status says "done" before the run writes its results; run-summary.json comes last.
+    wait_for(LONG, "the run's results written", &[&server, &a, &b], || lab.summary());
     assert_eq!(lab.table3(), offline_table3());
     drop((server, a, b));
 }
