@@ -20,29 +20,22 @@ pub enum ScenarioProfile {
     DynamicSimilarity,
 }
 
+impl ScenarioProfile {
+    /// Every profile with its name in robot TOMLs, options and tables.
+    pub const NAMES: [(&'static str, ScenarioProfile); 2] =
+        [("paper", ScenarioProfile::Paper), ("dynamic-similarity", ScenarioProfile::DynamicSimilarity)];
+
+    /// The name in robot TOMLs and tables.
+    pub fn as_str(self) -> &'static str {
+        name_of(&Self::NAMES, self)
+    }
+}
+
 impl std::str::FromStr for ScenarioProfile {
     type Err = ProtoError;
 
     fn from_str(s: &str) -> Result<Self, ProtoError> {
-        match s {
-            "paper" => Ok(ScenarioProfile::Paper),
-            "dynamic-similarity" => Ok(ScenarioProfile::DynamicSimilarity),
-            _ => Err(ProtoError::Unknown {
-                what: "scenario profile",
-                name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),
-                known: "paper, dynamic-similarity".into(),
-            }),
-        }
-    }
-}
-
-impl ScenarioProfile {
-    /// The name in robot TOMLs and tables.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ScenarioProfile::Paper => "paper",
-            ScenarioProfile::DynamicSimilarity => "dynamic-similarity",
-        }
+        parse_named(s, "scenario profile", &Self::NAMES)
     }
 }
 
@@ -62,12 +55,13 @@ pub enum ForceModel {
 }
 
 impl ForceModel {
+    /// Every force model with its name in robot TOMLs, options and tables.
+    pub const NAMES: [(&'static str, ForceModel); 2] =
+        [("offset", ForceModel::Offset), ("feed-forward", ForceModel::FeedForward)];
+
     /// The name in robot TOMLs, options and tables.
     pub fn as_str(self) -> &'static str {
-        match self {
-            ForceModel::Offset => "offset",
-            ForceModel::FeedForward => "feed-forward",
-        }
+        name_of(&Self::NAMES, self)
     }
 }
 
@@ -75,16 +69,23 @@ impl std::str::FromStr for ForceModel {
     type Err = ProtoError;
 
     fn from_str(s: &str) -> Result<Self, ProtoError> {
-        match s {
-            "offset" => Ok(ForceModel::Offset),
-            "feed-forward" => Ok(ForceModel::FeedForward),
-            _ => Err(ProtoError::Unknown {
-                what: "force model",
-                name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),
-                known: "offset, feed-forward".into(),
-            }),
-        }
+        parse_named(s, "force model", &Self::NAMES)
     }
+}
+
+/// The name of `value` in `names`.
+fn name_of<T: Copy + PartialEq>(names: &[(&'static str, T)], value: T) -> &'static str {
+    names.iter().find(|(_, v)| *v == value).map_or("", |(n, _)| n)
+}
+
+/// The value named `s` in `names`, or an error naming `what` was asked for and the known names
+/// (`s` quoted at most [`crate::error::MAX_QUOTED_KEY_CHARS`] characters long).
+fn parse_named<T: Copy>(s: &str, what: &'static str, names: &[(&'static str, T)]) -> Result<T, ProtoError> {
+    names.iter().find(|(n, _)| *n == s).map(|(_, v)| *v).ok_or_else(|| ProtoError::Unknown {
+        what,
+        name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),
+        known: names.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+    })
 }
 
 /// A robot as the method sees it: name, mass, reach, Cartesian stiffness, skill bounds and
@@ -138,5 +139,17 @@ mod tests {
         let e = "push".parse::<ForceModel>().unwrap_err().to_string();
         assert_eq!(e, "unknown force model \"push\" (known: offset, feed-forward)");
         assert_eq!("feed-forward".parse::<ForceModel>().ok(), Some(ForceModel::FeedForward));
+    }
+
+    #[test]
+    fn name_tables_agree_with_the_wire_names_and_parse_back() {
+        for (name, p) in ScenarioProfile::NAMES {
+            assert_eq!(serde_json::to_string(&p).unwrap(), format!("\"{name}\""));
+            assert_eq!((p.as_str(), name.parse::<ScenarioProfile>().ok()), (name, Some(p)));
+        }
+        for (name, m) in ForceModel::NAMES {
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{name}\""));
+            assert_eq!((m.as_str(), name.parse::<ForceModel>().ok()), (name, Some(m)));
+        }
     }
 }
