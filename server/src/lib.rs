@@ -56,4 +56,4 @@ pub use service::{
 };
 pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use store::{AnswerError, SkillStore, ThetaError};
-pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, paper_table3, table3_csv, table3_markdown};
+pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, WallBound, paper_table3, table3_csv, table3_markdown};

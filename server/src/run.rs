@@ -370,7 +370,20 @@ pub fn write_results(
     std::fs::create_dir_all(out).map_err(|cause| RunError::Io { path: out.to_owned(), cause })?;
     write("table3.csv", crate::table3_csv(&results).as_bytes())?;
     let summaries: Vec<_> = robots.iter().map(Robot::summary).collect();
-    write("table3.md", crate::table3_markdown(&results, settings, &summaries).as_bytes())?;
+    let bounds: Vec<crate::WallBound> = results
+        .iter()
+        .filter_map(|r| {
+            let robot = robots.iter().find(|x| x.config.name == r.best.robot)?;
+            let skill = library.skills.iter().find(|s| s.condition == r.best.condition)?;
+            Some(crate::WallBound {
+                robot: robot.config.name.clone(),
+                condition: r.best.condition.name(),
+                friction: robot.config.scenario.wall_friction,
+                e_p_min_m: pushoff_sim::position_error_bound_m(robot, skill)?,
+            })
+        })
+        .collect();
+    write("table3.md", crate::table3_markdown(&results, settings, &summaries, &bounds).as_bytes())?;
     let file =
         CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations, campaigns: results };
     write("campaigns.json", file.to_json_pretty().as_bytes())?;

@@ -34,6 +34,20 @@ pub struct PaperRow {
     pub values: [f64; 6],
 }
 
+/// The least e_p the wall allows in one case, for a robot the wall alone moves
+/// ([`pushoff_sim::position_error_bound_m`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallBound {
+    /// Robot.
+    pub robot: String,
+    /// Condition name.
+    pub condition: String,
+    /// The robot's wall friction coefficient.
+    pub friction: f64,
+    /// The bound, m.
+    pub e_p_min_m: f64,
+}
+
 /// The paper's rows.
 pub fn paper_table3() -> Vec<PaperRow> {
     PAPER_TABLE3_CSV
@@ -82,7 +96,12 @@ pub fn table3_csv(results: &[CampaignResult]) -> String {
 /// Markdown: the scenario profile and force model of each robot of `summaries`, each case beside
 /// the paper's, the improvement over copy-and-scale, where we do worse and why, and a summary per
 /// robot (mean e_p, cases with e_p < 0.2 m, mean c_t, F+ and J ranges, ours / the paper's).
-pub fn table3_markdown(results: &[CampaignResult], settings: &str, summaries: &[RobotSummary]) -> String {
+pub fn table3_markdown(
+    results: &[CampaignResult],
+    settings: &str,
+    summaries: &[RobotSummary],
+    bounds: &[WallBound],
+) -> String {
     let paper = paper_table3();
     let mut s = String::new();
     let _ = writeln!(s, "# Table III: ours beside the paper's\n");
@@ -132,6 +151,7 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str, summaries: &[
             r.evaluations
         );
     }
+    wall_bounds(&mut s, results, bounds, &paper);
     // The summary closes the file; the shortfalls, if any, come before it.
     let mut summary = String::new();
     let _ = writeln!(summary, "\n## Summary per robot\n");
@@ -241,4 +261,49 @@ pub fn table3_markdown(results: &[CampaignResult], settings: &str, summaries: &[
     }
     s.push_str(&summary);
     s
+}
+
+/// The section on what the wall allows, for the robots in `bounds`: per case the least e_p, and
+/// the paper's rows that lie below it.
+fn wall_bounds(s: &mut String, results: &[CampaignResult], bounds: &[WallBound], paper: &[PaperRow]) {
+    let mut robots: Vec<&str> = bounds.iter().map(|b| b.robot.as_str()).collect();
+    robots.dedup();
+    if robots.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## What the wall allows\n");
+    let _ = writeln!(
+        s,
+        "A robot moved only by its wall contacts (a hovercraft on a frictionless floor) leaves the wall with its \
+         approach velocity plus wall impulses, and each wall force lies in the friction cone (along the wall at \
+         most the friction coefficient times the normal part). So 2 s after first contact its CoM lies in the \
+         coasting point plus that cone, and no push can reach an e_p below the distance from the target to it \
+         (`pushoff_sim::position_error_bound_m`)."
+    );
+    for robot in robots {
+        let mine: Vec<&WallBound> = bounds.iter().filter(|b| b.robot == robot).collect();
+        let ours = |c: &str| results.iter().find(|r| r.best.robot == robot && r.best.condition.name() == c);
+        let cases: Vec<String> = mine.iter().map(|b| format!("{} {:.2}", b.condition, b.e_p_min_m)).collect();
+        let mean = mine.iter().map(|b| b.e_p_min_m).sum::<f64>() / mine.len() as f64;
+        let reachable = mine.iter().filter(|b| b.e_p_min_m < 0.2).count();
+        let ours_mean = mine.iter().filter_map(|b| ours(&b.condition)).map(|r| r.best.pos_error_or_nan()).sum::<f64>()
+            / mine.len() as f64;
+        let below: Vec<String> = mine
+            .iter()
+            .filter_map(|b| {
+                let p = paper.iter().find(|p| p.robot == robot && p.condition == b.condition)?;
+                (p.values[2] < b.e_p_min_m - 0.005)
+                    .then(|| format!("{} ({:.2} < {:.2})", b.condition, p.values[2], b.e_p_min_m))
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "\n- {robot}, wall friction {}: least e_p per case {}; mean {mean:.2} m (ours {ours_mean:.2} m), {reachable} of {} \
+             cases with a bound below 0.2 m. The paper's rows below the bound, out of reach of this model: {}.",
+            mine[0].friction,
+            cases.join(", "),
+            mine.len(),
+            if below.is_empty() { "none".to_owned() } else { below.join(", ") }
+        );
+    }
 }

@@ -132,7 +132,7 @@ fn campaign_finds_the_known_optimum_and_reports_it() {
     let paper_header =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../skill/data/table3.csv")).unwrap();
     assert_eq!(csv.lines().next(), paper_header.lines().next());
-    let md = table3_markdown(&[r], "test", &[]);
+    let md = table3_markdown(&[r], "test", &[], &[]);
     assert!(md.contains("walking-0-45") && md.contains("/ -85.8") && md.contains("3 of 18"), "{md}");
 }
 
@@ -216,7 +216,7 @@ fn table3_md_says_where_and_why_we_fall_short() {
             }
         })
         .collect();
-    let md = table3_markdown(&results, "test", &[pushbot().summary()]);
+    let md = table3_markdown(&results, "test", &[pushbot().summary()], &[]);
     assert!(md.contains("pushbot on \"paper\" with the force as offset"), "{md}");
     let why = md.split("## Where we do worse than the paper, and why").nth(1).expect("a shortfall section");
     assert!(why.contains("pushbot: mean e_p 0.50 m against the paper's 0.56 m, 0 against 3 cases"), "{why}");

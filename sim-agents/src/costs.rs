@@ -150,9 +150,58 @@ pub fn outcome(record: &RolloutRecord, trace: &[TraceSample], targets: &CostTarg
     o
 }
 
+/// The least position error c_p any push can reach when the wall is all that moves the robot (a
+/// hovercraft on a frictionless floor), m: from first contact, the CoM moves `HORIZON_S *
+/// velocity_mps` plus the double integral of the wall forces over the mass, and every wall force
+/// (hand, body, both hands) lies in the Coulomb cone of `friction`: normal part `n >= 0` along
+/// +y of the wall frame, along-wall part within `friction * n`. A sum of such forces, weighted
+/// by the time left, lies in the same cone, so the CoM 2 s after contact lies in `HORIZON_S *
+/// velocity + cone` and c_p is at least the distance from the target displacement to that set.
+/// `velocity_mps` is the CoM velocity at first contact (the approach: nothing touches before),
+/// `displacement_m` the target's, both in the wall frame (x, y).
+pub fn wall_only_position_bound_m(velocity_mps: [f64; 2], displacement_m: [f64; 2], friction: f64) -> f64 {
+    // The target relative to where the robot would coast to.
+    let (a, b) = (displacement_m[0] - HORIZON_S * velocity_mps[0], displacement_m[1] - HORIZON_S * velocity_mps[1]);
+    let mu = friction.max(0.0);
+    if b >= 0.0 && a.abs() <= mu * b {
+        return 0.0;
+    }
+    // Outside the cone: the nearest point lies on one of its two edges (or is the apex).
+    let norm = mu.hypot(1.0);
+    [-1.0, 1.0]
+        .into_iter()
+        .map(|side: f64| {
+            let (ux, uy) = (side * mu / norm, 1.0 / norm);
+            let along = (a * ux + b * uy).max(0.0);
+            (a - along * ux).hypot(b - along * uy)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Hand-computed cases of the wall-only bound: a target the cone holds, one beyond its edge,
+    /// one behind the wall side, and friction 0.
+    #[test]
+    fn the_wall_only_bound_is_the_distance_to_the_friction_cone() {
+        // Coasting 2 s at (1, 0) ends at (2, 0); the target (1.5, 1) is (-0.5, 1) from there,
+        // inside the cone of friction 0.5 (|-0.5| <= 0.5 * 1): reachable.
+        assert!(wall_only_position_bound_m([1.0, 0.0], [1.5, 1.0], 0.5).abs() < 1e-12);
+        // (-1, 1) from the coast point: outside the cone of 0.5. Its edge (-0.5, 1)/|.|; the
+        // distance from (-1, 1) to that line is |(-1) * 1 - 1 * (-0.5)| / sqrt(1.25) = 0.5 / 1.118.
+        let e = wall_only_position_bound_m([1.0, 0.0], [1.0, 1.0], 0.5);
+        assert!((e - 0.5 / 1.25f64.sqrt()).abs() < 1e-12, "{e}");
+        // With friction 1 the same target lies on the edge: reachable.
+        assert!(wall_only_position_bound_m([1.0, 0.0], [1.0, 1.0], 1.0).abs() < 1e-12);
+        // A target towards the wall from the coast point ((0, -0.3)): the apex is the nearest.
+        let e = wall_only_position_bound_m([0.5, 0.5], [1.0, 0.7], 0.5);
+        assert!((e - 0.3).abs() < 1e-12, "{e}");
+        // No friction: only the normal is free, the along-wall error stays.
+        let e = wall_only_position_bound_m([1.3, 0.0], [0.4, 2.0], 0.0);
+        assert!((e - 2.2).abs() < 1e-12, "{e}");
+    }
 
     /// A straight-line CoM path at constant velocity from t = 0.5 s, heading constant, with a
     /// wall-force pulse: every cost term is known by hand.

@@ -63,7 +63,7 @@ pub use robot::{
     ArmConfig, ChainError, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
     ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
-pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, rollout};
+pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, position_error_bound_m, rollout};
 pub use world::{
     DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_floor, add_robot,
     add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,

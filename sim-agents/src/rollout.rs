@@ -9,10 +9,10 @@ use pushoff_skill::retarget::{self, RetargetedSkill};
 use rapier3d_f64::prelude::*;
 
 use crate::control::CartesianCommand;
-use crate::costs::{CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, outcome};
+use crate::costs::{self, CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, outcome};
 use crate::platform::{Platform, Start, build, start_clearance};
 use crate::reflex::Reflex;
-use crate::robot::Robot;
+use crate::robot::{LocomotionModel, Robot};
 use crate::world::{DT_S, SimError, SimRobot, add_wall, from_vec, wall_impulse_by_contact};
 
 /// Longest wait for a first contact, s.
@@ -114,6 +114,24 @@ fn place(robot: &Robot, skill: &ConditionSkill, target: &RetargetedSkill) -> Res
     let (body_gap, arm_gap) = start_clearance(platform.as_ref());
     let shift = (WALL_CLEARANCE_M - body_gap).max(WALL_CLEARANCE_M - arm_gap).max(0.0);
     if shift > 0.0 { build(robot, &Start { y_m: y0 + shift, ..start }) } else { Ok(platform) }
+}
+
+/// The least e_p any push can reach in `skill`'s scenario, m, for a robot moved only by its wall
+/// contacts (a [`LocomotionModel::Hovercraft`]: frictionless floor, no propulsion): the distance
+/// from the target to the positions the wall's friction cone allows
+/// ([`costs::wall_only_position_bound_m`], with the approach velocity and the robot's
+/// `scenario.wall_friction`). `None` for a robot that also pushes on the floor (a Ballbot's ball
+/// drive can brake and steer it).
+pub fn position_error_bound_m(robot: &Robot, skill: &ConditionSkill) -> Option<f64> {
+    if robot.config.locomotion.model != LocomotionModel::Hovercraft {
+        return None;
+    }
+    let summary = robot.summary();
+    let speed = retarget::approach_speed_mps(&summary, skill);
+    let a_in = skill.condition.entry_deg.to_radians();
+    let velocity = [speed * a_in.cos(), -speed * a_in.sin()];
+    let d = retarget::target_displacement_m(&summary, skill);
+    Some(costs::wall_only_position_bound_m(velocity, d, robot.config.scenario.wall_friction))
 }
 
 /// What the sensors read after a step.

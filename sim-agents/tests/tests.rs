@@ -594,11 +594,12 @@ mod rollouts {
                     "t {t}: v {v_fd} vs {}",
                     c.velocity_mps
                 );
-                let free = r.unclamped_push_m(t).norm() < r.workspace_m;
-                if free && inv_k == 0.0 {
-                    assert!((a_fd - c.acceleration_mps2).norm() < 1e-3 * (1.0 + a_fd.norm()), "t {t}: a {a_fd}");
+                if inv_k == 0.0 {
+                    if r.unclamped_push_m(t).norm() < r.workspace_m {
+                        assert!((a_fd - c.acceleration_mps2).norm() < 1e-3 * (1.0 + a_fd.norm()), "t {t}: a {a_fd}");
+                    }
+                    assert!(c.position_m.norm() <= r.workspace_m + 1e-12, "hand path outside the workspace at t {t}");
                 }
-                assert!(c.position_m.norm() <= r.workspace_m + 1e-12, "outside the workspace at t {t}");
             }
         }
     }
@@ -627,26 +628,32 @@ mod rollouts {
         assert!(o.succeeded() && o.impulse_ns > 0.05, "{o:?}");
     }
 
-    /// Every push target of every shipped condition at the 1/k bound lies inside the arm's
-    /// workspace (the paper: "scale them to lie within the robot arm workspace").
+    /// The hand path of every push of every shipped condition lies inside the arm's workspace
+    /// (the paper: "scaled to lie within arm workspace"), and the force displacement rides on
+    /// top of it unchanged, so at the 1/k bound it reaches beyond the workspace: the spring's
+    /// force command, not a place the hand is sent to.
     #[test]
-    fn push_targets_stay_within_the_arm_workspace() {
+    fn push_hand_paths_stay_within_the_arm_workspace_and_the_force_rides_on_top() {
         let lib = library();
         for robot in [pushbot(), ballbot()] {
             let summary = robot.summary();
-            let mut clamped = 0;
+            let mut beyond = 0;
             for skill in &lib.skills {
                 for phi in [-90.0, 0.0, 90.0] {
-                    let r = RetargetedSkill::new(&summary, skill, phi, summary.inv_k_max);
+                    let plain = RetargetedSkill::new(&summary, skill, phi, 0.0);
+                    let pushed = RetargetedSkill::new(&summary, skill, phi, summary.inv_k_max);
                     for i in 0..=20 {
                         let t = f64::from(i) / 20.0;
-                        assert!(r.push_m(t).norm() <= 0.95 * robot.reach_m + 1e-12);
-                        clamped += usize::from(r.unclamped_push_m(t).norm() > r.workspace_m);
+                        assert!(plain.push_m(t).norm() <= 0.95 * robot.reach_m + 1e-12);
+                        let offset = pushed.unclamped_push_m(t) - plain.unclamped_push_m(t);
+                        let f = Vector3::from(skill.force_in_com.eval(t));
+                        assert!((offset.norm() - f.norm() * plain.scale * summary.inv_k_max).abs() < 1e-9);
+                        assert!((pushed.push_m(t) - plain.push_m(t) - offset).norm() < 1e-12, "t {t}");
+                        beyond += usize::from(pushed.push_m(t).norm() > pushed.workspace_m);
                     }
                 }
             }
-            // The bound is reached at large 1/k: the clamp is what keeps the arm bent.
-            assert!(clamped > 0, "{}: no target was outside the workspace", summary.name);
+            assert!(beyond > 0, "{}: no push target beyond the workspace at the 1/k bound", summary.name);
         }
     }
 
@@ -723,9 +730,33 @@ mod rollouts {
             // Within 10 %: rapier reports a hard impact's normal impulse up to 7 % short (the part
             // that pushes a penetration out is not in it; 1.3 % in a gentle contact).
             assert!((dp.y - j).abs() < 0.1 * j + 0.01, "{condition}: J {j} vs momentum change {}", dp.y);
-            // Coulomb friction (0.5) bounds the change along the wall.
-            assert!(dp.x.abs() <= 0.5 * dp.y * 1.1 + 0.01, "{condition}: along the wall {} for {}", dp.x, dp.y);
+            // Coulomb friction bounds the change along the wall.
+            let mu = robot.config.scenario.wall_friction;
+            assert!(dp.x.abs() <= mu * dp.y * 1.1 + 0.01, "{condition}: along the wall {} for {}", dp.x, dp.y);
+            // So no push ends nearer its target than the friction cone allows.
+            let bound = pushoff_sim::position_error_bound_m(&robot, skill).unwrap();
+            let e_p = o.pos_error_m.unwrap();
+            assert!(e_p >= bound - 0.01, "{condition}: e_p {e_p} below the wall's bound {bound}");
         }
+    }
+
+    /// The wall-only bound on e_p is the friction cone's (hand-checked in `costs`), zero where a
+    /// 45-degree entry needs less friction than the knob has, positive where a 0-degree entry
+    /// must lose more speed along the wall than friction allows, and none for a Ballbot, whose
+    /// ball pushes on the floor.
+    #[test]
+    fn the_wall_only_bound_follows_the_friction_and_needs_a_hovercraft() {
+        let lib = library();
+        let mut robot = pushbot();
+        let get = |c: &str| lib.get(&c.parse().unwrap()).unwrap();
+        robot.config.scenario.wall_friction = 0.5;
+        let slow = pushoff_sim::position_error_bound_m(&robot, get("jogging-0-45")).unwrap();
+        assert!(pushoff_sim::position_error_bound_m(&robot, get("walking-45-60")).unwrap() < 1e-12);
+        robot.config.scenario.wall_friction = 1.0;
+        let grippy = pushoff_sim::position_error_bound_m(&robot, get("jogging-0-45")).unwrap();
+        eprintln!("jogging-0-45: least e_p {slow:.3} m at friction 0.5, {grippy:.3} m at 1.0");
+        assert!(slow > 0.5 && grippy < slow, "{slow} {grippy}");
+        assert_eq!(pushoff_sim::position_error_bound_m(&ballbot(), get("jogging-0-45")), None);
     }
 
     #[test]
@@ -738,7 +769,7 @@ mod rollouts {
             let (o, trace) = rollout(&robot, skill, 0.0, inv_k).unwrap();
             assert!(o.succeeded(), "{}: {o:?}", skill.condition);
             assert!(o.impulse_ns > 0.05 && o.max_force_n > 1.0, "{}: {o:?}", skill.condition);
-            // With the push kept inside the arm's workspace, a slow 45 degree entry turned to a
+            // A slow 45 degree entry turned to a
             // 90 degree exit may only stop the approach at phi = 0 (the campaign turns phi).
             if trace.last().unwrap().velocity_mps.y <= 0.05 {
                 stuck.push(skill.condition.name());
@@ -1276,7 +1307,7 @@ mod hostile_robots {
                 "hold.joints names \"l_knee\"",
             ),
             ("q = [0.9, -1.2]", "q = [0.9]", "hold.q has 1 values, expected 2"),
-            ("wall_friction = 0.5", "wall_friction = -0.5", "scenario.wall_friction = -0.5"),
+            ("wall_friction = 1.0", "wall_friction = -0.5", "scenario.wall_friction = -0.5"),
             ("model = \"hovercraft\"", "model = \"walker\"", "unknown variant `walker`"),
         ] {
             let e = load_edited(same, |t| {

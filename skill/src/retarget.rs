@@ -75,9 +75,15 @@ pub fn target_displacement_m(robot: &RobotSummary, skill: &ConditionSkill) -> [f
     [d.x, d.y]
 }
 
-/// Push targets are kept within this fraction of the robot's reach from the shoulder (the
-/// paper: "scale them to lie within the robot arm workspace"): a target beyond it would stretch
-/// the arm straight, and a straight arm pushes as a rigid strut instead of a spring.
+/// The hand path of a push is kept within this fraction of the robot's reach from the shoulder
+/// (the paper: "scaled to lie within arm workspace"): a hand path beyond it would stretch the arm
+/// straight, and a straight arm meets the wall as a rigid strut instead of a spring. The force
+/// displacement `s (1/k) F` is added on top of the kept hand path, unclamped: it is a force
+/// command written as a spring offset (the paper's bound 1/k = 0.002 allows "a maximum
+/// position-offset of |d| < 0.548 m" on a 0.74 m Ballbot arm), and where the wall stops the hand
+/// the spring makes `Kp_x` times it. Clamping it too caps every push at `Kp_x` times the few
+/// centimetres between the wall and the workspace sphere: the PushBot's push then gave at most
+/// 0.71 N s, the paper's up to 1.51.
 pub const WORKSPACE_FRACTION: f64 = 0.95;
 
 /// A hand target with its rates, shoulder frame: position (m), velocity (m/s), acceleration
@@ -119,8 +125,8 @@ pub struct RetargetedSkill {
     pub phi_deg: f64,
     /// 1/k, m/N.
     pub inv_k: f64,
-    /// Largest distance of a push target from the shoulder, m ([`WORKSPACE_FRACTION`] of the
-    /// reach).
+    /// Largest distance of the push's hand path from the shoulder, m ([`WORKSPACE_FRACTION`]
+    /// of the reach).
     pub workspace_m: f64,
     /// How the force term is executed.
     pub force_model: ForceModel,
@@ -182,31 +188,48 @@ impl RetargetedSkill {
         &self.skill
     }
 
-    /// Push target at normalised time `t` in [0, 1], shoulder frame, m: within
-    /// [`workspace_m`](Self::workspace_m) of the shoulder.
+    /// Push target at normalised time `t` in [0, 1], shoulder frame, m: the hand path kept
+    /// within [`workspace_m`](Self::workspace_m) of the shoulder, plus the force displacement.
     pub fn push_m(&self, t: f64) -> Vector3<f64> {
-        clamp_to_sphere(self.unclamped_push_m(t), self.workspace_m)
+        self.push_point(t).position_m
     }
 
-    /// The push path as the skill gives it, before it is kept inside the workspace.
+    /// The push path as the skill gives it, before its hand path is kept inside the workspace.
     pub fn unclamped_push_m(&self, t: f64) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
         let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.path_inv_k()));
         self.rotation * ((xi - sh) * self.scale)
     }
 
-    /// The push target at normalised time `t` with its velocity and acceleration in real time
-    /// (the analytic derivatives of the path, divided by the duration and its square; where the
-    /// path is held on the workspace sphere, their tangential parts).
+    /// The hand path of the push at normalised time `t` (the skill at 1/k = 0), kept within
+    /// [`workspace_m`](Self::workspace_m), with its velocity and acceleration in real time.
+    fn hand_point(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
+        let h = &self.skill.hand_in_com;
+        let [d1, d2] = self.skill.xi_push_rates(t, 0.0);
+        let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
+        let p = self.rotation * ((Vector3::from(h.eval(t)) - sh) * self.scale);
+        let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
+        within_sphere(p, v, a, self.workspace_m)
+    }
+
+    /// The push target at normalised time `t` with its velocity and acceleration in real time:
+    /// the hand path kept within the workspace ([`WORKSPACE_FRACTION`]; the analytic derivatives
+    /// of the path divided by the duration and its square, their tangential parts where it is
+    /// held on the workspace sphere) plus the force displacement `s (1/k) R F(t)` and its rate
+    /// (not its acceleration: it moves the target into the wall, not the hand).
     pub fn push_point(&self, t: f64) -> PathPoint {
         let t = t.clamp(0.0, 1.0);
-        let [d1, d2] = self.skill.xi_push_rates(t, self.path_inv_k());
-        let force_n = self.push_force_n(t);
-        let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
-        let p = self.unclamped_push_m(t);
-        let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
-        let (position_m, velocity_mps, acceleration_mps2) = within_sphere(p, v, a, self.workspace_m);
-        PathPoint { position_m, velocity_mps, acceleration_mps2, force_n }
+        let (hand_m, hand_mps, acceleration_mps2) = self.hand_point(t);
+        let (f, k) = (&self.skill.force_in_com, self.scale * self.path_inv_k());
+        let offset_m = self.rotation * Vector3::from(f.eval(t)) * k;
+        let offset_mps = self.rotation * Vector3::new(f.x.deriv(t), f.y.deriv(t), f.z.deriv(t)) * (k / self.duration_s);
+        PathPoint {
+            position_m: hand_m + offset_m,
+            velocity_mps: hand_mps + offset_mps,
+            acceleration_mps2,
+            force_n: self.push_force_n(t),
+        }
     }
 }
 
