@@ -296,14 +296,20 @@ fn wall_bounds(s: &mut String, results: &[CampaignResult], bounds: &[WallBound],
                     .then(|| format!("{} ({:.2} < {:.2})", b.condition, p.values[2], b.e_p_min_m))
             })
             .collect();
+        let theirs = if !paper.iter().any(|p| p.robot == robot) {
+            String::new()
+        } else if below.is_empty() {
+            " The paper's rows below the bound, out of reach of this model: none.".to_owned()
+        } else {
+            format!(" The paper's rows below the bound, out of reach of this model: {}.", below.join(", "))
+        };
         let _ = writeln!(
             s,
             "\n- {robot}, wall friction {}: least e_p per case {}; mean {mean:.2} m (ours {ours_mean:.2} m), {reachable} of {} \
-             cases with a bound below 0.2 m. The paper's rows below the bound, out of reach of this model: {}.",
+             cases with a bound below 0.2 m.{theirs}",
             mine[0].friction,
             cases.join(", "),
             mine.len(),
-            if below.is_empty() { "none".to_owned() } else { below.join(", ") }
         );
     }
 }

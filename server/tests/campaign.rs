@@ -6,7 +6,7 @@
 
 use pushoff_proto::{CampaignResult, ConditionSkill, RobotSummary, RolloutOutcome, SkillLibrary, StopReason};
 use pushoff_server::{
-    CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, paper_table3, table3_csv, table3_markdown,
+    CampaignError, Evaluator, Stopping, TABLE3_COLUMNS, TrialSpec, WallBound, paper_table3, table3_csv, table3_markdown,
 };
 use pushoff_sim::{Robot, shipped};
 
@@ -232,4 +232,22 @@ fn table3_md_says_where_and_why_we_fall_short() {
     );
     assert!(summary.trim_end().ends_with(&row), "{summary}\nexpected {row}");
     assert!(why.contains("mean c_t 100.0 against"), "{why}");
+    assert!(!md.contains("## What the wall allows"), "no bounds, no section");
+
+    // With the wall's bounds: a paper row below its bound is named (the paper's jogging-0-45
+    // e_p is 0.14 m), one above is not (walking-45-60: 0.03 m against a bound of 0).
+    let bound = |condition: &str, e_p_min_m: f64| WallBound {
+        robot: "pushbot".into(),
+        condition: condition.into(),
+        friction: 0.5,
+        e_p_min_m,
+    };
+    let bounds = [bound("jogging-0-45", 0.88), bound("walking-45-60", 0.0)];
+    let md = table3_markdown(&results, "test", &[pushbot().summary()], &bounds);
+    let wall = md.split("## What the wall allows").nth(1).expect("a wall section");
+    let line = wall.lines().find(|l| l.starts_with("- pushbot")).expect("a pushbot line");
+    assert!(line.contains("wall friction 0.5: least e_p per case jogging-0-45 0.88, walking-45-60 0.00"), "{line}");
+    assert!(line.contains("mean 0.44 m (ours 0.50 m), 1 of 2 cases with a bound below 0.2 m"), "{line}");
+    assert!(line.contains("out of reach of this model: jogging-0-45 (0.14 < 0.88)."), "{line}");
+    assert!(!line.contains("walking-45-60 (0.03"), "{line}");
 }
