@@ -130,6 +130,11 @@ impl FourierForce {
     pub fn eval(&self, t: f64) -> [f64; 3] {
         [self.x.eval(t), self.y.eval(t), self.z.eval(t)]
     }
+
+    /// The derivative with respect to `t`, newtons per unit of normalised time.
+    pub fn deriv(&self, t: f64) -> [f64; 3] {
+        [self.x.deriv(t), self.y.deriv(t), self.z.deriv(t)]
+    }
 }
 
 /// A mean and a standard deviation (sample, n - 1).

@@ -374,7 +374,7 @@ pub fn write_results(
         .iter()
         .filter_map(|r| {
             let robot = robots.iter().find(|x| x.config.name == r.best.robot)?;
-            let skill = library.skills.iter().find(|s| s.condition == r.best.condition)?;
+            let skill = library.get(&r.best.condition)?;
             Some(crate::WallBound {
                 robot: robot.config.name.clone(),
                 condition: r.best.condition.name(),

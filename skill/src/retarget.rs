@@ -191,26 +191,35 @@ impl RetargetedSkill {
     /// Push target at normalised time `t` in [0, 1], shoulder frame, m: the hand path kept
     /// within [`workspace_m`](Self::workspace_m) of the shoulder, plus the force displacement.
     pub fn push_m(&self, t: f64) -> Vector3<f64> {
-        self.push_point(t).position_m
+        let t = t.clamp(0.0, 1.0);
+        let zero = Vector3::zeros();
+        within_sphere(self.path_m(t, 0.0), zero, zero, self.workspace_m).0 + self.offset_m(t)
     }
 
     /// The push path as the skill gives it, before its hand path is kept inside the workspace.
     pub fn unclamped_push_m(&self, t: f64) -> Vector3<f64> {
+        self.path_m(t.clamp(0.0, 1.0), self.path_inv_k())
+    }
+
+    /// The skill's path `xi_push(t)` at inverse stiffness `inv_k`, in the shoulder frame, scaled
+    /// and rotated.
+    fn path_m(&self, t: f64, inv_k: f64) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
-        let xi = Vector3::from(self.skill.xi_push(t.clamp(0.0, 1.0), self.path_inv_k()));
-        self.rotation * ((xi - sh) * self.scale)
+        self.rotation * ((Vector3::from(self.skill.xi_push(t, inv_k)) - sh) * self.scale)
+    }
+
+    /// The force displacement `s (1/k) R F(t)` of the position path, m.
+    fn offset_m(&self, t: f64) -> Vector3<f64> {
+        self.rotation * Vector3::from(self.skill.force_in_com.eval(t)) * (self.scale * self.path_inv_k())
     }
 
     /// The hand path of the push at normalised time `t` (the skill at 1/k = 0), kept within
     /// [`workspace_m`](Self::workspace_m), with its velocity and acceleration in real time.
     fn hand_point(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
-        let h = &self.skill.hand_in_com;
         let [d1, d2] = self.skill.xi_push_rates(t, 0.0);
         let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
-        let p = self.rotation * ((Vector3::from(h.eval(t)) - sh) * self.scale);
         let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
-        within_sphere(p, v, a, self.workspace_m)
+        within_sphere(self.path_m(t, 0.0), v, a, self.workspace_m)
     }
 
     /// The push target at normalised time `t` with its velocity and acceleration in real time:
@@ -221,11 +230,10 @@ impl RetargetedSkill {
     pub fn push_point(&self, t: f64) -> PathPoint {
         let t = t.clamp(0.0, 1.0);
         let (hand_m, hand_mps, acceleration_mps2) = self.hand_point(t);
-        let (f, k) = (&self.skill.force_in_com, self.scale * self.path_inv_k());
-        let offset_m = self.rotation * Vector3::from(f.eval(t)) * k;
-        let offset_mps = self.rotation * Vector3::new(f.x.deriv(t), f.y.deriv(t), f.z.deriv(t)) * (k / self.duration_s);
+        let k = self.scale * self.path_inv_k();
+        let offset_mps = self.rotation * Vector3::from(self.skill.force_in_com.deriv(t)) * (k / self.duration_s);
         PathPoint {
-            position_m: hand_m + offset_m,
+            position_m: hand_m + self.offset_m(t),
             velocity_mps: hand_mps + offset_mps,
             acceleration_mps2,
             force_n: self.push_force_n(t),
