@@ -2,6 +2,9 @@
 //! `tau = C qd + G + J^T (Lambda xdd_d + Kp e + Kd ed + F_ff) + N (Kpq eq + Kdq eqd)`, with
 //! `N = I - J# J` for redundant arms and `N = I` otherwise. It reads the control model
 //! ([`Chain`]), never the simulator, as on a real robot. Position task, shoulder/base frame.
+//! `ed` is `-xd` (the hand's velocity damped, [`Damping::Hand`], the default: the paper's skill
+//! controller sends positions) or `xd_d - xd` ([`Damping::Error`]), the robot TOML's
+//! `[gains] damping`.
 //!
 //! The paper (and `DESIGN.md` section 5) write `J^T (xdd_d + Kp e + Kd ed)`: an acceleration
 //! added to forces, right only for a hand of 1 kg effective mass. Here the desired acceleration
@@ -13,7 +16,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::dynamics::Chain;
-use crate::robot::Gains;
+use crate::robot::{Damping, Gains};
 
 /// A Cartesian impedance controller for one arm.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,7 +71,11 @@ impl CartesianImpedance {
         let qd_v = DVector::from_column_slice(qd);
         let xd = &jac * &qd_v;
         let e = command.position_m - x;
-        let ed = command.velocity_mps - Vector3::new(xd[0], xd[1], xd[2]);
+        let xd = Vector3::new(xd[0], xd[1], xd[2]);
+        let ed = match g.damping {
+            Damping::Hand => -xd,
+            Damping::Error => command.velocity_mps - xd,
+        };
         let f = task_inertia(chain, q, &jac) * command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x + command.force_n;
         let tau_cmd = jac.transpose() * DVector::from_column_slice(f.as_slice());
         let tau_f = chain.coriolis(q, qd) + chain.gravity(q, gravity_in_base);

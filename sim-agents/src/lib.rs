@@ -19,8 +19,9 @@
 //!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove.
 //! - [`agent`]: a sim agent over Zenoh: leases trials from a server, runs them, puts their
 //!   outcomes (fetching skills and robots it lacks).
+//! - [`scan`]: rollouts of a grid of theta, the least c_t and the least e_p on it.
 //! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
-//!   `--mcap`) and `copy-scale` (the copy-and-scale table).
+//!   `--mcap`), `copy-scale` (the copy-and-scale table) and `scan` (a grid of theta).
 //!
 //! ```
 //! use pushoff_sim::shipped;
@@ -45,6 +46,7 @@ mod platform;
 mod reflex;
 mod robot;
 mod rollout;
+pub mod scan;
 pub mod shipped;
 mod world;
 
@@ -60,7 +62,7 @@ pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use reflex::{PUSH_BLEND_FRACTION, Reflex, ReflexMode};
 pub use robot::{
-    ArmConfig, ChainError, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
+    ArmConfig, ChainError, Damping, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
     ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
 pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, position_error_bound_m, rollout};

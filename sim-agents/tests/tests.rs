@@ -701,6 +701,40 @@ mod rollouts {
         }
     }
 
+    /// `[gains] damping`: "hand" damps the hand's velocity, so the command's velocity changes no
+    /// torque; "error" damps the error's rate, so a command velocity v adds `J^T Kd_x v`.
+    #[test]
+    fn the_damping_acts_on_the_hand_or_on_the_error_as_the_robot_says() {
+        let robot = ballbot();
+        assert_eq!(robot.config.gains.damping, Damping::Hand, "the shipped Ballbot damps the hand");
+        let q = robot.config.arm.neutral_q_rad.clone();
+        let qd: Vec<f64> = randoms(7, q.len());
+        let g = Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
+        let target = robot.arm.forward_kinematics(&q).translation.vector + Vector3::new(0.05, -0.1, 0.02);
+        let still = CartesianCommand::hold(target);
+        let moving = CartesianCommand { velocity_mps: Vector3::new(1.5, -2.0, 0.5), ..still };
+        let jac: DMatrix<f64> = robot.arm.jacobian(&q).rows(0, 3).into_owned();
+        let hand_velocity = &jac * DVector::from_column_slice(&qd);
+        for damping in [Damping::Hand, Damping::Error] {
+            let mut gains = robot.config.gains.clone();
+            gains.damping = damping;
+            let c = CartesianImpedance { gains, neutral_q: q.clone() };
+            let (a, b) = (c.torque(&robot.arm, &q, &qd, &still, &g), c.torque(&robot.arm, &q, &qd, &moving, &g));
+            let expected = match damping {
+                Damping::Hand => DVector::zeros(q.len()),
+                Damping::Error => {
+                    jac.transpose()
+                        * DVector::from_column_slice(moving.velocity_mps.as_slice())
+                        * robot.config.gains.kd_x
+                }
+            };
+            assert!((&b - &a - &expected).norm() < 1e-9 * (1.0 + expected.norm()), "{damping:?}: {}", &b - &a);
+            // Either way the hand's own velocity is damped: at rest the torque differs.
+            let rest = c.torque(&robot.arm, &q, &vec![0.0; q.len()], &still, &g);
+            assert!((rest - &a).norm() > 1e-3 * hand_velocity.norm(), "{damping:?}");
+        }
+    }
+
     #[test]
     fn a_pushbot_rollout_changes_momentum_only_by_its_wall_impulse() {
         // On the frictionless floor only wall contacts change the PushBot's momentum: normal
@@ -1309,6 +1343,7 @@ mod hostile_robots {
             ("q = [0.9, -1.2]", "q = [0.9]", "hold.q has 1 values, expected 2"),
             ("wall_friction = 1.0", "wall_friction = -0.5", "scenario.wall_friction = -0.5"),
             ("model = \"hovercraft\"", "model = \"walker\"", "unknown variant `walker`"),
+            ("damping = \"hand\"", "damping = \"wall\"", "unknown variant `wall`, expected `hand` or `error`"),
         ] {
             let e = load_edited(same, |t| {
                 assert!(t.contains(from), "{from}");
