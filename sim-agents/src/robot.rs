@@ -301,7 +301,7 @@ pub enum Damping {
     /// The error's rate with the target's velocity, `ed = xd_d - xd` (the push path's analytic
     /// rate, the force displacement's included). On a hand the wall stops, `Kd_x` times a target
     /// moving at metres per second into it is a force of its own: the Ballbot's F+ then reached
-    /// 1400 N where the paper's stays under 965 N (README, "Status").
+    /// 1388 N where the paper's stays under 965 N (README, "Status").
     Error,
 }
 
