@@ -1389,4 +1389,34 @@ mod cli {
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
     }
+
+    /// `scan` prints one row per condition and the means; `--json` gives every rollout of the
+    /// grid; a step that misses the bounds is refused, naming it.
+    #[test]
+    fn scan_prints_the_grid_least_cost_and_least_error_and_refuses_a_bad_step() {
+        let scan = |step: &str, extra: &[&str]| {
+            Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+                .args(["scan", "--robot", "pushbot", "--conditions", "walking-0-45,jogging-45-60"])
+                .args(["--phi-step", step, "--inv-k-steps", "2"])
+                .args(extra)
+                .output()
+                .unwrap()
+        };
+        let out = scan("90", &[]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(text.starts_with("pushbot: 6 rollouts per condition"), "{text}");
+        assert_eq!(
+            text.lines().filter(|l| l.starts_with("| walking-0-45 |") || l.starts_with("| jogging-45-60 |")).count(),
+            2
+        );
+        assert!(text.contains("mean over 2 conditions: at the least c_t e_p"), "{text}");
+        let out = scan("90", &["--json"]);
+        let all: Vec<pushoff_proto::RolloutOutcome> = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(all.len(), 12);
+        assert_eq!(all.iter().filter(|o| o.condition.name() == "jogging-45-60").count(), 6);
+        let out = scan("7", &[]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("phi step 7 deg"), "{e}");
+    }
 }
