@@ -100,6 +100,14 @@ enum Command {
     },
 }
 
+/// `condition`'s skill in `lib`, or an error naming the condition.
+fn skill_of<'a>(
+    lib: &'a pushoff_proto::SkillLibrary,
+    condition: &Condition,
+) -> anyhow::Result<&'a pushoff_proto::ConditionSkill> {
+    lib.get(condition).with_context(|| format!("the skill library has no {condition}"))
+}
+
 fn rollout_command(
     robot: &str,
     condition: &Condition,
@@ -110,7 +118,7 @@ fn rollout_command(
 ) -> anyhow::Result<()> {
     let robot = shipped::robot(robot)?;
     let lib = shipped::library_file(skills)?;
-    let skill = lib.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
+    let skill = skill_of(&lib, condition)?;
     let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
     if let Some(path) = mcap {
         pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
@@ -194,10 +202,7 @@ fn scan_command(
     let skills: Vec<_> = if conditions.is_empty() {
         lib.skills.iter().collect()
     } else {
-        conditions
-            .iter()
-            .map(|c| lib.get(c).with_context(|| format!("the skill library has no {c}")))
-            .collect::<Result<_, _>>()?
+        conditions.iter().map(|c| skill_of(&lib, c)).collect::<Result<_, _>>()?
     };
     let points = grid.points(robot.config.skill.inv_k_max)?.len();
     if !json {

@@ -84,8 +84,9 @@ pub fn scan(robot: &Robot, skill: &ConditionSkill, grid: &ScanGrid) -> Result<Ca
         .par_iter()
         .map(|&(phi, inv_k)| rollout(robot, skill, phi, inv_k).map(|(o, _)| o))
         .collect::<Result<Vec<_>, _>>()?;
+    // A grid has at least 2 points, so the 0 is never used.
     let least_cost =
-        (0..rollouts.len()).min_by(|&a, &b| rollouts[a].cost_total.total_cmp(&rollouts[b].cost_total)).unwrap_or(0); // a grid has at least 2 points
+        (0..rollouts.len()).min_by(|&a, &b| rollouts[a].cost_total.total_cmp(&rollouts[b].cost_total)).unwrap_or(0);
     let least_error = (0..rollouts.len())
         .filter(|&i| rollouts[i].succeeded() && rollouts[i].pos_error_m.is_some())
         .min_by(|&a, &b| rollouts[a].pos_error_or_nan().total_cmp(&rollouts[b].pos_error_or_nan()));
@@ -129,7 +130,7 @@ mod tests {
     fn a_scan_finds_its_least_cost_and_least_error_and_never_beats_the_wall() {
         let robot = crate::shipped::robot("pushbot").unwrap();
         let lib = crate::shipped::library().unwrap();
-        let skill = lib.skills.iter().find(|s| s.condition.to_string() == "walking-45-30").unwrap();
+        let skill = lib.get(&"walking-45-30".parse().unwrap()).unwrap();
         let s = scan(&robot, skill, &ScanGrid { phi_step_deg: 90.0, inv_k_steps: 2 }).unwrap();
         assert_eq!(s.rollouts.len(), 6);
         let costs: Vec<f64> = s.rollouts.iter().map(|o| o.cost_total).collect();
