@@ -7,6 +7,11 @@
 //! - `tests/config.rs`: the shipped Zenoh configurations parse into the values they promise.
 //! - `tests/standalone.rs`: the built binaries run from a temporary folder with the checkout
 //!   hidden (`unshare -m`).
+//! - `tests/distributed.rs`: `pushoff-server run` and `pushoff-agent run` processes, `kill -9`,
+//!   `SIGSTOP`, refused outcomes, access control.
+//! - `tests/python_clients.rs`: the Python examples (`examples/*.py`) with the Python Zenoh
+//!   binding against the built server: the client's answers and refusals, a run done by the
+//!   Python agent alone.
 //!
 //! Helpers shared by the tests live here: a [`TestServer`] on a free loopback port, the built
 //! [`binary`] of a workspace program, [`run_without_checkout`].

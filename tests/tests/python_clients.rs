@@ -1,0 +1,172 @@
+//! The Python examples a lab starts from, run with the Python Zenoh binding (`eclipse-zenoh`,
+//! the version of the workspace's zenoh) against the built server over TCP on loopback: the
+//! client `examples/query_skill.py` gets what the Rust client gets and the server's refusals,
+//! and the agent `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals
+//! the offline optimisation's.
+//!
+//! The interpreter is `$PUSHOFF_PYTHON`, else `target/python/bin/python3` (the virtual
+//! environment `scripts/check.sh` makes), else `python3`; without `import zenoh` the tests fail
+//! saying how to get it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use pushoff_client::SkillClient;
+use pushoff_proto::net::CommonArgs;
+use pushoff_proto::{Condition, SkillAnswer, Speed, ThetaSource};
+use pushoff_tests::{Proc, binary, first_answer, wait_for, workspace_root};
+
+/// The Python Zenoh binding these tests need: the protocol version of the workspace's zenoh.
+const ZENOH_PY: &str = "1.10";
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// The Python interpreter, checked to import zenoh of [`ZENOH_PY`].
+fn python() -> PathBuf {
+    let venv = workspace_root().join("target/python/bin/python3");
+    let python = match std::env::var_os("PUSHOFF_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None if venv.exists() => venv,
+        None => PathBuf::from("python3"),
+    };
+    let probe = Command::new(&python)
+        .args(["-c", "import zenoh, importlib.metadata as m; print(m.version('eclipse-zenoh'))"])
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("{}: cannot run it ({e}); set PUSHOFF_PYTHON or run scripts/check.sh", python.display())
+        });
+    let version = String::from_utf8_lossy(&probe.stdout).trim().to_owned();
+    assert!(
+        probe.status.success() && version.starts_with(ZENOH_PY),
+        "{} has no eclipse-zenoh {ZENOH_PY} (found {:?}: {}); `scripts/check.sh` makes target/python with \
+         `python3 -m venv target/python && target/python/bin/pip install eclipse-zenoh==1.10.2` (the version `scripts/check.sh` pins)",
+        python.display(),
+        version,
+        String::from_utf8_lossy(&probe.stderr).trim()
+    );
+    python
+}
+
+fn example(name: &str) -> PathBuf {
+    workspace_root().join("examples").join(name)
+}
+
+/// `pushoff-server serve` of the shipped library on a free loopback port, up and answering.
+fn serve(dir: &Path) -> (Proc, String) {
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let server = Proc::spawn(&binary("pushoff-server"), &["serve", "--listen", &endpoint], dir, "server");
+    wait_for(Duration::from_secs(30), "the server listening", &[&server], || {
+        server.output().contains("listening on").then_some(())
+    });
+    (server, endpoint)
+}
+
+fn rust_answer(endpoint: &str, robot: &str, condition: &Condition) -> SkillAnswer {
+    let args = CommonArgs { connect: vec![endpoint.to_owned()], mode: Some("client".into()), ..CommonArgs::default() };
+    let client = SkillClient::connect(&args, Duration::from_secs(2)).unwrap();
+    first_answer(Duration::from_secs(10), || client.skill(robot, condition)).unwrap()
+}
+
+fn query_py(python: &Path, endpoint: &str, robot: &str, speed: &str, entry: &str, exit: &str) -> Output {
+    Command::new(python).arg(example("query_skill.py")).args([robot, speed, entry, exit, endpoint]).output().unwrap()
+}
+
+#[test]
+fn the_python_client_gets_the_rust_clients_answer_and_the_servers_refusals() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let (server, endpoint) = serve(dir.path());
+
+    for (robot, speed, entry, exit) in [("ballbot", Speed::Walking, 0.0, 45.0), ("pushbot", Speed::Jogging, 20.0, 50.0)]
+    {
+        let condition = Condition::new(speed, entry, exit).unwrap();
+        let rust = rust_answer(&endpoint, robot, &condition);
+        let out = query_py(&python, &endpoint, robot, speed.as_str(), &format!("{entry}"), &format!("{exit}"));
+        assert!(out.status.success(), "{}\n{}", String::from_utf8_lossy(&out.stderr), server.output());
+        let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let theta = rust.theta.as_ref().unwrap();
+        assert_eq!(py["robot"], robot);
+        assert_eq!(py["interpolated"], rust.interpolated);
+        assert_eq!(py["theta"]["phi_deg"].as_f64(), Some(theta.phi_deg), "{py}");
+        assert_eq!(py["theta"]["inv_k"].as_f64(), Some(theta.inv_k), "{py}");
+        let source = if rust.interpolated { ThetaSource::Interpolated } else { ThetaSource::CopyAndScale };
+        assert_eq!(theta.source, source);
+        assert_eq!(py["theta"]["source"], serde_json::to_value(source).unwrap());
+        assert_eq!(py["targets"], serde_json::to_value(&rust.skill.targets).unwrap());
+    }
+
+    // Refusals reach Python as the server's text; the server serves on.
+    for (args, names) in [
+        (["ballbot", "walking", "nan", "45"], "entry_deg must be a finite number"),
+        (["ballbot", "walking", "0", "91"], "exit_deg = 91 is outside [0, 90]"),
+        (["robbie", "walking", "0", "45"], "unknown robot \"robbie\""),
+    ] {
+        let out = query_py(&python, &endpoint, args[0], args[1], args[2], args[3]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(names), "{args:?}: {err}");
+    }
+    let out = query_py(&python, &endpoint, "human", "walking", "45", "60");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["theta"], serde_json::Value::Null);
+}
+
+#[test]
+fn a_python_agent_alone_completes_a_run_equal_to_the_offline_optimisation() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let run = ["--robots", "pushbot", "--conditions", "walking-0-45", "--max-evals", "20"];
+    let out = dir.path().join("out");
+    let skills = dir.path().join("skills.json");
+    std::fs::write(&skills, pushoff_sim::shipped::DEFAULT_LIBRARY_JSON).unwrap();
+    let mut args = vec!["run", "--listen", &endpoint, "--local-agents", "0", "--exit-when-done"];
+    args.extend_from_slice(&["--skills", skills.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    args.extend_from_slice(&run);
+    let mut server = Proc::spawn(&binary("pushoff-server"), &args, dir.path(), "server");
+
+    let bin_dir = binary("pushoff-agent").parent().unwrap().to_path_buf();
+    let path = std::env::join_paths(
+        std::iter::once(bin_dir).chain(std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())),
+    )
+    .unwrap();
+    let agent_log = dir.path().join("python-agent.log");
+    let log = std::fs::File::create(&agent_log).unwrap();
+    let mut agent = Command::new(&python)
+        .arg(example("python_agent.py"))
+        .args(["--connect", &endpoint, "--id", "py-agent", "--robots", "pushbot"])
+        .env("PATH", path)
+        .stdout(log.try_clone().unwrap())
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let status = server.wait_exit(Duration::from_secs(240));
+    let agent_status = agent.wait();
+    let agent_text = std::fs::read_to_string(&agent_log).unwrap_or_default();
+    assert!(status.success(), "{}\n--- python agent ---\n{agent_text}", server.output());
+    assert!(agent_status.is_ok_and(|s| s.success()), "{agent_text}");
+    assert!(agent_text.contains("py-agent: 25 trials run"), "{agent_text}");
+
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run-summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["agents_seen"], serde_json::json!(["py-agent"]), "{summary}");
+    assert_eq!(summary["trials"]["lost"], 0, "{summary}");
+
+    let offline = dir.path().join("offline");
+    let done =
+        Command::new(binary("pushoff-server")).arg("optimize").args(run).arg("--out").arg(&offline).output().unwrap();
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    assert_eq!(
+        std::fs::read_to_string(out.join("table3.csv")).unwrap(),
+        std::fs::read_to_string(offline.join("table3.csv")).unwrap(),
+        "the Python agent's run and the offline optimisation differ"
+    );
+}
