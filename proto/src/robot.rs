@@ -5,7 +5,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::ProtoError;
-use crate::error::positive;
+use crate::error::{in_range, positive};
 
 /// How a robot's scenario is set up (`DESIGN.md` section 5).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
@@ -109,10 +109,23 @@ pub struct RobotSummary {
     /// How the force term is executed.
     #[serde(default)]
     pub force_model: ForceModel,
+    /// The push's duration is the human mean times `s^time_exponent` (s = robot reach / human
+    /// reach): 0.5, the default, is dynamic similarity of time (t ~ sqrt(L)); 0 keeps the
+    /// human's duration; 1 scales it like a length. In [0, 2].
+    #[serde(default = "default_time_exponent")]
+    pub time_exponent: f64,
+}
+
+/// The default [`RobotSummary::time_exponent`]: dynamic similarity of time.
+pub const DEFAULT_TIME_EXPONENT: f64 = 0.5;
+
+fn default_time_exponent() -> f64 {
+    DEFAULT_TIME_EXPONENT
 }
 
 impl RobotSummary {
-    /// Checks the name and that mass, reach, stiffness, bound and speeds are positive and
+    /// Checks the name, that the time exponent is in [0, 2], and that mass, reach, stiffness,
+    /// bound and speeds are positive and
     /// physically possible (mass at most 10 t, reach 10 m, stiffness 1e7 N/m, 1/k 1 m/N, speed
     /// 20 m/s).
     pub fn validate(&self) -> Result<(), ProtoError> {
@@ -124,6 +137,7 @@ impl RobotSummary {
         for v in self.approach_mps.iter().flatten() {
             positive("approach speed", *v, 20.0)?;
         }
+        in_range("time_exponent", self.time_exponent, 0.0, 2.0)?;
         Ok(())
     }
 }

@@ -164,6 +164,7 @@ fn samples() -> Vec<Sample> {
         profile: ScenarioProfile::DynamicSimilarity,
         approach_mps: [None, Some(0.9)],
         force_model: ForceModel::FeedForward,
+        time_exponent: 0.75,
     };
     let header = RecordingHeader {
         schema_version: channels::RECORDING_SCHEMA_VERSION,
@@ -515,7 +516,8 @@ mod round_trip {
                 best: best.map(|b| BestTheta { phi_deg: b.0, inv_k: b.1, cost_total: b.2, pos_error_m: b.3 }), done, trials };
             serde_round_trip(&status);
             let summary = RobotSummary { name: robot, mass_kg: m.0, reach_m: m.1, kp_x: m.2, inv_k_max: m.3,
-                profile: ScenarioProfile::Paper, approach_mps: speeds, force_model: ForceModel::Offset };
+                profile: ScenarioProfile::Paper, approach_mps: speeds, force_model: ForceModel::Offset,
+                time_exponent: m.0 };
             serde_round_trip(&summary);
         }
 

@@ -264,6 +264,7 @@ mod tests {
             profile: ScenarioProfile::Paper,
             approach_mps: [None, None],
             force_model: pushoff_proto::ForceModel::Offset,
+            time_exponent: pushoff_proto::DEFAULT_TIME_EXPONENT,
         };
         let store = SkillStore::new(library.clone(), std::slice::from_ref(&summary));
         assert_eq!(store.robots(), ["human", "paperbot"]);

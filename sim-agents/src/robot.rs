@@ -487,6 +487,14 @@ pub struct SkillBounds {
     /// How the force term is executed: `offset` (the paper's, default) or `feed-forward`.
     #[serde(default)]
     pub force_model: pushoff_proto::ForceModel,
+    /// The push lasts the human mean times `s^time_exponent` ([`RobotSummary::time_exponent`];
+    /// default 0.5, dynamic similarity of time).
+    #[serde(default = "default_time_exponent")]
+    pub time_exponent: f64,
+}
+
+fn default_time_exponent() -> f64 {
+    pushoff_proto::DEFAULT_TIME_EXPONENT
 }
 
 /// A robot TOML.
@@ -586,6 +594,7 @@ impl Robot {
             profile: sc.profile,
             approach_mps: [sc.walking_mps, sc.jogging_mps],
             force_model: self.config.skill.force_model,
+            time_exponent: self.config.skill.time_exponent,
         }
     }
 

@@ -1334,6 +1334,7 @@ mod hostile_robots {
             ("kp_x = 100.0", "kp_x = -100.0", "kp_x = -100 must be positive"),
             ("kd_x = 1.0", "kd_x = -1.0", "gains.kd_x = -1 is outside"),
             ("inv_k_max = 0.02", "inv_k_max = 0.0", "inv_k_max = 0 must be positive"),
+            ("time_exponent = 0.5", "time_exponent = 3.0", "time_exponent = 3 is outside [0, 2]"),
             ("name = \"pushbot\"", "name = \"../../escape\"", "a robot name is 1-64 characters"),
             (
                 "joints = [\"l_shoulder\", \"l_elbow\"]",

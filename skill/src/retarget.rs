@@ -8,7 +8,9 @@
 //! adds its own shoulder offset.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use pushoff_proto::{ConditionSkill, ForceModel, RobotSummary, ScenarioProfile, Speed, Theta, ThetaSource};
+use pushoff_proto::{
+    ConditionSkill, DEFAULT_TIME_EXPONENT, ForceModel, RobotSummary, ScenarioProfile, Speed, Theta, ThetaSource,
+};
 
 /// Human approach speeds of the study, m/s: walking, jogging.
 pub const HUMAN_SPEED_MPS: [f64; 2] = [1.3, 2.0];
@@ -18,9 +20,13 @@ pub fn scale(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
     robot.reach_m / skill.human.arm_reach_m
 }
 
-/// The robot's push duration, s: the human mean x sqrt(s) (dynamic similarity of time).
+/// The robot's push duration, s: the human mean x `s^time_exponent` of the robot (by default
+/// sqrt(s), dynamic similarity of time).
 pub fn duration_s(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
-    skill.duration_s.mean * scale(robot, skill).sqrt()
+    let s = scale(robot, skill);
+    // sqrt for the default, so that it stays exactly what it was before the exponent existed.
+    let f = if robot.time_exponent == DEFAULT_TIME_EXPONENT { s.sqrt() } else { s.powf(robot.time_exponent) };
+    skill.duration_s.mean * f
 }
 
 /// 1/k by dynamic similarity, m/N: the robot pushes with the human force scaled by the mass
@@ -280,6 +286,7 @@ mod tests {
             profile: ScenarioProfile::DynamicSimilarity,
             approach_mps: [None, Some(0.9)],
             force_model: ForceModel::Offset,
+            time_exponent: DEFAULT_TIME_EXPONENT,
         }
     }
 
@@ -296,6 +303,10 @@ mod tests {
         let s = 0.35 / 0.6875;
         assert!((scale(&r, &k) - s).abs() < 1e-15);
         assert!((duration_s(&r, &k) - 0.35 * s.sqrt()).abs() < 1e-15);
+        let human_time = RobotSummary { time_exponent: 0.0, ..r.clone() };
+        assert!((duration_s(&human_time, &k) - 0.35).abs() < 1e-15, "exponent 0: the human's duration");
+        let length_time = RobotSummary { time_exponent: 1.0, ..r.clone() };
+        assert!((duration_s(&length_time, &k) - 0.35 * s).abs() < 1e-15, "exponent 1: scaled like a length");
         // The condition's own human approach (1.25 m/s in the sample), not the speed class's.
         assert!((approach_speed_mps(&r, &k) - 1.25 * s.sqrt()).abs() < 1e-15);
         let d = target_displacement_m(&r, &k);
