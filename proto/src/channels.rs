@@ -212,6 +212,10 @@ pub struct RolloutStateMessage {
     pub hand_m: [f64; 3],
     /// Reflex mode.
     pub mode: ReflexModeName,
+    /// The link, other than a hand, pressing hardest on the wall at this step (a body bump, an
+    /// elbow leading the hand); absent when none does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub other_wall_link: Option<String>,
 }
 
 /// Marks the start of a case on `/rollout/case` in a file of several rollouts.

@@ -328,6 +328,7 @@ fn samples() -> Vec<Sample> {
                 hand_command_m: [0.25, 0.0625, 0.25],
                 hand_m: [0.25, 0.0, 0.25],
                 mode: ReflexModeName::Push,
+                other_wall_link: Some("r_forearm".into()),
             },
             serde::<RolloutStateMessage>,
         ),
@@ -528,7 +529,7 @@ mod round_trip {
             serde_round_trip(&TruthComMessage { t_s: t, com_m: f, com_velocity_mps: m, heading_rad: h });
             serde_round_trip(&TruthFootMessage { t_s: t, force_n: f });
             serde_round_trip(&TruthHeader { contact_s: [t, h], wall_impulse_n_ns: f[0], peak_force_n: f[1], delta_p_tn_ns: f[2], mocap_rate_hz: m[0], wall_rate_hz: m[1] });
-            serde_round_trip(&RolloutStateMessage { t_s: t, com_m: f, velocity_mps: m, heading_deg: h, wall_force_n: t, hand_command_m: f, hand_m: m, mode: ReflexModeName::Recovery });
+            serde_round_trip(&RolloutStateMessage { t_s: t, com_m: f, velocity_mps: m, heading_deg: h, wall_force_n: t, hand_command_m: f, hand_m: m, mode: ReflexModeName::Recovery, other_wall_link: None });
             serde_round_trip(&RolloutCaseMessage { index: idx as usize, case: o.condition.name(), start_s: t, outcome: o });
             let pose = Pose { translation_m: f, rotation_wxyz: [m[0], m[1], m[2], h] };
             serde_round_trip(&RecordingHeader { schema_version: 1, name: "r".into(), subject: Subject { id: "S".into(), mass_kg: t, height_m: h, sex: Sex::Female },

@@ -34,6 +34,9 @@ pub struct TraceSample {
     pub hand_m: Vector3<f64>,
     /// Reflex mode.
     pub mode: ReflexModeName,
+    /// The link, other than a hand, that pressed hardest on the wall in this step, if any (a
+    /// body bump, an elbow leading the hand).
+    pub other_wall_link: Option<String>,
     /// World poses of every link in link-name order, every [`SCENE_EVERY_STEPS`] steps (empty
     /// otherwise), for the MCAP scene.
     pub link_poses: Vec<Isometry3<f64>>,
@@ -221,6 +224,7 @@ mod tests {
                     hand_command_m: Vector3::zeros(),
                     hand_m: Vector3::zeros(),
                     mode: ReflexModeName::Push,
+                    other_wall_link: None,
                     link_poses: Vec::new(),
                 }
             })

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use pushoff_proto::{Condition, outln};
+use pushoff_proto::{Condition, RolloutOutcome, outln};
 use pushoff_sim::{rollout, shipped};
 
 /// pushoff-agent: robot simulation rollouts of pushing skills.
@@ -152,9 +152,10 @@ fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -
         outln!("|---|---|---|---|---|---|---|---|---|---|");
     }
     let mut all = Vec::new();
-    let robots: Vec<_> = robots.iter().map(|name| shipped::robot(name)).collect::<Result<_, _>>()?;
-    for robot in robots {
+    let loaded: Vec<_> = robots.iter().map(|name| shipped::robot(name)).collect::<Result<_, _>>()?;
+    for (arg, robot) in robots.iter().zip(loaded) {
         let summary = robot.summary();
+        let mut failed = Vec::new();
         let rows: Vec<_> = lib
             .skills
             .par_iter()
@@ -165,9 +166,13 @@ fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -
             .collect();
         for (s, r) in lib.skills.iter().zip(rows) {
             let (o, trace) = r?;
+            // A push-off: the robot moves away from the wall after the contact.
+            let away = trace.last().is_some_and(|t| t.velocity_mps.y > 0.0);
+            if !(o.contact && !o.fell && away) {
+                let first_other = trace.iter().find_map(|t| t.other_wall_link.clone());
+                failed.push(Failure { condition: s.condition, outcome: o.clone(), away, first_other });
+            }
             if !json {
-                // A push-off: the robot moves away from the wall after the contact.
-                let away = trace.last().is_some_and(|t| t.velocity_mps.y > 0.0);
                 outln!(
                     "| {} | {} | 0 | {:.6} | {:.1} | {} | {:.3} | {:.2} | {:.3} | {} |",
                     robot.config.name,
@@ -183,11 +188,98 @@ fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -
             }
             all.push(o);
         }
+        if !json {
+            for line in why_no_push_off(&robot.config.name, arg, lib.skills.len(), &failed) {
+                outln!("{line}");
+            }
+        }
     }
     if json {
         outln!("{}", serde_json::to_string_pretty(&all)?);
     }
     Ok(())
+}
+
+/// A copy-and-scale rollout that gave no push-off.
+struct Failure {
+    condition: Condition,
+    outcome: RolloutOutcome,
+    /// Whether the robot moved away from the wall at the end.
+    away: bool,
+    /// The first link other than a hand that met the wall.
+    first_other: Option<String>,
+}
+
+/// What went wrong in the copy-and-scale rollouts of `robot` (given as `arg` on the command
+/// line) that gave no push-off, grouped, with where to look: for whoever brings a robot of
+/// their own.
+fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failure]) -> Vec<String> {
+    let names = |f: &dyn Fn(&RolloutOutcome, bool) -> bool| -> (usize, String, Option<Condition>) {
+        let hits: Vec<_> = failed.iter().filter(|x| f(&x.outcome, x.away)).collect();
+        let mut text: Vec<String> = hits.iter().take(4).map(|x| x.condition.to_string()).collect();
+        if hits.len() > 4 {
+            text.push("...".into());
+        }
+        (hits.len(), text.join(", "), hits.first().map(|x| x.condition))
+    };
+    let mut lines = Vec::new();
+    if failed.is_empty() {
+        return lines;
+    }
+    lines.push(format!("{robot}: no push-off in {} of {n} conditions:", failed.len()));
+    let (k, which, _) = names(&|o, _| o.blew_up);
+    if k > 0 {
+        lines.push(format!(
+            "- the simulation blew up in {k} ({which}): check the URDF's masses and inertias, the gains"
+        ));
+    }
+    let (k, which, _) = names(&|o, _| o.fell && !o.blew_up);
+    if k > 0 {
+        lines.push(format!(
+            "- the robot fell in {k} ({which}): check its balancing ([locomotion]) and the push's force (1/k)"
+        ));
+    }
+    let ok = |o: &RolloutOutcome| !o.blew_up && !o.fell;
+    let (k, which, first) = names(&|o, _| ok(o) && !o.contact && o.other_impulse_ns > 0.0);
+    if let Some(c) = first {
+        let bumped: Vec<_> = failed
+            .iter()
+            .filter(|x| ok(&x.outcome) && !x.outcome.contact && x.outcome.other_impulse_ns > 0.0)
+            .collect();
+        let range = bumped
+            .iter()
+            .map(|x| x.outcome.other_impulse_ns)
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), j| (lo.min(j), hi.max(j)));
+        let mut links = std::collections::BTreeMap::<&str, usize>::new();
+        for x in &bumped {
+            *links.entry(x.first_other.as_deref().unwrap_or("?")).or_default() += 1;
+        }
+        let links: Vec<String> = links.iter().map(|(l, k)| format!("{l} in {k}")).collect();
+        lines.push(format!(
+            "- the hand (arm.end_link) never touched the wall in {k} ({which}); other links did ({:.2}-{:.2} N s; the \
+             first to touch: {}): in the freemotion pose they are nearer the wall than the hand; check [arm] \
+             neutral_q_rad and reach_m and the arm's mount in the URDF; `pushoff-agent rollout --robot {arg} \
+             --condition {c} --phi 0 --inv-k 0 --mcap F.mcap` shows it in Foxglove",
+            range.0,
+            range.1,
+            links.join(", ")
+        ));
+    }
+    let (k, which, _) = names(&|o, _| ok(o) && !o.contact && o.other_impulse_ns <= 0.0);
+    if k > 0 {
+        lines.push(format!(
+            "- nothing touched the wall within {} s in {k} ({which}): the robot never reached it",
+            pushoff_sim::MAX_WAIT_S
+        ));
+    }
+    let (k, which, _) = names(&|o, away| ok(o) && o.contact && !away);
+    if k > 0 {
+        lines.push(format!(
+            "- the hand pushed but the robot did not leave the wall in {k} ({which}): the push is too weak for its mass \
+             (Kp_x, 1/k) or the body stays against the wall"
+        ));
+    }
+    lines
 }
 
 fn scan_command(

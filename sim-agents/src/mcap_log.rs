@@ -166,6 +166,7 @@ pub fn write_rollouts_mcap(
                     hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
                     hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
                     mode: s.mode,
+                    other_wall_link: s.other_wall_link.clone(),
                 };
                 state_ch.log_with_time(&msg, t);
             }

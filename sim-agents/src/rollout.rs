@@ -142,6 +142,8 @@ struct Reading {
     second_hand_impulse_ns: f64,
     /// The other contacts' impulse of the step.
     other_impulse_ns: f64,
+    /// The link of the other contact with the largest impulse, if any.
+    other_link: Option<String>,
     hand_touching: bool,
     com_m: Vector3<f64>,
     velocity_mps: Vector3<f64>,
@@ -167,10 +169,22 @@ fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[C
             mom += from_vec(b.linvel()) * b.mass();
         }
     }
+    let other_link = if other.norm() > 0.0 {
+        world
+            .narrow_phase
+            .contact_pairs_with(wall)
+            .map(|p| (if p.collider1 == wall { p.collider2 } else { p.collider1 }, p.total_impulse_magnitude()))
+            .filter(|(c, imp)| !hands.contains(c) && *imp > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .and_then(|(c, _)| sim.colliders.iter().find(|(_, h)| *h == c).map(|(name, _)| name.clone()))
+    } else {
+        None
+    };
     Reading {
         wall_impulse_ns: j.norm(),
         second_hand_impulse_ns,
         other_impulse_ns: other.norm(),
+        other_link,
         hand_touching,
         com_m: com / robot.total_mass_kg,
         velocity_mps: mom / robot.total_mass_kg,
@@ -270,6 +284,7 @@ pub fn rollout(
             hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
             link_poses: link_poses(world, sim, record.steps),
             mode: reflex.mode.name(),
+            other_wall_link: r.other_link,
         });
     }
     let targets = CostTargets {

@@ -704,18 +704,27 @@ pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut 
     sim.colliders.extend(out);
 }
 
+/// The least density a mesh stand-in assumes, kg/m^3 (a light foam; robot links are denser):
+/// it bounds the stand-in of a link whose URDF inertia is a placeholder. pybullet's Franka Panda
+/// gives each 0.1 kg finger 0.1 kg m^2, the inertia of a 1.4 m body: by the inertia alone its
+/// stand-in would be a 1.4 m ball that meets the wall long before the hand.
+pub const STAND_IN_MIN_DENSITY_KG_M3: f64 = 100.0;
+
 /// The collision stand-in of a link whose collision is a mesh, in the link frame: a capsule from
 /// the link's origin to its first child joint (rounded ends within them), of the radius a
 /// uniform cylinder of the link's mass and smallest principal moment would have (`I = m r^2 /
-/// 2`, at least 1 cm, at most a quarter of the segment); a sphere of that radius at the inertial origin for a link without a child. `None`
-/// for a massless link (nothing to stand in for).
+/// 2`), at least 1 cm, at most a quarter of the segment and at most the radius of a ball of the
+/// link's mass at [`STAND_IN_MIN_DENSITY_KG_M3`]; a sphere of that radius at the inertial origin
+/// for a link without a child. `None` for a massless link (nothing to stand in for).
 pub fn mesh_stand_in(urdf: &urdf_rs::Robot, link: &urdf_rs::Link) -> Option<(SharedShape, Isometry3<f64>)> {
     let m = link.inertial.mass.value;
     if m <= 0.0 {
         return None;
     }
     let i = &link.inertial.inertia;
-    let r = (2.0 * i.ixx.min(i.iyy).min(i.izz) / m).max(0.0).sqrt().max(0.01);
+    let by_inertia = (2.0 * i.ixx.min(i.iyy).min(i.izz) / m).max(0.0).sqrt();
+    let by_density = (3.0 * m / (4.0 * std::f64::consts::PI * STAND_IN_MIN_DENSITY_KG_M3)).cbrt();
+    let r = by_inertia.min(by_density).max(0.01);
     let child = urdf.joints.iter().find(|j| j.parent.link == link.name).map(|j| Vector3::from(j.origin.xyz.0));
     match child.filter(|p| p.norm() > 0.02) {
         Some(p) => {

@@ -1012,6 +1012,36 @@ mod ballbot_world {
 mod iiwabot_rollouts {
     use super::*;
 
+    /// Mesh links stand in as capsules and balls sized by their inertia, bounded by their mass
+    /// at a foam's density: a placeholder inertia (pybullet's Panda fingers: 0.1 kg m^2 on
+    /// 0.1 kg) gives a finger-sized ball, not a 1.4 m one; a plausible link keeps its size.
+    #[test]
+    fn mesh_stand_ins_follow_the_inertia_within_the_links_mass() {
+        let urdf = urdf_rs::read_from_string(
+            r#"<robot name="r">
+              <link name="hand"><inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+              <joint name="f" type="fixed"><parent link="hand"/><child link="finger"/><origin xyz="0 0 0.1"/></joint>
+              <link name="finger"><inertial><origin xyz="0 0.01 0.02"/><mass value="0.1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+                <collision><geometry><mesh filename="package://finger.obj"/></geometry></collision></link>
+              <link name="pad"><inertial><mass value="0.1"/><inertia ixx="2e-5" ixy="0" ixz="0" iyy="2e-5" iyz="0" izz="2e-5"/></inertial></link>
+            </robot>"#,
+        )
+        .unwrap();
+        let link = |n: &str| urdf.links.iter().find(|l| l.name == n).unwrap();
+        let (finger, at) = pushoff_sim::mesh_stand_in(&urdf, link("finger")).unwrap();
+        let r = finger.as_ball().unwrap().radius;
+        // A 0.1 kg ball at 100 kg/m^3: (3 x 0.1 / (4 pi 100))^(1/3) = 0.0620 m (by the inertia: 1.41 m).
+        assert!((r - 0.0620).abs() < 1e-4, "finger stand-in radius {r}");
+        assert!((at.translation.vector - Vector3::new(0.0, 0.01, 0.02)).norm() < 1e-12);
+        // Plausible inertia: the cylinder radius sqrt(2 I / m) = 0.02 m, under the density bound.
+        let (pad, _) = pushoff_sim::mesh_stand_in(&urdf, link("pad")).unwrap();
+        assert!((pad.as_ball().unwrap().radius - 0.02).abs() < 1e-9);
+        // The hand's capsule to its child joint: sqrt(2 x 0.001 / 1) = 0.0447 m, within a
+        // quarter of the 0.1 m segment (0.025).
+        let (hand, _) = pushoff_sim::mesh_stand_in(&urdf, link("hand")).unwrap();
+        assert!((hand.as_capsule().unwrap().radius - 0.025).abs() < 1e-12);
+    }
+
     /// The third robot, from a public URDF (mesh-only links, a massless base link, joint limits,
     /// fixed mounts): copy-and-scale makes contact in every condition, and it never falls.
     #[test]
@@ -1389,6 +1419,39 @@ mod cli {
             .unwrap();
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
+    }
+
+    /// `copy-scale` of a robot that cannot push says why under its table: a PushBot whose reach
+    /// is set to 2 cm holds its knob by the shoulder, and its forearm meets the wall first. The
+    /// shipped PushBot pushes off in every condition and gets no such lines.
+    #[test]
+    fn copy_scale_says_which_link_met_the_wall_when_the_hand_did_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
+        let toml = std::fs::read_to_string(robots.join("pushbot.toml")).unwrap();
+        assert!(toml.contains("reach_m = 0.14"));
+        let bad = dir.path().join("short.toml");
+        std::fs::write(&bad, toml.replace("reach_m = 0.14", "reach_m = 0.02")).unwrap();
+        std::fs::copy(robots.join("pushbot.urdf"), dir.path().join("pushbot.urdf")).unwrap();
+        let copy_scale = |robot: &str| {
+            let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+                .args(["copy-scale", "--robots", robot])
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            String::from_utf8_lossy(&out.stdout).into_owned()
+        };
+        let text = copy_scale(bad.to_str().unwrap());
+        assert!(text.contains("pushbot: no push-off in 18 of 18 conditions:"), "{text}");
+        assert!(text.contains("- the hand (arm.end_link) never touched the wall in 18 (walking-0-30,"), "{text}");
+        assert!(text.contains("the first to touch: r_forearm in 18)"), "{text}");
+        assert!(
+            text.contains(&format!("pushoff-agent rollout --robot {} --condition walking-0-30", bad.display())),
+            "{text}"
+        );
+        let shipped = copy_scale("pushbot");
+        assert_eq!(shipped.matches("| yes |").count(), 18, "{shipped}");
+        assert!(!shipped.contains("no push-off"), "{shipped}");
     }
 
     /// `scan` prints one row per condition and the means; `--json` gives every rollout of the
