@@ -67,7 +67,7 @@ pub use robot::{
 };
 pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, position_error_bound_m, rollout};
 pub use world::{
-    DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_floor, add_robot,
-    add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,
+    DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, WallContacts, add_colliders, add_floor,
+    add_robot, add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,
     linear_momentum, mesh_stand_in, new_world, to_pose, to_vec, wall_impulse_by_contact, wall_normal_impulse,
 };

@@ -214,38 +214,36 @@ struct Failure {
 /// line) that gave no push-off, grouped, with where to look: for whoever brings a robot of
 /// their own.
 fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failure]) -> Vec<String> {
-    let names = |f: &dyn Fn(&RolloutOutcome, bool) -> bool| -> (usize, String, Option<Condition>) {
+    // The failures of one kind, their number and the first few conditions.
+    let of_kind = |f: &dyn Fn(&RolloutOutcome, bool) -> bool| -> (Vec<&Failure>, usize, String) {
         let hits: Vec<_> = failed.iter().filter(|x| f(&x.outcome, x.away)).collect();
         let mut text: Vec<String> = hits.iter().take(4).map(|x| x.condition.to_string()).collect();
         if hits.len() > 4 {
             text.push("...".into());
         }
-        (hits.len(), text.join(", "), hits.first().map(|x| x.condition))
+        let k = hits.len();
+        (hits, k, text.join(", "))
     };
     let mut lines = Vec::new();
     if failed.is_empty() {
         return lines;
     }
     lines.push(format!("{robot}: no push-off in {} of {n} conditions:", failed.len()));
-    let (k, which, _) = names(&|o, _| o.blew_up);
+    let (_, k, which) = of_kind(&|o, _| o.blew_up);
     if k > 0 {
         lines.push(format!(
             "- the simulation blew up in {k} ({which}): check the URDF's masses and inertias, the gains"
         ));
     }
-    let (k, which, _) = names(&|o, _| o.fell && !o.blew_up);
+    let (_, k, which) = of_kind(&|o, _| o.fell && !o.blew_up);
     if k > 0 {
         lines.push(format!(
             "- the robot fell in {k} ({which}): check its balancing ([locomotion]) and the push's force (1/k)"
         ));
     }
     let ok = |o: &RolloutOutcome| !o.blew_up && !o.fell;
-    let (k, which, first) = names(&|o, _| ok(o) && !o.contact && o.other_impulse_ns > 0.0);
-    if let Some(c) = first {
-        let bumped: Vec<_> = failed
-            .iter()
-            .filter(|x| ok(&x.outcome) && !x.outcome.contact && x.outcome.other_impulse_ns > 0.0)
-            .collect();
+    let (bumped, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_ns > 0.0);
+    if let Some(c) = bumped.first().map(|x| x.condition) {
         let range = bumped
             .iter()
             .map(|x| x.outcome.other_impulse_ns)
@@ -265,14 +263,14 @@ fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failure]) -> Vec<
             links.join(", ")
         ));
     }
-    let (k, which, _) = names(&|o, _| ok(o) && !o.contact && o.other_impulse_ns <= 0.0);
+    let (_, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_ns <= 0.0);
     if k > 0 {
         lines.push(format!(
             "- nothing touched the wall within {} s in {k} ({which}): the robot never reached it",
             pushoff_sim::MAX_WAIT_S
         ));
     }
-    let (k, which, _) = names(&|o, away| ok(o) && o.contact && !away);
+    let (_, k, which) = of_kind(&|o, away| ok(o) && o.contact && !away);
     if k > 0 {
         lines.push(format!(
             "- the hand pushed but the robot did not leave the wall in {k} ({which}): the push is too weak for its mass \

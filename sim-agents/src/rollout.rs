@@ -154,7 +154,7 @@ struct Reading {
 fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[ColliderHandle]) -> Reading {
     let world = platform.world();
     let sim = platform.sim();
-    let (j, other) = wall_impulse_by_contact(world, wall, hands);
+    let contacts = wall_impulse_by_contact(world, wall, hands);
     let touching =
         |h: ColliderHandle| world.narrow_phase.contact_pair(h, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
     let hand_touching = hands.iter().any(|h| touching(*h));
@@ -169,22 +169,11 @@ fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[C
             mom += from_vec(b.linvel()) * b.mass();
         }
     }
-    let other_link = if other.norm() > 0.0 {
-        world
-            .narrow_phase
-            .contact_pairs_with(wall)
-            .map(|p| (if p.collider1 == wall { p.collider2 } else { p.collider1 }, p.total_impulse_magnitude()))
-            .filter(|(c, imp)| !hands.contains(c) && *imp > 0.0)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .and_then(|(c, _)| sim.colliders.iter().find(|(_, h)| *h == c).map(|(name, _)| name.clone()))
-    } else {
-        None
-    };
     Reading {
-        wall_impulse_ns: j.norm(),
+        wall_impulse_ns: contacts.on_hand.norm(),
         second_hand_impulse_ns,
-        other_impulse_ns: other.norm(),
-        other_link,
+        other_impulse_ns: contacts.others.norm(),
+        other_link: contacts.strongest_other.and_then(|c| sim.link_of(c)).map(str::to_owned),
         hand_touching,
         com_m: com / robot.total_mass_kg,
         velocity_mps: mom / robot.total_mass_kg,

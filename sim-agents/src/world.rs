@@ -605,6 +605,11 @@ impl SimRobot {
         self.colliders.iter().find(|(l, _)| l == link).map(|(_, c)| *c)
     }
 
+    /// The link a collider belongs to (the inverse of [`collider_of`](Self::collider_of)).
+    pub fn link_of(&self, collider: ColliderHandle) -> Option<&str> {
+        self.colliders.iter().find(|(_, c)| *c == collider).map(|(l, _)| l.as_str())
+    }
+
     /// Index of a movable joint by URDF name.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
@@ -806,21 +811,37 @@ pub fn wall_normal_impulse(world: &PhysicsWorld, wall: ColliderHandle) -> Vector
     total
 }
 
+/// The wall's contacts of the last step, split by [`wall_impulse_by_contact`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallContacts {
+    /// Impulse on the wall through the `hands` colliders, N s, world frame.
+    pub on_hand: Vector3<f64>,
+    /// Impulse on the wall through every other collider (body, ball, other links), N s.
+    pub others: Vector3<f64>,
+    /// The other collider with the largest impulse, if any pressed on the wall.
+    pub strongest_other: Option<ColliderHandle>,
+}
+
 /// The impulse of the last step on the wall split into the contacts of the `hands` colliders
 /// (the pushing hand, and a second arm's that follows the reflex controller) and all the others
-/// (body, ball, other links), N s, world frame.
-pub fn wall_impulse_by_contact(
-    world: &PhysicsWorld,
-    wall: ColliderHandle,
-    hands: &[ColliderHandle],
-) -> (Vector3<f64>, Vector3<f64>) {
-    let (mut on_hand, mut others) = (Vector3::zeros(), Vector3::zeros());
+/// (body, ball, other links), and which of the others pressed hardest.
+pub fn wall_impulse_by_contact(world: &PhysicsWorld, wall: ColliderHandle, hands: &[ColliderHandle]) -> WallContacts {
+    let mut c = WallContacts { on_hand: Vector3::zeros(), others: Vector3::zeros(), strongest_other: None };
+    let mut strongest = 0.0;
     for pair in world.narrow_phase.contact_pairs_with(wall) {
         let imp = from_vec(pair.total_impulse());
         let (imp, other) = if pair.collider1 == wall { (imp, pair.collider2) } else { (-imp, pair.collider1) };
-        if hands.contains(&other) { on_hand += imp } else { others += imp }
+        if hands.contains(&other) {
+            c.on_hand += imp;
+        } else {
+            c.others += imp;
+            let m = pair.total_impulse_magnitude();
+            if m > strongest {
+                (strongest, c.strongest_other) = (m, Some(other));
+            }
+        }
     }
-    (on_hand, others)
+    c
 }
 
 /// The normal impulse of the last step of every contact between a collider of `sim` and one

@@ -911,7 +911,8 @@ mod ballbot_world {
         let mut peak = 0.0f64;
         for _ in 0..steps {
             tick(&mut bb);
-            let (k, o) = wall_impulse_by_contact(&bb.world, wall, &[knob]);
+            let c = wall_impulse_by_contact(&bb.world, wall, &[knob]);
+            let (k, o) = (c.on_hand, c.others);
             peak = peak.max(k.norm() / DT_S);
             on_knob += k;
             others += o;
