@@ -158,9 +158,43 @@ impl Default for Stopping {
     }
 }
 
-/// A seeded uniform point in [-0.9, 0.9]^2 for restart `k` of the campaign seeded `seed`
-/// (splitmix64), so that restarts are reproducible.
-fn restart_point(seed: u64, k: u32) -> [f64; 2] {
+impl Stopping {
+    /// After a generation of a run that has used `used` evaluations of the campaign (restarts
+    /// included), whose best per generation is `run_history` and best `run_best`, with largest
+    /// standard deviation `max_std` in u and population `lambda`, after `restarts` restarts:
+    /// `None` to go on, else why the run stopped and whether the campaign restarts.
+    pub(crate) fn verdict(
+        &self,
+        used: u64,
+        run_history: &[f64],
+        run_best: f64,
+        max_std: f64,
+        lambda: usize,
+        restarts: u32,
+    ) -> Option<(StopReason, bool)> {
+        let reason = if used >= self.max_evaluations {
+            StopReason::MaxEvaluations
+        } else if run_history.len() > self.stall_generations
+            && run_history[run_history.len() - 1 - self.stall_generations] - run_best < self.tol_cost
+        {
+            StopReason::TolCost
+        } else if max_std < self.tol_u {
+            StopReason::TolU
+        } else {
+            return None;
+        };
+        // A restart needs room for a few generations.
+        let restart = reason != StopReason::MaxEvaluations
+            && restarts < self.max_restarts
+            && used + 3 * lambda as u64 <= self.max_evaluations;
+        Some((reason, restart))
+    }
+}
+
+/// A seeded uniform point in [-0.9, 0.9]^n for restart `k` of the campaign seeded `seed`
+/// (splitmix64), so that restarts are reproducible; its first two coordinates do not depend on
+/// `n`.
+pub(crate) fn restart_point(seed: u64, k: u32, n: usize) -> Vec<f64> {
     let mut z = seed ^ (u64::from(k).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let mut next = || {
         z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -170,7 +204,7 @@ fn restart_point(seed: u64, k: u32) -> [f64; 2] {
         x ^= x >> 31;
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
-    [1.8 * next() - 0.9, 1.8 * next() - 0.9]
+    (0..n).map(|_| 1.8 * next() - 0.9).collect()
 }
 
 /// Where a campaign stands.
@@ -376,7 +410,7 @@ impl Campaign {
 
     /// A fresh CMA-ES run: from the copy-and-scale point first, from a seeded point on restarts.
     fn new_run(&self) -> Phase {
-        let x0 = if self.restarts == 0 { self.u0.to_vec() } else { restart_point(self.seed, self.restarts).to_vec() };
+        let x0 = if self.restarts == 0 { self.u0.to_vec() } else { restart_point(self.seed, self.restarts, 2) };
         let mut es = Cmaes::new(CmaesConfig {
             // Each run names its candidates apart: (campaign/run, generation, index).
             campaign: self.run_name(),
@@ -396,29 +430,14 @@ impl Campaign {
 
     /// The stopping rules after a generation: go on, restart or stop.
     fn after_generation(&mut self, mut es: Box<Cmaes>, run_best: f64, run_history: Vec<f64>) -> Phase {
-        let st = self.stopping;
-        let reason = if self.used >= st.max_evaluations {
-            Some(StopReason::MaxEvaluations)
-        } else if run_history.len() > st.stall_generations
-            && run_history[run_history.len() - 1 - st.stall_generations] - run_best < st.tol_cost
-        {
-            Some(StopReason::TolCost)
-        } else if es.max_std() < st.tol_u {
-            Some(StopReason::TolU)
-        } else {
-            None
-        };
-        let Some(reason) = reason else {
+        let verdict =
+            self.stopping.verdict(self.used, &run_history, run_best, es.max_std(), es.lambda(), self.restarts);
+        let Some((reason, restart)) = verdict else {
             let n = es.ask().len();
             return Phase::Run { es, outcomes: vec![None; n], run_best, run_history };
         };
         self.reasons.push(reason);
-        // A restart needs room for a few generations.
-        let next_lambda = es.lambda() as u64;
-        if reason == StopReason::MaxEvaluations
-            || self.restarts >= st.max_restarts
-            || self.used + 3 * next_lambda > st.max_evaluations
-        {
+        if !restart {
             return Phase::Done;
         }
         self.restarts += 1;

@@ -11,7 +11,9 @@
 //!   published at once.
 //! - Table III ([`table3_csv`], [`table3_markdown`]), plots and one MCAP per robot
 //!   ([`write_report`]).
-//! - The `pushoff-server` binary: `serve`, `optimize` and `schemas`.
+//! - Beyond the paper ([`explore_case`]): a campaign with cost weights of your choice and the
+//!   push's duration as an optional third skill parameter.
+//! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `explore` and `schemas`.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};
@@ -36,6 +38,7 @@
 mod broker;
 mod campaign;
 mod cmaes;
+mod explore;
 mod report;
 pub mod run;
 mod service;
@@ -48,6 +51,7 @@ pub use campaign::{
     Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, evaluate_one, id_text, run_campaign,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
+pub use explore::{ExploreError, ExploreResult, ExploreSettings, TIME_EXPONENT_MAX, explore_case, objective};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
 pub use service::{

@@ -1,5 +1,6 @@
-//! `pushoff-server`: the skill server over Zenoh (`serve`), the offline optimisation
-//! (`optimize`) and the JSON Schemas of what it sends (`schemas`).
+//! `pushoff-server`: the main job over Zenoh (`run`), the skill server (`serve`), the offline
+//! optimisation (`optimize`), the same beyond the paper's cost and skill (`explore`) and the JSON
+//! Schemas of what it sends (`schemas`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -8,9 +9,13 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RunPlan, SkillLibrary, outln};
+use pushoff_proto::{
+    CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RolloutOutcome, RunPlan, SkillLibrary, outln,
+};
 use pushoff_server::run::write_results;
-use pushoff_server::{LocalEvaluator, SkillStore, Stopping, run_campaign, serve_skills};
+use pushoff_server::{
+    ExploreResult, ExploreSettings, LocalEvaluator, SkillStore, Stopping, explore_case, run_campaign, serve_skills,
+};
 use pushoff_sim::{Robot, shipped};
 
 /// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills, and the skill server.
@@ -121,6 +126,31 @@ enum Command {
         /// term).
         #[arg(long)]
         force_model: Option<pushoff_proto::ForceModel>,
+    },
+    /// Beyond the paper: a campaign per (robot, condition) like optimize's, minimising
+    /// w_p c_p + w_a c_a + w_h c_h with weights of your choice, and with --time-exponent LO,HI
+    /// tuning the push's duration exponent (duration = human mean x s^e) as a third skill
+    /// parameter. Prints each case and a summary per robot beside the paper's Table III (each row
+    /// keeps the paper's c_t); writes nothing.
+    Explore {
+        #[command(flatten)]
+        inputs: Inputs,
+        /// Weights w_p,w_a,w_h of c_p (m), c_a (degrees) and c_h (degrees); the paper's by default.
+        #[arg(long, value_delimiter = ',', default_value = "100,0.01,1", allow_hyphen_values = true)]
+        weights: Vec<f64>,
+        /// Tune the time exponent e within LO,HI (inside [0, 2]) as a third parameter (LO = HI
+        /// holds it there); default: each robot's `[skill] time_exponent`, fixed.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        time_exponent: Vec<f64>,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Evaluation budget per campaign (all its restarts together).
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
+        /// Print the results as JSON (an array: robot, condition, result) instead of tables.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -491,6 +521,127 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One explored case, as `explore --json` prints it.
+#[derive(serde::Serialize)]
+struct Explored {
+    robot: String,
+    condition: String,
+    #[serde(flatten)]
+    result: ExploreResult,
+}
+
+fn explore(
+    inputs: &Inputs,
+    weights: &[f64],
+    time_exponent: &[f64],
+    seed: u64,
+    max_evals: u64,
+    json: bool,
+) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let weights: [f64; 3] = weights
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--weights takes three numbers w_p,w_a,w_h, got {}", weights.len()))?;
+    let time_exponent = match time_exponent {
+        [] => None,
+        [lo, hi] => Some([*lo, *hi]),
+        other => anyhow::bail!("--time-exponent takes two numbers LO,HI, got {}", other.len()),
+    };
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let settings = ExploreSettings {
+        weights,
+        time_exponent,
+        stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
+    };
+    settings.check().map_err(|e| anyhow::anyhow!("--weights or --time-exponent: {e}"))?;
+    let Loaded { robots, library, conditions } = load(inputs)?;
+    let start = Instant::now();
+    let mut cases = Vec::new();
+    for robot in &robots {
+        for (k, condition) in conditions.iter().enumerate() {
+            let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
+            cases.push((robot, condition, skill, seed.wrapping_add(k as u64)));
+        }
+    }
+    let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    let results: Vec<Explored> = cases
+        .par_iter()
+        .map(|(robot, condition, skill, seed)| {
+            let result = explore_case(robot, skill, &settings, *seed);
+            bar.inc(1);
+            Explored { robot: robot.config.name.clone(), condition: condition.name(), result }
+        })
+        .collect();
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&results)?);
+        return Ok(());
+    }
+    let range = time_exponent.map_or("each robot's own, fixed".to_owned(), |[lo, hi]| format!("in [{lo}, {hi}]"));
+    outln!(
+        "explore: objective {} c_p + {} c_a + {} c_h, time exponent {range}; {} cases, seed {seed}, a budget of {max_evals} evaluations each, {secs:.0} s",
+        weights[0],
+        weights[1],
+        weights[2],
+        results.len()
+    );
+    outln!("");
+    outln!(
+        "| robot | condition | phi (deg) | 1/k | e | objective | c_t (paper's weights) | e_p (m) | J (N s) | F+ (N) | evals |"
+    );
+    outln!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &results {
+        let b = &r.result.best;
+        outln!(
+            "| {} | {} | {:.1} | {:.4} | {:.2} | {:.1} | {:.1} | {} | {:.2} | {:.1} | {} |",
+            r.robot,
+            r.condition,
+            b.phi_deg,
+            b.inv_k,
+            r.result.time_exponent,
+            r.result.objective,
+            b.cost_total,
+            b.pos_error_m.map_or("-".to_owned(), |e| format!("{e:.2}")),
+            b.impulse_ns,
+            b.max_force_n,
+            r.result.evaluations
+        );
+    }
+    outln!("");
+    let paper = pushoff_server::paper_table3();
+    for robot in &robots {
+        let name = &robot.config.name;
+        let ours: Vec<&RolloutOutcome> =
+            results.iter().filter(|r| &r.robot == name).map(|r| &r.result.best).filter(|b| b.succeeded()).collect();
+        let n = results.iter().filter(|r| &r.robot == name).count();
+        let mean = |v: &mut dyn Iterator<Item = f64>| {
+            let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+            s / c as f64
+        };
+        let e_p = mean(&mut ours.iter().map(|b| b.pos_error_or_nan()));
+        let c_t = mean(&mut ours.iter().map(|b| b.cost_total));
+        let under = ours.iter().filter(|b| b.pos_error_or_nan() < 0.2).count();
+        let rows: Vec<_> = conditions
+            .iter()
+            .filter_map(|c| paper.iter().find(|p| &p.robot == name && p.condition == c.name()))
+            .collect();
+        let beside = if rows.len() == conditions.len() {
+            let p_e = mean(&mut rows.iter().map(|p| p.values[2]));
+            let p_c = mean(&mut rows.iter().map(|p| p.values[1]));
+            let p_under = rows.iter().filter(|p| p.values[2] < 0.2).count();
+            format!(" (the paper: {p_e:.2} m, half of it {:.2} m; {p_under} under 0.2 m; c_t {p_c:.1})", 0.5 * p_e)
+        } else {
+            String::new()
+        };
+        outln!(
+            "{name}: {} of {n} cases succeeded; mean e_p {e_p:.3} m, {under} under 0.2 m, mean c_t (the paper's weights) {c_t:.1}{beside}",
+            ours.len()
+        );
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run {
@@ -523,6 +674,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
         Command::Optimize { inputs, out, seed, jobs, max_evals, profile, force_model } => {
             optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model })
+        }
+        Command::Explore { inputs, weights, time_exponent, seed, max_evals, json } => {
+            explore(&inputs, &weights, &time_exponent, seed, max_evals, json)
         }
     }
 }

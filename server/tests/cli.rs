@@ -184,3 +184,67 @@ fn optimize_fails_when_every_rollout_failed() {
     // What was measured is kept for a look.
     assert!(out.join("campaigns.json").exists());
 }
+
+fn explore_json(args: &[&str]) -> Vec<serde_json::Value> {
+    let out = server().arg("explore").args(args).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap().as_array().unwrap().clone()
+}
+
+#[test]
+fn explore_is_optimize_with_the_papers_cost_and_weighs_and_tunes_what_it_is_told() {
+    let case = ["--robots", "pushbot", "--conditions", "walking-0-45", "--max-evals", "30"];
+    // With the paper's weights and the robot's time exponent: optimize's campaign, rollout for
+    // rollout.
+    let dir = tempfile::tempdir().unwrap();
+    let out = server().arg("optimize").args(case).arg("--out").arg(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let campaigns: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("campaigns.json")).unwrap()).unwrap();
+    let campaign = &campaigns["campaigns"][0];
+    let paper = explore_json(&case);
+    assert_eq!(paper.len(), 1);
+    assert_eq!((paper[0]["robot"].as_str(), paper[0]["condition"].as_str()), (Some("pushbot"), Some("walking-0-45")));
+    for field in ["phi_deg", "inv_k", "cost_total", "pos_error_m"] {
+        assert_eq!(paper[0]["best"][field], campaign["best"][field], "{field}");
+    }
+    assert_eq!(paper[0]["evaluations"], campaign["evaluations"]);
+    assert_eq!(paper[0]["time_exponent"].as_f64(), Some(0.5));
+    assert_eq!(paper[0]["objective"], campaign["best"]["cost_total"]);
+
+    // Position weighted 1000 and the duration's exponent free in [0, 2]: the objective is the
+    // weighted sum of the best's terms, c_t stays the paper's, the exponent moved inside its range.
+    let mut weighted = case.to_vec();
+    weighted.extend(["--weights", "1000,0.01,1", "--time-exponent", "0,2"]);
+    let r = &explore_json(&weighted)[0];
+    let b = &r["best"];
+    let term = |k: &str| b[k].as_f64().unwrap();
+    let want = 1000.0 * term("cost_position") + 0.01 * term("cost_angle") + term("cost_heading");
+    assert!((r["objective"].as_f64().unwrap() - want).abs() < 1e-9, "{r}");
+    let paper_c_t = 100.0 * term("cost_position") + 0.01 * term("cost_angle") + term("cost_heading");
+    assert!((term("cost_total") - paper_c_t).abs() < 1e-9, "{r}");
+    let e = r["time_exponent"].as_f64().unwrap();
+    assert!((0.0..=2.0).contains(&e) && (e - 0.5).abs() > 1e-6, "{e}");
+    // On this case its position error is no worse than what the paper's objective found.
+    assert!(term("pos_error_m") <= paper[0]["best"]["pos_error_m"].as_f64().unwrap() + 1e-12, "{r}");
+    // The same seed gives the same result.
+    assert_eq!(&explore_json(&weighted)[0], r);
+}
+
+#[test]
+fn explore_refuses_weights_and_ranges_that_mean_nothing() {
+    let e = failing(&["explore", "--weights", "1,2"]);
+    assert!(e.contains("--weights takes three numbers w_p,w_a,w_h, got 2"), "{e}");
+    let e = failing(&["explore", "--weights", "-1,0.01,1"]);
+    assert!(e.contains("each must be a finite number >= 0"), "{e}");
+    let e = failing(&["explore", "--weights", "nan,0.01,1"]);
+    assert!(e.contains("each must be a finite number >= 0"), "{e}");
+    let e = failing(&["explore", "--time-exponent", "1.5,0.5"]);
+    assert!(e.contains("time exponent range [1.5, 0.5]: expected lo <= hi within [0, 2]"), "{e}");
+    let e = failing(&["explore", "--time-exponent", "0,3"]);
+    assert!(e.contains("within [0, 2]"), "{e}");
+    let e = failing(&["explore", "--time-exponent", "1"]);
+    assert!(e.contains("--time-exponent takes two numbers LO,HI, got 1"), "{e}");
+    let e = failing(&["explore", "--robots", "robbie"]);
+    assert!(e.contains("robbie"), "{e}");
+}

@@ -1,0 +1,195 @@
+//! Beyond the paper: the campaigns of [`crate::run_campaign`], with the weights of the cost terms
+//! of your choice and, optionally, the push's duration as a third skill parameter.
+//!
+//! The paper tunes theta = (phi, 1/k) against c_t = 100 c_p + 0.01 c_a + c_h (`optimize` and
+//! `run` do exactly that). [`explore_case`] minimises `w_p c_p + w_a c_a + w_h c_h` instead, and
+//! with a `time_exponent` range it also tunes the exponent e of the push's duration (human mean
+//! x s^e, the robot TOML's `[skill] time_exponent`, fixed by the paper's method). Everything else
+//! is a campaign's: normalised parameters u in [-1, 1]^n mapped linearly onto the bounds, the
+//! copy-and-scale rollout first (phi = 0, 1/k by dynamic similarity, the robot's exponent),
+//! CMA-ES from there with sigma0 0.3, the same stopping rules ([`Stopping`]) and seeded restarts.
+//! With the paper's weights and no exponent range it is a campaign: the same rollouts, the same
+//! result (a test checks it). It runs offline on this machine's cores; the outcomes keep the
+//! paper's c_t in `cost_total`, so they compare with Table III as they are.
+
+use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, StopReason};
+use pushoff_sim::Robot;
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::{Stopping, evaluate_one, restart_point};
+use crate::cmaes::{Cmaes, CmaesConfig};
+
+/// The largest time exponent a robot TOML accepts (`[skill] time_exponent` in [0, 2]).
+pub const TIME_EXPONENT_MAX: f64 = 2.0;
+
+/// What an exploration minimises and over what.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExploreSettings {
+    /// Weights (w_p, w_a, w_h) of c_p, c_a and c_h.
+    pub weights: [f64; 3],
+    /// The range of the push's time exponent e as a third parameter, or `None` for the robot's
+    /// own (a range of one value fixes it there).
+    pub time_exponent: Option<[f64; 2]>,
+    /// Stopping rules and budget.
+    pub stopping: Stopping,
+}
+
+impl Default for ExploreSettings {
+    fn default() -> Self {
+        ExploreSettings { weights: COST_WEIGHTS, time_exponent: None, stopping: Stopping::default() }
+    }
+}
+
+/// Why settings were refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExploreError {
+    /// A weight that is negative or not finite, or all of them zero.
+    #[error("weights {0:?}: each must be a finite number >= 0, and one above 0")]
+    Weights([f64; 3]),
+    /// A time exponent range out of [0, 2] or upside down.
+    #[error("time exponent range {0:?}: expected lo <= hi within [0, {TIME_EXPONENT_MAX}]")]
+    TimeExponent([f64; 2]),
+}
+
+impl ExploreSettings {
+    /// Checks the weights and the range.
+    pub fn check(&self) -> Result<(), ExploreError> {
+        let w = self.weights;
+        if w.iter().any(|v| !v.is_finite() || *v < 0.0) || w.iter().all(|v| *v == 0.0) {
+            return Err(ExploreError::Weights(w));
+        }
+        if let Some(r) = self.time_exponent
+            && !(r[0].is_finite() && r[1].is_finite() && 0.0 <= r[0] && r[0] <= r[1] && r[1] <= TIME_EXPONENT_MAX)
+        {
+            return Err(ExploreError::TimeExponent(r));
+        }
+        Ok(())
+    }
+}
+
+/// The objective of an outcome: `w_p c_p + w_a c_a + w_h c_h`, or its `cost_total`
+/// ([`FAILED_ROLLOUT_COST`]) for a failed rollout. With the paper's weights it is `cost_total`.
+pub fn objective(o: &RolloutOutcome, weights: &[f64; 3]) -> f64 {
+    let f = match (o.cost_position, o.cost_angle, o.cost_heading) {
+        (Some(p), Some(a), Some(h)) => weights[0] * p + weights[1] * a + weights[2] * h,
+        _ => o.cost_total,
+    };
+    if f.is_finite() { f } else { FAILED_ROLLOUT_COST }
+}
+
+/// The best of one exploration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExploreResult {
+    /// The time exponent of the best rollout.
+    pub time_exponent: f64,
+    /// Its objective.
+    pub objective: f64,
+    /// Its outcome (theta in `phi_deg` and `inv_k`; the paper's c_t in `cost_total`).
+    pub best: RolloutOutcome,
+    /// The copy-and-scale outcome it started from.
+    pub copy_and_scale: RolloutOutcome,
+    /// Evaluations used, the copy-and-scale rollout included.
+    pub evaluations: u64,
+    /// Why each CMA-ES run stopped.
+    pub stopped_by: Vec<StopReason>,
+}
+
+/// Explores one (robot, condition), seeded `seed` (as a campaign of `optimize` is).
+pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSettings, seed: u64) -> ExploreResult {
+    let summary = robot.summary();
+    let k_max = summary.inv_k_max;
+    let k0 = pushoff_skill::retarget::copy_and_scale(&summary, skill).inv_k;
+    let mut robot = robot.clone();
+    // The exponent's range as a parameter (lo < hi), or the one value it is held at.
+    let (free, e0) = match settings.time_exponent {
+        Some([lo, hi]) if lo < hi => (Some([lo, hi]), robot.config.skill.time_exponent.clamp(lo, hi)),
+        Some([lo, _]) => (None, lo),
+        None => (None, robot.config.skill.time_exponent),
+    };
+    let n = if free.is_some() { 3 } else { 2 };
+    let mut run = |phi: f64, inv_k: f64, e: f64| {
+        robot.config.skill.time_exponent = e;
+        let o = evaluate_one(&robot, skill, phi, inv_k);
+        (objective(&o, &settings.weights), e, o)
+    };
+    let (f0, _, copy) = run(0.0, k0, e0);
+    let mut best = (f0, e0, copy.clone());
+    let mut u0 = vec![0.0, 2.0 * k0 / k_max - 1.0];
+    if let Some([lo, hi]) = free {
+        u0.push(2.0 * (e0 - lo) / (hi - lo) - 1.0);
+    }
+    let (mut used, mut restarts, mut stopped_by) = (1u64, 0u32, Vec::new());
+    'campaign: loop {
+        let x0 = if restarts == 0 { u0.clone() } else { restart_point(seed, restarts, n) };
+        let mut es = Cmaes::new(CmaesConfig {
+            campaign: format!("explore/run{restarts}"),
+            x0,
+            sigma0: 0.3,
+            bounds: vec![[-1.0, 1.0]; n],
+            lambda: None,
+            seed: seed.wrapping_add(u64::from(restarts)),
+        });
+        let (mut run_best, mut run_history) = (FAILED_ROLLOUT_COST, Vec::new());
+        loop {
+            for c in es.ask() {
+                // u -> (phi in [-90, 90] deg, 1/k in [0, inv_k_max], e in [lo, hi]).
+                let e = free.map_or(e0, |[lo, hi]| lo + 0.5 * (c.x[2] + 1.0) * (hi - lo));
+                let (f, e, o) = run(90.0 * c.x[0], 0.5 * (c.x[1] + 1.0) * k_max, e);
+                used += 1;
+                run_best = run_best.min(f);
+                if f < best.0 {
+                    best = (f, e, o);
+                }
+                if let Err(err) = es.tell(&c.id, f) {
+                    unreachable!("a candidate just asked is told once with a finite value: {err}");
+                }
+            }
+            run_history.push(run_best);
+            match settings.stopping.verdict(used, &run_history, run_best, es.max_std(), es.lambda(), restarts) {
+                None => {}
+                Some((reason, restart)) => {
+                    stopped_by.push(reason);
+                    if !restart {
+                        break 'campaign;
+                    }
+                    restarts += 1;
+                    break;
+                }
+            }
+        }
+    }
+    let (objective, time_exponent, best) = best;
+    ExploreResult { time_exponent, objective, best, copy_and_scale: copy, evaluations: used, stopped_by }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_refuse_weights_and_ranges_that_mean_nothing() {
+        let ok = ExploreSettings::default();
+        assert_eq!(ok.check(), Ok(()));
+        for w in [[-1.0, 0.01, 1.0], [f64::NAN, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, f64::INFINITY, 0.0]] {
+            let s = ExploreSettings { weights: w, ..ok.clone() };
+            assert!(s.check().unwrap_err().to_string().contains("weights"), "{w:?}");
+        }
+        for r in [[0.5, 0.25], [-0.1, 1.0], [0.0, 2.5], [f64::NAN, 1.0]] {
+            let s = ExploreSettings { time_exponent: Some(r), ..ok.clone() };
+            assert!(s.check().unwrap_err().to_string().contains("time exponent range"), "{r:?}");
+        }
+        assert_eq!(ExploreSettings { time_exponent: Some([1.0, 1.0]), ..ok }.check(), Ok(()));
+    }
+
+    #[test]
+    fn the_objective_weighs_the_terms_and_keeps_a_failures_cost() {
+        let mut o = RolloutOutcome::failed("r", "walking-0-45".parse().unwrap_or_else(|e| panic!("{e}")), 0.0, 0.0);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(close(objective(&o, &[1000.0, 0.01, 1.0]), FAILED_ROLLOUT_COST));
+        (o.cost_position, o.cost_angle, o.cost_heading) = (Some(0.25), Some(400.0), Some(30.0));
+        assert!(close(objective(&o, &[1000.0, 0.01, 1.0]), 250.0 + 4.0 + 30.0));
+        assert!(close(objective(&o, &[0.0, 0.0, 2.0]), 60.0));
+        o.cost_heading = None;
+        assert!(close(objective(&o, &[0.0, 0.0, 2.0]), FAILED_ROLLOUT_COST));
+    }
+}
