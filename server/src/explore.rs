@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Stopping, evaluate_one, restart_point};
 use crate::cmaes::{Cmaes, CmaesConfig};
+use crate::table3::PaperRow;
 
 /// The largest time exponent a robot TOML accepts (`[skill] time_exponent` in [0, 2]).
 pub const TIME_EXPONENT_MAX: f64 = 2.0;
@@ -162,6 +163,98 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
     ExploreResult { time_exponent, objective, best, copy_and_scale: copy, evaluations: used, stopped_by }
 }
 
+/// One explored (robot, condition), as `pushoff-server explore --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExploredCase {
+    /// Robot name.
+    pub robot: String,
+    /// Condition name.
+    pub condition: String,
+    /// What the exploration found.
+    #[serde(flatten)]
+    pub result: ExploreResult,
+}
+
+/// Mean of the values, NaN for none.
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    s / n as f64
+}
+
+/// Smallest and largest of the values.
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    v.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+}
+
+/// The cases as Markdown: each beside the paper's Table III row where it has one (ours / paper;
+/// c_t always by the paper's weights), then per robot the means and ranges beside the paper's
+/// over the same conditions (when it has them all) and half its mean e_p.
+pub fn explore_markdown(cases: &[ExploredCase], paper: &[PaperRow]) -> String {
+    use std::fmt::Write as _;
+    let find = |c: &ExploredCase| paper.iter().find(|p| p.robot == c.robot && p.condition == c.condition);
+    let pair = |ours: String, theirs: Option<f64>, digits: usize| match theirs {
+        Some(v) => format!("{ours} / {v:.digits$}"),
+        None => ours,
+    };
+    let mut md = String::from(
+        "| robot | condition | phi (deg) | 1/k | e | objective | c_t | e_p (m) | J (N s) | F+ (N) | evals |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in cases {
+        let (b, p) = (&c.result.best, find(c).map(|p| p.values));
+        let e_p = b.pos_error_m.map_or("-".to_owned(), |e| format!("{e:.2}"));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} | {} |",
+            c.robot,
+            c.condition,
+            pair(format!("{:.1}", b.phi_deg), p.map(|v| v[0]), 1),
+            pair(format!("{:.4}", b.inv_k), p.map(|v| v[5]), 4),
+            c.result.time_exponent,
+            c.result.objective,
+            pair(format!("{:.1}", b.cost_total), p.map(|v| v[1]), 1),
+            pair(e_p, p.map(|v| v[2]), 2),
+            pair(format!("{:.2}", b.impulse_ns), p.map(|v| v[3]), 2),
+            pair(format!("{:.1}", b.max_force_n), p.map(|v| v[4]), 1),
+            c.result.evaluations
+        );
+    }
+    md.push_str("\nEach cell with a slash is ours / the paper's Table III; c_t is by the paper's weights (100, 0.01, 1) whatever the objective.\n\n");
+    let mut robots: Vec<&str> = Vec::new();
+    for c in cases {
+        if !robots.contains(&c.robot.as_str()) {
+            robots.push(&c.robot);
+        }
+    }
+    for robot in robots {
+        let all: Vec<&ExploredCase> = cases.iter().filter(|c| c.robot == robot).collect();
+        let ok: Vec<&RolloutOutcome> = all.iter().map(|c| &c.result.best).filter(|b| b.succeeded()).collect();
+        let (f_lo, f_hi) = range(ok.iter().map(|b| b.max_force_n));
+        let _ = write!(
+            md,
+            "{robot}: {} of {} cases succeeded; mean e_p {:.3} m, {} under 0.2 m, mean c_t {:.1}, F+ {f_lo:.0}-{f_hi:.0} N",
+            ok.len(),
+            all.len(),
+            mean(ok.iter().map(|b| b.pos_error_or_nan())),
+            ok.iter().filter(|b| b.pos_error_or_nan() < 0.2).count(),
+            mean(ok.iter().map(|b| b.cost_total)),
+        );
+        let rows: Vec<[f64; 6]> = all.iter().filter_map(|c| find(c).map(|p| p.values)).collect();
+        if rows.len() == all.len() {
+            let p_e = mean(rows.iter().map(|v| v[2]));
+            let (p_lo, p_hi) = range(rows.iter().map(|v| v[4]));
+            let _ = write!(
+                md,
+                "; the paper: mean e_p {p_e:.3} m (half of it {:.3} m), {} under 0.2 m, mean c_t {:.1}, F+ {p_lo:.0}-{p_hi:.0} N",
+                0.5 * p_e,
+                rows.iter().filter(|v| v[2] < 0.2).count(),
+                mean(rows.iter().map(|v| v[1])),
+            );
+        }
+        md.push('\n');
+    }
+    md
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -191,5 +284,44 @@ mod tests {
         assert!(close(objective(&o, &[0.0, 0.0, 2.0]), 60.0));
         o.cost_heading = None;
         assert!(close(objective(&o, &[0.0, 0.0, 2.0]), FAILED_ROLLOUT_COST));
+    }
+
+    #[test]
+    fn the_markdown_puts_each_case_beside_the_papers_row_and_sums_up_per_robot() {
+        let condition = "walking-0-45".parse().unwrap_or_else(|e| panic!("{e}"));
+        let mut best = RolloutOutcome::failed("pushbot", condition, 12.5, 0.004);
+        (best.cost_position, best.cost_angle, best.cost_heading) = (Some(0.1), Some(500.0), Some(20.0));
+        (best.pos_error_m, best.cost_total, best.contact) = (Some(0.1), 35.0, true);
+        (best.impulse_ns, best.max_force_n) = (0.5, 42.0);
+        let result = ExploreResult {
+            time_exponent: 1.25,
+            objective: 125.0,
+            best: best.clone(),
+            copy_and_scale: best,
+            evaluations: 60,
+            stopped_by: vec![StopReason::MaxEvaluations],
+        };
+        let case = |robot: &str| ExploredCase {
+            robot: robot.into(),
+            condition: "walking-0-45".into(),
+            result: result.clone(),
+        };
+        let md = explore_markdown(&[case("pushbot"), case("mybot")], &crate::paper_table3());
+        // The paper's PushBot walking-0-45: phi -85.82, 1/k 0.0009, c_t 59.1, e_p 0.40, J 0.47, F+ 10.28.
+        let row = "| pushbot | walking-0-45 | 12.5 / -85.8 | 0.0040 / 0.0009 | 1.25 | 125.0 | 35.0 / 59.1 | 0.10 / 0.40 | 0.50 / 0.47 | 42.0 / 10.3 | 60 |";
+        assert!(md.contains(row), "{md}");
+        assert!(
+            md.contains("| mybot | walking-0-45 | 12.5 | 0.0040 | 1.25 | 125.0 | 35.0 | 0.10 | 0.50 | 42.0 | 60 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("pushbot: 1 of 1 cases succeeded; mean e_p 0.100 m, 1 under 0.2 m, mean c_t 35.0, F+ 42-42 N; the paper: mean e_p 0.400 m (half of it 0.200 m), 0 under 0.2 m, mean c_t 59.1, F+ 10-10 N"),
+            "{md}"
+        );
+        // A robot the paper does not have gets no paper's numbers.
+        assert!(
+            md.contains("mybot: 1 of 1 cases succeeded; mean e_p 0.100 m, 1 under 0.2 m, mean c_t 35.0, F+ 42-42 N\n"),
+            "{md}"
+        );
     }
 }

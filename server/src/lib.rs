@@ -51,7 +51,10 @@ pub use campaign::{
     Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, evaluate_one, id_text, run_campaign,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
-pub use explore::{ExploreError, ExploreResult, ExploreSettings, TIME_EXPONENT_MAX, explore_case, objective};
+pub use explore::{
+    ExploreError, ExploreResult, ExploreSettings, ExploredCase, TIME_EXPONENT_MAX, explore_case, explore_markdown,
+    objective,
+};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
 pub use service::{

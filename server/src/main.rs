@@ -9,12 +9,11 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{
-    CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RolloutOutcome, RunPlan, SkillLibrary, outln,
-};
+use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RunPlan, SkillLibrary, outln};
 use pushoff_server::run::write_results;
 use pushoff_server::{
-    ExploreResult, ExploreSettings, LocalEvaluator, SkillStore, Stopping, explore_case, run_campaign, serve_skills,
+    ExploreSettings, ExploredCase, LocalEvaluator, SkillStore, Stopping, explore_case, explore_markdown, run_campaign,
+    serve_skills,
 };
 use pushoff_sim::{Robot, shipped};
 
@@ -521,15 +520,6 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One explored case, as `explore --json` prints it.
-#[derive(serde::Serialize)]
-struct Explored {
-    robot: String,
-    condition: String,
-    #[serde(flatten)]
-    result: ExploreResult,
-}
-
 fn explore(
     inputs: &Inputs,
     weights: &[f64],
@@ -564,12 +554,12 @@ fn explore(
         }
     }
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
-    let results: Vec<Explored> = cases
+    let results: Vec<ExploredCase> = cases
         .par_iter()
         .map(|(robot, condition, skill, seed)| {
             let result = explore_case(robot, skill, &settings, *seed);
             bar.inc(1);
-            Explored { robot: robot.config.name.clone(), condition: condition.name(), result }
+            ExploredCase { robot: robot.config.name.clone(), condition: condition.name(), result }
         })
         .collect();
     bar.finish_and_clear();
@@ -587,58 +577,7 @@ fn explore(
         results.len()
     );
     outln!("");
-    outln!(
-        "| robot | condition | phi (deg) | 1/k | e | objective | c_t (paper's weights) | e_p (m) | J (N s) | F+ (N) | evals |"
-    );
-    outln!("|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &results {
-        let b = &r.result.best;
-        outln!(
-            "| {} | {} | {:.1} | {:.4} | {:.2} | {:.1} | {:.1} | {} | {:.2} | {:.1} | {} |",
-            r.robot,
-            r.condition,
-            b.phi_deg,
-            b.inv_k,
-            r.result.time_exponent,
-            r.result.objective,
-            b.cost_total,
-            b.pos_error_m.map_or("-".to_owned(), |e| format!("{e:.2}")),
-            b.impulse_ns,
-            b.max_force_n,
-            r.result.evaluations
-        );
-    }
-    outln!("");
-    let paper = pushoff_server::paper_table3();
-    for robot in &robots {
-        let name = &robot.config.name;
-        let ours: Vec<&RolloutOutcome> =
-            results.iter().filter(|r| &r.robot == name).map(|r| &r.result.best).filter(|b| b.succeeded()).collect();
-        let n = results.iter().filter(|r| &r.robot == name).count();
-        let mean = |v: &mut dyn Iterator<Item = f64>| {
-            let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
-            s / c as f64
-        };
-        let e_p = mean(&mut ours.iter().map(|b| b.pos_error_or_nan()));
-        let c_t = mean(&mut ours.iter().map(|b| b.cost_total));
-        let under = ours.iter().filter(|b| b.pos_error_or_nan() < 0.2).count();
-        let rows: Vec<_> = conditions
-            .iter()
-            .filter_map(|c| paper.iter().find(|p| &p.robot == name && p.condition == c.name()))
-            .collect();
-        let beside = if rows.len() == conditions.len() {
-            let p_e = mean(&mut rows.iter().map(|p| p.values[2]));
-            let p_c = mean(&mut rows.iter().map(|p| p.values[1]));
-            let p_under = rows.iter().filter(|p| p.values[2] < 0.2).count();
-            format!(" (the paper: {p_e:.2} m, half of it {:.2} m; {p_under} under 0.2 m; c_t {p_c:.1})", 0.5 * p_e)
-        } else {
-            String::new()
-        };
-        outln!(
-            "{name}: {} of {n} cases succeeded; mean e_p {e_p:.3} m, {under} under 0.2 m, mean c_t (the paper's weights) {c_t:.1}{beside}",
-            ours.len()
-        );
-    }
+    outln!("{}", explore_markdown(&results, &pushoff_server::paper_table3()).trim_end());
     Ok(())
 }
 

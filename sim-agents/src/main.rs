@@ -60,6 +60,10 @@ enum Command {
         /// Also write the rollout as an MCAP file (opens in Foxglove).
         #[arg(long)]
         mcap: Option<PathBuf>,
+        /// The push's time exponent e in [0, 2] (duration = human mean x s^e), overriding the
+        /// robot's `[skill] time_exponent` (as `pushoff-server explore --time-exponent` tunes it).
+        #[arg(long)]
+        time_exponent: Option<f64>,
     },
     /// Copy-and-scale rollouts (phi = 0, 1/k by dynamic similarity, the start of every
     /// campaign) for every condition and robot.
@@ -111,12 +115,16 @@ fn skill_of<'a>(
 fn rollout_command(
     robot: &str,
     condition: &Condition,
-    (phi, inv_k): (f64, f64),
+    (phi, inv_k, time_exponent): (f64, f64, Option<f64>),
     skills: Option<&std::path::Path>,
     json: bool,
     mcap: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    let robot = shipped::robot(robot)?;
+    let mut robot = shipped::robot(robot)?;
+    if let Some(e) = time_exponent {
+        anyhow::ensure!((0.0..=2.0).contains(&e), "--time-exponent {e} is outside [0, 2]");
+        robot.config.skill.time_exponent = e;
+    }
     let lib = shipped::library_file(skills)?;
     let skill = skill_of(&lib, condition)?;
     let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
@@ -397,8 +405,8 @@ fn agent(
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run { net, robots, workers, id } => agent(net, &robots, workers, id),
-        Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap } => {
-            rollout_command(&robot, &condition, (phi, inv_k), skills.as_deref(), json, mcap.as_deref())
+        Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap, time_exponent } => {
+            rollout_command(&robot, &condition, (phi, inv_k, time_exponent), skills.as_deref(), json, mcap.as_deref())
         }
         Command::CopyScale { robots, skills, json } => copy_scale(&robots, skills.as_deref(), json),
         Command::Scan { robot, conditions, phi_step, inv_k_steps, skills, json } => scan_command(

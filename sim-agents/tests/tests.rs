@@ -1422,6 +1422,35 @@ mod cli {
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
     }
 
+    /// `rollout --time-exponent` runs the push with that duration exponent: the outcome of a
+    /// robot whose TOML says so, not the shipped one's; out of [0, 2] it is refused by name.
+    #[test]
+    fn rollout_takes_the_time_exponent_of_an_explored_skill() {
+        let rollout = |extra: &[&str]| {
+            Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+                .args(["rollout", "--robot", "pushbot", "--condition", "walking-0-90", "--phi", "-53.4"])
+                .args(["--inv-k", "0.0007", "--json"])
+                .args(extra)
+                .output()
+                .unwrap()
+        };
+        let json = |out: std::process::Output| -> pushoff_proto::RolloutOutcome {
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            serde_json::from_slice(&out.stdout).unwrap()
+        };
+        let (shipped, slow) = (json(rollout(&[])), json(rollout(&["--time-exponent", "1.73"])));
+        let mut robot = pushoff_sim::shipped::robot("pushbot").unwrap();
+        robot.config.skill.time_exponent = 1.73;
+        let lib = pushoff_sim::shipped::library().unwrap();
+        let skill = lib.skills.iter().find(|s| s.condition.name() == "walking-0-90").unwrap();
+        let (want, _) = pushoff_sim::rollout(&robot, skill, -53.4, 0.0007).unwrap();
+        assert_eq!(slow, want);
+        assert_ne!(slow.pos_error_m, shipped.pos_error_m);
+        let out = rollout(&["--time-exponent", "2.5"]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("--time-exponent 2.5 is outside [0, 2]"), "{e}");
+    }
+
     /// `copy-scale` of a robot that cannot push says why under its table: a PushBot whose reach
     /// is set to 2 cm holds its knob by the shoulder, and its forearm meets the wall first. The
     /// shipped PushBot pushes off in every condition and gets no such lines.
