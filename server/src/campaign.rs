@@ -191,6 +191,17 @@ impl Stopping {
     }
 }
 
+/// theta = (phi in [-90, 90] deg, 1/k in [0, `inv_k_max`]) of the first two normalised
+/// coordinates u in [-1, 1] (linear on the bounds).
+pub(crate) fn theta_of_u(u: &[f64], inv_k_max: f64) -> (f64, f64) {
+    (90.0 * u[0], 0.5 * (u[1] + 1.0) * inv_k_max)
+}
+
+/// The normalised coordinates of (phi = 0, `inv_k`): the copy-and-scale start.
+pub(crate) fn u_of_copy_and_scale(inv_k: f64, inv_k_max: f64) -> [f64; 2] {
+    [0.0, 2.0 * inv_k / inv_k_max - 1.0]
+}
+
 /// A seeded uniform point in [-0.9, 0.9]^n for restart `k` of the campaign seeded `seed`
 /// (splitmix64), so that restarts are reproducible; its first two coordinates do not depend on
 /// `n`.
@@ -267,7 +278,7 @@ impl Campaign {
             condition: skill.condition,
             seed,
             stopping: *stopping,
-            u0: [0.0, 2.0 * k0 / robot.inv_k_max - 1.0],
+            u0: u_of_copy_and_scale(k0, robot.inv_k_max),
             k0,
             phase: Phase::CopyAndScale { outcome: None },
             best: None,
@@ -297,12 +308,14 @@ impl Campaign {
             Phase::CopyAndScale { .. } | Phase::Done => Vec::new(),
             Phase::Run { es, outcomes, .. } => {
                 let cands = es.ask();
-                // u in [-1, 1]^2 -> (phi in [-90, 90] deg, 1/k in [0, inv_k_max]).
                 let k_max = self.robot.inv_k_max;
                 cands
                     .into_iter()
                     .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))
-                    .map(|c| TrialSpec { phi_deg: 90.0 * c.x[0], inv_k: 0.5 * (c.x[1] + 1.0) * k_max, id: c.id })
+                    .map(|c| {
+                        let (phi_deg, inv_k) = theta_of_u(&c.x, k_max);
+                        TrialSpec { phi_deg, inv_k, id: c.id }
+                    })
                     .collect()
             }
         }

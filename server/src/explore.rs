@@ -16,7 +16,7 @@ use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOu
 use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Stopping, evaluate_one, restart_point};
+use crate::campaign::{Stopping, evaluate_one, restart_point, theta_of_u, u_of_copy_and_scale};
 use crate::cmaes::{Cmaes, CmaesConfig};
 use crate::table3::PaperRow;
 
@@ -115,7 +115,7 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
     };
     let (f0, _, copy) = run(0.0, k0, e0);
     let mut best = (f0, e0, copy.clone());
-    let mut u0 = vec![0.0, 2.0 * k0 / k_max - 1.0];
+    let mut u0 = u_of_copy_and_scale(k0, k_max).to_vec();
     if let Some([lo, hi]) = free {
         u0.push(2.0 * (e0 - lo) / (hi - lo) - 1.0);
     }
@@ -133,9 +133,10 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
         let (mut run_best, mut run_history) = (FAILED_ROLLOUT_COST, Vec::new());
         loop {
             for c in es.ask() {
-                // u -> (phi in [-90, 90] deg, 1/k in [0, inv_k_max], e in [lo, hi]).
+                // u -> (theta as a campaign maps it, e in [lo, hi]).
+                let (phi, inv_k) = theta_of_u(&c.x, k_max);
                 let e = free.map_or(e0, |[lo, hi]| lo + 0.5 * (c.x[2] + 1.0) * (hi - lo));
-                let (f, e, o) = run(90.0 * c.x[0], 0.5 * (c.x[1] + 1.0) * k_max, e);
+                let (f, e, o) = run(phi, inv_k, e);
                 used += 1;
                 run_best = run_best.min(f);
                 if f < best.0 {
