@@ -64,7 +64,7 @@ pub use campaign::{
 pub use condition::{Condition, Sex, Speed, Subject};
 pub use error::{MAX_QUOTED_KEY_CHARS, Num, ProtoError, quote_key};
 pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, PHI_MAX_DEG, RolloutOutcome};
-pub use robot::{DEFAULT_TIME_EXPONENT, ForceModel, RobotSummary, ScenarioProfile};
+pub use robot::{DEFAULT_TIME_EXPONENT, ForceModel, RobotSummary, ScenarioProfile, TIME_EXPONENT_MAX};
 pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,

@@ -119,6 +119,9 @@ pub struct RobotSummary {
 /// The default [`RobotSummary::time_exponent`]: dynamic similarity of time.
 pub const DEFAULT_TIME_EXPONENT: f64 = 0.5;
 
+/// The largest [`RobotSummary::time_exponent`] (the least is 0).
+pub const TIME_EXPONENT_MAX: f64 = 2.0;
+
 fn default_time_exponent() -> f64 {
     DEFAULT_TIME_EXPONENT
 }
@@ -137,7 +140,7 @@ impl RobotSummary {
         for v in self.approach_mps.iter().flatten() {
             positive("approach speed", *v, 20.0)?;
         }
-        in_range("time_exponent", self.time_exponent, 0.0, 2.0)?;
+        in_range("time_exponent", self.time_exponent, 0.0, TIME_EXPONENT_MAX)?;
         Ok(())
     }
 }

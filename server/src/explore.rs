@@ -12,16 +12,13 @@
 //! result (a test checks it). It runs offline on this machine's cores; the outcomes keep the
 //! paper's c_t in `cost_total`, so they compare with Table III as they are.
 
-use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, StopReason};
+use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, StopReason, TIME_EXPONENT_MAX};
 use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Stopping, evaluate_one, restart_point, theta_of_u, u_of_copy_and_scale};
 use crate::cmaes::{Cmaes, CmaesConfig};
 use crate::table3::PaperRow;
-
-/// The largest time exponent a robot TOML accepts (`[skill] time_exponent` in [0, 2]).
-pub const TIME_EXPONENT_MAX: f64 = 2.0;
 
 /// What an exploration minimises and over what.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

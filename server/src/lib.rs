@@ -52,8 +52,7 @@ pub use campaign::{
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use explore::{
-    ExploreError, ExploreResult, ExploreSettings, ExploredCase, TIME_EXPONENT_MAX, explore_case, explore_markdown,
-    objective,
+    ExploreError, ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown, objective,
 };
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};

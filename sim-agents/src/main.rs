@@ -122,7 +122,8 @@ fn rollout_command(
 ) -> anyhow::Result<()> {
     let mut robot = shipped::robot(robot)?;
     if let Some(e) = time_exponent {
-        anyhow::ensure!((0.0..=2.0).contains(&e), "--time-exponent {e} is outside [0, 2]");
+        let max = pushoff_proto::TIME_EXPONENT_MAX;
+        anyhow::ensure!((0.0..=max).contains(&e), "--time-exponent {e} is outside [0, {max}]");
         robot.config.skill.time_exponent = e;
     }
     let lib = shipped::library_file(skills)?;
