@@ -1,6 +1,10 @@
 """Ask a pushoff server for a skill from Python (pip install eclipse-zenoh).
 
     python3 examples/query_skill.py ballbot walking 0 45 [tcp/127.0.0.1:7447]
+    python3 examples/query_skill.py ballbot 1.6 0 45     # an approach speed in m/s
+
+SPEED is walking, jogging or an approach speed in m/s (0.5-3): the server blends the walking and
+jogging skills by their measured human approach speeds and says so (interpolated, speed_mps).
 
 Prints the robot's theta and the push-off targets of the answer, or the server's refusal.
 """
@@ -34,7 +38,9 @@ if __name__ == "__main__":
     print(json.dumps({
         "robot": answer["robot"],
         "condition": answer["condition"],
+        "speed_mps": answer.get("speed_mps"),
         "interpolated": answer["interpolated"],
+        "extrapolated": answer.get("extrapolated", False),
         "theta": answer["theta"],
         "targets": answer["skill"]["targets"],
     }, indent=2))

@@ -2,8 +2,11 @@
 
 use std::time::Duration;
 
+use pushoff_proto::keys::ConditionKey;
 use pushoff_proto::net::{CommonArgs, NetError, query};
-use pushoff_proto::{Condition, ErrorAnswer, Message as _, ProtoError, SkillAnswer, keys};
+use pushoff_proto::{
+    Condition, ErrorAnswer, Message, ProtoError, PushTrajectory, SkillAnswer, SpeedQuery, TrajectoryParams,
+};
 
 /// Why a skill query failed.
 #[derive(Debug, thiserror::Error)]
@@ -60,10 +63,53 @@ impl SkillClient {
 
     /// The skill of `robot` (or `human`) at `condition`.
     pub fn skill(&self, robot: &str, condition: &Condition) -> Result<SkillAnswer, ClientError> {
-        let key = keys::skill_key(&self.prefix, robot, condition);
-        keys::validate_robot_name(robot).map_err(|cause| ClientError::BadAnswer { key: key.clone(), cause })?;
-        condition.validate().map_err(|cause| ClientError::BadAnswer { key: key.clone(), cause })?;
+        self.skill_at(robot, SpeedQuery::Class(condition.speed), condition.entry_deg, condition.exit_deg)
+    }
+
+    /// The key of `kind` for `robot` at `speed` (a class or m/s) and the two angles, checked.
+    fn key_of(
+        &self,
+        kind: ConditionKey,
+        robot: &str,
+        speed: SpeedQuery,
+        entry_deg: f64,
+        exit_deg: f64,
+    ) -> Result<String, ClientError> {
+        let key = kind.key(&self.prefix, robot, speed, entry_deg, exit_deg);
+        kind.parse(&self.prefix, &key).map_err(|cause| ClientError::BadAnswer { key: key.clone(), cause })?;
+        Ok(key)
+    }
+
+    /// The skill of `robot` (or `human`) at `speed` (a class, or an approach speed in m/s that
+    /// the server answers by blending the walking and jogging skills) and the two angles.
+    pub fn skill_at(
+        &self,
+        robot: &str,
+        speed: SpeedQuery,
+        entry_deg: f64,
+        exit_deg: f64,
+    ) -> Result<SkillAnswer, ClientError> {
+        let key = self.key_of(ConditionKey::Skill, robot, speed, entry_deg, exit_deg)?;
         self.get(&key)
+    }
+
+    /// The pushing trajectory `robot` executes at `speed` and the two angles, sampled at
+    /// `params.rate_hz` in `params.frame`.
+    pub fn trajectory(
+        &self,
+        robot: &str,
+        speed: SpeedQuery,
+        entry_deg: f64,
+        exit_deg: f64,
+        params: &TrajectoryParams,
+    ) -> Result<PushTrajectory, ClientError> {
+        let key = self.key_of(ConditionKey::Trajectory, robot, speed, entry_deg, exit_deg)?;
+        let selector = format!("{key}?{}", params.to_selector());
+        let replies = query(&self.session, &selector, self.timeout)?;
+        let Ok(reply) = replies.recv() else {
+            return Err(ClientError::NoAnswer { key, timeout_ms: self.timeout.as_millis() });
+        };
+        Self::read(&key, &reply)
     }
 
     /// Asks a key expression (wildcards allowed, e.g. `pushoff/skill/*/walking/0/45`) and reads
@@ -80,9 +126,9 @@ impl SkillClient {
         Ok(out)
     }
 
-    fn read(key: &str, reply: &zenoh::query::Reply) -> Result<SkillAnswer, ClientError> {
+    fn read<M: Message>(key: &str, reply: &zenoh::query::Reply) -> Result<M, ClientError> {
         match reply.result() {
-            Ok(sample) => SkillAnswer::from_json(&sample.payload().to_bytes())
+            Ok(sample) => M::from_json(&sample.payload().to_bytes())
                 .map_err(|cause| ClientError::BadAnswer { key: key.to_owned(), cause }),
             Err(err) => {
                 let bytes = err.payload().to_bytes();

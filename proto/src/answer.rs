@@ -8,7 +8,7 @@ use crate::error::{MAX_QUOTED_KEY_CHARS, in_range};
 use crate::{Condition, ConditionSkill, ProtoError};
 
 /// Schema version of [`SkillAnswer`] and [`ErrorAnswer`].
-pub const ANSWER_SCHEMA_VERSION: u32 = 2;
+pub const ANSWER_SCHEMA_VERSION: u32 = 3;
 
 /// One study condition in a blend, with its weight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -82,11 +82,20 @@ pub struct SkillAnswer {
     pub schema_version: u32,
     /// The robot asked for (`human` for the unretargeted model).
     pub robot: String,
-    /// The condition asked for.
+    /// The condition asked for (for a speed in m/s, the speed class weighted most).
     pub condition: Condition,
+    /// The approach speed asked for, m/s, when the key gave one instead of a speed class: the
+    /// walking and jogging skills are blended by their measured human approach speeds (the
+    /// skill's `targets.approach_speed_mps` is then this speed).
+    #[serde(default)]
+    pub speed_mps: Option<f64>,
     /// False when the condition is one of the study grid's; true when the answer blends the
     /// neighbouring grid conditions listed in `blend`.
     pub interpolated: bool,
+    /// True when a speed in m/s lies outside the study's measured approach speeds of the
+    /// condition: the nearest speed's skill answers.
+    #[serde(default)]
+    pub extrapolated: bool,
     /// The grid conditions used, with weights summing to 1.
     pub blend: Vec<BlendPart>,
     /// The human skill (hand path and force in the CoM frame, targets), blended when
@@ -111,6 +120,9 @@ impl crate::Message for SkillAnswer {
         crate::keys::validate_robot_name(&self.robot)?;
         self.condition.validate()?;
         self.skill.validate()?;
+        if let Some(v) = self.speed_mps {
+            crate::SpeedQuery::mps(v)?;
+        }
         if let Some(t) = &self.theta {
             t.validate(1.0)?;
         }

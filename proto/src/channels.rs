@@ -32,6 +32,21 @@ pub const TOPIC_ROLLOUT_OUTCOME: &str = "/rollout/outcome";
 /// Topic announcing each case of a file of several rollouts.
 pub const TOPIC_ROLLOUT_CASE: &str = "/rollout/case";
 
+/// Schema name of [`JointsMessage`] channels (stable protocol names, not Rust paths).
+pub const SCHEMA_JOINTS: &str = "pushoff.Joints";
+/// Schema name of [`WrenchMessage`] channels.
+pub const SCHEMA_WRENCH: &str = "pushoff.Wrench";
+/// Schema name of [`TruthComMessage`] channels.
+pub const SCHEMA_TRUTH_COM: &str = "pushoff.TruthCom";
+/// Schema name of [`TruthFootMessage`] channels.
+pub const SCHEMA_TRUTH_FOOT: &str = "pushoff.TruthFoot";
+/// Schema name of [`RolloutStateMessage`] channels.
+pub const SCHEMA_ROLLOUT_STATE: &str = "pushoff.RolloutState";
+/// Schema name of rollout outcome channels (`pushoff_proto::RolloutOutcome`).
+pub const SCHEMA_ROLLOUT_OUTCOME: &str = "pushoff.RolloutOutcome";
+/// Schema name of [`RolloutCaseMessage`] channels.
+pub const SCHEMA_ROLLOUT_CASE: &str = "pushoff.RolloutCase";
+
 /// A rigid transform `world_from_wall`: `p_world = R p_wall + t`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Pose {

@@ -43,7 +43,57 @@ impl FromStr for Speed {
         match s {
             "walking" => Ok(Speed::Walking),
             "jogging" | "running" => Ok(Speed::Jogging),
-            _ => Err(ProtoError::UnknownSpeed { text: s.to_owned() }),
+            _ => Err(ProtoError::UnknownSpeed { text: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect() }),
+        }
+    }
+}
+
+/// The `{speed}` of a skill or trajectory key: a speed class (`walking`, `jogging`), or an
+/// approach speed in m/s (`1.6`), answered by blending the condition's walking and jogging skills
+/// by their measured human approach speeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpeedQuery {
+    /// One of the study's two classes.
+    Class(Speed),
+    /// An approach speed, m/s, in [[`SpeedQuery::MIN_MPS`], [`SpeedQuery::MAX_MPS`]].
+    Mps(f64),
+}
+
+impl SpeedQuery {
+    /// Slowest approach speed answered, m/s: below the study's walking speed the walking skill
+    /// answers, flagged extrapolated, down to this.
+    pub const MIN_MPS: f64 = 0.5;
+    /// Fastest approach speed answered, m/s: above the study's jogging speed the jogging skill
+    /// answers, flagged extrapolated, up to this.
+    pub const MAX_MPS: f64 = 3.0;
+
+    /// A speed in m/s, checked to be finite and in [[`Self::MIN_MPS`], [`Self::MAX_MPS`]].
+    pub fn mps(v: f64) -> Result<SpeedQuery, ProtoError> {
+        in_range("speed_mps", v, Self::MIN_MPS, Self::MAX_MPS)?;
+        Ok(SpeedQuery::Mps(v))
+    }
+}
+
+impl fmt::Display for SpeedQuery {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SpeedQuery::Class(s) => s.fmt(f),
+            SpeedQuery::Mps(v) => f.write_str(&fmt_angle(*v)),
+        }
+    }
+}
+
+impl FromStr for SpeedQuery {
+    type Err = ProtoError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if let Ok(class) = s.parse::<Speed>() {
+            return Ok(SpeedQuery::Class(class));
+        }
+        match s.parse::<f64>() {
+            Ok(v) => SpeedQuery::mps(v),
+            Err(_) => {
+                Err(ProtoError::UnknownSpeed { text: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect() })
+            }
         }
     }
 }
@@ -193,6 +243,20 @@ mod tests {
         assert_eq!(Condition::study_grid()[17].name(), "jogging-45-90");
         let off: Condition = "walking-10.5-37.25".parse().unwrap();
         assert_eq!(off.name(), "walking-10.5-37.25");
+    }
+
+    #[test]
+    fn a_speed_is_a_class_or_metres_per_second_within_bounds() {
+        assert_eq!("walking".parse::<SpeedQuery>().unwrap(), SpeedQuery::Class(Speed::Walking));
+        assert_eq!("running".parse::<SpeedQuery>().unwrap(), SpeedQuery::Class(Speed::Jogging));
+        assert_eq!("1.6".parse::<SpeedQuery>().unwrap(), SpeedQuery::Mps(1.6));
+        assert_eq!(SpeedQuery::Mps(1.6).to_string(), "1.6");
+        assert_eq!(SpeedQuery::Mps(2.0).to_string(), "2");
+        let err = |s: &str| s.parse::<SpeedQuery>().unwrap_err().to_string();
+        assert_eq!(err("-1"), "speed_mps = -1 is outside [0.5, 3]");
+        assert_eq!(err("3.5"), "speed_mps = 3.5 is outside [0.5, 3]");
+        assert!(err("nan").contains("speed_mps must be a finite number"), "{}", err("nan"));
+        assert_eq!(err("fast"), "unknown speed \"fast\" (expected walking, jogging or a speed in m/s)");
     }
 
     #[test]

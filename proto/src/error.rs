@@ -68,7 +68,7 @@ pub enum ProtoError {
         why: &'static str,
     },
     /// An unknown speed class.
-    #[error("unknown speed {text:?} (expected walking or jogging)")]
+    #[error("unknown speed {text:?} (expected walking, jogging or a speed in m/s)")]
     UnknownSpeed {
         /// The text received.
         text: String,

@@ -8,11 +8,15 @@
 //! - `{prefix}/agent/{agent}`: an agent's liveliness token.
 //! - `{prefix}/robot/{name}`: a robot's files.
 //! - `{prefix}/status`: the server's status.
+//! - `{prefix}/trajectory/{robot}/{speed}/{entry}/{exit}`: the queryable answering the pushing
+//!   trajectory a robot executes (selector parameters `rate_hz`, `frame`: [`TrajectoryParams`]).
+//!
+//! `{speed}` is `walking`, `jogging` (or `running`) or an approach speed in m/s ([`SpeedQuery`]).
 //!
 //! The prefix is configurable (default [`DEFAULT_PREFIX`]). A key that arrives from the network is
 //! untrusted: [`parse_skill_key`] says exactly what is wrong with it.
 
-use crate::{Condition, ProtoError, Speed};
+use crate::{Condition, ProtoError, Speed, SpeedQuery};
 
 /// The default key prefix.
 pub const DEFAULT_PREFIX: &str = "pushoff";
@@ -58,15 +62,12 @@ pub fn is_wildcard(key: &str) -> bool {
 
 /// The key of a skill: `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`.
 pub fn skill_key(prefix: &str, robot: &str, condition: &Condition) -> String {
-    let c = condition.name();
-    let mut parts = c.splitn(3, '-');
-    let (speed, entry, exit) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    format!("{prefix}/skill/{robot}/{speed}/{entry}/{exit}")
+    ConditionKey::Skill.key(prefix, robot, SpeedQuery::Class(condition.speed), condition.entry_deg, condition.exit_deg)
 }
 
 /// The key expression of every skill: `{prefix}/skill/**`.
 pub fn skill_key_expr(prefix: &str) -> String {
-    format!("{prefix}/skill/**")
+    ConditionKey::Skill.key_expr(prefix)
 }
 
 /// The key expression of every skill of one robot: `{prefix}/skill/{robot}/**`.
@@ -170,37 +171,122 @@ pub fn status_key(prefix: &str) -> String {
     format!("{prefix}/status")
 }
 
-/// A skill request read from a key.
+/// What a skill or trajectory key asks for: a robot, a speed (a class or m/s) and two angles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SkillRequest {
     /// Robot name (or [`HUMAN`]).
     pub robot: String,
-    /// The condition asked for (any angles in [0, 90], not only the study grid).
-    pub condition: Condition,
+    /// The speed asked for.
+    pub speed: SpeedQuery,
+    /// Entry angle, degrees, in [0, 90] (any value, not only the study grid's).
+    pub entry_deg: f64,
+    /// Exit angle, degrees, in [0, 90].
+    pub exit_deg: f64,
+}
+
+impl SkillRequest {
+    /// The request's angles at the speed class `speed`.
+    pub fn condition_at(&self, speed: Speed) -> Condition {
+        Condition { speed, entry_deg: self.entry_deg, exit_deg: self.exit_deg }
+    }
+
+    /// The condition asked for, when the key names a speed class (`None` for a speed in m/s).
+    pub fn condition(&self) -> Option<Condition> {
+        match self.speed {
+            SpeedQuery::Class(s) => Some(self.condition_at(s)),
+            SpeedQuery::Mps(_) => None,
+        }
+    }
+}
+
+/// The two kinds of key that name a robot, a speed and two angles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConditionKey {
+    /// `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`.
+    Skill,
+    /// `{prefix}/trajectory/{robot}/{speed}/{entry}/{exit}`.
+    Trajectory,
+}
+
+impl ConditionKey {
+    /// The key's second chunk (`skill`, `trajectory`).
+    pub fn chunk(self) -> &'static str {
+        match self {
+            ConditionKey::Skill => "skill",
+            ConditionKey::Trajectory => "trajectory",
+        }
+    }
+
+    fn shape(self) -> &'static str {
+        match self {
+            ConditionKey::Skill => {
+                "expected PREFIX/skill/ROBOT/SPEED/ENTRY/EXIT, e.g. pushoff/skill/ballbot/walking/0/45"
+            }
+            ConditionKey::Trajectory => {
+                "expected PREFIX/trajectory/ROBOT/SPEED/ENTRY/EXIT, e.g. pushoff/trajectory/ballbot/1.6/0/45"
+            }
+        }
+    }
+
+    /// The key of `robot` at `speed`, `entry_deg`, `exit_deg`.
+    pub fn key(self, prefix: &str, robot: &str, speed: SpeedQuery, entry_deg: f64, exit_deg: f64) -> String {
+        let c = Condition { speed: Speed::Walking, entry_deg, exit_deg }.name();
+        let angles = c.strip_prefix("walking-").unwrap_or(&c).replacen('-', "/", 1);
+        format!("{prefix}/{}/{robot}/{speed}/{angles}", self.chunk())
+    }
+
+    /// The key expression of every key of this kind: `{prefix}/{chunk}/**`.
+    pub fn key_expr(self, prefix: &str) -> String {
+        format!("{prefix}/{}/**", self.chunk())
+    }
+
+    /// Parses `{prefix}/{chunk}/{robot}/{speed}/{entry}/{exit}`, validating every part.
+    pub fn parse(self, prefix: &str, key: &str) -> Result<SkillRequest, ProtoError> {
+        let bad = |why| ProtoError::BadKey { key: key.to_owned(), why };
+        if key.len() > MAX_KEY_BYTES {
+            return Err(bad("longer than 1024 bytes"));
+        }
+        let rest = key
+            .strip_prefix(prefix)
+            .and_then(|r| r.strip_prefix('/'))
+            .and_then(|r| r.strip_prefix(self.chunk()))
+            .and_then(|r| r.strip_prefix('/'))
+            .ok_or_else(|| bad(self.shape()))?;
+        let parts: Vec<&str> = rest.split('/').collect();
+        let [robot, speed, entry, exit] = parts[..] else {
+            return Err(bad(self.shape()));
+        };
+        validate_robot_name(robot)?;
+        let speed: SpeedQuery = speed.parse()?;
+        let angle = |field: &'static str, s: &str| -> Result<f64, ProtoError> {
+            s.parse::<f64>().map_err(|_| ProtoError::BadKey { key: key.to_owned(), why: field })
+        };
+        let entry_deg = angle("the entry angle is not a number", entry)?;
+        let exit_deg = angle("the exit angle is not a number", exit)?;
+        Condition::new(Speed::Walking, entry_deg, exit_deg)?;
+        Ok(SkillRequest { robot: robot.to_owned(), speed, entry_deg, exit_deg })
+    }
 }
 
 /// Parses `{prefix}/skill/{robot}/{speed}/{entry}/{exit}`, validating every part.
 pub fn parse_skill_key(prefix: &str, key: &str) -> Result<SkillRequest, ProtoError> {
-    let bad = |why| ProtoError::BadKey { key: key.to_owned(), why };
-    if key.len() > MAX_KEY_BYTES {
-        return Err(bad("longer than 1024 bytes"));
-    }
-    let rest = key
-        .strip_prefix(prefix)
-        .and_then(|r| r.strip_prefix("/skill/"))
-        .ok_or_else(|| bad("expected PREFIX/skill/ROBOT/SPEED/ENTRY/EXIT"))?;
-    let parts: Vec<&str> = rest.split('/').collect();
-    let [robot, speed, entry, exit] = parts[..] else {
-        return Err(bad("expected PREFIX/skill/ROBOT/SPEED/ENTRY/EXIT, e.g. pushoff/skill/ballbot/walking/0/45"));
-    };
-    validate_robot_name(robot)?;
-    let speed: Speed = speed.parse()?;
-    let angle = |field: &'static str, s: &str| -> Result<f64, ProtoError> {
-        s.parse::<f64>().map_err(|_| ProtoError::BadKey { key: key.to_owned(), why: field })
-    };
-    let entry_deg = angle("the entry angle is not a number", entry)?;
-    let exit_deg = angle("the exit angle is not a number", exit)?;
-    Ok(SkillRequest { robot: robot.to_owned(), condition: Condition::new(speed, entry_deg, exit_deg)? })
+    ConditionKey::Skill.parse(prefix, key)
+}
+
+/// The key of a robot's pushing trajectory: `{prefix}/trajectory/{robot}/{speed}/{entry}/{exit}`.
+pub fn trajectory_key(prefix: &str, robot: &str, condition: &Condition) -> String {
+    ConditionKey::Trajectory.key(
+        prefix,
+        robot,
+        SpeedQuery::Class(condition.speed),
+        condition.entry_deg,
+        condition.exit_deg,
+    )
+}
+
+/// Parses `{prefix}/trajectory/{robot}/{speed}/{entry}/{exit}`, validating every part.
+pub fn parse_trajectory_key(prefix: &str, key: &str) -> Result<SkillRequest, ProtoError> {
+    ConditionKey::Trajectory.parse(prefix, key)
 }
 
 #[cfg(test)]
@@ -212,9 +298,21 @@ mod tests {
         let c: Condition = "jogging-45-90".parse().unwrap();
         let k = skill_key("pushoff", "ballbot", &c);
         assert_eq!(k, "pushoff/skill/ballbot/jogging/45/90");
-        assert_eq!(parse_skill_key("pushoff", &k).unwrap(), SkillRequest { robot: "ballbot".into(), condition: c });
+        let r = parse_skill_key("pushoff", &k).unwrap();
+        assert_eq!((r.robot.as_str(), r.condition()), ("ballbot", Some(c)));
         let off = parse_skill_key("lab/a", "lab/a/skill/human/walking/22.5/50").unwrap();
-        assert!((off.condition.entry_deg - 22.5).abs() < 1e-12);
+        assert!((off.entry_deg - 22.5).abs() < 1e-12);
+        let t = trajectory_key("pushoff", "pushbot", &"walking-10.5-50".parse().unwrap());
+        assert_eq!(t, "pushoff/trajectory/pushbot/walking/10.5/50");
+        let fast = parse_trajectory_key("pushoff", "pushoff/trajectory/pushbot/1.6/10/50").unwrap();
+        assert_eq!((fast.speed, fast.condition()), (SpeedQuery::Mps(1.6), None));
+        assert_eq!(
+            ConditionKey::Trajectory.key("pushoff", "pushbot", fast.speed, 10.0, 50.0),
+            "pushoff/trajectory/pushbot/1.6/10/50"
+        );
+        let terr = parse_trajectory_key("pushoff", "pushoff/trajectory/ballbot/walking").unwrap_err().to_string();
+        assert!(terr.contains("expected PREFIX/trajectory/ROBOT/SPEED/ENTRY/EXIT"), "{terr}");
+        assert!(parse_trajectory_key("pushoff", "pushoff/skill/ballbot/walking/0/45").is_err());
         let err = |k: &str| parse_skill_key("pushoff", k).unwrap_err().to_string();
         assert!(err("pushoff/skill/ballbot/walking/nan/45").contains("entry_deg must be a finite number"));
         assert!(err("pushoff/skill/ballbot/walking/0/120").contains("exit_deg = 120 is outside [0, 90]"));
@@ -223,5 +321,6 @@ mod tests {
         assert!(err("pushoff/skill/Ball Bot/walking/0/45").contains("robot name"));
         assert!(err("pushoff/skill/ballbot/walking/zero/45").contains("entry angle is not a number"));
         assert!(err("other/skill/ballbot/walking/0/45").contains("expected PREFIX"));
+        assert!(err("pushoff/skill/ballbot/-1/0/45").contains("speed_mps = -1 is outside [0.5, 3]"));
     }
 }

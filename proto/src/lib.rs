@@ -10,7 +10,9 @@
 //!   [`Cubic`] hand paths and [`Fourier3`] force profiles that evaluate themselves.
 //! - [`RobotSummary`]: what the method needs of a robot (mass, reach, stiffness, bounds).
 //! - [`keys`]: the Zenoh key expressions; [`SkillAnswer`] and [`ErrorAnswer`]: what a skill
-//!   query gets back; [`CampaignStatus`]: a campaign's progress.
+//!   query gets back ([`SpeedQuery`]: a speed class or m/s); [`PushTrajectory`]: what a
+//!   trajectory query gets back, the retargeted push a robot executes, sampled in time
+//!   ([`TrajectoryParams`]: its `rate_hz` and `frame`); [`CampaignStatus`]: a campaign's progress.
 //! - [`RolloutOutcome`]: what one rollout achieved; [`CampaignsFile`] (`campaigns.json`): what
 //!   an optimisation found.
 //! - Trials between the server and its agents: [`LeaseRequest`], [`LeaseReply`], [`Trial`],
@@ -53,6 +55,7 @@ pub mod net;
 mod outcome;
 mod robot;
 mod skill;
+mod trajectory;
 mod trial;
 mod wire;
 
@@ -61,13 +64,18 @@ pub use campaign::{
     BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignResult, CampaignStatus,
     CampaignsFile, RejectCounts, StopReason, TrialCounters,
 };
-pub use condition::{Condition, Sex, Speed, Subject};
+pub use condition::{Condition, Sex, Speed, SpeedQuery, Subject};
 pub use error::{MAX_QUOTED_KEY_CHARS, Num, ProtoError, quote_key};
 pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, PHI_MAX_DEG, RolloutOutcome};
 pub use robot::{DEFAULT_TIME_EXPONENT, ForceModel, RobotSummary, ScenarioProfile, TIME_EXPONENT_MAX};
 pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,
+};
+pub use trajectory::{
+    Approach, FrameInfo, PushTrajectory, TRAJECTORY_MAX_POINTS, TRAJECTORY_RATE_DEFAULT_HZ, TRAJECTORY_RATE_MAX_HZ,
+    TRAJECTORY_RATE_MIN_HZ, TRAJECTORY_SCHEMA_VERSION, TrajectoryFrame, TrajectoryParams, TrajectoryPhase,
+    TrajectoryPoint,
 };
 pub use trial::{
     JournalEntry, LeaseReply, LeaseRequest, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, ServerStatus,

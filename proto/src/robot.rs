@@ -114,6 +114,14 @@ pub struct RobotSummary {
     /// human's duration; 1 scales it like a length. In [0, 2].
     #[serde(default = "default_time_exponent")]
     pub time_exponent: f64,
+    /// The URDF link the pushing arm is mounted on (its base), whose frame the impedance
+    /// controller is commanded in. Absent in summaries written before trajectories were served.
+    #[serde(default)]
+    pub base_link: Option<String>,
+    /// The shoulder frame's origin (the arm's first joint at q = 0) in the base link's frame, m.
+    /// Absent in summaries written before trajectories were served.
+    #[serde(default)]
+    pub shoulder_in_base_m: Option<[f64; 3]>,
 }
 
 /// The default [`RobotSummary::time_exponent`]: dynamic similarity of time.
@@ -141,6 +149,9 @@ impl RobotSummary {
             positive("approach speed", *v, 20.0)?;
         }
         in_range("time_exponent", self.time_exponent, 0.0, TIME_EXPONENT_MAX)?;
+        if let Some(s) = &self.shoulder_in_base_m {
+            crate::error::bounded("shoulder_in_base_m", s, 100.0)?;
+        }
         Ok(())
     }
 }

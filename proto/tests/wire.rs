@@ -79,6 +79,49 @@ fn failed_outcome() -> RolloutOutcome {
     RolloutOutcome { steps: 3001, ..RolloutOutcome::failed("ballbot", condition("jogging-45-90"), 90.0, 0.0015) }
 }
 
+fn trajectory() -> PushTrajectory {
+    let point = |t_s: f64, phase, w: f64| TrajectoryPoint {
+        t_s,
+        phase,
+        hand_in_frame_m: [0.125, -0.25, -0.0625],
+        hand_velocity_in_frame_mps: [0.5, -1.25, 0.0],
+        hand_acceleration_in_frame_mps2: [-4.0, 2.5, 0.125],
+        force_offset_in_frame_m: [0.0, -0.03125, 0.0],
+        expected_force_in_frame_n: [0.0, -125.0, 0.0],
+        freemotion_weight: w,
+    };
+    PushTrajectory {
+        schema_version: TRAJECTORY_SCHEMA_VERSION,
+        robot: "ballbot".into(),
+        condition: condition("walking-0-45"),
+        speed_mps: Some(1.5),
+        interpolated: true,
+        extrapolated: false,
+        blend: vec![
+            BlendPart { condition: condition("walking-0-45"), weight: 0.75 },
+            BlendPart { condition: condition("jogging-0-45"), weight: 0.25 },
+        ],
+        theta: theta(),
+        time_exponent: 0.5,
+        revision: 7,
+        force_model: ForceModel::Offset,
+        kp_x_n_per_m: 4000.0,
+        scale: 1.0625,
+        frame: FrameInfo {
+            name: TrajectoryFrame::Shoulder,
+            base_link: "body".into(),
+            shoulder_in_base_m: [0.0, -0.25, 0.5],
+        },
+        rate_hz: 500.0,
+        push_duration_s: 0.375,
+        blend_duration_s: 0.075,
+        recovery_duration_s: 0.1875,
+        freemotion_hand_in_frame_m: [0.25, -0.125, -0.25],
+        approach: Approach { speed_mps: 1.5, heading_in_wall_deg: -45.0, velocity_in_wall_mps: [1.0625, -1.0625] },
+        points: vec![point(0.0, TrajectoryPhase::Push, 1.0), point(0.5625, TrajectoryPhase::Recovery, 0.0)],
+    }
+}
+
 fn theta() -> Theta {
     Theta { phi_deg: -20.5, inv_k: 0.005, cost_total: Some(57.25), evaluations: 241, source: ThetaSource::Optimised }
 }
@@ -117,7 +160,9 @@ fn samples() -> Vec<Sample> {
         schema_version: ANSWER_SCHEMA_VERSION,
         robot: "ballbot".into(),
         condition: condition("walking-0-45"),
+        speed_mps: None,
         interpolated: false,
+        extrapolated: false,
         blend: vec![BlendPart { condition: condition("walking-0-45"), weight: 1.0 }],
         skill: skill(),
         theta: Some(theta()),
@@ -165,6 +210,8 @@ fn samples() -> Vec<Sample> {
         approach_mps: [None, Some(0.9)],
         force_model: ForceModel::FeedForward,
         time_exponent: 0.75,
+        base_link: Some("body".into()),
+        shoulder_in_base_m: Some([0.0, -0.0625, 0.025]),
     };
     let header = RecordingHeader {
         schema_version: channels::RECORDING_SCHEMA_VERSION,
@@ -269,6 +316,7 @@ fn samples() -> Vec<Sample> {
         ),
         entry("skill_library", library, msg::<SkillLibrary>),
         entry("skill_answer", answer, msg::<SkillAnswer>),
+        entry("push_trajectory", trajectory(), msg::<PushTrajectory>),
         entry(
             "error_answer",
             ErrorAnswer::new("pushoff/skill/ballbot/walking/nan/45", "entry_deg must be a finite number, got NaN"),
@@ -492,8 +540,8 @@ mod round_trip {
         #[test]
         fn answers(s in skill_s(), robot in name(), t in (num(), num(), opt(), any::<u64>()), rev in any::<u64>(), w in num(), key in ".{0,300}", error in ".{0,80}") {
             let theta = Theta { phi_deg: t.0, inv_k: t.1, cost_total: t.2, evaluations: t.3, source: ThetaSource::Interpolated };
-            let a = SkillAnswer { schema_version: ANSWER_SCHEMA_VERSION, robot, condition: s.condition, interpolated: true,
-                blend: vec![BlendPart { condition: s.condition, weight: w }], skill: s, theta: Some(theta), revision: rev };
+            let a = SkillAnswer { schema_version: ANSWER_SCHEMA_VERSION, robot, condition: s.condition, speed_mps: Some(1.6), interpolated: true,
+                extrapolated: false, blend: vec![BlendPart { condition: s.condition, weight: w }], skill: s, theta: Some(theta), revision: rev };
             serde_round_trip(&a);
             let e = ErrorAnswer::new(&key, error);
             prop_assert!(e.key.chars().count() <= MAX_QUOTED_KEY_CHARS);
@@ -518,7 +566,7 @@ mod round_trip {
             serde_round_trip(&status);
             let summary = RobotSummary { name: robot, mass_kg: m.0, reach_m: m.1, kp_x: m.2, inv_k_max: m.3,
                 profile: ScenarioProfile::Paper, approach_mps: speeds, force_model: ForceModel::Offset,
-                time_exponent: m.0 };
+                time_exponent: m.0, base_link: Some("body".into()), shoulder_in_base_m: Some([m.1, m.2, m.3]) };
             serde_round_trip(&summary);
         }
 

@@ -6,8 +6,9 @@
 //!   driven by any [`Evaluator`] ([`LocalEvaluator`]: this machine's threads) through
 //!   [`run_campaign`]; outcomes may arrive in any order.
 //! - [`SkillStore`]: the skill library and every robot's theta, answering any condition (blends
-//!   off the grid) from robot summaries; [`serve_skills`]: the Zenoh queryable on
-//!   `PREFIX/skill/**`; [`refine`]: campaigns while serving, each improvement served and
+//!   off the grid, any approach speed in m/s) from robot summaries, and the pushing trajectory a
+//!   robot executes ([`SkillStore::trajectory`]); [`serve_skills`]: the Zenoh queryables on
+//!   `PREFIX/skill/**` and `PREFIX/trajectory/**`; [`refine`]: campaigns while serving, each improvement served and
 //!   published at once.
 //! - Table III ([`table3_csv`], [`table3_markdown`]), plots and one MCAP per robot
 //!   ([`write_report`]).
@@ -58,7 +59,7 @@ pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
 pub use service::{
     MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
-    serve_improvement, serve_skills,
+    serve_improvement, serve_skills, trajectory_of_key, trajectory_query,
 };
 pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use store::{AnswerError, SkillStore, ThetaError};

@@ -256,6 +256,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         service.stats.answered.load(Ordering::Relaxed),
         service.stats.refused.load(Ordering::Relaxed)
     );
+    outln!("serve: answered {} trajectory queries", service.stats.trajectories.load(Ordering::Relaxed));
     Ok(())
 }
 
@@ -263,6 +264,7 @@ fn write_schemas(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let schemas = [
         ("skill_answer", <pushoff_proto::SkillAnswer as Message>::schema()),
+        ("push_trajectory", <pushoff_proto::PushTrajectory as Message>::schema()),
         ("error_answer", <pushoff_proto::ErrorAnswer as Message>::schema()),
         ("campaign_status", <pushoff_proto::CampaignStatus as Message>::schema()),
         ("rollout_outcome", <pushoff_proto::RolloutOutcome as Message>::schema()),

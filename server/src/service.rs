@@ -1,6 +1,7 @@
 //! The skill query service over Zenoh (`DESIGN.md` section 8): a queryable on
-//! `{prefix}/skill/**` answering [`SkillAnswer`]s as JSON (the server opens it on a router
-//! session, see [`pushoff_proto::net`]).
+//! `{prefix}/skill/**` answering [`SkillAnswer`]s and one on `{prefix}/trajectory/**` answering
+//! [`PushTrajectory`]s as JSON (the server opens them on a router session, see
+//! [`pushoff_proto::net`]).
 //!
 //! A query whose key does not follow the protocol, names an unknown robot or carries angles
 //! that are not numbers in [0, 90] gets an error reply (an [`ErrorAnswer`] as JSON) naming what
@@ -10,10 +11,11 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};
 
+use pushoff_proto::keys::ConditionKey;
 use pushoff_proto::net::{NetError, zenoh_message};
 use pushoff_proto::{
-    BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CampaignStatus, Condition, ErrorAnswer, Message, RolloutOutcome,
-    SkillAnswer, Theta, ThetaSource, TrialCounters, keys,
+    BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CampaignStatus, Condition, ErrorAnswer, Message, PushTrajectory,
+    RolloutOutcome, SkillAnswer, SpeedQuery, Theta, ThetaSource, TrajectoryParams, TrialCounters, keys,
 };
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -27,12 +29,15 @@ pub struct ServiceStats {
     pub answered: AtomicU64,
     /// Queries answered with an error.
     pub refused: AtomicU64,
+    /// Trajectory queries answered with a trajectory.
+    pub trajectories: AtomicU64,
 }
 
-/// The running skill queryable. Dropping it undeclares it.
+/// The running skill and trajectory queryables. Dropping it undeclares them.
 #[derive(Debug)]
 pub struct SkillService {
     _queryable: zenoh::query::Queryable<()>,
+    _trajectories: zenoh::query::Queryable<()>,
     /// The store it answers from (shared: campaigns update it while it serves).
     pub store: Arc<RwLock<SkillStore>>,
     /// Counters.
@@ -42,29 +47,51 @@ pub struct SkillService {
 /// The reply to one skill key: the answer, or an error reply naming what was wrong.
 pub fn answer_key(store: &SkillStore, prefix: &str, key: &str) -> Result<SkillAnswer, ErrorAnswer> {
     let request = keys::parse_skill_key(prefix, key).map_err(|e| ErrorAnswer::new(key, e.to_string()))?;
-    store.answer(&request.robot, &request.condition).map_err(|e| ErrorAnswer::new(key, e.to_string()))
+    store.answer_request(&request).map_err(|e| ErrorAnswer::new(key, e.to_string()))
+}
+
+/// The reply to one trajectory key with its selector parameters (`rate_hz=500;frame=body`):
+/// the trajectory, or an error reply naming what was wrong.
+pub fn trajectory_of_key(
+    store: &SkillStore,
+    prefix: &str,
+    key: &str,
+    parameters: &str,
+) -> Result<PushTrajectory, ErrorAnswer> {
+    let err = |e: &dyn std::fmt::Display| ErrorAnswer::new(key, e.to_string());
+    let request = keys::parse_trajectory_key(prefix, key).map_err(|e| err(&e))?;
+    let params = TrajectoryParams::parse(parameters).map_err(|e| err(&e))?;
+    store.trajectory(&request, &params).map_err(|e| err(&e))
 }
 
 /// Most replies one wildcard skill query gets (one per matching robot and grid condition); the
 /// rest are left out with an error reply saying how many.
 pub const MAX_WILDCARD_REPLIES: usize = 256;
 
-/// The replies to a skill query of `key`: one answer for a concrete key; for a key with
-/// wildcards (`pushoff/skill/*/walking/0/45`, `pushoff/skill/ballbot/**`) one per served robot
-/// and grid condition whose key it matches, at most [`MAX_WILDCARD_REPLIES`], each with its own
-/// key. A key that matches nothing, or is not a skill key, gets one error reply.
-pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String, Result<SkillAnswer, ErrorAnswer>)> {
+/// The replies to a query of `key` of one kind: one answer for a concrete key; for a key with
+/// wildcards one per served robot (of `robots`) and grid condition whose key it matches, at most
+/// [`MAX_WILDCARD_REPLIES`], each with its own key. A key that matches nothing gets one error
+/// reply.
+fn replies_of<T>(
+    store: &SkillStore,
+    prefix: &str,
+    key: &str,
+    kind: ConditionKey,
+    robots: &[String],
+    one: impl Fn(&str) -> Result<T, ErrorAnswer>,
+) -> Vec<(String, Result<T, ErrorAnswer>)> {
     if !keys::is_wildcard(key) {
-        return vec![(key.to_owned(), answer_key(store, prefix, key))];
+        return vec![(key.to_owned(), one(key))];
     }
     let Ok(asked) = zenoh::key_expr::KeyExpr::try_from(key) else {
         return vec![(key.to_owned(), Err(ErrorAnswer::new(key, "not a valid key expression")))];
     };
     let mut replies = Vec::new();
     let mut more = 0usize;
-    for robot in store.robots() {
+    for robot in robots {
         for skill in &store.library().skills {
-            let candidate = keys::skill_key(prefix, &robot, &skill.condition);
+            let c = skill.condition;
+            let candidate = kind.key(prefix, robot, SpeedQuery::Class(c.speed), c.entry_deg, c.exit_deg);
             let matches = zenoh::key_expr::KeyExpr::try_from(candidate.as_str()).is_ok_and(|k| asked.intersects(&k));
             if !matches {
                 continue;
@@ -73,26 +100,77 @@ pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String,
                 more += 1;
                 continue;
             }
-            let answer =
-                store.answer(&robot, &skill.condition).map_err(|e| ErrorAnswer::new(&candidate, e.to_string()));
+            let answer = one(&candidate);
             replies.push((candidate, answer));
         }
     }
     if replies.is_empty() {
         let why = format!(
-            "matches no skill of the grid (served robots: {}; wildcards match grid conditions only)",
-            store.robots().join(", ")
+            "matches no {} of the grid (served robots: {}; wildcards match grid conditions only)",
+            kind.chunk(),
+            robots.join(", ")
         );
         replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
     } else if more > 0 {
-        let why =
-            format!("{more} more matching skills were left out (at most {MAX_WILDCARD_REPLIES} replies per query)");
+        let why = format!(
+            "{more} more matching {}s were left out (at most {MAX_WILDCARD_REPLIES} replies per query)",
+            kind.chunk()
+        );
         replies.push((key.to_owned(), Err(ErrorAnswer::new(key, why))));
     }
     replies
 }
 
-/// Declares the skill queryable on `{prefix}/skill/**` of `session`.
+/// The replies to a skill query of `key`: one answer for a concrete key; for a key with
+/// wildcards (`pushoff/skill/*/walking/0/45`, `pushoff/skill/ballbot/**`) one per served robot
+/// and grid condition whose key it matches, at most [`MAX_WILDCARD_REPLIES`], each with its own
+/// key. A key that matches nothing, or is not a skill key, gets one error reply.
+pub fn answer_query(store: &SkillStore, prefix: &str, key: &str) -> Vec<(String, Result<SkillAnswer, ErrorAnswer>)> {
+    replies_of(store, prefix, key, ConditionKey::Skill, &store.robots(), |k| answer_key(store, prefix, k))
+}
+
+/// The replies to a trajectory query of `key` with selector `parameters`, as
+/// [`answer_query`] for skills (wildcards match the served robots, not `human`).
+pub fn trajectory_query(
+    store: &SkillStore,
+    prefix: &str,
+    key: &str,
+    parameters: &str,
+) -> Vec<(String, Result<PushTrajectory, ErrorAnswer>)> {
+    let robots: Vec<String> = store.robots().into_iter().filter(|r| r != keys::HUMAN).collect();
+    replies_of(store, prefix, key, ConditionKey::Trajectory, &robots, |k| {
+        trajectory_of_key(store, prefix, k, parameters)
+    })
+}
+
+/// Sends `replies` to `query`, counting them.
+fn send<M: Message>(
+    query: &zenoh::query::Query,
+    replies: Vec<(String, Result<M, ErrorAnswer>)>,
+    ok: &AtomicU64,
+    refused: &AtomicU64,
+) {
+    let key = query.key_expr().as_str();
+    for (reply_key, result) in replies {
+        let sent = match result {
+            Ok(answer) => {
+                ok.fetch_add(1, Ordering::Relaxed);
+                query.reply(reply_key, answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+            }
+            Err(err) => {
+                refused.fetch_add(1, Ordering::Relaxed);
+                tracing::info!(key = %pushoff_proto::quote_key(key), error = %err.error, "refused a query");
+                query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+            }
+        };
+        if let Err(e) = sent {
+            tracing::warn!(key = %pushoff_proto::quote_key(key), "could not reply: {}", zenoh_message(&e));
+        }
+    }
+}
+
+/// Declares the skill queryable on `{prefix}/skill/**` and the trajectory queryable on
+/// `{prefix}/trajectory/**` of `session`.
 pub fn serve_skills(
     session: &zenoh::Session,
     store: Arc<RwLock<SkillStore>>,
@@ -110,26 +188,26 @@ pub fn serve_skills(
                 let guard = st.read().unwrap_or_else(std::sync::PoisonError::into_inner);
                 answer_query(&guard, &pre, &key)
             };
-            for (reply_key, result) in replies {
-                let sent = match result {
-                    Ok(answer) => {
-                        sts.answered.fetch_add(1, Ordering::Relaxed);
-                        query.reply(reply_key, answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
-                    }
-                    Err(err) => {
-                        sts.refused.fetch_add(1, Ordering::Relaxed);
-                        tracing::info!(key = %pushoff_proto::quote_key(&key), error = %err.error, "refused a skill query");
-                        query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
-                    }
-                };
-                if let Err(e) = sent {
-                    tracing::warn!(key = %pushoff_proto::quote_key(&key), "could not reply: {}", zenoh_message(&e));
-                }
-            }
+            send(&query, replies, &sts.answered, &sts.refused);
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "skill queryable", key: key_expr, message: zenoh_message(&e) })?;
-    Ok(SkillService { _queryable: queryable, store, stats })
+    let (st, sts, pre) = (store.clone(), stats.clone(), prefix.to_owned());
+    let key_expr = ConditionKey::Trajectory.key_expr(prefix);
+    let trajectories = session
+        .declare_queryable(&key_expr)
+        .callback(move |query| {
+            let key = query.key_expr().as_str().to_owned();
+            let parameters = query.parameters().as_str().to_owned();
+            let replies = {
+                let guard = st.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+                trajectory_query(&guard, &pre, &key, &parameters)
+            };
+            send(&query, replies, &sts.trajectories, &sts.refused);
+        })
+        .wait()
+        .map_err(|e| NetError::Declare { what: "trajectory queryable", key: key_expr, message: zenoh_message(&e) })?;
+    Ok(SkillService { _queryable: queryable, _trajectories: trajectories, store, stats })
 }
 
 /// Publishes `value` as JSON on `key` (a failure is logged: a publication is best effort).

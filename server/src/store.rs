@@ -6,9 +6,11 @@
 use std::collections::BTreeMap;
 
 use pushoff_proto::{
-    ANSWER_SCHEMA_VERSION, BlendPart, CampaignResult, Condition, ConditionSkill, ProtoError, RobotSummary, SkillAnswer,
-    SkillLibrary, Theta, ThetaSource, keys::HUMAN,
+    ANSWER_SCHEMA_VERSION, BlendPart, CampaignResult, Condition, ConditionSkill, ProtoError, PushTrajectory,
+    RobotSummary, SkillAnswer, SkillLibrary, Speed, SpeedQuery, Theta, ThetaSource, TrajectoryParams, keys::HUMAN,
+    keys::SkillRequest,
 };
+use pushoff_skill::reflex::{TrajectoryError, push_trajectory};
 use pushoff_skill::{blend_skills, blend_weights, retarget};
 
 /// Why a query cannot be answered.
@@ -28,12 +30,16 @@ pub enum AnswerError {
         /// The speed asked for.
         speed: String,
     },
+    /// No trajectory can be made for the answer.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
 }
 
 /// Blended skills kept for repeated off-grid queries (the force refit costs milliseconds).
 const BLEND_CACHE_MAX: usize = 4096;
 
-type BlendKey = (u8, u64, u64);
+/// (speed: 0 walking, 1 jogging, else the bits of a speed in m/s; entry bits; exit bits).
+type BlendKey = (u64, u64, u64);
 
 /// Skills and thetas, answered by robot and condition.
 #[derive(Debug, Clone)]
@@ -175,14 +181,19 @@ impl SkillStore {
     }
 
     fn blend_cached(&self, parts: &[(&ConditionSkill, f64)], condition: &Condition) -> Option<ConditionSkill> {
+        let speed = u64::from(condition.speed == Speed::Jogging);
+        self.blend_cached_as((speed, condition.entry_deg.to_bits(), condition.exit_deg.to_bits()), parts, condition)
+    }
+
+    fn blend_cached_as(
+        &self,
+        key: BlendKey,
+        parts: &[(&ConditionSkill, f64)],
+        condition: &Condition,
+    ) -> Option<ConditionSkill> {
         if parts.len() == 1 {
             return blend_skills(parts, *condition);
         }
-        let key = (
-            u8::from(condition.speed == pushoff_proto::Speed::Jogging),
-            condition.entry_deg.to_bits(),
-            condition.exit_deg.to_bits(),
-        );
         let mut cache = self.blends.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         if let Some(s) = cache.get(&key) {
             return Some(s.clone());
@@ -237,12 +248,102 @@ impl SkillStore {
             schema_version: ANSWER_SCHEMA_VERSION,
             robot: robot.to_owned(),
             condition: *condition,
+            speed_mps: None,
             interpolated: !on_grid,
+            extrapolated: false,
             blend: parts.iter().map(|(s, w)| BlendPart { condition: s.condition, weight: *w }).collect(),
             skill,
             theta: thetas.map(|per| Self::blend_theta(per, &parts, on_grid)),
             revision: self.revision(robot),
         })
+    }
+
+    /// The answer to a skill key's request: [`SkillStore::answer`] for a speed class; for a
+    /// speed in m/s, the condition's walking and jogging answers blended by their measured human
+    /// approach speeds (`targets.approach_speed_mps`): linear in the speed between them
+    /// (`interpolated`, the blend's weights the products of both blends'), the nearer one's alone
+    /// beyond them (`extrapolated`). The skill's approach speed is the speed asked for.
+    pub fn answer_request(&self, request: &SkillRequest) -> Result<SkillAnswer, AnswerError> {
+        let v = match request.speed {
+            SpeedQuery::Class(speed) => return self.answer(&request.robot, &request.condition_at(speed)),
+            SpeedQuery::Mps(v) => v,
+        };
+        let walk = self.answer(&request.robot, &request.condition_at(Speed::Walking));
+        let jog = self.answer(&request.robot, &request.condition_at(Speed::Jogging));
+        let (walk, jog) = match (walk, jog) {
+            (Ok(w), Ok(j)) => (w, j),
+            // A library of one speed: that speed answers, extrapolated unless it is the speed asked.
+            (Ok(only), Err(AnswerError::NoConditions { .. })) | (Err(AnswerError::NoConditions { .. }), Ok(only)) => {
+                let at = retarget::human_approach_mps(&only.skill);
+                return Ok(Self::at_speed(only, v, (v - at).abs() > 1e-9));
+            }
+            (Err(e), _) | (_, Err(e)) => return Err(e),
+        };
+        let (vw, vj) = (retarget::human_approach_mps(&walk.skill), retarget::human_approach_mps(&jog.skill));
+        let w = if vj > vw {
+            (v - vw) / (vj - vw)
+        } else if v < 0.5 * (vw + vj) {
+            0.0
+        } else {
+            1.0
+        };
+        if w <= 0.0 {
+            return Ok(Self::at_speed(walk, v, w < 0.0));
+        }
+        if w >= 1.0 {
+            return Ok(Self::at_speed(jog, v, w > 1.0));
+        }
+        let label = request.condition_at(if w < 0.5 { Speed::Walking } else { Speed::Jogging });
+        let parts = [(&walk.skill, 1.0 - w), (&jog.skill, w)];
+        let key = (v.to_bits(), request.entry_deg.to_bits(), request.exit_deg.to_bits());
+        let mut skill = self
+            .blend_cached_as(key, &parts, &label)
+            .ok_or_else(|| AnswerError::NoConditions { speed: request.speed.to_string() })?;
+        skill.targets.approach_speed_mps = Some(v);
+        let blend = walk
+            .blend
+            .iter()
+            .map(|p| BlendPart { condition: p.condition, weight: (1.0 - w) * p.weight })
+            .chain(jog.blend.iter().map(|p| BlendPart { condition: p.condition, weight: w * p.weight }))
+            .collect();
+        let theta = walk.theta.as_ref().zip(jog.theta.as_ref()).map(|(a, b)| Theta {
+            phi_deg: (1.0 - w) * a.phi_deg + w * b.phi_deg,
+            inv_k: (1.0 - w) * a.inv_k + w * b.inv_k,
+            cost_total: None,
+            evaluations: a.evaluations + b.evaluations,
+            source: ThetaSource::Interpolated,
+        });
+        Ok(SkillAnswer {
+            schema_version: ANSWER_SCHEMA_VERSION,
+            robot: request.robot.clone(),
+            condition: label,
+            speed_mps: Some(v),
+            interpolated: true,
+            extrapolated: false,
+            blend,
+            skill,
+            theta,
+            revision: walk.revision,
+        })
+    }
+
+    /// One speed's answer given for a speed in m/s.
+    fn at_speed(mut answer: SkillAnswer, v: f64, extrapolated: bool) -> SkillAnswer {
+        answer.speed_mps = Some(v);
+        answer.extrapolated = extrapolated;
+        answer.skill.targets.approach_speed_mps = Some(v);
+        answer
+    }
+
+    /// The pushing trajectory a robot executes for a skill key's request: the answer of
+    /// [`SkillStore::answer_request`] retargeted with its theta and sampled by
+    /// [`push_trajectory`] (the reflex controller's own targets).
+    pub fn trajectory(&self, request: &SkillRequest, params: &TrajectoryParams) -> Result<PushTrajectory, AnswerError> {
+        let answer = self.answer_request(request)?;
+        let Some(robot) = self.robots.get(&request.robot) else {
+            return Err(TrajectoryError::NoTheta { robot: request.robot.clone() }.into());
+        };
+        Ok(push_trajectory(robot, &answer, params)?)
     }
 }
 
@@ -265,6 +366,8 @@ mod tests {
             approach_mps: [None, None],
             force_model: pushoff_proto::ForceModel::Offset,
             time_exponent: pushoff_proto::DEFAULT_TIME_EXPONENT,
+            base_link: None,
+            shoulder_in_base_m: None,
         };
         let store = SkillStore::new(library.clone(), std::slice::from_ref(&summary));
         assert_eq!(store.robots(), ["human", "paperbot"]);

@@ -19,6 +19,10 @@ fn schemas_describe_what_the_server_sends() {
     for field in ["schema_version", "robot", "condition", "interpolated", "blend", "skill", "revision"] {
         assert!(required.contains(&field), "{field} not required: {required:?}");
     }
+    let trajectory = std::fs::read_to_string(dir.path().join("push_trajectory.schema.json")).unwrap();
+    for field in ["hand_in_frame_m", "shoulder_in_base_m", "expected_force_in_frame_n", "heading_in_wall_deg", "t_s"] {
+        assert!(trajectory.contains(&format!("\"{field}\"")), "{field} missing from push_trajectory");
+    }
     for name in ["error_answer", "campaign_status", "lease_request", "trial_outcome", "server_status"] {
         assert!(dir.path().join(format!("{name}.schema.json")).exists(), "{name}");
     }

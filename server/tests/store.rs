@@ -104,3 +104,65 @@ fn better_campaign_thetas_replace_held_ones_and_bump_the_revision() {
     assert_eq!(a.theta.unwrap(), theta(80.0));
     assert_eq!(store.answer("pushbot", &c).unwrap().revision, 0);
 }
+
+#[test]
+fn a_speed_in_metres_per_second_blends_walking_and_jogging_by_their_human_approach_speeds() {
+    use pushoff_proto::SpeedQuery;
+    use pushoff_proto::keys::SkillRequest;
+    let (lib, robots) = setup();
+    let mut store = SkillStore::new(lib.clone(), &robots);
+    let walk = lib.get(&"walking-0-45".parse().unwrap()).unwrap().clone();
+    let jog = lib.get(&"jogging-0-45".parse().unwrap()).unwrap().clone();
+    let (vw, vj) = (walk.targets.approach_speed_mps.unwrap(), jog.targets.approach_speed_mps.unwrap());
+    assert!(vj > vw + 0.3, "the study's jogging is faster: {vw} {vj}");
+    // Give the two grid conditions different optimised thetas, to see them blend.
+    let theta = |phi, inv_k| pushoff_proto::Theta {
+        phi_deg: phi,
+        inv_k,
+        cost_total: Some(10.0),
+        evaluations: 30,
+        source: ThetaSource::Optimised,
+    };
+    store.set_theta("ballbot", &walk.condition, theta(-20.0, 0.001));
+    store.set_theta("ballbot", &jog.condition, theta(40.0, 0.0015));
+    let at = |v: f64| {
+        let request =
+            SkillRequest { robot: "ballbot".into(), speed: SpeedQuery::Mps(v), entry_deg: 0.0, exit_deg: 45.0 };
+        store.answer_request(&request).unwrap()
+    };
+    let quarter = vw + 0.25 * (vj - vw);
+    let a = at(quarter);
+    assert!(a.interpolated && !a.extrapolated);
+    assert_eq!(a.speed_mps, Some(quarter));
+    assert_eq!(a.condition.name(), "walking-0-45", "labelled by the speed weighted most");
+    let weights: Vec<(String, f64)> = a.blend.iter().map(|b| (b.condition.name(), b.weight)).collect();
+    assert_eq!(weights.len(), 2);
+    assert!((weights[0].1 - 0.75).abs() < 1e-12 && weights[0].0 == "walking-0-45", "{weights:?}");
+    assert!((weights[1].1 - 0.25).abs() < 1e-12 && weights[1].0 == "jogging-0-45", "{weights:?}");
+    let t = a.theta.unwrap();
+    assert_eq!(t.source, ThetaSource::Interpolated);
+    assert!((t.phi_deg - (0.75 * -20.0 + 0.25 * 40.0)).abs() < 1e-12, "{t:?}");
+    assert!((t.inv_k - (0.75 * 0.001 + 0.25 * 0.0015)).abs() < 1e-15);
+    assert!((a.skill.targets.approach_speed_mps.unwrap() - quarter).abs() < 1e-12);
+    let d = 0.75 * walk.duration_s.mean + 0.25 * jog.duration_s.mean;
+    assert!((a.skill.duration_s.mean - d).abs() < 1e-12);
+    for k in 0..3 {
+        let h = 0.75 * walk.hand_in_com.eval(0.4)[k] + 0.25 * jog.hand_in_com.eval(0.4)[k];
+        assert!((a.skill.hand_in_com.eval(0.4)[k] - h).abs() < 1e-12, "hand paths blend exactly");
+    }
+    // At the study's own speeds: its skill; beyond them: the nearest, flagged extrapolated.
+    let exact = at(vw);
+    assert!(!exact.interpolated && !exact.extrapolated && exact.skill.hand_in_com == walk.hand_in_com);
+    let slow = at(0.6);
+    assert!(slow.extrapolated && slow.condition.name() == "walking-0-45");
+    assert_eq!(slow.theta.unwrap().phi_deg, -20.0);
+    let fast = at(2.9);
+    assert!(fast.extrapolated && fast.condition.name() == "jogging-0-45");
+    assert_eq!(fast.skill.targets.approach_speed_mps, Some(2.9), "the approach of the speed asked");
+    // Off the grid and between the speeds: both blends at once, weights summing to 1.
+    let request =
+        SkillRequest { robot: "pushbot".into(), speed: SpeedQuery::Mps(1.6), entry_deg: 10.0, exit_deg: 50.0 };
+    let b = store.answer_request(&request).unwrap();
+    assert!(b.blend.len() >= 4, "{:?}", b.blend);
+    assert!((b.blend.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-12);
+}

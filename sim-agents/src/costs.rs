@@ -5,6 +5,7 @@
 use nalgebra::{Isometry3, Vector3};
 use pushoff_proto::channels::ReflexModeName;
 use pushoff_proto::{COST_WEIGHTS, Condition, FAILED_ROLLOUT_COST, RolloutOutcome};
+use pushoff_skill::retarget::PathPoint;
 
 use crate::world::DT_S;
 
@@ -30,6 +31,9 @@ pub struct TraceSample {
     pub second_hand_force_n: f64,
     /// Commanded hand position, W, m.
     pub hand_command_m: Vector3<f64>,
+    /// The reflex controller's hand target of this step in the shoulder frame (position,
+    /// velocity, acceleration, feed-forward force), as the impedance controller got it.
+    pub target_in_shoulder: PathPoint,
     /// Actual hand position, W, m.
     pub hand_m: Vector3<f64>,
     /// Reflex mode.
@@ -222,6 +226,7 @@ mod tests {
                     wall_force_n: if (600..608).contains(&(i + 1)) { 100.0 } else { 0.0 },
                     second_hand_force_n: 0.0,
                     hand_command_m: Vector3::zeros(),
+                    target_in_shoulder: PathPoint::at_rest(Vector3::zeros()),
                     hand_m: Vector3::zeros(),
                     mode: ReflexModeName::Push,
                     other_wall_link: None,

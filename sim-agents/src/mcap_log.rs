@@ -14,7 +14,8 @@ use foxglove::messages::{
 use nalgebra::{Isometry3, Vector3};
 use pushoff_proto::RolloutOutcome;
 use pushoff_proto::channels::{
-    RolloutCaseMessage, RolloutStateMessage, TOPIC_ROLLOUT_CASE, TOPIC_ROLLOUT_OUTCOME, TOPIC_ROLLOUT_STATE,
+    RolloutCaseMessage, RolloutStateMessage, SCHEMA_ROLLOUT_CASE, SCHEMA_ROLLOUT_OUTCOME, SCHEMA_ROLLOUT_STATE,
+    TOPIC_ROLLOUT_CASE, TOPIC_ROLLOUT_OUTCOME, TOPIC_ROLLOUT_STATE,
 };
 
 use crate::costs::{COST_RATE_HZ, TraceSample};
@@ -112,6 +113,20 @@ fn path_line(points: impl Iterator<Item = Vector3<f64>>, c: Option<Color>) -> Li
     }
 }
 
+/// A JSON channel of `T` on `topic` whose schema is named `schema_name` (a stable protocol name
+/// such as `pushoff.RolloutState`, not the Rust path foxglove would give it).
+pub(crate) fn named<T: foxglove::Encode>(
+    ctx: &std::sync::Arc<foxglove::Context>,
+    topic: &str,
+    schema_name: &str,
+) -> foxglove::Channel<T> {
+    let schema = T::get_schema().map(|mut s| {
+        s.name = schema_name.to_owned();
+        s
+    });
+    ctx.channel_builder(topic).schema(schema).build::<T>()
+}
+
 /// Pause between two rollouts in a file of several, s.
 pub const CASE_GAP_S: f64 = 1.0;
 
@@ -143,9 +158,9 @@ pub fn write_rollouts_mcap(
     let writer = ctx.mcap_writer().create_new_buffered_file(path).map_err(|e| err(e.to_string()))?;
     let scene_ch = ctx.channel_builder("/scene").build::<SceneUpdate>();
     let tf_ch = ctx.channel_builder("/tf").build::<FrameTransforms>();
-    let state_ch = ctx.channel_builder(TOPIC_ROLLOUT_STATE).build::<RolloutStateMessage>();
-    let outcome_ch = ctx.channel_builder(TOPIC_ROLLOUT_OUTCOME).build::<RolloutOutcome>();
-    let case_ch = ctx.channel_builder(TOPIC_ROLLOUT_CASE).build::<RolloutCaseMessage>();
+    let state_ch = named::<RolloutStateMessage>(&ctx, TOPIC_ROLLOUT_STATE, SCHEMA_ROLLOUT_STATE);
+    let outcome_ch = named::<RolloutOutcome>(&ctx, TOPIC_ROLLOUT_OUTCOME, SCHEMA_ROLLOUT_OUTCOME);
+    let case_ch = named::<RolloutCaseMessage>(&ctx, TOPIC_ROLLOUT_CASE, SCHEMA_ROLLOUT_CASE);
     let paths_ch = ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>();
     let every = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
     let link_names = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();

@@ -3,10 +3,14 @@
 //! (a straight line back) -> freemotion. Targets are in the robot's shoulder frame, with their
 //! velocity and acceleration: the push path's analytic derivatives, a recovery that starts and
 //! ends at rest, so that no mode switch puts a spike into the impedance controller's
-//! feed-forward.
+//! feed-forward. The targets of the push and the recovery come from
+//! [`pushoff_skill::reflex`], the code the skill server samples into the trajectories it serves;
+//! this state machine only decides when each starts.
 
 use nalgebra::Vector3;
 use pushoff_proto::channels::ReflexModeName;
+pub use pushoff_skill::reflex::PUSH_BLEND_FRACTION;
+use pushoff_skill::reflex::{fade_out, push_target, recovery_duration_s, recovery_start_m, recovery_target};
 use pushoff_skill::retarget::{PathPoint, RetargetedSkill};
 
 /// The reflex controller's modes (paper Fig. 7).
@@ -39,20 +43,6 @@ impl ReflexMode {
     }
 }
 
-/// The part of the push, as a fraction of its duration, over which the target moves from the
-/// freemotion pose onto the push path (rotated by phi, the path starts elsewhere): a smooth
-/// step instead of a jump of up to a reach at the mode switch.
-pub const PUSH_BLEND_FRACTION: f64 = 0.2;
-
-/// A smooth step from 1 to 0 over `u` in [0, 1] and its first two derivatives in `u`.
-fn fade_out(u: f64) -> (f64, f64, f64) {
-    if u >= 1.0 {
-        return (0.0, 0.0, 0.0);
-    }
-    let u = u.max(0.0);
-    (1.0 - u * u * (3.0 - 2.0 * u), -6.0 * u * (1.0 - u), -(6.0 - 12.0 * u))
-}
-
 /// Reflex controller: freemotion -> push (on hand contact) -> recovery -> freemotion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reflex {
@@ -67,7 +57,7 @@ pub struct Reflex {
 impl Reflex {
     /// A controller in freemotion.
     pub fn new(skill: RetargetedSkill) -> Reflex {
-        let recovery_s = 0.5 * skill.duration_s;
+        let recovery_s = recovery_duration_s(&skill);
         Reflex { mode: ReflexMode::Freemotion, skill, recovery_s }
     }
 
@@ -77,7 +67,7 @@ impl Reflex {
         match self.mode {
             ReflexMode::Freemotion if hand_contact => self.mode = ReflexMode::Push { start_s: t_s },
             ReflexMode::Push { start_s } if t_s - start_s >= self.skill.duration_s => {
-                let from = self.skill.push_m(1.0);
+                let from = recovery_start_m(&self.skill);
                 self.mode = ReflexMode::Recovery { start_s: t_s, from: [from.x, from.y, from.z] };
             }
             ReflexMode::Recovery { start_s, .. } if t_s - start_s >= self.recovery_s => {
@@ -86,22 +76,6 @@ impl Reflex {
             _ => {}
         }
         self.target(t_s)
-    }
-
-    /// The push target `dt_s` after the push started: the push path, with the offset from the
-    /// freemotion pose to the path's start fading out over [`PUSH_BLEND_FRACTION`] of it.
-    fn push_target(&self, dt_s: f64) -> PathPoint {
-        let d = self.skill.duration_s;
-        let p = self.skill.push_point(dt_s / d);
-        let offset = self.skill.freemotion_m - self.skill.push_m(0.0);
-        let tau = PUSH_BLEND_FRACTION * d;
-        let (g, dg, ddg) = fade_out(dt_s / tau);
-        PathPoint {
-            position_m: p.position_m + offset * g,
-            velocity_mps: p.velocity_mps + offset * (dg / tau),
-            acceleration_mps2: p.acceleration_mps2 + offset * (ddg / (tau * tau)),
-            force_n: p.force_n,
-        }
     }
 
     /// How far a second arm is engaged in the push at `t_s` and its first two time derivatives:
@@ -131,23 +105,9 @@ impl Reflex {
     pub fn target(&self, t_s: f64) -> PathPoint {
         match self.mode {
             ReflexMode::Freemotion => PathPoint::at_rest(self.skill.freemotion_m),
-            ReflexMode::Push { start_s } => self.push_target(t_s - start_s),
+            ReflexMode::Push { start_s } => push_target(&self.skill, t_s - start_s).0,
             ReflexMode::Recovery { start_s, from } => {
-                // A straight line with a smooth-step profile: at rest at both ends.
-                let u = ((t_s - start_s) / self.recovery_s).clamp(0.0, 1.0);
-                let (f, df, ddf) = (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u), 6.0 - 12.0 * u);
-                let d = self.skill.freemotion_m - Vector3::from(from);
-                let inside = u > 0.0 && u < 1.0;
-                PathPoint {
-                    position_m: Vector3::from(from) + d * f,
-                    velocity_mps: d * (df / self.recovery_s),
-                    acceleration_mps2: if inside {
-                        d * (ddf / (self.recovery_s * self.recovery_s))
-                    } else {
-                        Vector3::zeros()
-                    },
-                    force_n: Vector3::zeros(),
-                }
+                recovery_target(&self.skill, self.recovery_s, t_s - start_s, Vector3::from(from))
             }
         }
     }

@@ -595,6 +595,8 @@ impl Robot {
             approach_mps: [sc.walking_mps, sc.jogging_mps],
             force_model: self.config.skill.force_model,
             time_exponent: self.config.skill.time_exponent,
+            base_link: Some(self.config.arm.base_link.clone()),
+            shoulder_in_base_m: Some(self.base_from_shoulder.translation.vector.into()),
         }
     }
 

@@ -270,6 +270,7 @@ pub fn rollout(
             wall_force_n: r.wall_impulse_ns / DT_S,
             second_hand_force_n: r.second_hand_impulse_ns / DT_S,
             hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
+            target_in_shoulder: shoulder_target,
             hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
             link_poses: link_poses(world, sim, record.steps),
             mode: reflex.mode.name(),

@@ -10,6 +10,8 @@
 //!   duration, freemotion pose and targets -> a [`pushoff_proto::SkillLibrary`]. Evaluate a skill
 //!   with [`pushoff_proto::ConditionSkill::xi_push`].
 //! - [`retarget`]: a skill on a robot (scale, duration, scenario, phi, 1/k, copy-and-scale);
+//!   [`reflex`]: the reflex controller's hand targets once the hand touches the wall, and the
+//!   [`pushoff_proto::PushTrajectory`] the server serves, sampled from them;
 //!   [`blend_skills`]: a skill for any angles, blended from the neighbouring grid conditions.
 //! - [`plots`]: the paper's Figs. 3, 5 and 6 as SVG; [`study`]: the steps of the study on
 //!   folders (synthesise, analyse, write Table I, fit).
@@ -44,8 +46,10 @@ mod fit;
 mod mcap_io;
 pub mod plots;
 mod recording;
+pub mod reflex;
 pub mod retarget;
 mod rng;
+pub mod scene;
 pub mod study;
 mod synth;
 mod table;

@@ -3,16 +3,21 @@
 //!
 //! Channels: `/joints` (joint centres per mocap frame, world frame; the column names are the
 //! channel's `joint_names` metadata), `/wall/wrench` (force and torque applied to the wall, wall
-//! frame W). Synthetic recordings also carry `/truth/com` and `/truth/foot_force`. Metadata
-//! records: `pushoff.recording` (subject, condition, rates, wall pose) and `pushoff.truth`.
+//! frame W), and `/scene` (`foxglove.SceneUpdate`, protobuf: the skeleton, body CoM, wall and
+//! wall force drawn in 3D, [`crate::scene`]). Synthetic recordings also carry `/truth/com` and
+//! `/truth/foot_force`. Metadata records: `pushoff.recording` (subject, condition, rates, wall
+//! pose) and `pushoff.truth`. The JSON channels' schema names are stable protocol names
+//! (`pushoff.Joints`, `pushoff.Wrench`, `pushoff.TruthCom`, `pushoff.TruthFoot`).
 
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use foxglove::Encode as _;
 use pushoff_proto::channels::{
-    JointsMessage, RECORDING_SCHEMA_VERSION, RecordingHeader, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT,
-    TOPIC_WALL, TruthComMessage, TruthFootMessage, TruthHeader, WrenchMessage,
+    JointsMessage, RECORDING_SCHEMA_VERSION, RecordingHeader, SCHEMA_JOINTS, SCHEMA_TRUTH_COM, SCHEMA_TRUTH_FOOT,
+    SCHEMA_WRENCH, TOPIC_JOINTS, TOPIC_TRUTH_COM, TOPIC_TRUTH_FOOT, TOPIC_WALL, TruthComMessage, TruthFootMessage,
+    TruthHeader, WrenchMessage,
 };
 use schemars::JsonSchema;
 use serde::Serialize;
@@ -71,10 +76,10 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
     let mut md = BTreeMap::new();
     md.insert("joint_names".to_owned(), String::from_utf8_lossy(&json(&rec.joint_names)).into_owned());
     md.insert("frame".to_owned(), "world".to_owned());
-    let joints_ch = chan(&mut w, TOPIC_JOINTS, "pushoff.JointsMessage", schema_of::<JointsMessage>(), md)?;
+    let joints_ch = chan(&mut w, TOPIC_JOINTS, SCHEMA_JOINTS, schema_of::<JointsMessage>(), md)?;
     let mut md = BTreeMap::new();
     md.insert("frame".to_owned(), "wall".to_owned());
-    let wall_ch = chan(&mut w, TOPIC_WALL, "pushoff.WrenchMessage", schema_of::<WrenchMessage>(), md.clone())?;
+    let wall_ch = chan(&mut w, TOPIC_WALL, SCHEMA_WRENCH, schema_of::<WrenchMessage>(), md.clone())?;
     let mut seq = 0u32;
     let mut put = |w: &mut mcap::Writer<Cursor<Vec<u8>>>, channel_id: u16, t_s: f64, data: Vec<u8>| {
         seq += 1;
@@ -90,6 +95,20 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
         let t_s = rec.wall_time_s(i);
         put(&mut w, wall_ch, t_s, json(&WrenchMessage { t_s, force_n: s.force_n, torque_nm: s.torque_nm }))?;
     }
+    // The person as a 3D scene (skeleton, CoM, wall, wall force), protobuf foxglove.SceneUpdate.
+    let scene = crate::scene::recording_scene(rec);
+    if let Some(schema) = foxglove::messages::SceneUpdate::get_schema().filter(|_| !scene.is_empty()) {
+        let sid = w.add_schema(&schema.name, &schema.encoding, &schema.data)?;
+        let encoding = foxglove::messages::SceneUpdate::get_message_encoding();
+        let scene_ch = w.add_channel(sid, crate::scene::TOPIC_SCENE, &encoding, &BTreeMap::new())?;
+        for (t_s, update) in &scene {
+            let mut data = Vec::with_capacity(4096);
+            // Encoding into a growing buffer cannot run out of room.
+            if update.encode(&mut data).is_ok() {
+                put(&mut w, scene_ch, *t_s, data)?;
+            }
+        }
+    }
     if let Some(tr) = truth {
         let th = TruthHeader {
             contact_s: tr.contact_s,
@@ -102,9 +121,8 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
         let mut meta = BTreeMap::new();
         meta.insert("json".to_owned(), String::from_utf8_lossy(&json(&th)).into_owned());
         w.write_metadata(&mcap::records::Metadata { name: "pushoff.truth".into(), metadata: meta })?;
-        let com_ch =
-            chan(&mut w, TOPIC_TRUTH_COM, "pushoff.TruthComMessage", schema_of::<TruthComMessage>(), md.clone())?;
-        let foot_ch = chan(&mut w, TOPIC_TRUTH_FOOT, "pushoff.TruthFootMessage", schema_of::<TruthFootMessage>(), md)?;
+        let com_ch = chan(&mut w, TOPIC_TRUTH_COM, SCHEMA_TRUTH_COM, schema_of::<TruthComMessage>(), md.clone())?;
+        let foot_ch = chan(&mut w, TOPIC_TRUTH_FOOT, SCHEMA_TRUTH_FOOT, schema_of::<TruthFootMessage>(), md)?;
         for i in 0..tr.com_m.len() {
             let t_s = rec.mocap_start_s + i as f64 / tr.mocap_rate_hz;
             let m = TruthComMessage {

@@ -32,17 +32,57 @@ fn plot_err(path: &Path) -> impl Fn(String) -> FileError + '_ {
     move |why| FileError::Plot { path: path.to_owned(), why }
 }
 
-/// The series legend, framed, on a light background, in the chart's upper right.
+/// Height of one legend entry, pixels.
+const LEGEND_ROW_PX: f64 = 20.0;
+/// The legend box's padding and margin, pixels.
+const LEGEND_PAD_PX: f64 = 26.0;
+
+/// The series legend, framed, on a light background, in the chart's upper right: in the band
+/// [`legend_room`] keeps free of data above the plotted values, so it covers none.
 fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     path: &Path,
 ) -> Result<(), FileError> {
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .margin(5)
+        .label_font(("sans-serif", 13))
         .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
+        .background_style(WHITE.mix(0.9))
         .draw()
         .map_err(|x| FileError::Plot { path: path.to_owned(), why: x.to_string() })
+}
+
+/// The value range `r` extended upwards by a band free of data for a legend of `rows` entries in
+/// the upper right of a plotting area `plot_px` pixels tall (the legend then covers no data).
+fn legend_room(r: std::ops::Range<f64>, rows: usize, plot_px: f64) -> std::ops::Range<f64> {
+    let f = ((LEGEND_ROW_PX * rows as f64 + LEGEND_PAD_PX) / plot_px).min(0.9);
+    let span = r.end - r.start;
+    r.start..(r.start + span / (1.0 - f))
+}
+
+#[cfg(test)]
+/// The value at which a legend of `rows` entries begins in a plotting area `plot_px` tall over
+/// the range `r` (a value above every datum when `r` came from [`legend_room`]).
+fn legend_bottom(r: &std::ops::Range<f64>, rows: usize, plot_px: f64) -> f64 {
+    r.end - (r.end - r.start) * (LEGEND_ROW_PX * rows as f64 + LEGEND_PAD_PX) / plot_px
+}
+
+/// A legend beside a chart, in its own drawing area: a coloured stroke and the label per entry.
+fn legend_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, RGBAColor)],
+    path: &Path,
+) -> Result<(), FileError> {
+    let e = plot_err(path);
+    let font = ("sans-serif", 13).into_font();
+    for (k, (label, c)) in entries.iter().enumerate() {
+        let y = 50 + (k as i32) * 20;
+        area.draw(&PathElement::new(vec![(10, y), (34, y)], c.stroke_width(2))).map_err(|x| e(x.to_string()))?;
+        area.draw(&Text::new(label.clone(), (40, y - 7), font.clone())).map_err(|x| e(x.to_string()))?;
+    }
+    Ok(())
 }
 
 /// Colour of an exit angle (one per study exit angle, a fallback for others).
@@ -128,18 +168,19 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
                     .collect(),
             ),
         ];
-        let yr = range_of(series.iter().flat_map(|s| s.2.iter().map(|q| q.1)), 0.08);
+        let data = range_of(series.iter().flat_map(|s| s.2.iter().map(|q| q.1)), 0.08);
+        let yr = legend_room(data.clone(), 4, 295.0);
         let mut chart = ChartBuilder::on(area)
             .caption(format!("{} ({}): momentum", a.condition, a.recording), ("sans-serif", 18))
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(55)
-            .build_cartesian_2d(-1.0..2.0, yr.clone())
+            .build_cartesian_2d(-1.0..2.0, yr)
             .map_err(|x| e(x.to_string()))?;
         chart.configure_mesh().x_desc("t - t0 (s)").y_desc("momentum (N s)").draw().map_err(|x| e(x.to_string()))?;
         chart
             .draw_series(std::iter::once(Rectangle::new(
-                [(0.0, yr.start), (a.contact_s[1] - t0, yr.end)],
+                [(0.0, data.start), (a.contact_s[1] - t0, data.end)],
                 RED.mix(0.2).filled(),
             )))
             .map_err(|x| e(x.to_string()))?
@@ -167,7 +208,8 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let (left, right) = root.split_horizontally(700);
     let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
-    let fr = range_of(pushes.iter().flat_map(|p| p.force_samples.iter().flat_map(|s| s.1)), 0.05);
+    let fr =
+        legend_room(range_of(pushes.iter().flat_map(|p| p.force_samples.iter().flat_map(|s| s.1)), 0.05), 3, 475.0);
     let mut chart = ChartBuilder::on(&left)
         .caption(format!("{}: force on wall in B ({} pushes)", skill.condition, pushes.len()), ("sans-serif", 18))
         .margin(10)
@@ -177,7 +219,7 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
         .map_err(|x| e(x.to_string()))?;
     chart
         .configure_mesh()
-        .x_desc("normalised contact time")
+        .x_desc("normalised contact time (0 = first contact, 1 = release)")
         .y_desc("force (N)")
         .draw()
         .map_err(|x| e(x.to_string()))?;
@@ -216,6 +258,7 @@ pub fn fig6_skill_fit(skill: &ConditionSkill, pushes: &[&PushAnalysis], path: &P
             .chain([0.0]),
         0.08,
     );
+    let xr = legend_room(xr, 3, 475.0);
     let yr = range_of(
         pushes
             .iter()
@@ -299,8 +342,11 @@ pub fn fig4_body_model(a: &PushAnalysis, path: &Path) -> Result<(), FileError> {
     let j = &a.joints_at_contact_m;
     for (area, (h, name)) in [(&front, (1usize, "front view: y (m)")), (&side, (0usize, "side view: x (m)"))] {
         let hs: Vec<f64> = j.iter().map(|p| p[h]).collect();
-        let zs: Vec<f64> = j.iter().map(|p| p[2]).collect();
-        let (hr, zr) = equal_ranges(&hs, &zs, (420.0, 600.0), 0.15);
+        let mut zs: Vec<f64> = j.iter().map(|p| p[2]).collect();
+        // Room above the head for the legend (2 entries).
+        let z = range_of(zs.iter().copied(), 0.15);
+        zs.push(legend_room(z, 2, 600.0).end);
+        let (hr, zr) = equal_ranges(&hs, &zs, (420.0, 600.0), 0.0);
         let px_per_m = 420.0 / (hr.end - hr.start);
         let mut chart = ChartBuilder::on(area)
             .caption(format!("{}: body model at contact", a.recording), ("sans-serif", 16))
@@ -382,7 +428,16 @@ pub fn sketches(panels: &[Sketch], cols: usize, path: &Path) -> Result<(), FileE
             xs.push(q.0);
             ys.push(q.1);
         }
-        let (xr, yr) = equal_ranges(&xs, &ys, (f64::from(w) - 70.0, f64::from(h) - 80.0), 0.08);
+        let rows = p.lines.iter().filter(|l| !l.0.is_empty()).count()
+            + p.circles.iter().filter(|c| !c.0.is_empty()).count()
+            + p.arrows.iter().filter(|a| !a.0.is_empty()).count()
+            + p.points.iter().filter(|q| !q.0.is_empty()).count();
+        let plot_px = (f64::from(w) - 70.0, f64::from(h) - 80.0);
+        // Room above the data for the legend, then equal axes around both.
+        let padded = range_of(ys.iter().copied(), 0.08);
+        ys.push(legend_room(padded.clone(), rows, plot_px.1).end);
+        ys.push(padded.start);
+        let (xr, yr) = equal_ranges(&xs, &ys, plot_px, 0.0);
         let px_per_m = (f64::from(w) - 70.0) / (xr.end - xr.start);
         let mut chart = ChartBuilder::on(area)
             .caption(&p.title, ("sans-serif", 15))
@@ -492,9 +547,14 @@ pub fn top_view_panels(panels: &[TopViewPanel], path: &Path) -> Result<(), FileE
     let areas = root.split_evenly((rows, 2));
     for ((title, paths, targets), area) in panels.iter().zip(areas.iter()) {
         let xr = range_of(paths.iter().flat_map(|p| p.2.iter().map(|q| q.0)).chain(targets.iter().map(|t| t.0)), 0.05);
-        let yr = range_of(
-            paths.iter().flat_map(|p| p.2.iter().map(|q| q.1)).chain(targets.iter().map(|t| t.1)).chain([0.0]),
-            0.05,
+        let rows = 1 + paths.iter().filter(|p| !p.0.is_empty()).count() + usize::from(!targets.is_empty());
+        let yr = legend_room(
+            range_of(
+                paths.iter().flat_map(|p| p.2.iter().map(|q| q.1)).chain(targets.iter().map(|t| t.1)).chain([0.0]),
+                0.05,
+            ),
+            rows,
+            410.0,
         );
         let mut chart = ChartBuilder::on(area)
             .caption(title, ("sans-serif", 18))
@@ -541,28 +601,51 @@ pub fn top_view_panels(panels: &[TopViewPanel], path: &Path) -> Result<(), FileE
 pub fn convergence(title: &str, series: &[(String, Vec<f64>)], path: &Path) -> Result<(), FileError> {
     register_font();
     let e = plot_err(path);
-    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    let root = SVGBackend::new(path, (1240, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    // The legend in a strip of its own beside the chart: 18 campaigns would cover the curves.
+    let (plot, strip) = root.split_horizontally(1000);
     let gens = series.iter().map(|s| s.1.len()).max().unwrap_or(1).max(2);
     let lo = series.iter().flat_map(|s| s.1.iter().copied()).filter(|v| *v > 0.0).fold(f64::INFINITY, f64::min);
     let hi = series.iter().flat_map(|s| s.1.iter().copied()).fold(0.0, f64::max);
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo * 0.8, hi * 1.25) } else { (1.0, 10.0) };
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(0..gens, (lo..hi).log_scale())
         .map_err(|x| e(x.to_string()))?;
-    chart.configure_mesh().x_desc("generation").y_desc("best c_t").draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("CMA-ES generation (count)")
+        .y_desc("best c_t so far (100 m^-1 c_p + 0.01 deg^-1 c_a + deg^-1 c_h, dimensionless)")
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    let mut entries = Vec::new();
     for (k, (label, v)) in series.iter().enumerate() {
         let c = Palette99::pick(k).to_rgba();
         chart
             .draw_series(LineSeries::new(v.iter().enumerate().map(|(g, c)| (g, c.max(lo))), c.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .map_err(|x| e(x.to_string()))?;
+        entries.push((label.clone(), c));
     }
-    draw_legend(&mut chart, path)?;
+    legend_strip(&strip, &entries, path)?;
     root.present().map_err(|x| e(x.to_string()))
+}
+
+#[cfg(test)]
+mod legend_tests {
+    use super::*;
+
+    #[test]
+    fn the_legend_band_lies_above_every_datum() {
+        for (rows, px) in (1..=6).flat_map(|r| [295.0, 410.0, 475.0, 600.0].map(|px| (r, px))).chain([(10, 410.0)]) {
+            {
+                let r = legend_room(-3.0..5.0, rows, px);
+                assert!(legend_bottom(&r, rows, px) >= 5.0 - 1e-9, "{rows} rows, {px} px: {r:?}");
+                assert!((r.start + 3.0).abs() < 1e-12, "the bottom stays");
+            }
+        }
+    }
 }

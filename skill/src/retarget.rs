@@ -219,6 +219,22 @@ impl RetargetedSkill {
         self.rotation * Vector3::from(self.skill.force_in_com.eval(t)) * (self.scale * self.path_inv_k())
     }
 
+    /// The force displacement in the push target at normalised time `t`, shoulder frame, m:
+    /// `s (1/k) R F(t)` under [`ForceModel::Offset`], zero under [`ForceModel::FeedForward`].
+    pub fn force_offset_m(&self, t: f64) -> Vector3<f64> {
+        self.offset_m(t.clamp(0.0, 1.0))
+    }
+
+    /// The force the push means to press with at normalised time `t` where the wall stops the
+    /// hand, shoulder frame, N: `Kp_x s (1/k) R F(t)` under either force model (the spring of
+    /// the offset, or the feed-forward force).
+    pub fn expected_force_n(&self, t: f64) -> Vector3<f64> {
+        match self.force_model {
+            ForceModel::Offset => self.force_offset_m(t) * self.kp_x,
+            ForceModel::FeedForward => self.push_force_n(t),
+        }
+    }
+
     /// The hand path of the push at normalised time `t` (the skill at 1/k = 0), kept within
     /// [`workspace_m`](Self::workspace_m), with its velocity and acceleration in real time.
     fn hand_point(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
@@ -287,6 +303,8 @@ mod tests {
             approach_mps: [None, Some(0.9)],
             force_model: ForceModel::Offset,
             time_exponent: DEFAULT_TIME_EXPONENT,
+            base_link: Some("body".into()),
+            shoulder_in_base_m: Some([0.05, -0.1, 0.2]),
         }
     }
 

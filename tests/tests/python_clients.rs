@@ -1,7 +1,8 @@
 //! The Python examples a lab starts from, run with the Python Zenoh binding (`eclipse-zenoh`,
 //! the version of the workspace's zenoh) against the built server over TCP on loopback: the
 //! client `examples/query_skill.py` gets what the Rust client gets and the server's refusals,
-//! and the agent `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals
+//! `examples/trajectory.py` gets the trajectories the Rust client gets (on and off the grid, a
+//! speed in m/s, a rate) and the refusals of bad rates, frames and speeds, and the agent `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals
 //! the offline optimisation's.
 //!
 //! The interpreter is `$PUSHOFF_PYTHON`, else `target/python/bin/python3` (the virtual
@@ -17,7 +18,7 @@ use std::time::Duration;
 
 use pushoff_client::SkillClient;
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{Condition, SkillAnswer, Speed, ThetaSource};
+use pushoff_proto::{Condition, SkillAnswer, Speed, SpeedQuery, ThetaSource, TrajectoryFrame, TrajectoryParams};
 use pushoff_tests::{Proc, binary, first_answer, wait_for, workspace_root};
 
 /// The Python Zenoh binding these tests need: the protocol version of the workspace's zenoh.
@@ -101,11 +102,24 @@ fn the_python_client_gets_the_rust_clients_answer_and_the_servers_refusals() {
         assert_eq!(py["targets"], serde_json::to_value(&rust.skill.targets).unwrap());
     }
 
+    // A speed in m/s: the walking and jogging skills blended by their human approach speeds.
+    let args = CommonArgs { connect: vec![endpoint.clone()], mode: Some("client".into()), ..CommonArgs::default() };
+    let client = SkillClient::connect(&args, Duration::from_secs(2)).unwrap();
+    let rust = client.skill_at("ballbot", SpeedQuery::Mps(1.6), 0.0, 45.0).unwrap();
+    let out = query_py(&python, &endpoint, "ballbot", "1.6", "0", "45");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(py["interpolated"], true, "{py}");
+    assert_eq!(py["theta"]["phi_deg"].as_f64(), rust.theta.as_ref().map(|t| t.phi_deg), "{py}");
+    assert_eq!(py["targets"]["approach_speed_mps"].as_f64(), Some(1.6), "{py}");
+    assert_eq!(rust.blend.len(), 2, "walking-0-45 and jogging-0-45: {:?}", rust.blend);
+
     // Refusals reach Python as the server's text; the server serves on.
     for (args, names) in [
         (["ballbot", "walking", "nan", "45"], "entry_deg must be a finite number"),
         (["ballbot", "walking", "0", "91"], "exit_deg = 91 is outside [0, 90]"),
         (["robbie", "walking", "0", "45"], "unknown robot \"robbie\""),
+        (["ballbot", "-1", "0", "45"], "speed_mps = -1 is outside [0.5, 3]"),
     ] {
         let out = query_py(&python, &endpoint, args[0], args[1], args[2], args[3]);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -169,4 +183,76 @@ fn a_python_agent_alone_completes_a_run_equal_to_the_offline_optimisation() {
         std::fs::read_to_string(offline.join("table3.csv")).unwrap(),
         "the Python agent's run and the offline optimisation differ"
     );
+}
+
+fn trajectory_py(python: &Path, endpoint: &str, args: &[&str]) -> Output {
+    Command::new(python).arg(example("trajectory.py")).args(args).args(["--connect", endpoint]).output().unwrap()
+}
+
+#[test]
+fn the_python_client_gets_trajectories_and_the_servers_refusals() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let (server, endpoint) = serve(dir.path());
+    let args = CommonArgs { connect: vec![endpoint.clone()], mode: Some("client".into()), ..CommonArgs::default() };
+    let client = SkillClient::connect(&args, Duration::from_secs(5)).unwrap();
+    // The server is up once it answers a skill.
+    rust_answer(&endpoint, "ballbot", &Condition::new(Speed::Walking, 0.0, 45.0).unwrap());
+
+    let cases: [(&[&str], SpeedQuery, f64, f64, f64); 3] = [
+        (&["ballbot", "walking", "0", "45", "--csv"], SpeedQuery::Class(Speed::Walking), 0.0, 45.0, 500.0),
+        (&["pushbot", "1.6", "10", "50", "--csv"], SpeedQuery::Mps(1.6), 10.0, 50.0, 500.0),
+        (
+            &["ballbot", "jogging", "45", "90", "--rate-hz", "200", "--csv"],
+            SpeedQuery::Class(Speed::Jogging),
+            45.0,
+            90.0,
+            200.0,
+        ),
+    ];
+    for (py_args, speed, entry, exit, rate_hz) in cases {
+        let out = trajectory_py(&python, &endpoint, py_args);
+        assert!(out.status.success(), "{py_args:?}: {}\n{}", String::from_utf8_lossy(&out.stderr), server.output());
+        let params = TrajectoryParams { rate_hz, frame: TrajectoryFrame::Shoulder };
+        let rust = client.trajectory(py_args[0], speed, entry, exit, &params).unwrap();
+        let csv = String::from_utf8(out.stdout).unwrap();
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(&header[..4], ["t_s", "phase", "hand_in_shoulder_x_m", "hand_in_shoulder_y_m"], "{py_args:?}");
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), rust.points.len(), "{py_args:?}: one row per point");
+        assert!(rows.len() > 10, "{py_args:?}");
+        for (row, p) in rows.iter().zip(&rust.points) {
+            let num = |i: usize| row[i].parse::<f64>().unwrap();
+            assert_eq!(num(0), p.t_s);
+            assert_eq!([num(2), num(3), num(4)], p.hand_in_frame_m, "{py_args:?} at {} s", p.t_s);
+            assert_eq!([num(5), num(6), num(7)], p.hand_velocity_in_frame_mps);
+        }
+        let dt = rust.points[1].t_s - rust.points[0].t_s;
+        assert!((dt - 1.0 / rate_hz).abs() < 1e-12, "{py_args:?}: samples {dt} s apart");
+        assert_eq!(rust.speed_mps, if let SpeedQuery::Mps(v) = speed { Some(v) } else { None });
+        assert_eq!(rust.interpolated, py_args[0] == "pushbot", "{py_args:?}");
+    }
+
+    // Refusals reach Python as the server's text, and the server serves on.
+    for (py_args, names) in [
+        (&["ballbot", "walking", "0", "45", "--rate-hz", "0"][..], "rate_hz = 0 is outside [1, 2000]"),
+        (&["ballbot", "walking", "0", "45", "--rate-hz", "1e9"][..], "rate_hz = 1e9 is outside [1, 2000]"),
+        (&["ballbot", "walking", "0", "45", "--frame", "moon"][..], "unknown frame \"moon\" (known: shoulder, body)"),
+        (&["ballbot", "-1", "0", "45"][..], "speed_mps = -1 is outside [0.5, 3]"),
+        (&["human", "walking", "0", "45"][..], "human has no retargeted trajectory"),
+    ] {
+        let out = trajectory_py(&python, &endpoint, py_args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{py_args:?}: {err}");
+        assert!(err.contains(names), "{py_args:?}: {err}");
+    }
+    let out = trajectory_py(&python, &endpoint, &["pushbot", "walking", "0", "45", "--frame", "body"]);
+    assert!(out.status.success(), "after the refusals: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(summary["frame"]["name"], "body", "{summary}");
+    assert_eq!(summary["frame"]["base_link"], "body", "{summary}");
+    assert!(summary["points"].as_u64().unwrap() > 10, "{summary}");
 }

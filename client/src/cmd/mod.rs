@@ -29,7 +29,7 @@ enum Command {
         /// Robot (`human` for the unretargeted model).
         #[arg(long)]
         robot: String,
-        /// walking or jogging.
+        /// walking, jogging, or an approach speed in m/s (0.5-3; blended between the two).
         #[arg(long)]
         speed: String,
         /// Entry angle, degrees (0-90, any value: off-grid angles are interpolated).
@@ -38,6 +38,37 @@ enum Command {
         /// Exit angle, degrees (0-90).
         #[arg(long)]
         exit: f64,
+        /// How long to wait for the answer, ms.
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
+    /// Ask a pushoff server for the pushing trajectory a robot executes (the reflex
+    /// controller's hand targets from first contact through the push and the recovery); prints
+    /// it as JSON, or CSV with `--csv`.
+    Trajectory {
+        #[command(flatten)]
+        net: pushoff_proto::net::CommonArgs,
+        /// Robot.
+        #[arg(long)]
+        robot: String,
+        /// walking, jogging, or an approach speed in m/s (0.5-3).
+        #[arg(long)]
+        speed: String,
+        /// Entry angle, degrees (0-90).
+        #[arg(long)]
+        entry: f64,
+        /// Exit angle, degrees (0-90).
+        #[arg(long)]
+        exit: f64,
+        /// Samples per second (1-2000).
+        #[arg(long, default_value_t = pushoff_proto::TRAJECTORY_RATE_DEFAULT_HZ)]
+        rate_hz: f64,
+        /// Frame of the positions: shoulder or body.
+        #[arg(long, default_value = "shoulder")]
+        frame: String,
+        /// Print CSV (a header, then a line per point) instead of JSON.
+        #[arg(long)]
+        csv: bool,
         /// How long to wait for the answer, ms.
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
@@ -165,8 +196,14 @@ impl AnalysisOpts {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Query { net, robot, speed, entry, exit, timeout_ms } => {
-            let condition = pushoff_proto::Condition::new(speed.parse()?, entry, exit)?;
-            query::run(&net, &robot, &condition, timeout_ms)
+            let speed = speed.parse().map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
+            query::run(&net, &robot, speed, (entry, exit), timeout_ms)
+        }
+        Command::Trajectory { net, robot, speed, entry, exit, rate_hz, frame, csv, timeout_ms } => {
+            let speed = speed.parse().map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
+            let params = pushoff_proto::TrajectoryParams::parse(&format!("rate_hz={rate_hz};frame={frame}"))
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            query::trajectory(&net, &robot, speed, (entry, exit), &params, csv, timeout_ms)
         }
         Command::Watch { net, for_s } => watch::watch(&net, for_s),
         Command::Status { net, json, timeout_ms } => {
