@@ -266,6 +266,7 @@ impl crate::Message for PushTrajectory {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)]
 mod tests {
     use super::*;
 

@@ -76,6 +76,10 @@ enum Command {
         /// Exit once every campaign is done and the results are written.
         #[arg(long)]
         exit_when_done: bool,
+        /// Show the campaigns (best-so-far, convergence, agents, trial counters) and the local
+        /// agents' rollouts live on a Foxglove WebSocket server at HOST:PORT; off by default.
+        #[arg(long)]
+        foxglove: Option<String>,
     },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
@@ -298,6 +302,7 @@ struct RunArgs {
     seed: u64,
     lease_s: f64,
     exit_when_done: bool,
+    foxglove: Option<String>,
 }
 
 /// The skill library of a new run: the given file, the given recordings analysed and fitted,
@@ -418,6 +423,15 @@ fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     prepare_out(&args.out)?;
     let stop = pushoff_proto::cli::stop_on_signals();
     let state = pushoff_server::StateDir::open(&args.state)?;
+    let live = match &args.foxglove {
+        Some(address) => {
+            let view = pushoff_sim::LiveView::start(address, "pushoff-server")?;
+            let host = address.rsplit_once(':').map_or(address.as_str(), |h| h.0);
+            outln!("run: live view on ws://{host}:{} (Foxglove: open a Foxglove WebSocket connection)", view.port());
+            Some(std::sync::Arc::new(view))
+        }
+        None => None,
+    };
     let (plan, library, robots) = run_inputs(args, &state)?;
     let options = pushoff_server::run::RunOptions {
         net: args.net.clone().with_defaults("router"),
@@ -426,6 +440,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<()> {
         exit_when_done: args.exit_when_done,
         settings: pushoff_server::BrokerSettings { lease_ms: plan.lease_ms, ..Default::default() },
         snapshot_every: Duration::from_secs(2),
+        live,
     };
     let report = pushoff_server::run::run(&plan, &library, robots, &state, &options, &stop)?;
     if report.summary.is_none() {
@@ -596,6 +611,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             lease_s,
             exit_when_done,
+            foxglove,
         } => {
             let state = state.unwrap_or_else(|| out.join("state"));
             run_command(&RunArgs {
@@ -609,6 +625,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 seed,
                 lease_s,
                 exit_when_done,
+                foxglove,
             })
         }
         Command::Schemas { out } => write_schemas(&out),

@@ -75,6 +75,8 @@ pub struct RunOptions {
     pub settings: BrokerSettings,
     /// How often the state snapshot is written.
     pub snapshot_every: Duration,
+    /// A live view the campaigns (and the local agents' rollouts) are shown on (`--foxglove`).
+    pub live: Option<Arc<pushoff_sim::LiveView>>,
 }
 
 /// What a run ended with.
@@ -104,6 +106,7 @@ struct Shared {
     store: Arc<RwLock<SkillStore>>,
     robots: Vec<(RobotFiles, Robot)>,
     clock: Instant,
+    live: Option<Arc<pushoff_sim::LiveView>>,
 }
 
 impl Shared {
@@ -126,6 +129,9 @@ impl Shared {
             serve_improvement(&self.session, &self.store, &self.prefix, best, evaluations);
         }
         publish_json(&self.session, &keys::campaign_key(&self.prefix, &status.robot, &status.condition), &status);
+        if let Some(live) = &self.live {
+            live.campaign(&status);
+        }
         if done {
             let (n_done, n) = {
                 let b = self.broker();
@@ -397,6 +403,7 @@ fn local_agents(
     robots: &[Robot],
     n: usize,
     stop: &Arc<AtomicBool>,
+    live: Option<&Arc<pushoff_sim::LiveView>>,
 ) -> Result<Vec<RunningAgent>, RunError> {
     let id = pushoff_sim::agent::default_agent_id();
     (0..n)
@@ -414,6 +421,7 @@ fn local_agents(
                 robots: Vec::new(),
                 workers: 1,
                 local: robots.to_vec(),
+                live: live.cloned(),
             };
             Ok(start_agent(options, stop.clone())?)
         })
@@ -460,6 +468,7 @@ pub fn run(
         store,
         robots: files,
         clock: Instant::now(),
+        live: options.live.clone(),
     });
     let declared = Declared {
         _lease: declare_lease(&shared)?,
@@ -482,7 +491,7 @@ pub fn run(
     let robots_only: Vec<Robot> = shared.robots.iter().map(|(_, r)| r.clone()).collect();
     let agents = match (&endpoint, options.local_agents) {
         (_, 0) => Vec::new(),
-        (Some(e), n) => local_agents(&options.net, e, &robots_only, n, &agent_stop)?,
+        (Some(e), n) => local_agents(&options.net, e, &robots_only, n, &agent_stop, options.live.as_ref())?,
         (None, _) => {
             tracing::warn!("no listen endpoint to connect local agents to: none started");
             Vec::new()
@@ -520,6 +529,7 @@ fn supervise(
         bar.set_style(style.progress_chars("=> "));
     }
     let mut last_snapshot = Instant::now();
+    let mut last_live = Instant::now();
     let mut summary = None;
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
@@ -531,6 +541,10 @@ fn supervise(
             }
             (b.server_status(), b.all_done())
         };
+        if let Some(live) = shared.live.as_ref().filter(|_| last_live.elapsed() >= Duration::from_secs(1)) {
+            live.server(&status);
+            last_live = Instant::now();
+        }
         bar.set_position(status.campaigns_done);
         bar.set_message(format!(
             "{} rollouts, {} agents, {} queued, {} leased",

@@ -1,6 +1,6 @@
 //! The skill store: answers on the grid, interpolation off it, thetas from campaigns.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use pushoff_proto::{Condition, RobotSummary, SkillLibrary, ThetaSource};
 use pushoff_server::{AnswerError, SkillStore};

@@ -53,6 +53,8 @@ pub struct AgentOptions {
     pub workers: usize,
     /// Robots it has without asking (the shipped ones, TOMLs given on the command line).
     pub local: Vec<Robot>,
+    /// A live view its rollouts are shown on as they run (`--foxglove`).
+    pub live: Option<Arc<crate::live::LiveView>>,
 }
 
 /// What an agent did.
@@ -209,7 +211,14 @@ impl Shared {
         };
         let started = std::time::Instant::now();
         let lookups = started - asked;
-        let outcome = match crate::rollout(&robot, &skill, trial.phi_deg, trial.inv_k) {
+        let ran = match &self.options.live {
+            Some(live) => {
+                let label = format!("{} {} ({})", trial.robot, trial.condition, trial.id);
+                live.rollout(&robot, &skill, (trial.phi_deg, trial.inv_k), &label)
+            }
+            None => crate::rollout(&robot, &skill, trial.phi_deg, trial.inv_k),
+        };
+        let outcome = match ran {
             Ok((o, _)) => o,
             Err(e) => {
                 tracing::warn!(trial = %trial.id, "rollout failed: {e}");

@@ -19,6 +19,8 @@
 //!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove.
 //! - [`agent`]: a sim agent over Zenoh: leases trials from a server, runs them, puts their
 //!   outcomes (fetching skills and robots it lacks).
+//! - [`LiveView`] ([`live`]): the same channels served live on a Foxglove WebSocket server
+//!   (`--foxglove HOST:PORT`): an agent's rollouts as they run, a server's campaigns.
 //! - [`scan`]: rollouts of a grid of theta, the least c_t and the least e_p on it.
 //! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
 //!   `--mcap`), `copy-scale` (the copy-and-scale table) and `scan` (a grid of theta).
@@ -41,6 +43,7 @@ mod ballbot;
 mod control;
 pub mod costs;
 mod dynamics;
+pub mod live;
 mod mcap_log;
 mod platform;
 mod reflex;
@@ -57,6 +60,7 @@ pub use costs::{COST_RATE_HZ, HORIZON_S, SCENE_EVERY_STEPS, TraceSample};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
 };
+pub use live::{LiveError, LiveView};
 pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap};
 pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
@@ -65,7 +69,10 @@ pub use robot::{
     ArmConfig, ChainError, Damping, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
     ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
-pub use rollout::{CONTACT_MARGIN, MAX_WAIT_S, RolloutError, WALL_CLEARANCE_M, position_error_bound_m, rollout};
+pub use rollout::{
+    CONTACT_MARGIN, MAX_WAIT_S, RolloutError, RolloutObserver, WALL_CLEARANCE_M, position_error_bound_m, rollout,
+    rollout_observed,
+};
 pub use world::{
     DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, WallContacts, add_colliders, add_floor,
     add_robot, add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,

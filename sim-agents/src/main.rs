@@ -36,6 +36,10 @@ enum Command {
         /// This agent's id (default: host name and process id).
         #[arg(long)]
         id: Option<String>,
+        /// Show each rollout as it runs on a Foxglove WebSocket server at HOST:PORT (open
+        /// ws://HOST:PORT in Foxglove); off by default.
+        #[arg(long)]
+        foxglove: Option<String>,
     },
     /// Run one rollout and print its outcome.
     Rollout {
@@ -368,6 +372,7 @@ fn agent(
     robots: &[String],
     workers: Option<usize>,
     id: Option<String>,
+    foxglove: Option<&str>,
 ) -> anyhow::Result<()> {
     use pushoff_sim::agent::{AgentOptions, default_agent_id, start_agent};
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
@@ -385,7 +390,19 @@ fn agent(
     let id = id.unwrap_or_else(default_agent_id);
     let stop = pushoff_proto::cli::stop_on_signals();
     let endpoint = net.clone().with_defaults("client").connect.join(", ");
-    let running = start_agent(AgentOptions { net, id: id.clone(), robots: names, workers, local }, stop.clone())?;
+    let live = match foxglove {
+        Some(address) => {
+            let view = pushoff_sim::LiveView::start(address, &format!("pushoff-agent {id}"))?;
+            outln!(
+                "agent {id}: live view on ws://{}:{} (Foxglove: open a Foxglove WebSocket connection)",
+                address.rsplit_once(':').map_or(address, |h| h.0),
+                view.port()
+            );
+            Some(std::sync::Arc::new(view))
+        }
+        None => None,
+    };
+    let running = start_agent(AgentOptions { net, id: id.clone(), robots: names, workers, local, live }, stop.clone())?;
     outln!("agent {id}: {workers} workers, server {endpoint}; Ctrl-C to stop");
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(std::time::Duration::from_millis(100));
@@ -405,7 +422,7 @@ fn agent(
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { net, robots, workers, id } => agent(net, &robots, workers, id),
+        Command::Run { net, robots, workers, id, foxglove } => agent(net, &robots, workers, id, foxglove.as_deref()),
         Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap, time_exponent } => {
             rollout_command(&robot, &condition, (phi, inv_k, time_exponent), skills.as_deref(), json, mcap.as_deref())
         }

@@ -1,6 +1,7 @@
 //! Rollout logs as MCAP files that open in Foxglove: the robot (its URDF visuals) and the wall as
-//! a `SceneUpdate` on `/scene`, the body frame on `/tf`, the commanded and actual hand path as
-//! lines, and the project's own JSON channels (schemas from schemars): `/rollout/state` at 240 Hz
+//! a `SceneUpdate` on `/scene`, the body frame on `/tf`, the commanded and actual hand path, the
+//! CoM path and the contact force as an arrow on `/rollout/hand_paths`, and the project's own
+//! JSON channels (schemas from schemars): `/rollout/state` at 240 Hz
 //! (CoM, velocity, heading, contact force, hand command and position, reflex mode) and
 //! `/rollout/outcome` once at the end. A file may hold several rollouts of one robot one after
 //! another, each announced on `/rollout/case`.
@@ -8,10 +9,10 @@
 use std::path::Path;
 
 use foxglove::messages::{
-    Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3, Pose, Quaternion,
-    SceneEntity, SceneUpdate, SpherePrimitive, Vector3 as FgVector3,
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3,
+    Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Vector3 as FgVector3,
 };
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use pushoff_proto::RolloutOutcome;
 use pushoff_proto::channels::{
     RolloutCaseMessage, RolloutStateMessage, SCHEMA_ROLLOUT_CASE, SCHEMA_ROLLOUT_OUTCOME, SCHEMA_ROLLOUT_STATE,
@@ -140,6 +141,120 @@ pub fn write_rollout_mcap(
     write_rollouts_mcap(path, robot, &[(outcome.condition.to_string(), outcome, trace)])
 }
 
+/// Logs `msg` on `ch` at `t` (ns), or now when `t` is `None` (the live view).
+fn log_at<T: foxglove::Encode>(ch: &foxglove::Channel<T>, msg: &T, t: Option<u64>) {
+    match t {
+        Some(t) => ch.log_with_time(msg, t),
+        None => ch.log(msg),
+    }
+}
+
+/// The channels of a rollout log on one foxglove context (an MCAP file's, or the live view's
+/// WebSocket server's): `/scene` (the robot and the wall), `/tf` (the body frame),
+/// `/rollout/hand_paths` (commanded and actual hand path, CoM path, contact force as an arrow),
+/// `/rollout/state` (240 Hz), `/rollout/case` and `/rollout/outcome`.
+pub(crate) struct RolloutChannels {
+    scene: foxglove::Channel<SceneUpdate>,
+    tf: foxglove::Channel<FrameTransforms>,
+    state: foxglove::Channel<RolloutStateMessage>,
+    outcome: foxglove::Channel<RolloutOutcome>,
+    case: foxglove::Channel<RolloutCaseMessage>,
+    paths: foxglove::Channel<SceneUpdate>,
+    every: usize,
+}
+
+impl std::fmt::Debug for RolloutChannels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RolloutChannels").finish_non_exhaustive()
+    }
+}
+
+impl RolloutChannels {
+    pub(crate) fn new(ctx: &std::sync::Arc<foxglove::Context>) -> RolloutChannels {
+        RolloutChannels {
+            scene: ctx.channel_builder("/scene").build::<SceneUpdate>(),
+            tf: ctx.channel_builder("/tf").build::<FrameTransforms>(),
+            state: named::<RolloutStateMessage>(ctx, TOPIC_ROLLOUT_STATE, SCHEMA_ROLLOUT_STATE),
+            outcome: named::<RolloutOutcome>(ctx, TOPIC_ROLLOUT_OUTCOME, SCHEMA_ROLLOUT_OUTCOME),
+            case: named::<RolloutCaseMessage>(ctx, TOPIC_ROLLOUT_CASE, SCHEMA_ROLLOUT_CASE),
+            paths: ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>(),
+            every: ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize,
+        }
+    }
+
+    /// Announces a rollout.
+    pub(crate) fn case(&self, case: &RolloutCaseMessage, t: Option<u64>) {
+        log_at(&self.case, case, t);
+    }
+
+    /// A rollout's outcome.
+    pub(crate) fn outcome(&self, outcome: &RolloutOutcome, t: Option<u64>) {
+        log_at(&self.outcome, outcome, t);
+    }
+
+    /// What sample `i` of `trace` shows: the state at 240 Hz, and where the sample holds link poses
+    /// the scene, the body frame and the paths so far.
+    pub(crate) fn sample(&self, robot: &Robot, trace: &[TraceSample], i: usize, t: Option<u64>) {
+        let Some(s) = trace.get(i) else { return };
+        if i.is_multiple_of(self.every) {
+            let msg = RolloutStateMessage {
+                t_s: s.t_s,
+                com_m: [s.com_m.x, s.com_m.y, s.com_m.z],
+                velocity_mps: [s.velocity_mps.x, s.velocity_mps.y, s.velocity_mps.z],
+                heading_deg: s.heading_rad.to_degrees(),
+                wall_force_n: s.wall_force_n,
+                hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
+                hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
+                mode: s.mode,
+                other_wall_link: s.other_wall_link.clone(),
+            };
+            log_at(&self.state, &msg, t);
+        }
+        if s.link_poses.is_empty() {
+            return;
+        }
+        let stamp_s = t.map_or(s.t_s, |ns| ns as f64 * 1e-9);
+        log_at(&self.scene, &scene(robot, &s.link_poses, stamp_s), t);
+        let link_names = robot.urdf.links.iter().map(|l| l.name.as_str()).collect::<std::collections::BTreeSet<_>>();
+        let body_index = link_names.iter().position(|n| *n == robot.config.locomotion.body_link);
+        if let Some(p) = body_index.and_then(|k| s.link_poses.get(k)) {
+            let q = p.rotation.quaternion();
+            let tf = FrameTransform {
+                parent_frame_id: "world".into(),
+                child_frame_id: "body".into(),
+                translation: Some(vec3(&p.translation.vector)),
+                rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+                ..Default::default()
+            };
+            log_at(&self.tf, &FrameTransforms { transforms: vec![tf] }, t);
+        }
+        let lines = vec![
+            path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_command_m), color(0.1, 0.4, 1.0, 1.0)),
+            path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_m), color(1.0, 0.2, 0.1, 1.0)),
+            path_line(trace[..=i].iter().step_by(10).map(|x| x.com_m), color(0.1, 0.7, 0.2, 1.0)),
+        ];
+        // The wall's push on the hand, along the wall normal (+y, into the room); the arrow's
+        // length grows with the square root of the force in body weights, half a reach at one.
+        let mut arrows = Vec::new();
+        if s.wall_force_n > 0.0 {
+            let weight_n = robot.total_mass_kg * crate::world::GRAVITY_MPS2;
+            let length = 0.5 * robot.reach_m * (s.wall_force_n / weight_n).sqrt();
+            let up = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+            arrows.push(ArrowPrimitive {
+                pose: Some(pose(&Isometry3::from_parts(s.hand_m.into(), up))),
+                shaft_length: 0.8 * length,
+                shaft_diameter: 0.05 * robot.reach_m,
+                head_length: 0.2 * length,
+                head_diameter: 0.12 * robot.reach_m,
+                color: color(1.0, 0.55, 0.0, 1.0),
+            });
+        }
+        let paths =
+            SceneEntity { frame_id: "world".into(), id: "hand_paths".into(), lines, arrows, ..Default::default() };
+        log_at(&self.paths, &SceneUpdate { deletions: Vec::new(), entities: vec![paths] }, t);
+    }
+}
+
 /// Writes several rollouts of one robot to one MCAP file at `path`, one after another on the same
 /// channels (each case starts [`CASE_GAP_S`] after the previous one ended), each announced on
 /// `/rollout/case` with its label and outcome.
@@ -156,59 +271,16 @@ pub fn write_rollouts_mcap(
         std::fs::remove_file(path).map_err(|e| err(e.to_string()))?;
     }
     let writer = ctx.mcap_writer().create_new_buffered_file(path).map_err(|e| err(e.to_string()))?;
-    let scene_ch = ctx.channel_builder("/scene").build::<SceneUpdate>();
-    let tf_ch = ctx.channel_builder("/tf").build::<FrameTransforms>();
-    let state_ch = named::<RolloutStateMessage>(&ctx, TOPIC_ROLLOUT_STATE, SCHEMA_ROLLOUT_STATE);
-    let outcome_ch = named::<RolloutOutcome>(&ctx, TOPIC_ROLLOUT_OUTCOME, SCHEMA_ROLLOUT_OUTCOME);
-    let case_ch = named::<RolloutCaseMessage>(&ctx, TOPIC_ROLLOUT_CASE, SCHEMA_ROLLOUT_CASE);
-    let paths_ch = ctx.channel_builder("/rollout/hand_paths").build::<SceneUpdate>();
-    let every = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
-    let link_names = robot.urdf.links.iter().map(|l| l.name.clone()).collect::<std::collections::BTreeSet<_>>();
-    let body_index = link_names.iter().position(|n| *n == robot.config.locomotion.body_link);
+    let channels = RolloutChannels::new(&ctx);
     let mut offset = 0.0;
     for (index, (label, outcome, trace)) in cases.iter().enumerate() {
         let case = RolloutCaseMessage { index, case: label.clone(), start_s: offset, outcome: (*outcome).clone() };
-        case_ch.log_with_time(&case, nanos(offset));
+        channels.case(&case, Some(nanos(offset)));
         for (i, s) in trace.iter().enumerate() {
-            let t = nanos(offset + s.t_s);
-            if i % every == 0 {
-                let msg = RolloutStateMessage {
-                    t_s: s.t_s,
-                    com_m: [s.com_m.x, s.com_m.y, s.com_m.z],
-                    velocity_mps: [s.velocity_mps.x, s.velocity_mps.y, s.velocity_mps.z],
-                    heading_deg: s.heading_rad.to_degrees(),
-                    wall_force_n: s.wall_force_n,
-                    hand_command_m: [s.hand_command_m.x, s.hand_command_m.y, s.hand_command_m.z],
-                    hand_m: [s.hand_m.x, s.hand_m.y, s.hand_m.z],
-                    mode: s.mode,
-                    other_wall_link: s.other_wall_link.clone(),
-                };
-                state_ch.log_with_time(&msg, t);
-            }
-            if !s.link_poses.is_empty() {
-                scene_ch.log_with_time(&scene(robot, &s.link_poses, offset + s.t_s), t);
-                if let Some(p) = body_index.and_then(|k| s.link_poses.get(k)) {
-                    let q = p.rotation.quaternion();
-                    let tf = FrameTransform {
-                        parent_frame_id: "world".into(),
-                        child_frame_id: "body".into(),
-                        translation: Some(vec3(&p.translation.vector)),
-                        rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
-                        ..Default::default()
-                    };
-                    tf_ch.log_with_time(&FrameTransforms { transforms: vec![tf] }, t);
-                }
-                let lines = vec![
-                    path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_command_m), color(0.1, 0.4, 1.0, 1.0)),
-                    path_line(trace[..=i].iter().step_by(10).map(|x| x.hand_m), color(1.0, 0.2, 0.1, 1.0)),
-                ];
-                let paths =
-                    SceneEntity { frame_id: "world".into(), id: "hand_paths".into(), lines, ..Default::default() };
-                paths_ch.log_with_time(&SceneUpdate { deletions: Vec::new(), entities: vec![paths] }, t);
-            }
+            channels.sample(robot, trace, i, Some(nanos(offset + s.t_s)));
         }
         let end = offset + trace.last().map_or(0.0, |l| l.t_s);
-        outcome_ch.log_with_time(*outcome, nanos(end));
+        channels.outcome(outcome, Some(nanos(end)));
         offset = end + CASE_GAP_S;
     }
     writer.close().map_err(|e| err(e.to_string()))?;

@@ -189,6 +189,21 @@ pub fn rollout(
     phi_deg: f64,
     inv_k: f64,
 ) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
+    rollout_observed(robot, skill, phi_deg, inv_k, None)
+}
+
+/// What watches a rollout as it runs: called with the trace so far after every step.
+pub type RolloutObserver<'a> = &'a mut dyn FnMut(&[TraceSample]);
+
+/// [`rollout`], calling `observe` with the trace so far after every step (a live view shows
+/// the rollout as it runs); the observer sees the rollout, it cannot change it.
+pub fn rollout_observed(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    phi_deg: f64,
+    inv_k: f64,
+    mut observe: Option<RolloutObserver<'_>>,
+) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
     check_theta(robot, phi_deg, inv_k)?;
     let sim_err = |cause| RolloutError::Sim { robot: robot.config.name.clone(), cause };
     let summary = robot.summary();
@@ -276,6 +291,9 @@ pub fn rollout(
             mode: reflex.mode.name(),
             other_wall_link: r.other_link,
         });
+        if let Some(f) = observe.as_mut() {
+            f(&trace);
+        }
     }
     let targets = CostTargets {
         displacement_m: retarget::target_displacement_m(&summary, skill),

@@ -1259,14 +1259,21 @@ mod rollout_logs {
         let bytes = std::fs::read(&path).unwrap();
         let mut counts = std::collections::BTreeMap::<String, usize>::new();
         let mut logged: Option<RolloutOutcome> = None;
+        let mut schemas = std::collections::BTreeMap::<String, String>::new();
         for m in mcap::MessageStream::new(&bytes).unwrap() {
             let m = m.unwrap();
             *counts.entry(m.channel.topic.clone()).or_default() += 1;
+            let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+            schemas.insert(m.channel.topic.clone(), schema);
             if m.channel.topic == "/rollout/outcome" {
                 assert_eq!(m.channel.message_encoding, "json");
                 logged = Some(serde_json::from_slice(&m.data).unwrap());
             }
         }
+        // Stable protocol names for our own channels, not Rust paths.
+        assert_eq!(schemas["/rollout/state"], "pushoff.RolloutState");
+        assert_eq!(schemas["/rollout/outcome"], "pushoff.RolloutOutcome");
+        assert_eq!(schemas["/scene"], "foxglove.SceneUpdate");
         let steps = trace.len();
         assert!(counts["/scene"] >= steps / 17, "{counts:?}");
         assert_eq!(counts["/scene"], counts["/tf"]);

@@ -200,6 +200,7 @@ pub fn push_trajectory(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp, clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use pushoff_proto::{ANSWER_SCHEMA_VERSION, BlendPart, ForceModel, Message as _, ScenarioProfile, ThetaSource};

@@ -472,3 +472,56 @@ mod c3d_files {
         }
     }
 }
+
+mod scene {
+    use super::*;
+    use foxglove::Decode as _;
+    use foxglove::messages::SceneUpdate;
+
+    #[test]
+    fn a_recording_shows_the_person_the_com_the_wall_and_the_wall_force_in_foxglove() {
+        let config = small_config();
+        let subjects = config.subjects();
+        let (rec, truth) = synthesize_push(&config, &subjects[0], 0, &Condition::study_grid()[1], 1).unwrap();
+        let bytes = recording_to_mcap(&rec, Some(&truth)).unwrap();
+        let mut schemas = std::collections::BTreeMap::new();
+        let mut scenes = Vec::new();
+        for msg in mcap::MessageStream::new(&bytes).unwrap() {
+            let msg = msg.unwrap();
+            let schema = msg.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+            schemas.insert(msg.channel.topic.clone(), (schema, msg.channel.message_encoding.clone()));
+            if msg.channel.topic == pushoff_skill::scene::TOPIC_SCENE {
+                scenes.push((msg.log_time, SceneUpdate::decode(&msg.data[..]).unwrap()));
+            }
+        }
+        // Stable protocol names, not Rust paths.
+        assert_eq!(schemas["/joints"].0, "pushoff.Joints");
+        assert_eq!(schemas["/wall/wrench"].0, "pushoff.Wrench");
+        assert_eq!(schemas["/truth/com"].0, "pushoff.TruthCom");
+        assert_eq!(schemas["/scene"], ("foxglove.SceneUpdate".to_owned(), "protobuf".to_owned()));
+        // About 30 frames a second over the recording.
+        let span_s = rec.joints_m.len() as f64 / rec.mocap_rate_hz;
+        assert!((scenes.len() as f64 - 30.0 * span_s).abs() < 3.0, "{} scenes over {span_s} s", scenes.len());
+        let joints_in_wall = rec.joints_in_wall().unwrap();
+        let model = MassModel::new(&rec.subject, ComMode::CylinderCentre);
+        let mut arrows = 0;
+        for (_, update) in &scenes {
+            let person = update.entities.iter().find(|e| e.id == "person").unwrap();
+            assert!(update.entities.iter().any(|e| e.id == "wall" && e.cubes.len() == 1));
+            assert_eq!(person.spheres.len(), 20, "19 joints and the CoM");
+            assert_eq!(person.lines[0].points.len(), 2 * BONES.len(), "one segment per bone");
+            arrows += person.arrows.len();
+        }
+        assert!(arrows > 3, "the wall force is drawn while the hand pushes ({arrows} frames)");
+        // The CoM sphere is the mass model's CoM of the frame (world frame; here world = wall).
+        let (t0, first) = &scenes[0];
+        let frame = ((*t0 as f64 * 1e-9 - rec.mocap_start_s) * rec.mocap_rate_hz).round() as usize;
+        let com = model.com(&joints_in_wall[frame].map(|p| rec.world_from_wall.apply(p)));
+        let sphere = &first.entities[0].spheres[19];
+        let p = sphere.pose.as_ref().unwrap().position.as_ref().unwrap();
+        assert!((p.x - com[0]).abs() < 1e-9 && (p.y - com[1]).abs() < 1e-9 && (p.z - com[2]).abs() < 1e-9);
+        // And the recording still reads back unchanged.
+        let (back, _) = recording_from_mcap(Path::new("mem.mcap"), &bytes).unwrap();
+        assert_eq!(back, rec);
+    }
+}

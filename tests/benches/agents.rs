@@ -62,6 +62,7 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
         exit_when_done: true,
         settings: BrokerSettings::default(),
         snapshot_every: Duration::from_secs(2),
+        live: None,
     };
     let state = StateDir::open(&dir.path().join("state"))?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -77,6 +78,7 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
                 robots: Vec::new(),
                 workers: 1,
                 local: vec![robot.clone()],
+                live: None,
             };
             start_agent(options, agents_stop.clone())
         })
@@ -157,6 +159,7 @@ fn ceiling(sessions: usize, work: Duration, measure: Duration) -> Result<f64, Er
         exit_when_done: true,
         settings: BrokerSettings::default(),
         snapshot_every: Duration::from_secs(5),
+        live: None,
     };
     let options = RunOptions { exit_when_done: false, ..options };
     let state = StateDir::open(&dir.path().join("state"))?;

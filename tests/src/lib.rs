@@ -9,6 +9,8 @@
 //!   hidden (`unshare -m`).
 //! - `tests/distributed.rs`: `pushoff-server run` and `pushoff-agent run` processes, `kill -9`,
 //!   `SIGSTOP`, refused outcomes, access control.
+//! - `tests/trajectory.rs`: a rollout's commands during the push equal the served trajectory.
+//! - `tests/live_view.rs`: a Python WebSocket client watches `--foxglove` live views of a run.
 //! - `tests/python_clients.rs`: the Python examples (`examples/*.py`) with the Python Zenoh
 //!   binding against the built server: the client's answers and refusals, a run done by the
 //!   Python agent alone.
@@ -92,6 +94,38 @@ pub fn first_answer(
             other => return other,
         }
     }
+}
+
+/// The Python Zenoh binding the Python tests need: the protocol version of the workspace's zenoh.
+pub const ZENOH_PY: &str = "1.10";
+
+/// The Python interpreter of the Python tests, checked to import zenoh of [`ZENOH_PY`] and
+/// `websockets` (the live view's WebSocket client): `$PUSHOFF_PYTHON`, else
+/// `target/python/bin/python3` (the virtual environment `scripts/check.sh` makes), else
+/// `python3`. Without them the calling test fails, saying how to get them.
+pub fn python() -> std::path::PathBuf {
+    let venv = workspace_root().join("target/python/bin/python3");
+    let python = match std::env::var_os("PUSHOFF_PYTHON") {
+        Some(p) => std::path::PathBuf::from(p),
+        None if venv.exists() => venv,
+        None => std::path::PathBuf::from("python3"),
+    };
+    let probe = std::process::Command::new(&python)
+        .args(["-c", "import zenoh, websockets, importlib.metadata as m; print(m.version('eclipse-zenoh'))"])
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("{}: cannot run it ({e}); set PUSHOFF_PYTHON or run scripts/check.sh", python.display())
+        });
+    let version = String::from_utf8_lossy(&probe.stdout).trim().to_owned();
+    assert!(
+        probe.status.success() && version.starts_with(ZENOH_PY),
+        "{} has no eclipse-zenoh {ZENOH_PY} and websockets (found {:?}: {}); `scripts/check.sh` makes target/python with \
+         `python3 -m venv target/python && target/python/bin/pip install eclipse-zenoh==1.10.2 websockets==15.0.1` (the versions `scripts/check.sh` pins)",
+        python.display(),
+        version,
+        String::from_utf8_lossy(&probe.stderr).trim()
+    );
+    python
 }
 
 /// The newest modification time of the sources the binaries are built from.

@@ -9,7 +9,7 @@
 //! environment `scripts/check.sh` makes), else `python3`; without `import zenoh` the tests fail
 //! saying how to get it.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -19,38 +19,9 @@ use std::time::Duration;
 use pushoff_client::SkillClient;
 use pushoff_proto::net::CommonArgs;
 use pushoff_proto::{Condition, SkillAnswer, Speed, SpeedQuery, ThetaSource, TrajectoryFrame, TrajectoryParams};
-use pushoff_tests::{Proc, binary, first_answer, wait_for, workspace_root};
-
-/// The Python Zenoh binding these tests need: the protocol version of the workspace's zenoh.
-const ZENOH_PY: &str = "1.10";
+use pushoff_tests::{Proc, binary, first_answer, python, wait_for, workspace_root};
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-/// The Python interpreter, checked to import zenoh of [`ZENOH_PY`].
-fn python() -> PathBuf {
-    let venv = workspace_root().join("target/python/bin/python3");
-    let python = match std::env::var_os("PUSHOFF_PYTHON") {
-        Some(p) => PathBuf::from(p),
-        None if venv.exists() => venv,
-        None => PathBuf::from("python3"),
-    };
-    let probe = Command::new(&python)
-        .args(["-c", "import zenoh, importlib.metadata as m; print(m.version('eclipse-zenoh'))"])
-        .output()
-        .unwrap_or_else(|e| {
-            panic!("{}: cannot run it ({e}); set PUSHOFF_PYTHON or run scripts/check.sh", python.display())
-        });
-    let version = String::from_utf8_lossy(&probe.stdout).trim().to_owned();
-    assert!(
-        probe.status.success() && version.starts_with(ZENOH_PY),
-        "{} has no eclipse-zenoh {ZENOH_PY} (found {:?}: {}); `scripts/check.sh` makes target/python with \
-         `python3 -m venv target/python && target/python/bin/pip install eclipse-zenoh==1.10.2` (the version `scripts/check.sh` pins)",
-        python.display(),
-        version,
-        String::from_utf8_lossy(&probe.stderr).trim()
-    );
-    python
-}
 
 fn example(name: &str) -> PathBuf {
     workspace_root().join("examples").join(name)

@@ -2,7 +2,7 @@
 //! served skill and theta sends, at every control tick of its push, the hand target the
 //! trajectory answer holds for the same time after first contact.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use pushoff_proto::channels::ReflexModeName;
 use pushoff_proto::keys::SkillRequest;
