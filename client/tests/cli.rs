@@ -172,3 +172,30 @@ fn import_c3d_never_overwrites_its_own_input() {
     assert_eq!(std::fs::read(&c3d).unwrap(), b"a C3D file the user cares about");
     assert_eq!(std::fs::read_to_string(&map).unwrap(), "# a map\n");
 }
+
+#[test]
+fn query_and_trajectory_refuse_bad_speeds_rates_and_frames_before_asking() {
+    let run = |args: &[&str]| {
+        let out = pushoff().args(args).args(["--connect", "tcp/127.0.0.1:9", "--timeout-ms", "200"]).output().unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let base = ["--robot", "ballbot", "--entry", "0", "--exit", "45"];
+    let with = |cmd: &str, extra: &[&str]| {
+        let mut v = vec![cmd];
+        v.extend_from_slice(&base);
+        v.extend_from_slice(extra);
+        run(&v)
+    };
+    let e = with("trajectory", &["--speed", "-1"]);
+    assert!(e.contains("--speed: speed_mps = -1 is outside [0.5, 3]"), "{e}");
+    let e = with("query", &["--speed", "fast"]);
+    assert!(e.contains("unknown speed \"fast\" (expected walking, jogging or a speed in m/s)"), "{e}");
+    let e = with("trajectory", &["--speed", "1.6", "--rate-hz", "0"]);
+    assert!(e.contains("rate_hz = 0 is outside [1, 2000]"), "{e}");
+    let e = with("trajectory", &["--speed", "walking", "--frame", "moon"]);
+    assert!(e.contains("unknown frame \"moon\""), "{e}");
+    // A good request goes on to the network, where nobody listens.
+    let e = with("trajectory", &["--speed", "1.6"]);
+    assert!(e.contains("cannot open the zenoh session"), "{e}");
+}

@@ -54,6 +54,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             n as f64 / secs
         );
     }
+    // Trajectories at the default rate (DESIGN.md section 10: p99 <= 2 ms with rate_hz=500).
+    let params = pushoff_proto::TrajectoryParams::default();
+    let speeds = [pushoff_proto::SpeedQuery::Class(Speed::Walking), pushoff_proto::SpeedQuery::Mps(1.6)];
+    for c in &grid {
+        client.trajectory("ballbot", speeds[0], c.entry_deg, c.exit_deg, &params)?;
+    }
+    println!("\ntrajectory queries through Zenoh, rate_hz=500, 1 client thread (target: p99 <= 2000 us)");
+    println!("| robot, speed | queries | points | bytes | p50 (us) | p99 (us) | max (us) | p99 target |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (robot, speed, name) in [("ballbot", speeds[0], "ballbot, walking"), ("pushbot", speeds[1], "pushbot, 1.6 m/s")]
+    {
+        let n = 1000;
+        let mut lat = Vec::with_capacity(n);
+        let (mut points, mut bytes) = (0, 0);
+        for k in 0..n {
+            let c = &grid[k % grid.len()];
+            let t = Instant::now();
+            let tr = client.trajectory(robot, speed, c.entry_deg, c.exit_deg, &params)?;
+            lat.push(t.elapsed().as_secs_f64() * 1e6);
+            points = tr.points.len();
+            bytes = pushoff_proto::Message::to_json(&tr).len();
+        }
+        lat.sort_by(f64::total_cmp);
+        let p99 = percentile(&lat, 0.99);
+        println!(
+            "| {name} | {n} | {points} | {bytes} | {:.0} | {p99:.0} | {:.0} | {} |",
+            percentile(&lat, 0.5),
+            lat[lat.len() - 1],
+            if p99 <= 2000.0 { "met" } else { "MISSED" }
+        );
+    }
+    println!();
     // The part that is not Zenoh: answer, encode, decode.
     let n = 3000;
     let start = Instant::now();

@@ -1,6 +1,6 @@
 //! A skill server and a client on separate Zenoh sessions over TCP on loopback.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -146,4 +146,47 @@ fn wildcard_queries_get_one_reply_per_matching_skill() {
         Err(ClientError::Refused { error, .. }) => assert!(error.len() < 400, "{} characters", error.len()),
         other => panic!("{other:?}"),
     }
+}
+
+#[test]
+fn wildcard_trajectory_queries_get_one_trajectory_per_robot_and_grid_condition() {
+    use pushoff_proto::{PushTrajectory, TrajectoryFrame};
+    let server = TestServer::start("wildt");
+    let client = server.client("wildt");
+    first_answer(Duration::from_secs(10), || client.skill("ballbot", &shipped_library().skills[0].condition)).unwrap();
+    let args = pushoff_proto::net::CommonArgs {
+        connect: vec![server.endpoint.clone()],
+        mode: Some("client".into()),
+        ..Default::default()
+    };
+    let session = args.open().unwrap();
+    let get = |selector: &str| -> Vec<Result<(String, PushTrajectory), String>> {
+        let replies = pushoff_proto::net::query(&session, selector, Duration::from_secs(3)).unwrap();
+        let mut out = Vec::new();
+        while let Ok(r) = replies.recv() {
+            out.push(match r.result() {
+                Ok(s) => {
+                    Ok((s.key_expr().as_str().to_owned(), PushTrajectory::from_json(&s.payload().to_bytes()).unwrap()))
+                }
+                Err(e) => Err(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned()),
+            });
+        }
+        out
+    };
+    // Every served robot but `human`, each with its own key, at the parameters asked.
+    let both = get("wildt/trajectory/*/walking/0/45?rate_hz=100;frame=body");
+    let mut keys: Vec<String> = both.iter().map(|r| r.as_ref().unwrap().0.clone()).collect();
+    keys.sort();
+    assert_eq!(keys, ["wildt/trajectory/ballbot/walking/0/45", "wildt/trajectory/pushbot/walking/0/45"]);
+    for r in &both {
+        let t = &r.as_ref().unwrap().1;
+        assert_eq!((t.rate_hz, t.frame.name), (100.0, TrajectoryFrame::Body), "{}", t.robot);
+    }
+    let ballbot = get("wildt/trajectory/ballbot/**");
+    assert_eq!(ballbot.len(), 18, "one per grid condition");
+    // A refused parameter refuses every reply, and the service answers on.
+    let bad = get("wildt/trajectory/*/walking/0/45?rate_hz=0");
+    assert!(bad.iter().all(|r| r.as_ref().is_err_and(|e| e.contains("rate_hz = 0 is outside [1, 2000]"))), "{bad:?}");
+    assert!(get("wildt/trajectory/pushbot/1.6/10/50")[0].is_ok());
+    assert!(server.service.stats.trajectories.load(Ordering::Relaxed) >= 21);
 }

@@ -26,18 +26,8 @@ enum Command {
     Query {
         #[command(flatten)]
         net: pushoff_proto::net::CommonArgs,
-        /// Robot (`human` for the unretargeted model).
-        #[arg(long)]
-        robot: String,
-        /// walking, jogging, or an approach speed in m/s (0.5-3; blended between the two).
-        #[arg(long)]
-        speed: String,
-        /// Entry angle, degrees (0-90, any value: off-grid angles are interpolated).
-        #[arg(long)]
-        entry: f64,
-        /// Exit angle, degrees (0-90).
-        #[arg(long)]
-        exit: f64,
+        #[command(flatten)]
+        at: Asked,
         /// How long to wait for the answer, ms.
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
@@ -48,18 +38,8 @@ enum Command {
     Trajectory {
         #[command(flatten)]
         net: pushoff_proto::net::CommonArgs,
-        /// Robot.
-        #[arg(long)]
-        robot: String,
-        /// walking, jogging, or an approach speed in m/s (0.5-3).
-        #[arg(long)]
-        speed: String,
-        /// Entry angle, degrees (0-90).
-        #[arg(long)]
-        entry: f64,
-        /// Exit angle, degrees (0-90).
-        #[arg(long)]
-        exit: f64,
+        #[command(flatten)]
+        at: Asked,
         /// Samples per second (1-2000).
         #[arg(long, default_value_t = pushoff_proto::TRAJECTORY_RATE_DEFAULT_HZ)]
         rate_hz: f64,
@@ -144,6 +124,29 @@ enum Command {
     },
 }
 
+/// What `query` and `trajectory` ask for: a robot, a speed and two angles.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Asked {
+    /// Robot (`human` for the unretargeted model; it has no trajectory).
+    #[arg(long)]
+    robot: String,
+    /// walking, jogging, or an approach speed in m/s (0.5-3; blended between the two).
+    #[arg(long, allow_hyphen_values = true)]
+    speed: String,
+    /// Entry angle, degrees (0-90, any value: off-grid angles are interpolated).
+    #[arg(long)]
+    entry: f64,
+    /// Exit angle, degrees (0-90).
+    #[arg(long)]
+    exit: f64,
+}
+
+impl Asked {
+    fn speed(&self) -> anyhow::Result<pushoff_proto::SpeedQuery> {
+        self.speed.parse().map_err(|e| anyhow::anyhow!("--speed: {e}"))
+    }
+}
+
 /// Analysis options shared by `analyze` and `fit`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct AnalysisOpts {
@@ -195,15 +198,13 @@ impl AnalysisOpts {
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Query { net, robot, speed, entry, exit, timeout_ms } => {
-            let speed = speed.parse().map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
-            query::run(&net, &robot, speed, (entry, exit), timeout_ms)
+        Command::Query { net, at, timeout_ms } => {
+            query::run(&net, &at.robot, at.speed()?, (at.entry, at.exit), timeout_ms)
         }
-        Command::Trajectory { net, robot, speed, entry, exit, rate_hz, frame, csv, timeout_ms } => {
-            let speed = speed.parse().map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
+        Command::Trajectory { net, at, rate_hz, frame, csv, timeout_ms } => {
             let params = pushoff_proto::TrajectoryParams::parse(&format!("rate_hz={rate_hz};frame={frame}"))
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
-            query::trajectory(&net, &robot, speed, (entry, exit), &params, csv, timeout_ms)
+            query::trajectory(&net, &at.robot, at.speed()?, (at.entry, at.exit), &params, csv, timeout_ms)
         }
         Command::Watch { net, for_s } => watch::watch(&net, for_s),
         Command::Status { net, json, timeout_ms } => {
