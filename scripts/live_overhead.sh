@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# What the live view costs: the same small run (PushBot, 4 conditions, 2 local agents) with and
+# What the live view costs: the same small run (PushBot, 6 conditions, 2 local agents) with and
 # without `--foxglove`, the view watched the whole time by a Foxglove WebSocket client subscribed
 # to every channel (tests/python/foxglove_live.py), alternating, REPEATS times each. Prints each
 # run's wall time (`wall_s` of run-summary.json) and the mean ratio. Needs the release binaries
@@ -7,6 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPEATS=${REPEATS:-3}
+CONDITIONS=${CONDITIONS:-walking-0-45,walking-45-90,jogging-0-60,jogging-45-30,walking-0-90,jogging-45-0}
+MAX_EVALS=${MAX_EVALS:-120}
 PY=${PUSHOFF_PYTHON:-target/python/bin/python3}
 BIN=target/release
 work=$(mktemp -d)
@@ -18,7 +20,7 @@ one() {
   local live=$1 out="$work/out-$2" port view args
   port=$(free_port)
   args=(run --listen "tcp/127.0.0.1:$port" --local-agents 2 --exit-when-done --robots pushbot
-        --conditions walking-0-45,walking-45-90,jogging-0-60,jogging-45-30 --max-evals 60
+        --conditions "$CONDITIONS" --max-evals "$MAX_EVALS"
         --skills "$work/skills.json" --out "$out")
   if [ "$live" = yes ]; then
     view=$(free_port)

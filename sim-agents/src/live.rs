@@ -3,11 +3,13 @@
 //! Foxglove (Open connection -> Foxglove WebSocket -> `ws://HOST:PORT`) shows a campaign while it
 //! runs. Off unless `--foxglove HOST:PORT` is given.
 //!
-//! - On an agent ([`LiveView::rollout`]): each rollout as it runs, on the channels of a rollout
-//!   log (`/scene` with the robot links and the wall, `/tf`, `/rollout/hand_paths` with the
-//!   commanded and actual hand path, the CoM path and the contact force as an arrow,
-//!   `/rollout/state` with the reflex mode, `/rollout/case`, `/rollout/outcome`); one rollout at a
-//!   time, so that the workers of an agent do not draw over each other (the others run unseen).
+//! - On an agent ([`LiveView::rollout`]): its rollouts, on the channels of a rollout log
+//!   (`/scene` with the robot links and the wall, `/tf`, `/rollout/hand_paths` with the commanded
+//!   and actual hand path, the CoM path and the contact force as an arrow, `/rollout/state` with
+//!   the reflex mode, `/rollout/case`, `/rollout/outcome`). A rollout runs tens of times faster
+//!   than real time, so the view plays each one it shows in real time, on a thread of its own,
+//!   the moment it has run; rollouts that end while one is playing run unseen. The workers only
+//!   hand over the trace: the view costs them nothing more.
 //! - On the server ([`LiveView::campaign`], [`LiveView::server`]): every campaign's status
 //!   (generation, best-so-far, evaluations) on `/campaigns` and on
 //!   `/campaign/{robot}/{condition}` (one channel per campaign, to plot its convergence), and the
@@ -16,7 +18,9 @@
 //! A channel nobody subscribes to costs nothing: messages are encoded only for subscribers.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use pushoff_proto::channels::RolloutCaseMessage;
 use pushoff_proto::{CampaignStatus, ConditionSkill, RolloutOutcome, ServerStatus};
@@ -24,7 +28,7 @@ use pushoff_proto::{CampaignStatus, ConditionSkill, RolloutOutcome, ServerStatus
 use crate::costs::TraceSample;
 use crate::mcap_log::{RolloutChannels, named};
 use crate::robot::Robot;
-use crate::rollout::{RolloutError, rollout_observed};
+use crate::rollout::RolloutError;
 
 /// Topic of every campaign's status in the live view.
 pub const TOPIC_CAMPAIGNS: &str = "/campaigns";
@@ -54,11 +58,20 @@ pub enum LiveError {
     },
 }
 
+/// A rollout handed to the player.
+struct Replay {
+    robot: Robot,
+    label: String,
+    outcome: RolloutOutcome,
+    trace: Vec<TraceSample>,
+}
+
 /// A running live view: a Foxglove WebSocket server and the channels on it.
 pub struct LiveView {
     ctx: Arc<foxglove::Context>,
     server: foxglove::WebSocketServerHandle,
-    rollouts: Mutex<RolloutChannels>,
+    player: Mutex<std::sync::mpsc::SyncSender<Replay>>,
+    playing: Arc<AtomicBool>,
     campaigns: foxglove::Channel<CampaignStatus>,
     per_campaign: Mutex<BTreeMap<String, foxglove::Channel<CampaignStatus>>>,
     status: foxglove::Channel<ServerStatus>,
@@ -67,6 +80,28 @@ pub struct LiveView {
 impl std::fmt::Debug for LiveView {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LiveView").field("port", &self.port()).finish_non_exhaustive()
+    }
+}
+
+/// Plays rollouts on `channels` in real time, one after another, clearing `playing` after each.
+fn play(channels: RolloutChannels, replays: std::sync::mpsc::Receiver<Replay>, playing: Arc<AtomicBool>) {
+    for r in replays {
+        let case = RolloutCaseMessage { index: 0, case: r.label.clone(), start_s: 0.0, outcome: r.outcome.clone() };
+        channels.case(&case, None);
+        let start = Instant::now();
+        let t0 = r.trace.first().map_or(0.0, |s| s.t_s);
+        for (i, s) in r.trace.iter().enumerate() {
+            if !s.link_poses.is_empty() {
+                // Paced by the frames of the scene (about 60 a second of simulated time).
+                let due = Duration::from_secs_f64((s.t_s - t0).max(0.0));
+                if let Some(wait) = due.checked_sub(start.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            channels.sample(&r.robot, &r.trace, i, None);
+        }
+        channels.outcome(&r.outcome, None);
+        playing.store(false, Ordering::Release);
     }
 }
 
@@ -88,8 +123,16 @@ impl LiveView {
             .context(&ctx)
             .start_blocking()
             .map_err(|e| LiveError::Start { address: address.to_owned(), why: e.to_string() })?;
+        let (send, receive) = std::sync::mpsc::sync_channel(1);
+        let playing = Arc::new(AtomicBool::new(false));
+        let (channels, flag) = (RolloutChannels::new(&ctx), playing.clone());
+        std::thread::Builder::new()
+            .name("live-view".into())
+            .spawn(move || play(channels, receive, flag))
+            .map_err(|e| LiveError::Start { address: address.to_owned(), why: format!("no player thread: {e}") })?;
         Ok(LiveView {
-            rollouts: Mutex::new(RolloutChannels::new(&ctx)),
+            player: Mutex::new(send),
+            playing,
             campaigns: named::<CampaignStatus>(&ctx, TOPIC_CAMPAIGNS, SCHEMA_CAMPAIGN_STATUS),
             per_campaign: Mutex::default(),
             status: named::<ServerStatus>(&ctx, TOPIC_STATUS, SCHEMA_SERVER_STATUS),
@@ -103,8 +146,8 @@ impl LiveView {
         self.server.port()
     }
 
-    /// Runs [`crate::rollout`] and, unless another rollout is being shown, streams it on the
-    /// rollout channels as it runs; `label` names it on `/rollout/case`. The outcome and trace
+    /// Runs [`crate::rollout`] and, unless another rollout is playing, hands it to the view,
+    /// which plays it in real time; `label` names it on `/rollout/case`. The outcome and trace
     /// are those of [`crate::rollout`]: the view only watches.
     pub fn rollout(
         &self,
@@ -113,17 +156,20 @@ impl LiveView {
         (phi_deg, inv_k): (f64, f64),
         label: &str,
     ) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
-        let Ok(channels) = self.rollouts.try_lock() else {
-            return crate::rollout(robot, skill, phi_deg, inv_k);
-        };
-        let mut show = |trace: &[TraceSample]| channels.sample(robot, trace, trace.len() - 1, None);
-        let result = rollout_observed(robot, skill, phi_deg, inv_k, Some(&mut show));
-        if let Ok((outcome, _)) = &result {
-            let case = RolloutCaseMessage { index: 0, case: label.to_owned(), start_s: 0.0, outcome: outcome.clone() };
-            channels.case(&case, None);
-            channels.outcome(outcome, None);
+        let (outcome, trace) = crate::rollout(robot, skill, phi_deg, inv_k)?;
+        if !self.playing.swap(true, Ordering::AcqRel) {
+            let replay = Replay {
+                robot: robot.clone(),
+                label: label.to_owned(),
+                outcome: outcome.clone(),
+                trace: trace.clone(),
+            };
+            let sent = self.player.lock().map(|p| p.try_send(replay).is_ok()).unwrap_or(false);
+            if !sent {
+                self.playing.store(false, Ordering::Release);
+            }
         }
-        result
+        Ok((outcome, trace))
     }
 
     /// A campaign's status, on `/campaigns` and `/campaign/{robot}/{condition}`.

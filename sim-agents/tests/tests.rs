@@ -1521,3 +1521,68 @@ mod cli {
         assert!(!out.status.success() && e.contains("phi step 7 deg"), "{e}");
     }
 }
+
+/// A fixed set of rollouts per robot, hashed: a change of rapier, nalgebra or our code that moves
+/// any result shows here. The committed digest is updated only on purpose, with the reason in the
+/// commit (`PUSHOFF_BLESS=1` rewrites it and the outcomes beside it).
+mod digest {
+    use super::*;
+
+    /// (robot, condition, phi_deg, 1/k): both shipped robots, both speeds, both entry angles.
+    const CASES: [(&str, &str, f64, f64); 6] = [
+        ("pushbot", "walking-0-45", 0.0, 0.005),
+        ("pushbot", "jogging-45-90", -30.0, 0.012),
+        ("pushbot", "walking-45-0", 40.0, 0.002),
+        ("ballbot", "walking-0-45", 10.0, 0.0008),
+        ("ballbot", "jogging-45-60", -20.0, 0.0015),
+        ("ballbot", "walking-45-90", 35.0, 0.0004),
+    ];
+
+    #[test]
+    fn an_observer_sees_every_step_and_changes_nothing() {
+        let lib = shipped::library().unwrap();
+        let robot = shipped::robot("pushbot").unwrap();
+        let skill = &lib.skills[1];
+        let (plain, plain_trace) = rollout(&robot, skill, 15.0, 0.004).unwrap();
+        let mut seen = Vec::new();
+        let mut watch = |trace: &[costs::TraceSample]| seen.push((trace.len(), trace.last().map(|s| s.t_s)));
+        let (watched, trace) = rollout_observed(&robot, skill, 15.0, 0.004, Some(&mut watch)).unwrap();
+        assert_eq!(watched, plain);
+        assert_eq!(trace, plain_trace);
+        assert_eq!(seen.len(), trace.len(), "once per step");
+        assert!(seen.iter().enumerate().all(|(i, (n, t))| *n == i + 1 && *t == Some(trace[i].t_s)));
+    }
+
+    #[test]
+    fn the_fixed_rollouts_give_the_committed_digest() {
+        let lib = shipped::library().unwrap();
+        let mut lines = String::new();
+        for (robot, condition, phi, inv_k) in CASES {
+            let robot = shipped::robot(robot).unwrap();
+            let skill = lib.get(&condition.parse().unwrap()).unwrap();
+            let (outcome, trace) = rollout(&robot, skill, phi, inv_k).unwrap();
+            let last = trace.last().unwrap();
+            lines.push_str(&String::from_utf8(pushoff_proto::Message::to_json(&outcome)).unwrap());
+            lines.push_str(&format!(
+                "\nfinal CoM {:?} velocity {:?} heading {:?}\n",
+                last.com_m.as_slice(),
+                last.velocity_mps.as_slice(),
+                last.heading_rad
+            ));
+        }
+        let hash = ring::digest::digest(&ring::digest::SHA256, lines.as_bytes());
+        let digest: String = hash.as_ref().iter().map(|b| format!("{b:02x}")).collect();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+        if std::env::var_os("PUSHOFF_BLESS").is_some() {
+            std::fs::write(dir.join("rollout_digest.txt"), format!("{digest}\n")).unwrap();
+            std::fs::write(dir.join("rollout_digest_outcomes.txt"), &lines).unwrap();
+        }
+        let committed = std::fs::read_to_string(dir.join("rollout_digest.txt")).unwrap();
+        assert_eq!(
+            committed.trim(),
+            digest,
+            "the rollouts' results moved: if on purpose, run with PUSHOFF_BLESS=1 and say why in the commit; \
+             the outcomes now:\n{lines}\nthe committed ones are in tests/golden/rollout_digest_outcomes.txt"
+        );
+    }
+}

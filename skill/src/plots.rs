@@ -619,7 +619,7 @@ pub fn convergence(title: &str, series: &[(String, Vec<f64>)], path: &Path) -> R
     chart
         .configure_mesh()
         .x_desc("CMA-ES generation (count)")
-        .y_desc("best c_t so far (100 m^-1 c_p + 0.01 deg^-1 c_a + deg^-1 c_h, dimensionless)")
+        .y_desc("best c_t so far (dimensionless: 100/m c_p + 0.01/deg c_a + 1/deg c_h)")
         .draw()
         .map_err(|x| e(x.to_string()))?;
     let mut entries = Vec::new();

@@ -85,6 +85,39 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if p99 <= 2000.0 { "met" } else { "MISSED" }
         );
     }
+    // The parts that are not Zenoh: making the trajectory, encoding it, decoding it.
+    {
+        let store = server.service.store.read().map_err(|e| e.to_string())?;
+        let n = 300;
+        let t = Instant::now();
+        for k in 0..n {
+            let c = &grid[k % grid.len()];
+            let key = format!("pushoff/trajectory/pushbot/1.6/{}/{}", c.entry_deg, c.exit_deg);
+            std::hint::black_box(pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?);
+        }
+        println!("pushbot trajectory at 1.6 m/s without Zenoh: make {:.0} us", t.elapsed().as_secs_f64() * 1e6 / n as f64);
+        let (mut make, mut encode, mut decode) = (0.0, 0.0, 0.0);
+        for k in 0..n {
+            let c = &grid[k % grid.len()];
+            let key = pushoff_proto::keys::trajectory_key("pushoff", "ballbot", c);
+            let t = Instant::now();
+            let tr = pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?;
+            make += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let bytes = pushoff_proto::Message::to_json(&tr);
+            encode += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            std::hint::black_box(<pushoff_proto::PushTrajectory as pushoff_proto::Message>::from_json(&bytes)?);
+            decode += t.elapsed().as_secs_f64();
+        }
+        let us = |s: f64| s * 1e6 / n as f64;
+        println!(
+            "ballbot trajectory without Zenoh: make {:.0} us, JSON encode {:.0} us, decode and validate {:.0} us",
+            us(make),
+            us(encode),
+            us(decode)
+        );
+    }
     println!();
     // The part that is not Zenoh: answer, encode, decode.
     let n = 3000;
