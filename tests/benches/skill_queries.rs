@@ -95,7 +95,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let key = format!("pushoff/trajectory/pushbot/1.6/{}/{}", c.entry_deg, c.exit_deg);
             std::hint::black_box(pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?);
         }
-        println!("pushbot trajectory at 1.6 m/s without Zenoh: make {:.0} us", t.elapsed().as_secs_f64() * 1e6 / n as f64);
+        println!(
+            "pushbot trajectory at 1.6 m/s without Zenoh: make {:.0} us",
+            t.elapsed().as_secs_f64() * 1e6 / n as f64
+        );
         let (mut make, mut encode, mut decode) = (0.0, 0.0, 0.0);
         for k in 0..n {
             let c = &grid[k % grid.len()];
