@@ -84,7 +84,7 @@ impl std::fmt::Debug for LiveView {
 }
 
 /// Plays rollouts on `channels` in real time, one after another, clearing `playing` after each.
-fn play(channels: RolloutChannels, replays: std::sync::mpsc::Receiver<Replay>, playing: Arc<AtomicBool>) {
+fn play(channels: &RolloutChannels, replays: std::sync::mpsc::Receiver<Replay>, playing: &AtomicBool) {
     for r in replays {
         let case = RolloutCaseMessage { index: 0, case: r.label.clone(), start_s: 0.0, outcome: r.outcome.clone() };
         channels.case(&case, None);
@@ -128,7 +128,7 @@ impl LiveView {
         let (channels, flag) = (RolloutChannels::new(&ctx), playing.clone());
         std::thread::Builder::new()
             .name("live-view".into())
-            .spawn(move || play(channels, receive, flag))
+            .spawn(move || play(&channels, receive, &flag))
             .map_err(|e| LiveError::Start { address: address.to_owned(), why: format!("no player thread: {e}") })?;
         Ok(LiveView {
             player: Mutex::new(send),
@@ -164,7 +164,7 @@ impl LiveView {
                 outcome: outcome.clone(),
                 trace: trace.clone(),
             };
-            let sent = self.player.lock().map(|p| p.try_send(replay).is_ok()).unwrap_or(false);
+            let sent = self.player.lock().is_ok_and(|p| p.try_send(replay).is_ok());
             if !sent {
                 self.playing.store(false, Ordering::Release);
             }
