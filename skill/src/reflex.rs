@@ -203,28 +203,14 @@ pub fn push_trajectory(
 #[allow(clippy::float_cmp, clippy::needless_range_loop)]
 mod tests {
     use super::*;
-    use pushoff_proto::{ANSWER_SCHEMA_VERSION, BlendPart, ForceModel, Message as _, ScenarioProfile, ThetaSource};
+    use pushoff_proto::{ANSWER_SCHEMA_VERSION, BlendPart, Message as _, ScenarioProfile, ThetaSource};
 
     fn robot() -> RobotSummary {
-        RobotSummary {
-            name: "r".into(),
-            mass_kg: 10.0,
-            reach_m: 0.35,
-            kp_x: 200.0,
-            inv_k_max: 0.01,
-            profile: ScenarioProfile::Paper,
-            approach_mps: [None, None],
-            force_model: ForceModel::Offset,
-            time_exponent: pushoff_proto::DEFAULT_TIME_EXPONENT,
-            base_link: Some("body".into()),
-            shoulder_in_base_m: Some([0.0, -0.1, 0.2]),
-        }
+        RobotSummary { profile: ScenarioProfile::Paper, approach_mps: [None, None], ..crate::retarget::tests::robot() }
     }
 
     fn answer() -> SkillAnswer {
-        let text = include_str!("../../proto/tests/golden/skill_library.json");
-        let lib: pushoff_proto::SkillLibrary = serde_json::from_str(text).unwrap();
-        let skill = lib.skills[0].clone();
+        let skill = crate::retarget::tests::skill();
         SkillAnswer {
             schema_version: ANSWER_SCHEMA_VERSION,
             robot: "r".into(),

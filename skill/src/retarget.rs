@@ -289,10 +289,11 @@ fn clamp_to_sphere(p: Vector3<f64>, r: f64) -> Vector3<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn robot() -> RobotSummary {
+    /// A small robot of the unit tests (the reflex's too).
+    pub(crate) fn robot() -> RobotSummary {
         RobotSummary {
             name: "r".into(),
             mass_kg: 10.0,
@@ -308,7 +309,8 @@ mod tests {
         }
     }
 
-    fn skill() -> ConditionSkill {
+    /// The golden file's skill.
+    pub(crate) fn skill() -> ConditionSkill {
         let text = include_str!("../../proto/tests/golden/skill_library.json");
         let lib: pushoff_proto::SkillLibrary = serde_json::from_str(text).unwrap();
         lib.skills[0].clone()
