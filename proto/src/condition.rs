@@ -43,9 +43,15 @@ impl FromStr for Speed {
         match s {
             "walking" => Ok(Speed::Walking),
             "jogging" | "running" => Ok(Speed::Jogging),
-            _ => Err(ProtoError::UnknownSpeed { text: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect() }),
+            _ => Err(unknown_speed(s)),
         }
     }
+}
+
+/// The error for a speed that is neither a class nor a number, quoting at most
+/// [`crate::error::MAX_QUOTED_KEY_CHARS`] characters of it.
+fn unknown_speed(s: &str) -> ProtoError {
+    ProtoError::UnknownSpeed { text: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect() }
 }
 
 /// The `{speed}` of a skill or trajectory key: a speed class (`walking`, `jogging`), or an
@@ -91,9 +97,7 @@ impl FromStr for SpeedQuery {
         }
         match s.parse::<f64>() {
             Ok(v) => SpeedQuery::mps(v),
-            Err(_) => {
-                Err(ProtoError::UnknownSpeed { text: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect() })
-            }
+            Err(_) => Err(unknown_speed(s)),
         }
     }
 }
@@ -158,7 +162,8 @@ impl Condition {
     }
 }
 
-fn fmt_angle(deg: f64) -> String {
+/// An angle (or a speed) as keys and names print it: without a fraction when whole.
+pub(crate) fn fmt_angle(deg: f64) -> String {
     if deg.fract() == 0.0 && deg.abs() < 1e6 { format!("{}", deg as i64) } else { format!("{deg}") }
 }
 

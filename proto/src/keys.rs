@@ -230,9 +230,8 @@ impl ConditionKey {
 
     /// The key of `robot` at `speed`, `entry_deg`, `exit_deg`.
     pub fn key(self, prefix: &str, robot: &str, speed: SpeedQuery, entry_deg: f64, exit_deg: f64) -> String {
-        let c = Condition { speed: Speed::Walking, entry_deg, exit_deg }.name();
-        let angles = c.strip_prefix("walking-").unwrap_or(&c).replacen('-', "/", 1);
-        format!("{prefix}/{}/{robot}/{speed}/{angles}", self.chunk())
+        let (entry, exit) = (crate::condition::fmt_angle(entry_deg), crate::condition::fmt_angle(exit_deg));
+        format!("{prefix}/{}/{robot}/{speed}/{entry}/{exit}", self.chunk())
     }
 
     /// The key expression of every key of this kind: `{prefix}/{chunk}/**`.

@@ -74,13 +74,13 @@ impl std::str::FromStr for ForceModel {
 }
 
 /// The name of `value` in `names`.
-fn name_of<T: Copy + PartialEq>(names: &[(&'static str, T)], value: T) -> &'static str {
+pub(crate) fn name_of<T: Copy + PartialEq>(names: &[(&'static str, T)], value: T) -> &'static str {
     names.iter().find(|(_, v)| *v == value).map_or("", |(n, _)| n)
 }
 
 /// The value named `s` in `names`, or an error naming `what` was asked for and the known names
 /// (`s` quoted at most [`crate::error::MAX_QUOTED_KEY_CHARS`] characters long).
-fn parse_named<T: Copy>(s: &str, what: &'static str, names: &[(&'static str, T)]) -> Result<T, ProtoError> {
+pub(crate) fn parse_named<T: Copy>(s: &str, what: &'static str, names: &[(&'static str, T)]) -> Result<T, ProtoError> {
     names.iter().find(|(n, _)| *n == s).map(|(_, v)| *v).ok_or_else(|| ProtoError::Unknown {
         what,
         name: s.chars().take(crate::error::MAX_QUOTED_KEY_CHARS).collect(),

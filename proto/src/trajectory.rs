@@ -14,6 +14,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{bounded, in_range, positive};
+use crate::robot::{name_of, parse_named};
 use crate::{BlendPart, Condition, ForceModel, ProtoError, Theta};
 
 /// Schema version of [`PushTrajectory`].
@@ -36,6 +37,19 @@ impl TrajectoryFrame {
     /// Every frame with its name in selectors and answers.
     pub const NAMES: [(&'static str, TrajectoryFrame); 2] =
         [("shoulder", TrajectoryFrame::Shoulder), ("body", TrajectoryFrame::Body)];
+
+    /// The name in selectors and answers (`shoulder`, `body`).
+    pub fn as_str(self) -> &'static str {
+        name_of(&Self::NAMES, self)
+    }
+}
+
+impl std::str::FromStr for TrajectoryFrame {
+    type Err = ProtoError;
+
+    fn from_str(s: &str) -> Result<Self, ProtoError> {
+        parse_named(s, "frame", &Self::NAMES)
+    }
 }
 
 /// Default of the `rate_hz` selector parameter, Hz.
@@ -79,16 +93,7 @@ impl TrajectoryParams {
                     })?;
                     out.rate_hz = in_range("rate_hz", v, TRAJECTORY_RATE_MIN_HZ, TRAJECTORY_RATE_MAX_HZ)?;
                 }
-                "frame" => {
-                    out.frame =
-                        TrajectoryFrame::NAMES.iter().find(|(n, _)| *n == value).map(|(_, f)| *f).ok_or_else(|| {
-                            ProtoError::Unknown {
-                                what: "frame",
-                                name: value.chars().take(crate::MAX_QUOTED_KEY_CHARS).collect(),
-                                known: "shoulder, body".into(),
-                            }
-                        })?;
-                }
+                "frame" => out.frame = value.parse()?,
                 n if n.starts_with('_') => {}
                 other => {
                     return Err(ProtoError::Unknown {
@@ -104,8 +109,7 @@ impl TrajectoryParams {
 
     /// The parameters as a selector's text, `rate_hz=500;frame=shoulder`.
     pub fn to_selector(&self) -> String {
-        let frame = TrajectoryFrame::NAMES.iter().find(|(_, f)| *f == self.frame).map_or("shoulder", |(n, _)| n);
-        format!("rate_hz={};frame={frame}", crate::Num(self.rate_hz))
+        format!("rate_hz={};frame={}", crate::Num(self.rate_hz), self.frame.as_str())
     }
 }
 
@@ -140,6 +144,17 @@ pub enum TrajectoryPhase {
     Push,
     /// The straight line back to the freemotion pose.
     Recovery,
+}
+
+impl TrajectoryPhase {
+    /// Every phase with its name in answers.
+    pub const NAMES: [(&'static str, TrajectoryPhase); 2] =
+        [("push", TrajectoryPhase::Push), ("recovery", TrajectoryPhase::Recovery)];
+
+    /// The name in answers (`push`, `recovery`).
+    pub fn as_str(self) -> &'static str {
+        name_of(&Self::NAMES, self)
+    }
 }
 
 /// One sample of the trajectory: the hand target the reflex controller sends, with its rates.
@@ -285,5 +300,12 @@ mod tests {
         assert!(err("rate_hz=fast").contains("rate_hz must be a number"));
         assert_eq!(err("frame=moon"), "unknown frame \"moon\" (known: shoulder, body)");
         assert_eq!(err("speed=3"), "unknown trajectory parameter \"speed\" (known: rate_hz, frame)");
+        // The name tables are the wire names.
+        for (name, f) in TrajectoryFrame::NAMES {
+            assert_eq!(serde_json::to_string(&f).unwrap(), format!("\"{name}\""));
+        }
+        for (name, p) in TrajectoryPhase::NAMES {
+            assert_eq!((serde_json::to_string(&p).unwrap(), p.as_str()), (format!("\"{name}\""), name));
+        }
     }
 }

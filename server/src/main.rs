@@ -426,8 +426,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     let live = match &args.foxglove {
         Some(address) => {
             let view = pushoff_sim::LiveView::start(address, "pushoff-server")?;
-            let host = address.rsplit_once(':').map_or(address.as_str(), |h| h.0);
-            outln!("run: live view on ws://{host}:{} (Foxglove: open a Foxglove WebSocket connection)", view.port());
+            outln!("run: live view on {} (Foxglove: open a Foxglove WebSocket connection)", view.url());
             Some(std::sync::Arc::new(view))
         }
         None => None,

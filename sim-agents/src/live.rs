@@ -68,6 +68,7 @@ struct Replay {
 
 /// A running live view: a Foxglove WebSocket server and the channels on it.
 pub struct LiveView {
+    host: String,
     ctx: Arc<foxglove::Context>,
     server: foxglove::WebSocketServerHandle,
     player: Mutex<std::sync::mpsc::SyncSender<Replay>>,
@@ -131,6 +132,7 @@ impl LiveView {
             .spawn(move || play(&channels, receive, &flag))
             .map_err(|e| LiveError::Start { address: address.to_owned(), why: format!("no player thread: {e}") })?;
         Ok(LiveView {
+            host: host.to_owned(),
             player: Mutex::new(send),
             playing,
             campaigns: named::<CampaignStatus>(&ctx, TOPIC_CAMPAIGNS, SCHEMA_CAMPAIGN_STATUS),
@@ -144,6 +146,12 @@ impl LiveView {
     /// The port the WebSocket server listens on.
     pub fn port(&self) -> u16 {
         self.server.port()
+    }
+
+    /// What to open in Foxglove: `ws://HOST:PORT` (the port the server took).
+    pub fn url(&self) -> String {
+        let host = if self.host.contains(':') { format!("[{}]", self.host) } else { self.host.clone() };
+        format!("ws://{host}:{}", self.port())
     }
 
     /// Runs [`crate::rollout`] and, unless another rollout is playing, hands it to the view,

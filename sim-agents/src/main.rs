@@ -393,11 +393,7 @@ fn agent(
     let live = match foxglove {
         Some(address) => {
             let view = pushoff_sim::LiveView::start(address, &format!("pushoff-agent {id}"))?;
-            outln!(
-                "agent {id}: live view on ws://{}:{} (Foxglove: open a Foxglove WebSocket connection)",
-                address.rsplit_once(':').map_or(address, |h| h.0),
-                view.port()
-            );
+            outln!("agent {id}: live view on {} (Foxglove: open a Foxglove WebSocket connection)", view.url());
             Some(std::sync::Arc::new(view))
         }
         None => None,

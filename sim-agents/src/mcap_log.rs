@@ -215,8 +215,14 @@ impl RolloutChannels {
         }
         let stamp_s = t.map_or(s.t_s, |ns| ns as f64 * 1e-9);
         log_at(&self.scene, &scene(robot, &s.link_poses, stamp_s), t);
-        let link_names = robot.urdf.links.iter().map(|l| l.name.as_str()).collect::<std::collections::BTreeSet<_>>();
-        let body_index = link_names.iter().position(|n| *n == robot.config.locomotion.body_link);
+        // The poses are in link-name order: the body's index is how many names sort before it.
+        let body = &robot.config.locomotion.body_link;
+        let body_index = robot
+            .urdf
+            .links
+            .iter()
+            .any(|l| &l.name == body)
+            .then(|| robot.urdf.links.iter().filter(|l| &l.name < body).count());
         if let Some(p) = body_index.and_then(|k| s.link_poses.get(k)) {
             let q = p.rotation.quaternion();
             let tf = FrameTransform {

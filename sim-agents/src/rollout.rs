@@ -127,9 +127,7 @@ pub fn position_error_bound_m(robot: &Robot, skill: &ConditionSkill) -> Option<f
         return None;
     }
     let summary = robot.summary();
-    let speed = retarget::approach_speed_mps(&summary, skill);
-    let a_in = skill.condition.entry_deg.to_radians();
-    let velocity = [speed * a_in.cos(), -speed * a_in.sin()];
+    let velocity = retarget::approach_velocity_mps(&summary, skill);
     let d = retarget::target_displacement_m(&summary, skill);
     Some(costs::wall_only_position_bound_m(velocity, d, robot.config.scenario.wall_friction))
 }

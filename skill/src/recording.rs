@@ -174,9 +174,9 @@ impl Recording {
         self.wall_start_s + i as f64 / self.wall_rate_hz
     }
 
-    /// Joint centres in the wall frame W, ordered as [`Joint::ALL`], per frame.
-    pub fn joints_in_wall(&self) -> Result<Vec<[[f64; 3]; 19]>, RecordingError> {
-        let cols: Vec<usize> = Joint::ALL
+    /// The column of `joints_m` that holds each joint of [`Joint::ALL`], in that order.
+    pub fn joint_columns(&self) -> Result<Vec<usize>, RecordingError> {
+        Joint::ALL
             .iter()
             .map(|j| {
                 self.joint_names.iter().position(|n| n == j.name()).ok_or_else(|| RecordingError::MissingJoint {
@@ -184,7 +184,12 @@ impl Recording {
                     joint: j.name().to_owned(),
                 })
             })
-            .collect::<Result<_, _>>()?;
+            .collect()
+    }
+
+    /// Joint centres in the wall frame W, ordered as [`Joint::ALL`], per frame.
+    pub fn joints_in_wall(&self) -> Result<Vec<[[f64; 3]; 19]>, RecordingError> {
+        let cols = self.joint_columns()?;
         Ok(self
             .joints_m
             .iter()

@@ -104,10 +104,6 @@ pub enum TrajectoryError {
     },
 }
 
-fn arr(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-
 /// The pushing trajectory `robot` executes for the skill and theta of `answer`, sampled at
 /// `params.rate_hz` from the hand's first contact through the push and the recovery, positions in
 /// `params.frame`: the targets [`push_target`] and [`recovery_target`] give the simulated reflex
@@ -159,17 +155,15 @@ pub fn push_trajectory(
             TrajectoryPoint {
                 t_s,
                 phase: if push { TrajectoryPhase::Push } else { TrajectoryPhase::Recovery },
-                hand_in_frame_m: arr(&(p.position_m + origin)),
-                hand_velocity_in_frame_mps: arr(&p.velocity_mps),
-                hand_acceleration_in_frame_mps2: arr(&p.acceleration_mps2),
-                force_offset_in_frame_m: arr(&offset),
-                expected_force_in_frame_n: arr(&force),
+                hand_in_frame_m: (p.position_m + origin).into(),
+                hand_velocity_in_frame_mps: p.velocity_mps.into(),
+                hand_acceleration_in_frame_mps2: p.acceleration_mps2.into(),
+                force_offset_in_frame_m: offset.into(),
+                expected_force_in_frame_n: force.into(),
                 freemotion_weight: w,
             }
         })
         .collect();
-    let speed_mps = retarget::approach_speed_mps(robot, skill);
-    let a_in = skill.condition.entry_deg.to_radians();
     Ok(PushTrajectory {
         schema_version: TRAJECTORY_SCHEMA_VERSION,
         robot: answer.robot.clone(),
@@ -189,11 +183,11 @@ pub fn push_trajectory(
         push_duration_s: target.duration_s,
         blend_duration_s: PUSH_BLEND_FRACTION * target.duration_s,
         recovery_duration_s: recovery_s,
-        freemotion_hand_in_frame_m: arr(&(target.freemotion_m + origin)),
+        freemotion_hand_in_frame_m: (target.freemotion_m + origin).into(),
         approach: Approach {
-            speed_mps,
+            speed_mps: retarget::approach_speed_mps(robot, skill),
             heading_in_wall_deg: -skill.condition.entry_deg,
-            velocity_in_wall_mps: [speed_mps * a_in.cos(), -speed_mps * a_in.sin()],
+            velocity_in_wall_mps: retarget::approach_velocity_mps(robot, skill),
         },
         points,
     })

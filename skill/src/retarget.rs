@@ -70,6 +70,14 @@ pub fn approach_speed_mps(robot: &RobotSummary, skill: &ConditionSkill) -> f64 {
     })
 }
 
+/// The scenario's approach velocity in the wall frame W (x along the wall, y away from it), m/s:
+/// [`approach_speed_mps`] along the entry angle, `v (cos a_in, -sin a_in)`.
+pub fn approach_velocity_mps(robot: &RobotSummary, skill: &ConditionSkill) -> [f64; 2] {
+    let speed = approach_speed_mps(robot, skill);
+    let a_in = skill.condition.entry_deg.to_radians();
+    [speed * a_in.cos(), -speed * a_in.sin()]
+}
+
 /// The target CoM displacement 2 s after first contact in the wall frame (x, y), m: the human
 /// one, scaled by sqrt(s) under the dynamic-similarity profile.
 pub fn target_displacement_m(robot: &RobotSummary, skill: &ConditionSkill) -> [f64; 2] {

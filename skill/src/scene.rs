@@ -48,11 +48,7 @@ fn ball(p: [f64; 3], d: f64, c: Option<Color>) -> SpherePrimitive {
 /// The scene of `rec`, one [`SceneUpdate`] per frame at up to [`SCENE_RATE_HZ`], with the time
 /// of each (s, the recording's clock). Empty when a joint of [`Joint::ALL`] is missing.
 pub fn recording_scene(rec: &Recording) -> Vec<(f64, SceneUpdate)> {
-    let Some(cols) =
-        Joint::ALL.iter().map(|j| rec.joint_names.iter().position(|n| n == j.name())).collect::<Option<Vec<usize>>>()
-    else {
-        return Vec::new();
-    };
+    let Ok(cols) = rec.joint_columns() else { return Vec::new() };
     let model = MassModel::new(&rec.subject, ComMode::CylinderCentre);
     let world_from_wall = rec.world_from_wall;
     let w = world_from_wall.rotation_wxyz;

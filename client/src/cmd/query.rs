@@ -44,10 +44,7 @@ pub fn trajectory(
 /// The points of a trajectory as CSV: `t_s,phase,` then each vector field's x, y and z columns
 /// (named `hand_in_shoulder_x_m` and so on, with the answer's frame in the name).
 pub fn trajectory_csv(t: &PushTrajectory) -> String {
-    let frame = match t.frame.name {
-        pushoff_proto::TrajectoryFrame::Shoulder => "shoulder",
-        pushoff_proto::TrajectoryFrame::Body => "body",
-    };
+    let frame = t.frame.name.as_str();
     let fields = [
         ("hand_in_", "m"),
         ("hand_velocity_in_", "mps"),
@@ -63,11 +60,7 @@ pub fn trajectory_csv(t: &PushTrajectory) -> String {
     }
     out.push_str(",freemotion_weight");
     for p in &t.points {
-        let phase = match p.phase {
-            pushoff_proto::TrajectoryPhase::Push => "push",
-            pushoff_proto::TrajectoryPhase::Recovery => "recovery",
-        };
-        let _ = write!(out, "\n{},{phase}", p.t_s);
+        let _ = write!(out, "\n{},{}", p.t_s, p.phase.as_str());
         for v in [
             p.hand_in_frame_m,
             p.hand_velocity_in_frame_mps,
