@@ -183,6 +183,20 @@ pub struct CampaignResult {
     pub stopped_by: Vec<StopReason>,
 }
 
+/// The seed of the campaign of `robot` at `condition` in a run seeded `run_seed`: the run seed
+/// XOR the 64-bit FNV-1a hash of the campaign name `robot/condition` (the condition's canonical
+/// name, e.g. `pushbot/walking-0-45`), through one splitmix64 step. It depends on the case
+/// only, never on which other cases share the run or their order, so a case gives the same
+/// result in any run that contains it.
+pub fn campaign_seed(run_seed: u64, robot: &str, condition: &Condition) -> u64 {
+    let name = CampaignResult::name_of(robot, condition);
+    let fnv = name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    let mut x = (run_seed ^ fnv).wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
 impl CampaignResult {
     /// The campaign name of `robot` at `condition`: `robot/condition`.
     pub fn name_of(robot: &str, condition: &Condition) -> String {

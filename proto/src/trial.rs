@@ -297,7 +297,7 @@ pub struct RunPlan {
     pub robots: Vec<String>,
     /// Conditions, in library order.
     pub conditions: Vec<Condition>,
-    /// Seed (campaign k of a robot, in condition order, is seeded seed + k).
+    /// Seed of the run (a campaign is seeded [`crate::campaign_seed`] of it and its case).
     pub seed: u64,
     /// Evaluation budget per campaign.
     pub max_evaluations: u64,

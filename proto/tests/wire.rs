@@ -617,3 +617,14 @@ mod round_trip {
         }
     }
 }
+
+/// A campaign's seed from the run seed and the case alone, as the README defines it (values by
+/// an independent Python implementation of FNV-1a 64 and splitmix64).
+#[test]
+fn a_campaigns_seed_is_the_readmes_hash_of_the_run_seed_and_the_case() {
+    let c = |s: &str| s.parse::<pushoff_proto::Condition>().unwrap_or_else(|e| panic!("{e}"));
+    let seed = pushoff_proto::campaign_seed;
+    assert_eq!(seed(1, "pushbot", &c("walking-0-45")), 2_233_052_040_881_273_585);
+    assert_eq!(seed(1, "ballbot", &c("jogging-45-90")), 16_047_739_412_613_462_279);
+    assert_eq!(seed(7, "pushbot", &c("walking-0-45")), 5_800_407_345_012_667_218);
+}

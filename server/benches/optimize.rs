@@ -22,8 +22,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let local = LocalEvaluator::new(vec![robot]);
         let t = Instant::now();
         let mut evals = 0;
-        for (k, skill) in lib.skills.iter().enumerate() {
-            evals += run_campaign(&summary, skill, &local, 1 + k as u64, &stopping, &mut |_, _| {})?.evaluations;
+        for skill in &lib.skills {
+            let seed = pushoff_proto::campaign_seed(1, name, &skill.condition);
+            evals += run_campaign(&summary, skill, &local, seed, &stopping, &mut |_, _| {})?.evaluations;
         }
         rows.push((name, lib.skills.len(), evals, t.elapsed().as_secs_f64()));
     }

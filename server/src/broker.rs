@@ -200,8 +200,8 @@ fn cut(key: &str) -> String {
 
 impl Broker {
     /// A broker for `plan`: one campaign per (robot, condition), robots in plan order and
-    /// conditions in plan order, campaign k of a robot seeded `plan.seed + k` (as the offline
-    /// optimisation seeds them). `robots` gives each plan robot's summary and files hash;
+    /// conditions in plan order, each campaign seeded [`pushoff_proto::campaign_seed`] of the
+    /// plan's seed and its case (as the offline optimisation seeds them). `robots` gives each plan robot's summary and files hash;
     /// `epoch` numbers this start of the server on its state folder (1 for the first).
     pub fn new(
         plan: &RunPlan,
@@ -219,13 +219,14 @@ impl Broker {
                 name: name.clone(),
                 known: robots.iter().map(|r| r.0.name.clone()).collect::<Vec<_>>().join(", "),
             })?;
-            for (k, condition) in plan.conditions.iter().enumerate() {
+            for condition in &plan.conditions {
                 let skill = library.get(condition).ok_or_else(|| ProtoError::Unknown {
                     what: "condition",
                     name: condition.name(),
                     known: library.skills.iter().map(|s| s.condition.name()).collect::<Vec<_>>().join(", "),
                 })?;
-                let campaign = Campaign::new(summary, skill, plan.seed.wrapping_add(k as u64), &stopping);
+                let seed = pushoff_proto::campaign_seed(plan.seed, name, condition);
+                let campaign = Campaign::new(summary, skill, seed, &stopping);
                 slots.push(Slot {
                     campaign,
                     skill: skill.clone(),

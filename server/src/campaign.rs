@@ -5,11 +5,14 @@
 //! The optimiser works on normalised parameters u in [-1, 1]^2 (so one step size fits both
 //! phi in degrees and 1/k in m/N), mapped linearly onto the robot's bounds. Start: copy-and-scale
 //! (phi = 0 and 1/k by dynamic similarity, [`pushoff_skill::retarget::copy_and_scale`]); sigma0 =
-//! 0.3 in u. A run stops when the best cost of that run improved by less than `tol_cost` over its
-//! last `stall_generations`, or its largest standard deviation in u falls below `tol_u`; the
-//! campaign then restarts from a seeded uniform point in u with sigma0 again (the cost over phi
-//! has several basins, e.g. near -90 and +90 degrees), until `max_evaluations` are spent or
-//! `max_restarts` are done. The campaign's result is the best rollout of all its runs.
+//! 0.3 in u, CMA-ES's default population (6 for two parameters). A run stops when the best cost
+//! of that run improved by less than `tol_cost` over its last `stall_generations`, or its largest
+//! standard deviation in u falls below `tol_u`; the campaign then restarts (IPOP: the cost over
+//! phi has several basins, e.g. near -90 and +90 degrees) from a seeded uniform point in u with
+//! sigma0 [`RESTART_SIGMA0`] and twice the previous population, capped so that three
+//! generations fit in what is left of the budget ([`run_config`]), until `max_evaluations` are
+//! spent or `max_restarts` are done. The campaign's result is the best rollout of all its runs.
+//! A campaign's seed comes from the run seed and its case ([`pushoff_proto::campaign_seed`]).
 //!
 //! Outcomes may arrive in any order; a step (the copy-and-scale rollout, then each generation) is
 //! processed when all its outcomes are in (or it is closed early), in candidate order, so the
@@ -161,8 +164,9 @@ impl Default for Stopping {
 impl Stopping {
     /// After a generation of a run that has used `used` evaluations of the campaign (restarts
     /// included), whose best per generation is `run_history` and best `run_best`, with largest
-    /// standard deviation `max_std` in u and population `lambda`, after `restarts` restarts:
-    /// `None` to go on, else why the run stopped and whether the campaign restarts.
+    /// standard deviation `max_std` in u, the smallest population a restart runs with `lambda`,
+    /// after `restarts` restarts: `None` to go on, else why the run stopped and whether the
+    /// campaign restarts.
     pub(crate) fn verdict(
         &self,
         used: u64,
@@ -200,6 +204,49 @@ pub(crate) fn theta_of_u(u: &[f64], inv_k_max: f64) -> (f64, f64) {
 /// The normalised coordinates of (phi = 0, `inv_k`): the copy-and-scale start.
 pub(crate) fn u_of_copy_and_scale(inv_k: f64, inv_k_max: f64) -> [f64; 2] {
     [0.0, 2.0 * inv_k / inv_k_max - 1.0]
+}
+
+/// Step size of a restart in u (the first run starts at copy-and-scale with 0.3): a restart
+/// looks for another basin, so it searches wider.
+pub const RESTART_SIGMA0: f64 = 0.5;
+/// Step size of the first run in u.
+pub const SIGMA0: f64 = 0.3;
+
+/// CMA-ES's default population for `n` parameters, `4 + floor(3 ln n)`.
+pub(crate) fn default_lambda(n: usize) -> usize {
+    4 + (3.0 * (n as f64).ln()).floor() as usize
+}
+
+/// The CMA-ES run number `restarts` of a campaign seeded `seed` over `n` normalised parameters,
+/// its candidates named `name`, `used` evaluations spent of `max_evaluations`: the first from
+/// `u0` with sigma0 [`SIGMA0`] and the default population; restart k from a seeded uniform point
+/// ([`restart_point`]) with sigma0 [`RESTART_SIGMA0`] and the default population times 2^k
+/// (IPOP), capped at a third of the evaluations left and never below the default.
+pub(crate) fn run_config(
+    name: String,
+    seed: u64,
+    restarts: u32,
+    u0: &[f64],
+    used: u64,
+    max_evaluations: u64,
+) -> CmaesConfig {
+    let n = u0.len();
+    let base = default_lambda(n);
+    let (x0, sigma0, lambda) = if restarts == 0 {
+        (u0.to_vec(), SIGMA0, base)
+    } else {
+        let grown = base.saturating_mul(1usize << restarts.min(16));
+        let room = (max_evaluations.saturating_sub(used) / 3) as usize;
+        (restart_point(seed, restarts, n), RESTART_SIGMA0, grown.min(room).max(base))
+    };
+    CmaesConfig {
+        campaign: name,
+        x0,
+        sigma0,
+        bounds: vec![[-1.0, 1.0]; n],
+        lambda: Some(lambda),
+        seed: seed.wrapping_add(u64::from(restarts)),
+    }
 }
 
 /// A seeded uniform point in [-0.9, 0.9]^n for restart `k` of the campaign seeded `seed`
@@ -268,7 +315,8 @@ pub struct Campaign {
 }
 
 impl Campaign {
-    /// A campaign of `robot` on `skill`, seeded `seed`.
+    /// A campaign of `robot` on `skill`, seeded `seed` (a run seeds it
+    /// [`pushoff_proto::campaign_seed`] of its seed and the case).
     pub fn new(robot: &RobotSummary, skill: &ConditionSkill, seed: u64, stopping: &Stopping) -> Campaign {
         let theta = pushoff_skill::retarget::copy_and_scale(robot, skill);
         let k0 = theta.inv_k;
@@ -423,16 +471,10 @@ impl Campaign {
 
     /// A fresh CMA-ES run: from the copy-and-scale point first, from a seeded point on restarts.
     fn new_run(&self) -> Phase {
-        let x0 = if self.restarts == 0 { self.u0.to_vec() } else { restart_point(self.seed, self.restarts, 2) };
-        let mut es = Cmaes::new(CmaesConfig {
-            // Each run names its candidates apart: (campaign/run, generation, index).
-            campaign: self.run_name(),
-            x0,
-            sigma0: 0.3,
-            bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
-            lambda: None,
-            seed: self.seed.wrapping_add(u64::from(self.restarts)),
-        });
+        // Each run names its candidates apart: (campaign/run, generation, index).
+        let config =
+            run_config(self.run_name(), self.seed, self.restarts, &self.u0, self.used, self.stopping.max_evaluations);
+        let mut es = Cmaes::new(config);
         let n = es.ask().len();
         // No cost exceeds FAILED_ROLLOUT_COST (outcomes are validated), so it starts the minimum
         // as infinity would, and stays finite: a snapshot taken now must encode it (JSON has no
@@ -444,7 +486,7 @@ impl Campaign {
     /// The stopping rules after a generation: go on, restart or stop.
     fn after_generation(&mut self, mut es: Box<Cmaes>, run_best: f64, run_history: Vec<f64>) -> Phase {
         let verdict =
-            self.stopping.verdict(self.used, &run_history, run_best, es.max_std(), es.lambda(), self.restarts);
+            self.stopping.verdict(self.used, &run_history, run_best, es.max_std(), default_lambda(2), self.restarts);
         let Some((reason, restart)) = verdict else {
             let n = es.ask().len();
             return Phase::Run { es, outcomes: vec![None; n], run_best, run_history };
@@ -527,4 +569,35 @@ pub fn run_campaign(
         }
     }
     c.result().ok_or(CampaignError::Stopped { why: "the campaign ended without its copy-and-scale outcome" })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// IPOP by hand: the first run at u0 with the default population and sigma0 0.3; restart k
+    /// from a seeded point with sigma0 0.5 and 6 x 2^k, capped at a third of what is left of
+    /// the budget and never below 6.
+    #[test]
+    fn restarts_double_the_population_within_the_budget() {
+        let u0 = [0.0, -0.5];
+        let first = run_config("c/run0".into(), 9, 0, &u0, 1, 240);
+        assert_eq!(
+            (first.x0, first.sigma0.to_bits(), first.lambda, first.seed),
+            (u0.to_vec(), SIGMA0.to_bits(), Some(6), 9)
+        );
+        let second = run_config("c/run1".into(), 9, 1, &u0, 61, 240);
+        assert_eq!(
+            (second.x0, second.sigma0.to_bits(), second.lambda, second.seed),
+            (restart_point(9, 1, 2), RESTART_SIGMA0.to_bits(), Some(12), 10)
+        );
+        assert_eq!(run_config("c/run2".into(), 9, 2, &u0, 61, 240).lambda, Some(24));
+        // 240 - 200 = 40 left: at most 13 per generation.
+        assert_eq!(run_config("c/run3".into(), 9, 3, &u0, 200, 240).lambda, Some(13));
+        // Nearly spent: the default, however little is left.
+        assert_eq!(run_config("c/run3".into(), 9, 3, &u0, 236, 240).lambda, Some(6));
+        // Three parameters: 4 + floor(3 ln 3) = 7, doubled on the first restart.
+        assert_eq!(run_config("e/run1".into(), 9, 1, &[0.0; 3], 50, 240).lambda, Some(14));
+        assert_eq!(run_config("e/run1".into(), 9, 1, &[0.0; 3], 50, 240).x0.len(), 3);
+    }
 }

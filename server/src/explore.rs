@@ -7,7 +7,8 @@
 //! x s^e, the robot TOML's `[skill] time_exponent`, fixed by the paper's method). Everything else
 //! is a campaign's: normalised parameters u in [-1, 1]^n mapped linearly onto the bounds, the
 //! copy-and-scale rollout first (phi = 0, 1/k by dynamic similarity, the robot's exponent),
-//! CMA-ES from there with sigma0 0.3, the same stopping rules ([`Stopping`]) and seeded restarts.
+//! CMA-ES from there with sigma0 0.3, the same stopping rules ([`Stopping`]) and seeded IPOP restarts
+//! ([`crate::campaign::run_config`]).
 //! With the paper's weights and no exponent range it is a campaign: the same rollouts, the same
 //! result (a test checks it). It runs offline on this machine's cores; the outcomes keep the
 //! paper's c_t in `cost_total`, so they compare with Table III as they are.
@@ -16,8 +17,8 @@ use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOu
 use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Stopping, evaluate_one, restart_point, theta_of_u, u_of_copy_and_scale};
-use crate::cmaes::{Cmaes, CmaesConfig};
+use crate::campaign::{Stopping, default_lambda, evaluate_one, run_config, theta_of_u, u_of_copy_and_scale};
+use crate::cmaes::Cmaes;
 use crate::table3::PaperRow;
 
 /// What an exploration minimises and over what.
@@ -92,7 +93,8 @@ pub struct ExploreResult {
     pub stopped_by: Vec<StopReason>,
 }
 
-/// Explores one (robot, condition), seeded `seed` (as a campaign of `optimize` is).
+/// Explores one (robot, condition), seeded `seed` (a run seeds it [`pushoff_proto::campaign_seed`]
+/// of its seed and the case, as `optimize` seeds a campaign).
 pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSettings, seed: u64) -> ExploreResult {
     let summary = robot.summary();
     let k_max = summary.inv_k_max;
@@ -118,15 +120,9 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
     }
     let (mut used, mut restarts, mut stopped_by) = (1u64, 0u32, Vec::new());
     'campaign: loop {
-        let x0 = if restarts == 0 { u0.clone() } else { restart_point(seed, restarts, n) };
-        let mut es = Cmaes::new(CmaesConfig {
-            campaign: format!("explore/run{restarts}"),
-            x0,
-            sigma0: 0.3,
-            bounds: vec![[-1.0, 1.0]; n],
-            lambda: None,
-            seed: seed.wrapping_add(u64::from(restarts)),
-        });
+        let config =
+            run_config(format!("explore/run{restarts}"), seed, restarts, &u0, used, settings.stopping.max_evaluations);
+        let mut es = Cmaes::new(config);
         let (mut run_best, mut run_history) = (FAILED_ROLLOUT_COST, Vec::new());
         loop {
             for c in es.ask() {
@@ -144,7 +140,7 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
                 }
             }
             run_history.push(run_best);
-            match settings.stopping.verdict(used, &run_history, run_best, es.max_std(), es.lambda(), restarts) {
+            match settings.stopping.verdict(used, &run_history, run_best, es.max_std(), default_lambda(n), restarts) {
                 None => {}
                 Some((reason, restart)) => {
                     stopped_by.push(reason);

@@ -2,7 +2,7 @@
 //!
 //! - [`Cmaes`]: the ask/tell CMA-ES (Hansen's default parameters, a bijective bound transform,
 //!   candidate ids, early generation close, serialisable state).
-//! - [`Campaign`]: one campaign per (robot, condition) as a state machine with seeded restarts,
+//! - [`Campaign`]: one campaign per (robot, condition) as a state machine with seeded IPOP restarts,
 //!   driven by any [`Evaluator`] ([`LocalEvaluator`]: this machine's threads) through
 //!   [`run_campaign`]; outcomes may arrive in any order.
 //! - [`SkillStore`]: the skill library and every robot's theta, answering any condition (blends
@@ -14,7 +14,8 @@
 //!   ([`write_report`]).
 //! - Beyond the paper ([`explore_case`]): a campaign with cost weights of your choice and the
 //!   push's duration as an optional third skill parameter.
-//! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `explore` and `schemas`.
+//! - How a case's result hangs on the run seed ([`optimize_cases`] per seed, [`seeds_markdown`]).
+//! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `seeds`, `explore` and `schemas`.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};
@@ -42,6 +43,7 @@ mod cmaes;
 mod explore;
 mod report;
 pub mod run;
+mod seeds;
 mod service;
 mod state;
 mod store;
@@ -57,6 +59,7 @@ pub use explore::{
 };
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
+pub use seeds::{STEADY_FRACTION, SeedRun, optimize_cases, seeds_markdown};
 pub use service::{
     MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
     serve_improvement, serve_skills, trajectory_of_key, trajectory_query,

@@ -12,8 +12,8 @@ use pushoff_proto::net::CommonArgs;
 use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RunPlan, SkillLibrary, outln};
 use pushoff_server::run::write_results;
 use pushoff_server::{
-    ExploreSettings, ExploredCase, LocalEvaluator, SkillStore, Stopping, explore_case, explore_markdown, run_campaign,
-    serve_skills,
+    ExploreSettings, ExploredCase, LocalEvaluator, SeedRun, SkillStore, Stopping, explore_case, explore_markdown,
+    optimize_cases, seeds_markdown, serve_skills,
 };
 use pushoff_sim::{Robot, shipped};
 
@@ -129,6 +129,22 @@ enum Command {
         /// term).
         #[arg(long)]
         force_model: Option<pushoff_proto::ForceModel>,
+    },
+    /// How much each case's result hangs on the run seed: optimize once per seed into
+    /// OUT/seed-N (what optimize writes), then OUT/seeds.md: each case's c_t per seed beside the
+    /// best, whether every seed is within 10 % of it, and per robot the means per seed.
+    Seeds {
+        #[command(flatten)]
+        inputs: Inputs,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Run seeds, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
+        seeds: Vec<u64>,
+        /// Evaluation budget per campaign (all its restarts together).
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
     },
     /// Beyond the paper: a campaign per (robot, condition) like optimize's, minimising
     /// w_p c_p + w_a c_a + w_h c_h with weights of your choice, and with --time-exponent LO,HI
@@ -492,24 +508,14 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     prepare_out(&out)?;
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let start = Instant::now();
-    let mut results = Vec::new();
     let evaluator = LocalEvaluator::new(robots);
-    for robot in evaluator.robots() {
-        let summary = robot.summary();
-        let bar = indicatif::ProgressBar::new(conditions.len() as u64);
-        bar.set_prefix(summary.name.clone());
-        for (k, condition) in conditions.iter().enumerate() {
-            let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
-            let r = run_campaign(&summary, skill, &evaluator, seed.wrapping_add(k as u64), &stopping, &mut |_, _| {})?;
-            bar.inc(1);
-            results.push(r);
-        }
-        bar.finish_and_clear();
-    }
+    let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
+    let results = optimize_cases(&evaluator, &library, &conditions, seed, &stopping, &mut |_| bar.inc(1))?;
+    bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
     let settings = format!(
-        "{n} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts), {secs:.0} s wall"
+        "{n} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts), {secs:.0} s wall"
     );
     if failed == n {
         let file = CampaignsFile {
@@ -564,9 +570,9 @@ fn explore(
     let start = Instant::now();
     let mut cases = Vec::new();
     for robot in &robots {
-        for (k, condition) in conditions.iter().enumerate() {
+        for condition in &conditions {
             let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
-            cases.push((robot, condition, skill, seed.wrapping_add(k as u64)));
+            cases.push((robot, condition, skill, pushoff_proto::campaign_seed(seed, &robot.config.name, condition)));
         }
     }
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
@@ -594,6 +600,36 @@ fn explore(
     );
     outln!("");
     outln!("{}", explore_markdown(&results, &pushoff_server::paper_table3()).trim_end());
+    Ok(())
+}
+
+fn seeds_command(inputs: &Inputs, out: &Path, seeds: &[u64], max_evals: u64) -> anyhow::Result<()> {
+    anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one seed");
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let Loaded { robots, library, conditions } = load(inputs)?;
+    prepare_out(out)?;
+    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+    let evaluator = LocalEvaluator::new(robots);
+    let mut runs = Vec::new();
+    for &seed in seeds {
+        let start = Instant::now();
+        let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
+        bar.set_prefix(format!("seed {seed}"));
+        let campaigns = optimize_cases(&evaluator, &library, &conditions, seed, &stopping, &mut |_| bar.inc(1))?;
+        bar.finish_and_clear();
+        let secs = start.elapsed().as_secs_f64();
+        let dir = out.join(format!("seed-{seed}"));
+        let settings = format!(
+            "{} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts), {secs:.0} s wall",
+            campaigns.len()
+        );
+        write_results(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
+        outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
+        runs.push(SeedRun { seed, campaigns });
+    }
+    let md = seeds_markdown(&runs);
+    std::fs::write(out.join("seeds.md"), &md).with_context(|| format!("writing {}/seeds.md", out.display()))?;
+    outln!("{md}");
     Ok(())
 }
 
@@ -632,6 +668,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Optimize { inputs, out, seed, jobs, max_evals, profile, force_model } => {
             optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model })
         }
+        Command::Seeds { inputs, out, seeds, max_evals } => seeds_command(&inputs, &out, &seeds, max_evals),
         Command::Explore { inputs, weights, time_exponent, seed, max_evals, json } => {
             explore(&inputs, &weights, &time_exponent, seed, max_evals, json)
         }

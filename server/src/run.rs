@@ -585,7 +585,7 @@ fn finish(
     };
     let wall_s = started.elapsed().as_secs_f64();
     let settings = format!(
-        "{} campaigns through Zenoh agents (start {epoch} of the state folder), seed {}, a budget of {} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded restarts)",
+        "{} campaigns through Zenoh agents (start {epoch} of the state folder), seed {}, a budget of {} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts)",
         results.len(),
         plan.seed,
         plan.max_evaluations

@@ -139,10 +139,9 @@ fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
     let offline: Vec<_> = plan
         .conditions
         .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            pushoff_server::run_campaign(&summary, lib.get(c).unwrap(), &Bowl, 3 + k as u64, &stopping, &mut |_, _| {})
-                .unwrap()
+        .map(|c| {
+            let seed = pushoff_proto::campaign_seed(3, &summary.name, c);
+            pushoff_server::run_campaign(&summary, lib.get(c).unwrap(), &Bowl, seed, &stopping, &mut |_, _| {}).unwrap()
         })
         .collect();
     assert_eq!(b.results(), offline);

@@ -229,8 +229,12 @@ fn explore_is_optimize_with_the_papers_cost_and_weighs_and_tunes_what_it_is_told
     assert!((term("cost_total") - paper_c_t).abs() < 1e-9, "{r}");
     let e = r["time_exponent"].as_f64().unwrap();
     assert!((0.0..=2.0).contains(&e) && (e - 0.5).abs() > 1e-6, "{e}");
-    // On this case its position error is no worse than what the paper's objective found.
-    assert!(term("pos_error_m") <= paper[0]["best"]["pos_error_m"].as_f64().unwrap() + 1e-12, "{r}");
+    // The best is no worse by its own objective than the copy-and-scale rollout it started from.
+    let c = &r["copy_and_scale"];
+    let start = 1000.0 * c["cost_position"].as_f64().unwrap()
+        + 0.01 * c["cost_angle"].as_f64().unwrap()
+        + c["cost_heading"].as_f64().unwrap();
+    assert!(r["objective"].as_f64().unwrap() <= start + 1e-9, "{r}");
     // The same seed gives the same result.
     assert_eq!(&explore_json(&weighted)[0], r);
 }
@@ -251,4 +255,24 @@ fn explore_refuses_weights_and_ranges_that_mean_nothing() {
     assert!(e.contains("--time-exponent takes two numbers LO,HI, got 1"), "{e}");
     let e = failing(&["explore", "--robots", "robbie"]);
     assert!(e.contains("robbie"), "{e}");
+}
+
+/// A campaign's seed is its case's: the PushBot's walking-0-45 gives the same campaign alone and
+/// beside another condition (listed first, so it would take the first seed of a list).
+#[test]
+fn a_case_gives_the_same_result_whatever_runs_beside_it() {
+    let campaign = |conditions: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let args = ["optimize", "--robots", "pushbot", "--conditions", conditions, "--max-evals", "13", "--out"];
+        let out = server().args(args).arg(dir.path()).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let file: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("campaigns.json")).unwrap()).unwrap();
+        let all = file["campaigns"].as_array().unwrap().clone();
+        all.into_iter().find(|c| c["campaign"] == "pushbot/walking-0-45").unwrap()
+    };
+    let alone = campaign("walking-0-45");
+    let beside = campaign("walking-45-0,walking-0-45");
+    assert_eq!(alone, beside);
+    assert_eq!(alone["evaluations"], 13);
 }

@@ -202,10 +202,10 @@ fn main() -> Result<(), Error> {
     let local = LocalEvaluator::new(vec![ballbot.clone()]);
     let start = Instant::now();
     let mut local_rollouts = 0;
-    for (k, c) in conditions.iter().enumerate() {
+    for c in &conditions {
         let skill = lib.get(c).ok_or("no skill")?;
-        local_rollouts +=
-            run_campaign(&ballbot.summary(), skill, &local, 1 + k as u64, &stopping, &mut |_, _| {})?.evaluations;
+        let seed = pushoff_proto::campaign_seed(1, "ballbot", c);
+        local_rollouts += run_campaign(&ballbot.summary(), skill, &local, seed, &stopping, &mut |_, _| {})?.evaluations;
     }
     let local_s = start.elapsed().as_secs_f64();
     let local_rate = local_rollouts as f64 / local_s;
