@@ -22,7 +22,7 @@
 use pushoff_proto::{
     CampaignResult, Condition, ConditionSkill, FAILED_ROLLOUT_COST, RobotSummary, RolloutOutcome, StopReason,
 };
-use pushoff_sim::Robot;
+use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
 use serde::{Deserialize, Serialize};
 
 use crate::cmaes::{CandidateId, Cmaes, CmaesConfig, TellError};
@@ -111,18 +111,6 @@ impl LocalEvaluator {
     }
 }
 
-/// One rollout as an outcome: a rollout that cannot run is a failed outcome (blown up) with a
-/// warning naming why.
-pub fn evaluate_one(robot: &Robot, skill: &ConditionSkill, phi: f64, inv_k: f64) -> RolloutOutcome {
-    match pushoff_sim::rollout(robot, skill, phi, inv_k) {
-        Ok((o, _)) => o,
-        Err(e) => {
-            tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {e}");
-            RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
-        }
-    }
-}
-
 impl Evaluator for LocalEvaluator {
     fn evaluate(
         &self,
@@ -136,7 +124,8 @@ impl Evaluator for LocalEvaluator {
             .iter()
             .find(|r| r.config.name == robot)
             .ok_or_else(|| CampaignError::UnknownRobot { robot: robot.to_owned() })?;
-        Ok(trials.par_iter().map(|t| evaluate_one(r, skill, t.phi_deg, t.inv_k)).collect())
+        let theta = |t: &TrialSpec| SkillParams::theta(t.phi_deg, t.inv_k);
+        Ok(trials.par_iter().map(|t| evaluate(r, skill, theta(t), EvaluateOptions::default())).collect())
     }
 }
 

@@ -14,10 +14,10 @@
 //! paper's c_t in `cost_total`, so they compare with Table III as they are.
 
 use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, StopReason, TIME_EXPONENT_MAX};
-use pushoff_sim::Robot;
+use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Stopping, default_lambda, evaluate_one, run_config, theta_of_u, u_of_copy_and_scale};
+use crate::campaign::{Stopping, default_lambda, run_config, theta_of_u, u_of_copy_and_scale};
 use crate::cmaes::Cmaes;
 use crate::table3::PaperRow;
 
@@ -99,7 +99,7 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
     let summary = robot.summary();
     let k_max = summary.inv_k_max;
     let k0 = pushoff_skill::retarget::copy_and_scale(&summary, skill).inv_k;
-    let mut robot = robot.clone();
+
     // The exponent's range as a parameter (lo < hi), or the one value it is held at.
     let (free, e0) = match settings.time_exponent {
         Some([lo, hi]) if lo < hi => (Some([lo, hi]), robot.config.skill.time_exponent.clamp(lo, hi)),
@@ -107,9 +107,9 @@ pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSet
         None => (None, robot.config.skill.time_exponent),
     };
     let n = if free.is_some() { 3 } else { 2 };
-    let mut run = |phi: f64, inv_k: f64, e: f64| {
-        robot.config.skill.time_exponent = e;
-        let o = evaluate_one(&robot, skill, phi, inv_k);
+    let run = |phi_deg: f64, inv_k: f64, e: f64| {
+        let params = SkillParams { phi_deg, inv_k, time_exponent: Some(e) };
+        let o = evaluate(robot, skill, params, EvaluateOptions::default());
         (objective(&o, &settings.weights), e, o)
     };
     let (f0, _, copy) = run(0.0, k0, e0);

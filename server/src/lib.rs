@@ -51,7 +51,7 @@ mod table3;
 
 pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use campaign::{
-    Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, evaluate_one, id_text, run_campaign,
+    Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, id_text, run_campaign,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 pub use explore::{

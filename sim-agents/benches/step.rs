@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use pushoff_sim::{DT_S, rollout, shipped};
+use pushoff_sim::{DT_S, SkillParams, rollout_outcome, shipped};
 
 const PASSES: usize = 3;
 
@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (mut pass_steps, mut secs, mut pass_runs) = (0u64, 0.0, 0u32);
             for skill in &lib.skills {
                 let t = Instant::now();
-                let Ok((o, _)) = rollout(&robot, skill, 0.0, inv_k) else {
+                let Ok(o) = rollout_outcome(&robot, skill, SkillParams::theta(0.0, inv_k)) else {
                     continue;
                 };
                 secs += t.elapsed().as_secs_f64();

@@ -17,8 +17,8 @@ use std::time::Duration;
 
 use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
 use pushoff_proto::{
-    ConditionSkill, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError, RobotFiles, RolloutOutcome,
-    SkillAnswer, TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
+    ConditionSkill, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError, RobotFiles, SkillAnswer,
+    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
 };
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -211,22 +211,13 @@ impl Shared {
         };
         let started = std::time::Instant::now();
         let lookups = started - asked;
-        let ran = match &self.options.live {
+        let params = crate::SkillParams::theta(trial.phi_deg, trial.inv_k);
+        let outcome = match &self.options.live {
             Some(live) => {
                 let label = format!("{} {} ({})", trial.robot, trial.condition, trial.id);
-                live.rollout(&robot, &skill, (trial.phi_deg, trial.inv_k), &label)
+                live.evaluate(&robot, &skill, params, &label)
             }
-            None => crate::rollout(&robot, &skill, trial.phi_deg, trial.inv_k),
-        };
-        let outcome = match ran {
-            Ok((o, _)) => o,
-            Err(e) => {
-                tracing::warn!(trial = %trial.id, "rollout failed: {e}");
-                RolloutOutcome {
-                    blew_up: true,
-                    ..RolloutOutcome::failed(&trial.robot, trial.condition, trial.phi_deg, trial.inv_k)
-                }
-            }
+            None => crate::evaluate(&robot, &skill, params, crate::EvaluateOptions::default()),
         };
         let message = TrialOutcome {
             schema_version: TRIAL_SCHEMA_VERSION,

@@ -46,6 +46,34 @@ pub struct TraceSample {
     pub link_poses: Vec<Isometry3<f64>>,
 }
 
+/// What the costs read of one step: a rollout keeps these for every step, and builds a whole
+/// [`TraceSample`] only when someone watches it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// Robot CoM, W, m.
+    pub com_m: Vector3<f64>,
+    /// Robot CoM velocity, W, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Body heading, rad.
+    pub heading_rad: f64,
+    /// Hand-wall force on the robot, N.
+    pub wall_force_n: f64,
+}
+
+impl From<&TraceSample> for CostSample {
+    fn from(s: &TraceSample) -> CostSample {
+        CostSample {
+            t_s: s.t_s,
+            com_m: s.com_m,
+            velocity_mps: s.velocity_mps,
+            heading_rad: s.heading_rad,
+            wall_force_n: s.wall_force_n,
+        }
+    }
+}
+
 /// Link poses are kept every this many steps (about 60 Hz at 1 kHz).
 pub const SCENE_EVERY_STEPS: u64 = 16;
 
@@ -102,14 +130,14 @@ pub fn angle_diff_deg(a: f64, b: f64) -> f64 {
 /// Peak contact force as the paper's 240 Hz simulator sees it: the largest mean wall force over
 /// consecutive 1/240 s windows (a 1 kHz rigid contact shows one-step impact spikes that a
 /// 240 Hz step, or a force sensor, averages out).
-pub fn peak_at_cost_rate(trace: &[TraceSample]) -> f64 {
+pub fn peak_at_cost_rate(trace: &[CostSample]) -> f64 {
     let n = ((1.0 / COST_RATE_HZ) / DT_S).round().max(1.0) as usize;
     trace.chunks(n).map(|c| c.iter().map(|s| s.wall_force_n).sum::<f64>() / c.len() as f64).fold(0.0, f64::max)
 }
 
 /// The sample nearest to `t` (the earlier one on a tie); samples are [`DT_S`] apart from
 /// [`DT_S`] on.
-fn sample_at(trace: &[TraceSample], t: f64) -> Option<&TraceSample> {
+fn sample_at(trace: &[CostSample], t: f64) -> Option<&CostSample> {
     let k = ((t / DT_S).floor() as i64 - 2).clamp(0, trace.len() as i64) as usize;
     trace[k..(k + 4).min(trace.len())].iter().min_by(|a, b| (a.t_s - t).abs().total_cmp(&(b.t_s - t).abs()))
 }
@@ -117,7 +145,7 @@ fn sample_at(trace: &[TraceSample], t: f64) -> Option<&TraceSample> {
 /// The outcome of a rollout: J, F+, contact and flags from `record`, the costs from `trace`
 /// against `targets`. No contact, a blow-up or a fall give [`FAILED_ROLLOUT_COST`] and no cost
 /// terms.
-pub fn outcome(record: &RolloutRecord, trace: &[TraceSample], targets: &CostTargets) -> RolloutOutcome {
+pub fn outcome(record: &RolloutRecord, trace: &[CostSample], targets: &CostTargets) -> RolloutOutcome {
     let r = record;
     let mut o = RolloutOutcome {
         impulse_ns: r.impulse_ns,
@@ -212,7 +240,7 @@ mod tests {
 
     /// A straight-line CoM path at constant velocity from t = 0.5 s, heading constant, with a
     /// wall-force pulse: every cost term is known by hand.
-    fn straight_trace(angle_deg: f64, speed_mps: f64, heading_deg: f64, n_steps: usize) -> Vec<TraceSample> {
+    fn straight_trace(angle_deg: f64, speed_mps: f64, heading_deg: f64, n_steps: usize) -> Vec<CostSample> {
         let dir = Vector3::new(angle_deg.to_radians().cos(), angle_deg.to_radians().sin(), 0.0);
         (0..n_steps)
             .map(|i| {
@@ -233,6 +261,7 @@ mod tests {
                     link_poses: Vec::new(),
                 }
             })
+            .map(|s| CostSample::from(&s))
             .collect()
     }
 

@@ -70,8 +70,8 @@ pub use robot::{
     ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
 pub use rollout::{
-    CONTACT_MARGIN, MAX_WAIT_S, RolloutError, RolloutObserver, WALL_CLEARANCE_M, position_error_bound_m, rollout,
-    rollout_observed,
+    CONTACT_MARGIN, EvaluateOptions, MAX_WAIT_S, RolloutError, RolloutObserver, SkillParams, WALL_CLEARANCE_M,
+    evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
 };
 pub use world::{
     DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, WallContacts, add_colliders, add_floor,

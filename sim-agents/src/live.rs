@@ -28,7 +28,7 @@ use pushoff_proto::{CampaignStatus, ConditionSkill, RolloutOutcome, ServerStatus
 use crate::costs::TraceSample;
 use crate::mcap_log::{RolloutChannels, named};
 use crate::robot::Robot;
-use crate::rollout::RolloutError;
+use crate::rollout::{EvaluateOptions, SkillParams};
 
 /// Topic of every campaign's status in the live view.
 pub const TOPIC_CAMPAIGNS: &str = "/campaigns";
@@ -154,30 +154,22 @@ impl LiveView {
         format!("ws://{host}:{}", self.port())
     }
 
-    /// Runs [`crate::rollout`] and, unless another rollout is playing, hands it to the view,
-    /// which plays it in real time; `label` names it on `/rollout/case`. The outcome and trace
-    /// are those of [`crate::rollout`]: the view only watches.
-    pub fn rollout(
-        &self,
-        robot: &Robot,
-        skill: &ConditionSkill,
-        (phi_deg, inv_k): (f64, f64),
-        label: &str,
-    ) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
-        let (outcome, trace) = crate::rollout(robot, skill, phi_deg, inv_k)?;
-        if !self.playing.swap(true, Ordering::AcqRel) {
-            let replay = Replay {
-                robot: robot.clone(),
-                label: label.to_owned(),
-                outcome: outcome.clone(),
-                trace: trace.clone(),
-            };
-            let sent = self.player.lock().is_ok_and(|p| p.try_send(replay).is_ok());
-            if !sent {
-                self.playing.store(false, Ordering::Release);
-            }
+    /// [`crate::evaluate`] and, unless another rollout is playing, hands the rollout to the view,
+    /// which plays it in real time; `label` names it on `/rollout/case`. The outcome is that of
+    /// [`crate::evaluate`]: the view only watches (and keeps the trace only when it will play it).
+    pub fn evaluate(&self, robot: &Robot, skill: &ConditionSkill, params: SkillParams, label: &str) -> RolloutOutcome {
+        if self.playing.swap(true, Ordering::AcqRel) {
+            return crate::evaluate(robot, skill, params, EvaluateOptions::default());
         }
-        Ok((outcome, trace))
+        let mut trace = Vec::new();
+        let mut keep = |s: &TraceSample| trace.push(s.clone());
+        let outcome = crate::evaluate(robot, skill, params, EvaluateOptions { observer: Some(&mut keep) });
+        let replay = Replay { robot: robot.clone(), label: label.to_owned(), outcome: outcome.clone(), trace };
+        let sent = self.player.lock().is_ok_and(|p| p.try_send(replay).is_ok());
+        if !sent {
+            self.playing.store(false, Ordering::Release);
+        }
+        outcome
     }
 
     /// A campaign's status, on `/campaigns` and `/campaign/{robot}/{condition}`.

@@ -4,12 +4,12 @@
 //! is scored by [`crate::costs`].
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use pushoff_proto::{ConditionSkill, PHI_MAX_DEG, RolloutOutcome};
+use pushoff_proto::{ConditionSkill, PHI_MAX_DEG, RolloutOutcome, TIME_EXPONENT_MAX};
 use pushoff_skill::retarget::{self, RetargetedSkill};
 use rapier3d_f64::prelude::*;
 
 use crate::control::CartesianCommand;
-use crate::costs::{self, CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, outcome};
+use crate::costs::{self, CostSample, CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, outcome};
 use crate::platform::{Platform, Start, build, start_clearance};
 use crate::reflex::Reflex;
 use crate::robot::{LocomotionModel, Robot};
@@ -148,8 +148,14 @@ struct Reading {
 }
 
 /// Wall impulse of the last step, hand contact (of any of the `hands`), and the robot's CoM and
-/// its velocity.
-fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[ColliderHandle]) -> Reading {
+/// its velocity; the other contact's link by name only when `name_link`.
+fn read(
+    platform: &dyn Platform,
+    robot: &Robot,
+    wall: ColliderHandle,
+    hands: &[ColliderHandle],
+    name_link: bool,
+) -> Reading {
     let world = platform.world();
     let sim = platform.sim();
     let contacts = wall_impulse_by_contact(world, wall, hands);
@@ -171,40 +177,123 @@ fn read(platform: &dyn Platform, robot: &Robot, wall: ColliderHandle, hands: &[C
         wall_impulse_ns: contacts.on_hand.norm(),
         second_hand_impulse_ns,
         other_impulse_ns: contacts.others.norm(),
-        other_link: contacts.strongest_other.and_then(|c| sim.link_of(c)).map(str::to_owned),
+        other_link: contacts.strongest_other.filter(|_| name_link).and_then(|c| sim.link_of(c)).map(str::to_owned),
         hand_touching,
         com_m: com / robot.total_mass_kg,
         velocity_mps: mom / robot.total_mass_kg,
     }
 }
 
+/// The skill parameters of one rollout: theta = (phi, 1/k), and the push's time exponent when
+/// it is tuned too (`None`: the robot's `[skill] time_exponent`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkillParams {
+    /// phi, degrees.
+    pub phi_deg: f64,
+    /// 1/k, m/N.
+    pub inv_k: f64,
+    /// The push lasts the human mean times `s^time_exponent`; `None` for the robot's own.
+    pub time_exponent: Option<f64>,
+}
+
+impl SkillParams {
+    /// theta = (`phi_deg`, `inv_k`) with the robot's time exponent.
+    pub fn theta(phi_deg: f64, inv_k: f64) -> SkillParams {
+        SkillParams { phi_deg, inv_k, time_exponent: None }
+    }
+}
+
+/// What watches a rollout as it runs: called with every step's sample, in order; it sees the
+/// rollout, it cannot change it.
+pub type RolloutObserver<'a> = &'a mut dyn FnMut(&TraceSample);
+
+/// What [`evaluate`] is asked besides the case.
+#[derive(Default)]
+#[allow(missing_debug_implementations)] // an observer is a closure
+pub struct EvaluateOptions<'a> {
+    /// Sees every step (a live view, a recorder); the trace is built only when one is given.
+    pub observer: Option<RolloutObserver<'a>>,
+}
+
+/// The one evaluation of a skill on a robot that campaigns, agents and reports use: the outcome
+/// of a rollout of `skill` on `robot` with `params` ([`rollout`] without the trace), and a
+/// rollout that cannot run (theta out of bounds, a simulation that cannot be built) a failed
+/// outcome (blown up, [`pushoff_proto::FAILED_ROLLOUT_COST`]) with a warning naming why.
+pub fn evaluate(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    params: SkillParams,
+    options: EvaluateOptions<'_>,
+) -> RolloutOutcome {
+    match run(robot, skill, params, options.observer) {
+        Ok(o) => o,
+        Err(e) => {
+            let (phi, inv_k) = (params.phi_deg, params.inv_k);
+            tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {e}");
+            RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
+        }
+    }
+}
+
 /// Runs `skill` on `robot` with theta = (`phi_deg`, `inv_k`): the robot approaches the wall at
 /// the condition's entry angle, the reflex controller pushes on first contact, and the run ends
-/// 2 s after it. Returns the outcome and the trace (every step).
+/// 2 s after it. Returns the outcome and the trace (every step); [`evaluate`] is the same
+/// rollout without the trace.
 pub fn rollout(
     robot: &Robot,
     skill: &ConditionSkill,
     phi_deg: f64,
     inv_k: f64,
 ) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
-    rollout_observed(robot, skill, phi_deg, inv_k, None)
+    rollout_with(robot, skill, SkillParams::theta(phi_deg, inv_k))
 }
 
-/// What watches a rollout as it runs: called with the trace so far after every step.
-pub type RolloutObserver<'a> = &'a mut dyn FnMut(&[TraceSample]);
-
-/// [`rollout`], calling `observe` with the trace so far after every step (a live view shows
-/// the rollout as it runs); the observer sees the rollout, it cannot change it.
-pub fn rollout_observed(
+/// [`rollout`] with the skill parameters `params` (a time exponent of its own).
+pub fn rollout_with(
     robot: &Robot,
     skill: &ConditionSkill,
-    phi_deg: f64,
-    inv_k: f64,
-    mut observe: Option<RolloutObserver<'_>>,
+    params: SkillParams,
 ) -> Result<(RolloutOutcome, Vec<TraceSample>), RolloutError> {
+    let mut trace = Vec::new();
+    let mut keep = |s: &TraceSample| trace.push(s.clone());
+    let outcome = run(robot, skill, params, Some(&mut keep))?;
+    Ok((outcome, trace))
+}
+
+/// [`rollout`]'s outcome without its trace (or its error, where [`evaluate`] gives a failed
+/// outcome).
+pub fn rollout_outcome(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    params: SkillParams,
+) -> Result<RolloutOutcome, RolloutError> {
+    run(robot, skill, params, None)
+}
+
+/// The rollout itself: every step's cost sample is kept, a whole trace sample is built only for
+/// an observer.
+fn run(
+    robot: &Robot,
+    skill: &ConditionSkill,
+    params: SkillParams,
+    mut observe: Option<RolloutObserver<'_>>,
+) -> Result<RolloutOutcome, RolloutError> {
+    let SkillParams { phi_deg, inv_k, time_exponent } = params;
     check_theta(robot, phi_deg, inv_k)?;
     let sim_err = |cause| RolloutError::Sim { robot: robot.config.name.clone(), cause };
-    let summary = robot.summary();
+    let mut summary = robot.summary();
+    if let Some(e) = time_exponent {
+        if !(e.is_finite() && (0.0..=TIME_EXPONENT_MAX).contains(&e)) {
+            return Err(RolloutError::Theta {
+                robot: robot.config.name.clone(),
+                field: "time_exponent",
+                value: e,
+                min: 0.0,
+                max: TIME_EXPONENT_MAX,
+            });
+        }
+        summary.time_exponent = e;
+    }
     let target = RetargetedSkill::new(&summary, skill, phi_deg, inv_k);
     let mut platform = place(robot, skill, &target).map_err(sim_err)?;
     let wall = add_wall(platform.world_mut(), &Isometry3::identity(), robot.config.scenario.wall_friction);
@@ -220,7 +309,7 @@ pub fn rollout_observed(
     }
     let body_link = &robot.config.locomotion.body_link;
     let mut reflex = Reflex::new(target.clone());
-    let mut trace = Vec::new();
+    let mut samples = Vec::with_capacity(((MAX_WAIT_S + crate::costs::HORIZON_S) / DT_S) as usize + 2);
     let mut record = RolloutRecord {
         robot: robot.config.name.clone(),
         condition: skill.condition,
@@ -252,7 +341,7 @@ pub fn rollout_observed(
         let second = robot.second_arm.as_ref().map(|a| a.follow(&command, reflex.engagement(t)));
         platform.tick(robot, &command, second.as_ref(), t, record.first_contact_s.is_some()).map_err(sim_err)?;
         record.steps += 1;
-        let r = read(platform.as_ref(), robot, wall, &hands);
+        let r = read(platform.as_ref(), robot, wall, &hands, observe.is_some());
         hand_touching = r.hand_touching;
         if r.wall_impulse_ns > 0.0 {
             record.contact_steps += 1;
@@ -273,24 +362,31 @@ pub fn rollout_observed(
         }
         let (world, sim) = (platform.world(), platform.sim());
         let body_pose = sim.link_pose(world, body_link).unwrap_or_else(Isometry3::identity);
-        let arm_base = sim.link_pose(world, &robot.config.arm.base_link).unwrap_or(body_pose);
-        let q: Vec<f64> = platform.arm().iter().map(|&i| sim.joint_state(world, i).map_or(0.0, |s| s.0)).collect();
-        trace.push(TraceSample {
+        let sample = CostSample {
             t_s: t + DT_S,
             com_m: r.com_m,
             velocity_mps: r.velocity_mps,
             heading_rad: yaw_of(&body_pose.rotation),
             wall_force_n: r.wall_impulse_ns / DT_S,
-            second_hand_force_n: r.second_hand_impulse_ns / DT_S,
-            hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
-            target_in_shoulder: shoulder_target,
-            hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
-            link_poses: link_poses(world, sim, record.steps),
-            mode: reflex.mode.name(),
-            other_wall_link: r.other_link,
-        });
+        };
+        samples.push(sample);
         if let Some(f) = observe.as_mut() {
-            f(&trace);
+            let arm_base = sim.link_pose(world, &robot.config.arm.base_link).unwrap_or(body_pose);
+            let q: Vec<f64> = platform.arm().iter().map(|&i| sim.joint_state(world, i).map_or(0.0, |s| s.0)).collect();
+            f(&TraceSample {
+                t_s: sample.t_s,
+                com_m: sample.com_m,
+                velocity_mps: sample.velocity_mps,
+                heading_rad: sample.heading_rad,
+                wall_force_n: sample.wall_force_n,
+                second_hand_force_n: r.second_hand_impulse_ns / DT_S,
+                hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
+                target_in_shoulder: shoulder_target,
+                hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
+                link_poses: link_poses(world, sim, record.steps),
+                mode: reflex.mode.name(),
+                other_wall_link: r.other_link,
+            });
         }
     }
     let targets = CostTargets {
@@ -298,5 +394,5 @@ pub fn rollout_observed(
         push_off_angle_deg: skill.targets.push_off_angle_deg,
         heading_deg: skill.targets.heading_deg,
     };
-    Ok((outcome(&record, &trace, &targets), trace))
+    Ok(outcome(&record, &samples, &targets))
 }

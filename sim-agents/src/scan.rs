@@ -7,7 +7,7 @@ use pushoff_proto::{ConditionSkill, RolloutOutcome};
 use rayon::prelude::*;
 
 use crate::robot::Robot;
-use crate::rollout::{RolloutError, position_error_bound_m, rollout};
+use crate::rollout::{RolloutError, SkillParams, position_error_bound_m, rollout_outcome};
 
 /// The grid's resolution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,7 +82,7 @@ pub fn scan(robot: &Robot, skill: &ConditionSkill, grid: &ScanGrid) -> Result<Ca
     let points = grid.points(robot.config.skill.inv_k_max)?;
     let rollouts = points
         .par_iter()
-        .map(|&(phi, inv_k)| rollout(robot, skill, phi, inv_k).map(|(o, _)| o))
+        .map(|&(phi, inv_k)| rollout_outcome(robot, skill, SkillParams::theta(phi, inv_k)))
         .collect::<Result<Vec<_>, _>>()?;
     // A grid has at least 2 points, so the 0 is never used.
     let least_cost =

@@ -1538,19 +1538,37 @@ mod digest {
         ("ballbot", "walking-45-90", 35.0, 0.0004),
     ];
 
+    /// `evaluate` is `rollout` without the trace: the same outcome, with or without an observer,
+    /// which sees every step of the trace in order.
     #[test]
-    fn an_observer_sees_every_step_and_changes_nothing() {
+    fn evaluate_is_the_rollout_and_an_observer_sees_every_step_and_changes_nothing() {
         let lib = shipped::library().unwrap();
         let robot = shipped::robot("pushbot").unwrap();
         let skill = &lib.skills[1];
         let (plain, plain_trace) = rollout(&robot, skill, 15.0, 0.004).unwrap();
+        let theta = pushoff_sim::SkillParams::theta(15.0, 0.004);
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, theta, pushoff_sim::EvaluateOptions::default()), plain);
         let mut seen = Vec::new();
-        let mut watch = |trace: &[costs::TraceSample]| seen.push((trace.len(), trace.last().map(|s| s.t_s)));
-        let (watched, trace) = rollout_observed(&robot, skill, 15.0, 0.004, Some(&mut watch)).unwrap();
-        assert_eq!(watched, plain);
-        assert_eq!(trace, plain_trace);
-        assert_eq!(seen.len(), trace.len(), "once per step");
-        assert!(seen.iter().enumerate().all(|(i, (n, t))| *n == i + 1 && *t == Some(trace[i].t_s)));
+        let mut watch = |s: &costs::TraceSample| seen.push(s.clone());
+        let options = pushoff_sim::EvaluateOptions { observer: Some(&mut watch) };
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, theta, options), plain);
+        assert_eq!(seen, plain_trace);
+        // A rollout that cannot run is a failed outcome naming the case.
+        let bad =
+            pushoff_sim::evaluate(&robot, skill, pushoff_sim::SkillParams::theta(f64::NAN, 0.0), Default::default());
+        assert!(bad.blew_up && !bad.succeeded() && bad.robot == "pushbot", "{bad:?}");
+        let e = pushoff_sim::SkillParams { time_exponent: Some(2.5), ..theta };
+        assert!(pushoff_sim::evaluate(&robot, skill, e, Default::default()).blew_up);
+        // The time exponent given is the one the rollout runs with: the robot's own (0.5) as
+        // its TOML, another as a robot whose TOML says it.
+        let own = pushoff_sim::SkillParams { time_exponent: Some(0.5), ..theta };
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, own, Default::default()), plain);
+        let mut slow = robot.clone();
+        slow.config.skill.time_exponent = 1.2;
+        let (want, _) = rollout(&slow, skill, 15.0, 0.004).unwrap();
+        let given = pushoff_sim::SkillParams { time_exponent: Some(1.2), ..theta };
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, given, Default::default()), want);
+        assert_ne!(want, plain);
     }
 
     #[test]
