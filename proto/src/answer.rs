@@ -61,13 +61,21 @@ pub struct Theta {
     pub evaluations: u64,
     /// Where it comes from.
     pub source: ThetaSource,
+    /// The push's time exponent e (duration = human mean x s^e) when it was tuned with theta (a
+    /// run with `--time-exponent`); absent: the robot's own (`RobotSummary::time_exponent`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<f64>,
 }
 
 impl Theta {
-    /// Checks phi in [-90, 90] degrees, 1/k in [0, `inv_k_max`] and a finite non-negative cost.
+    /// Checks phi in [-90, 90] degrees, 1/k in [0, `inv_k_max`], the time exponent in [0, 2]
+    /// and a finite non-negative cost.
     pub fn validate(&self, inv_k_max: f64) -> Result<(), ProtoError> {
         in_range("theta.phi_deg", self.phi_deg, -crate::PHI_MAX_DEG, crate::PHI_MAX_DEG)?;
         in_range("theta.inv_k", self.inv_k, 0.0, inv_k_max)?;
+        if let Some(e) = self.time_exponent {
+            in_range("theta.time_exponent", e, 0.0, crate::TIME_EXPONENT_MAX)?;
+        }
         if let Some(c) = self.cost_total {
             in_range("theta.cost_total", c, 0.0, crate::FAILED_ROLLOUT_COST)?;
         }

@@ -121,6 +121,9 @@ pub struct BestTheta {
     pub cost_total: f64,
     /// Its position error e_p, m (absent for a failed rollout).
     pub pos_error_m: Option<f64>,
+    /// Its time exponent, when the campaign tunes it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<f64>,
 }
 
 /// Status of one campaign, published on `{prefix}/campaign/{robot}/{condition}`.
@@ -181,6 +184,11 @@ pub struct CampaignResult {
     pub evaluations: u64,
     /// Why each run stopped (the first run, then each restart).
     pub stopped_by: Vec<StopReason>,
+    /// The weights (w_p, w_a, w_h) of the objective the campaign minimised, when not the
+    /// paper's: `best` and `best_cost_per_generation` are then by w_p c_p + w_a c_a + w_h c_h
+    /// ([`RolloutOutcome::objective`]); `cost_total` stays the paper's c_t.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<[f64; 3]>,
 }
 
 /// The seed of the campaign of `robot` at `condition` in a run seeded `run_seed`: the run seed
@@ -216,8 +224,9 @@ impl CampaignResult {
             if self.copy_and_scale.robot != self.best.robot || self.copy_and_scale.condition != self.best.condition {
                 return Err(inconsistent("copy_and_scale", "is of another robot or condition"));
             }
-            if self.best.cost_total > self.copy_and_scale.cost_total {
-                return Err(inconsistent("best.cost_total", "is above the copy-and-scale cost"));
+            let weights = self.weights.unwrap_or(crate::COST_WEIGHTS);
+            if self.best.objective(&weights) > self.copy_and_scale.objective(&weights) {
+                return Err(inconsistent("best", "is worse than copy-and-scale by the campaign's objective"));
             }
             if self.evaluations == 0 {
                 return Err(inconsistent("evaluations", "is 0"));

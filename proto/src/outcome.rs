@@ -69,6 +69,10 @@ pub struct RolloutOutcome {
     pub first_contact_s: Option<f64>,
     /// Simulation steps run.
     pub steps: u64,
+    /// The push's time exponent the rollout ran with, when its trial gave one (absent: the
+    /// robot's own); an agent echoes the trial's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<f64>,
 }
 
 impl RolloutOutcome {
@@ -95,12 +99,27 @@ impl RolloutOutcome {
             blew_up: false,
             first_contact_s: None,
             steps: 0,
+            time_exponent: None,
         }
     }
 
     /// True when none of the failure flags is set.
     pub fn succeeded(&self) -> bool {
         self.contact && !self.fell && !self.blew_up
+    }
+
+    /// The objective `w_p c_p + w_a c_a + w_h c_h` of this outcome with `weights` (the
+    /// paper's [`COST_WEIGHTS`] give `cost_total`), at most [`FAILED_ROLLOUT_COST`]; a failed
+    /// rollout's is its `cost_total`.
+    pub fn objective(&self, weights: &[f64; 3]) -> f64 {
+        if *weights == COST_WEIGHTS {
+            return self.cost_total;
+        }
+        let f = match (self.cost_position, self.cost_angle, self.cost_heading) {
+            (Some(p), Some(a), Some(h)) => weights[0] * p + weights[1] * a + weights[2] * h,
+            _ => self.cost_total,
+        };
+        if f.is_finite() { f.min(FAILED_ROLLOUT_COST) } else { FAILED_ROLLOUT_COST }
     }
 
     /// The position error, or [`f64::NAN`] for a rollout that has none (for tables and sums).
@@ -126,6 +145,9 @@ impl crate::Message for RolloutOutcome {
         in_range("phi_deg", self.phi_deg, -PHI_MAX_DEG, PHI_MAX_DEG)?;
         in_range("inv_k", self.inv_k, 0.0, 1.0)?;
         in_range("cost_total", self.cost_total, 0.0, FAILED_ROLLOUT_COST)?;
+        if let Some(e) = self.time_exponent {
+            in_range("time_exponent", e, 0.0, crate::TIME_EXPONENT_MAX)?;
+        }
         for (field, v) in [
             ("cost_position", self.cost_position),
             ("cost_angle", self.cost_angle),

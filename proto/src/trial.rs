@@ -104,6 +104,11 @@ pub struct Trial {
     /// How long the lease lasts from when it was handed out, ms (then the trial goes to
     /// another agent).
     pub lease_ms: u64,
+    /// The push's time exponent e to run with (duration = human mean x s^e), in [0, 2], when
+    /// the run tunes it (`run --time-exponent`); absent: the robot's own. The outcome must
+    /// echo it in its `time_exponent` (an outcome without it is refused).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<f64>,
 }
 
 /// The reply of the lease queryable.
@@ -303,6 +308,14 @@ pub struct RunPlan {
     pub max_evaluations: u64,
     /// Lease length, ms.
     pub lease_ms: u64,
+    /// Weights (w_p, w_a, w_h) of the objective w_p c_p + w_a c_a + w_h c_h the campaigns
+    /// minimise; absent: the paper's (100, 0.01, 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<[f64; 3]>,
+    /// The range [lo, hi] within [0, 2] of the push's time exponent tuned as a third parameter
+    /// (lo = hi holds it there); absent: each robot's own, fixed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<[f64; 2]>,
 }
 
 impl crate::Message for RunPlan {
@@ -323,6 +336,18 @@ impl crate::Message for RunPlan {
         }
         positive("max_evaluations", self.max_evaluations as f64, 1e7)?;
         positive("lease_ms", self.lease_ms as f64, 3.6e6)?;
+        if let Some(w) = self.weights {
+            for v in w {
+                in_range("weights", v, 0.0, f64::MAX)?;
+            }
+            if w.iter().all(|v| *v == 0.0) {
+                return Err(ProtoError::Inconsistent { what: "run plan", field: "weights", why: "all zero" });
+            }
+        }
+        if let Some([lo, hi]) = self.time_exponent {
+            in_range("time_exponent", lo, 0.0, crate::TIME_EXPONENT_MAX)?;
+            in_range("time_exponent", hi, lo, crate::TIME_EXPONENT_MAX)?;
+        }
         Ok(())
     }
 }

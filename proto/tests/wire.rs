@@ -72,6 +72,7 @@ fn outcome() -> RolloutOutcome {
         blew_up: false,
         first_contact_s: Some(0.501),
         steps: 2502,
+        time_exponent: None,
     }
 }
 
@@ -123,7 +124,14 @@ fn trajectory() -> PushTrajectory {
 }
 
 fn theta() -> Theta {
-    Theta { phi_deg: -20.5, inv_k: 0.005, cost_total: Some(57.25), evaluations: 241, source: ThetaSource::Optimised }
+    Theta {
+        phi_deg: -20.5,
+        inv_k: 0.005,
+        cost_total: Some(57.25),
+        evaluations: 241,
+        source: ThetaSource::Optimised,
+        time_exponent: None,
+    }
 }
 
 /// A message kind: its name, its sample encoded as a file is written, and a check that decodes
@@ -175,7 +183,13 @@ fn samples() -> Vec<Sample> {
         generation: 12,
         evaluations: 73,
         max_evaluations: 240,
-        best: Some(BestTheta { phi_deg: -20.5, inv_k: 0.005, cost_total: 57.25, pos_error_m: Some(0.25) }),
+        best: Some(BestTheta {
+            phi_deg: -20.5,
+            inv_k: 0.005,
+            cost_total: 57.25,
+            pos_error_m: Some(0.25),
+            time_exponent: None,
+        }),
         done: false,
         trials: TrialCounters {
             issued: 80,
@@ -193,6 +207,7 @@ fn samples() -> Vec<Sample> {
         best_cost_per_generation: vec![99.5, 70.0, 57.25],
         evaluations: 13,
         stopped_by: vec![StopReason::TolCost, StopReason::MaxEvaluations],
+        weights: None,
     };
     let campaigns = CampaignsFile {
         schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
@@ -238,6 +253,7 @@ fn samples() -> Vec<Sample> {
         phi_deg: -20.5,
         inv_k: 0.005,
         lease_ms: 60000,
+        time_exponent: None,
     };
     let trial_outcome = TrialOutcome {
         schema_version: TRIAL_SCHEMA_VERSION,
@@ -273,6 +289,8 @@ fn samples() -> Vec<Sample> {
         seed: 1,
         max_evaluations: 240,
         lease_ms: 60000,
+        weights: None,
+        time_exponent: None,
     };
     vec![
         entry(
@@ -491,17 +509,18 @@ mod round_trip {
     }
 
     prop_compose! {
-        fn outcome_s()(robot in name(), condition in cond(), th in (num(), num(), num()), costs in (opt(), opt(), opt(), opt()),
-                       rest in (num(), num(), num()), flags in (any::<bool>(), any::<bool>(), any::<bool>()),
-                       first in opt(), steps in any::<u64>()) -> RolloutOutcome {
-            RolloutOutcome {
-                schema_version: OUTCOME_SCHEMA_VERSION, robot, condition, phi_deg: th.0, inv_k: th.1, cost_total: th.2,
-                cost_position: costs.0, cost_angle: costs.1, cost_heading: costs.2, pos_error_m: costs.3,
-                impulse_ns: rest.0, max_force_n: rest.1, other_impulse_ns: rest.2 * 0.5, contact_duration_s: rest.2,
-                contact: flags.0, fell: flags.1, blew_up: flags.2, first_contact_s: first, steps,
+            fn outcome_s()(robot in name(), condition in cond(), th in (num(), num(), num()), costs in (opt(), opt(), opt(), opt()),
+                           rest in (num(), num(), num()), flags in (any::<bool>(), any::<bool>(), any::<bool>()),
+                           first in opt(), steps in any::<u64>()) -> RolloutOutcome {
+                RolloutOutcome {
+                    schema_version: OUTCOME_SCHEMA_VERSION, robot, condition, phi_deg: th.0, inv_k: th.1, cost_total: th.2,
+                    cost_position: costs.0, cost_angle: costs.1, cost_heading: costs.2, pos_error_m: costs.3,
+                    impulse_ns: rest.0, max_force_n: rest.1, other_impulse_ns: rest.2 * 0.5, contact_duration_s: rest.2,
+                    contact: flags.0, fell: flags.1, blew_up: flags.2, first_contact_s: first, steps,
+    time_exponent: None,
+                }
             }
         }
-    }
 
     fn counters() -> impl Strategy<Value = TrialCounters> {
         (any::<[u32; 9]>()).prop_map(|c| TrialCounters {
@@ -539,7 +558,7 @@ mod round_trip {
 
         #[test]
         fn answers(s in skill_s(), robot in name(), t in (num(), num(), opt(), any::<u64>()), rev in any::<u64>(), w in num(), key in ".{0,300}", error in ".{0,80}") {
-            let theta = Theta { phi_deg: t.0, inv_k: t.1, cost_total: t.2, evaluations: t.3, source: ThetaSource::Interpolated };
+            let theta = Theta { phi_deg: t.0, inv_k: t.1, cost_total: t.2, evaluations: t.3, source: ThetaSource::Interpolated, time_exponent: None };
             let a = SkillAnswer { schema_version: ANSWER_SCHEMA_VERSION, robot, condition: s.condition, speed_mps: Some(1.6), interpolated: true,
                 extrapolated: false, blend: vec![BlendPart { condition: s.condition, weight: w }], skill: s, theta: Some(theta), revision: rev };
             serde_round_trip(&a);
@@ -552,7 +571,7 @@ mod round_trip {
         fn outcomes_and_campaigns(o in outcome_s(), c in outcome_s(), hist in prop::collection::vec(num(), 0..10),
                                   evals in any::<u64>(), stops in prop::collection::vec(stop(), 0..4), seed in any::<u64>()) {
             serde_round_trip(&o);
-            let r = CampaignResult { campaign: "x/y".into(), best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops };
+            let r = CampaignResult { campaign: "x/y".into(), best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops, weights: None };
             serde_round_trip(&r);
             serde_round_trip(&CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations: evals, campaigns: vec![r] });
         }
@@ -562,7 +581,7 @@ mod round_trip {
                                   done in any::<bool>(), trials in counters(), m in (num(), num(), num(), num()), speeds in [opt(), opt()]) {
             let status = CampaignStatus { schema_version: CAMPAIGN_STATUS_SCHEMA_VERSION, robot: robot.clone(), condition, generation: g,
                 evaluations: g / 2, max_evaluations: g / 3,
-                best: best.map(|b| BestTheta { phi_deg: b.0, inv_k: b.1, cost_total: b.2, pos_error_m: b.3 }), done, trials };
+                best: best.map(|b| BestTheta { phi_deg: b.0, inv_k: b.1, cost_total: b.2, pos_error_m: b.3, time_exponent: None }), done, trials };
             serde_round_trip(&status);
             let summary = RobotSummary { name: robot, mass_kg: m.0, reach_m: m.1, kp_x: m.2, inv_k_max: m.3,
                 profile: ScenarioProfile::Paper, approach_mps: speeds, force_model: ForceModel::Offset,
@@ -593,7 +612,7 @@ mod round_trip {
             serde_round_trip(&LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.clone(), robots: robots.clone(), max_trials: n });
             let id = TrialId { campaign: format!("{}/{}/{run}", o.robot, o.condition), generation: g, index: i as usize };
             let trial = Trial { id: id.clone(), lease, robot: o.robot.clone(), robot_hash: text.0.clone(), condition: o.condition,
-                skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2 };
+                skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2, time_exponent: None };
             serde_round_trip(&LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials: vec![trial] });
             serde_round_trip(&LeaseReply::NoWork { schema_version: TRIAL_SCHEMA_VERSION, retry_after_ms: retry, finished: done });
             let t = TrialOutcome { schema_version: TRIAL_SCHEMA_VERSION, trial: id, lease, agent: agent.clone(), outcome: o.clone() };
@@ -607,7 +626,7 @@ mod round_trip {
             serde_round_trip(&RunSummary { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, evaluations: lease, trials: counters,
                 starts: seed, agents_seen: robots.clone(), wall_s: th.0 });
             serde_round_trip(&RunPlan { schema_version: TRIAL_SCHEMA_VERSION, robots, conditions: vec![o.condition], seed,
-                max_evaluations: g, lease_ms: lease });
+                max_evaluations: g, lease_ms: lease, weights: Some([th.0.abs() + 1.0, 0.01, 1.0]), time_exponent: Some([0.0, 2.0]) });
         }
 
         #[test]

@@ -27,7 +27,7 @@ use pushoff_proto::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Campaign, CampaignError, Stopping, Told, TrialSpec};
+use crate::campaign::{Campaign, CampaignError, ParameterSpace, Stopping, Told, TrialSpec};
 
 /// Settings of the broker.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,6 +213,7 @@ impl Broker {
     ) -> Result<Broker, ProtoError> {
         let mut slots = Vec::new();
         let stopping = Stopping { max_evaluations: plan.max_evaluations, ..Stopping::default() };
+        let space = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
         for name in &plan.robots {
             let (summary, hash) = robots.iter().find(|(r, _)| &r.name == name).ok_or_else(|| ProtoError::Unknown {
                 what: "robot",
@@ -226,7 +227,7 @@ impl Broker {
                     known: library.skills.iter().map(|s| s.condition.name()).collect::<Vec<_>>().join(", "),
                 })?;
                 let seed = pushoff_proto::campaign_seed(plan.seed, name, condition);
-                let campaign = Campaign::new(summary, skill, seed, &stopping);
+                let campaign = Campaign::in_space(summary, skill, seed, &stopping, space);
                 slots.push(Slot {
                     campaign,
                     skill: skill.clone(),
@@ -409,6 +410,7 @@ impl Broker {
                 phi_deg: spec.phi_deg,
                 inv_k: spec.inv_k,
                 lease_ms: self.settings.lease_ms,
+                time_exponent: spec.time_exponent,
             });
         }
         self.queue = kept;
@@ -487,10 +489,16 @@ impl Broker {
         }
         if let Some(spec) = self.specs.get(&id)
             && (spec.phi_deg.to_bits() != t.outcome.phi_deg.to_bits()
-                || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits())
+                || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits()
+                || spec.time_exponent.map(f64::to_bits) != t.outcome.time_exponent.map(f64::to_bits))
         {
             self.slots[k].counters.rejected.invalid += 1;
-            return Err(Refusal::Invalid { trial: id.to_string(), why: "its theta is not the trial's".into() });
+            let why = if spec.time_exponent.map(f64::to_bits) == t.outcome.time_exponent.map(f64::to_bits) {
+                "its theta is not the trial's"
+            } else {
+                "its time_exponent is not the trial's"
+            };
+            return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
         }
         self.accept(k, t)
     }

@@ -20,7 +20,8 @@
 //! serialisable: a checkpoint after every tell resumes exactly.
 
 use pushoff_proto::{
-    CampaignResult, Condition, ConditionSkill, FAILED_ROLLOUT_COST, RobotSummary, RolloutOutcome, StopReason,
+    COST_WEIGHTS, CampaignResult, Condition, ConditionSkill, RobotSummary, RolloutOutcome, StopReason,
+    TIME_EXPONENT_MAX,
 };
 use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,118 @@ pub struct TrialSpec {
     pub phi_deg: f64,
     /// 1/k, m/N.
     pub inv_k: f64,
+    /// The push's time exponent, when the campaign's space holds it ([`ParameterSpace`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_exponent: Option<f64>,
+}
+
+impl TrialSpec {
+    /// What a rollout of this trial runs with.
+    pub fn params(&self) -> SkillParams {
+        SkillParams { phi_deg: self.phi_deg, inv_k: self.inv_k, time_exponent: self.time_exponent }
+    }
+}
+
+/// What a campaign searches and what it minimises: theta = (phi, 1/k) always; the push's time
+/// exponent e as a third parameter when `time_exponent` is a range lo < hi (held at lo when lo
+/// = hi; each robot's own when absent); the objective `w_p c_p + w_a c_a + w_h c_h` with
+/// `weights`. The paper's space (the default) is (phi, 1/k) and c_t.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ParameterSpace {
+    /// Weights (w_p, w_a, w_h) of c_p, c_a and c_h.
+    pub weights: [f64; 3],
+    /// The range of the time exponent, or `None` for the robot's own.
+    pub time_exponent: Option<[f64; 2]>,
+}
+
+impl Default for ParameterSpace {
+    fn default() -> Self {
+        ParameterSpace { weights: COST_WEIGHTS, time_exponent: None }
+    }
+}
+
+/// Why a parameter space was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpaceError {
+    /// A weight that is negative or not finite, or all of them zero.
+    #[error("weights {0:?}: each must be a finite number >= 0, and one above 0")]
+    Weights([f64; 3]),
+    /// A time exponent range out of [0, 2] or upside down.
+    #[error("time exponent range {0:?}: expected lo <= hi within [0, {TIME_EXPONENT_MAX}]")]
+    TimeExponent([f64; 2]),
+}
+
+impl ParameterSpace {
+    /// The space of a run plan's `weights` and `time_exponent` (absent: the paper's).
+    pub fn of_plan(weights: Option<[f64; 3]>, time_exponent: Option<[f64; 2]>) -> ParameterSpace {
+        ParameterSpace { weights: weights.unwrap_or(COST_WEIGHTS), time_exponent }
+    }
+
+    /// Checks the weights and the range.
+    pub fn check(&self) -> Result<(), SpaceError> {
+        let w = self.weights;
+        if w.iter().any(|v| !v.is_finite() || *v < 0.0) || w.iter().all(|v| *v == 0.0) {
+            return Err(SpaceError::Weights(w));
+        }
+        if let Some(r) = self.time_exponent
+            && !(r[0].is_finite() && r[1].is_finite() && 0.0 <= r[0] && r[0] <= r[1] && r[1] <= TIME_EXPONENT_MAX)
+        {
+            return Err(SpaceError::TimeExponent(r));
+        }
+        Ok(())
+    }
+
+    /// True for the paper's space.
+    pub fn is_papers(&self) -> bool {
+        *self == ParameterSpace::default()
+    }
+
+    /// The weights when not the paper's (for [`CampaignResult::weights`]).
+    pub fn custom_weights(&self) -> Option<[f64; 3]> {
+        (self.weights != COST_WEIGHTS).then_some(self.weights)
+    }
+
+    /// The free range of the time exponent (lo < hi), if it is a parameter.
+    fn free_exponent(&self) -> Option<[f64; 2]> {
+        self.time_exponent.filter(|[lo, hi]| lo < hi)
+    }
+
+    /// Normalised parameters: 2, or 3 with a free time exponent.
+    pub fn dim(&self) -> usize {
+        if self.free_exponent().is_some() { 3 } else { 2 }
+    }
+
+    /// The objective of an outcome ([`RolloutOutcome::objective`] with the weights).
+    pub fn objective(&self, o: &RolloutOutcome) -> f64 {
+        o.objective(&self.weights)
+    }
+
+    /// The time exponent of the copy-and-scale trial, for a robot whose own is `own`: the own
+    /// clamped into the range, or none without a range.
+    fn start_exponent(&self, own: f64) -> Option<f64> {
+        self.time_exponent.map(|[lo, hi]| own.clamp(lo, hi))
+    }
+
+    /// The parameters of normalised `u`: theta linear on the robot's bounds
+    /// (phi in [-90, 90], 1/k in [0, `inv_k_max`]), e linear on its range.
+    fn params_of_u(&self, u: &[f64], inv_k_max: f64) -> SkillParams {
+        let (phi_deg, inv_k) = theta_of_u(u, inv_k_max);
+        let time_exponent = match (self.free_exponent(), self.time_exponent) {
+            (Some([lo, hi]), _) => Some(lo + 0.5 * (u[2] + 1.0) * (hi - lo)),
+            (None, Some([lo, _])) => Some(lo),
+            (None, None) => None,
+        };
+        SkillParams { phi_deg, inv_k, time_exponent }
+    }
+
+    /// The normalised start: copy-and-scale's theta, and the start exponent.
+    fn u_start(&self, inv_k: f64, inv_k_max: f64, own: f64) -> Vec<f64> {
+        let mut u = u_of_copy_and_scale(inv_k, inv_k_max).to_vec();
+        if let Some([lo, hi]) = self.free_exponent() {
+            u.push(2.0 * (own.clamp(lo, hi) - lo) / (hi - lo) - 1.0);
+        }
+        u
+    }
 }
 
 /// Why a campaign or its evaluator failed.
@@ -124,8 +237,7 @@ impl Evaluator for LocalEvaluator {
             .iter()
             .find(|r| r.config.name == robot)
             .ok_or_else(|| CampaignError::UnknownRobot { robot: robot.to_owned() })?;
-        let theta = |t: &TrialSpec| SkillParams::theta(t.phi_deg, t.inv_k);
-        Ok(trials.par_iter().map(|t| evaluate(r, skill, theta(t), EvaluateOptions::default())).collect())
+        Ok(trials.par_iter().map(|t| evaluate(r, skill, t.params(), EvaluateOptions::default())).collect())
     }
 }
 
@@ -289,10 +401,16 @@ pub struct Campaign {
     pub condition: Condition,
     seed: u64,
     stopping: Stopping,
+    /// What it searches and minimises.
+    #[serde(default)]
+    space: ParameterSpace,
     /// Starting point in u.
-    u0: [f64; 2],
+    u0: Vec<f64>,
     /// Copy-and-scale 1/k.
     k0: f64,
+    /// The time exponent of the copy-and-scale trial (none in the paper's space).
+    #[serde(default)]
+    e0: Option<f64>,
     phase: Phase,
     best: Option<RolloutOutcome>,
     copy_and_scale: Option<RolloutOutcome>,
@@ -307,6 +425,17 @@ impl Campaign {
     /// A campaign of `robot` on `skill`, seeded `seed` (a run seeds it
     /// [`pushoff_proto::campaign_seed`] of its seed and the case).
     pub fn new(robot: &RobotSummary, skill: &ConditionSkill, seed: u64, stopping: &Stopping) -> Campaign {
+        Campaign::in_space(robot, skill, seed, stopping, ParameterSpace::default())
+    }
+
+    /// A campaign over `space` (checked by the caller: [`ParameterSpace::check`]).
+    pub fn in_space(
+        robot: &RobotSummary,
+        skill: &ConditionSkill,
+        seed: u64,
+        stopping: &Stopping,
+        space: ParameterSpace,
+    ) -> Campaign {
         let theta = pushoff_skill::retarget::copy_and_scale(robot, skill);
         let k0 = theta.inv_k;
         Campaign {
@@ -315,8 +444,10 @@ impl Campaign {
             condition: skill.condition,
             seed,
             stopping: *stopping,
-            u0: u_of_copy_and_scale(k0, robot.inv_k_max),
+            space,
+            u0: space.u_start(k0, robot.inv_k_max, robot.time_exponent),
             k0,
+            e0: space.start_exponent(robot.time_exponent),
             phase: Phase::CopyAndScale { outcome: None },
             best: None,
             copy_and_scale: None,
@@ -339,9 +470,11 @@ impl Campaign {
     /// The trials of the current step not told yet (none once done). Asking again gives the same
     /// trials with the same ids until their step closes.
     pub fn pending(&mut self) -> Vec<TrialSpec> {
-        let (copy_id, k0) = (self.copy_id(), self.k0);
+        let (copy_id, k0, e0, space) = (self.copy_id(), self.k0, self.e0, self.space);
         match &mut self.phase {
-            Phase::CopyAndScale { outcome: None } => vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0 }],
+            Phase::CopyAndScale { outcome: None } => {
+                vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0, time_exponent: e0 }]
+            }
             Phase::CopyAndScale { .. } | Phase::Done => Vec::new(),
             Phase::Run { es, outcomes, .. } => {
                 let cands = es.ask();
@@ -350,8 +483,8 @@ impl Campaign {
                     .into_iter()
                     .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))
                     .map(|c| {
-                        let (phi_deg, inv_k) = theta_of_u(&c.x, k_max);
-                        TrialSpec { phi_deg, inv_k, id: c.id }
+                        let p = space.params_of_u(&c.x, k_max);
+                        TrialSpec { phi_deg: p.phi_deg, inv_k: p.inv_k, time_exponent: p.time_exponent, id: c.id }
                     })
                     .collect()
             }
@@ -420,7 +553,9 @@ impl Campaign {
 
     /// Processes the current step with the outcomes in; true when the best improved.
     fn close(&mut self) -> Result<bool, CampaignError> {
-        let before = self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total);
+        let space = self.space;
+        let score = |o: &Option<RolloutOutcome>| o.as_ref().map_or(f64::INFINITY, |b| space.objective(b));
+        let before = score(&self.best);
         match std::mem::replace(&mut self.phase, Phase::Done) {
             Phase::CopyAndScale { outcome: Some(o) } => {
                 self.used = 1;
@@ -435,13 +570,13 @@ impl Campaign {
                 for (c, o) in cands.iter().zip(outcomes) {
                     let Some(o) = o else { continue };
                     self.used += 1;
-                    run_best = run_best.min(o.cost_total);
-                    if self.best.as_ref().is_none_or(|b| o.cost_total < b.cost_total) {
+                    // Finite: failed rollouts carry FAILED_ROLLOUT_COST, and outcomes are
+                    // validated where they enter.
+                    let f = space.objective(&o);
+                    run_best = run_best.min(f);
+                    if self.best.as_ref().is_none_or(|b| f < space.objective(b)) {
                         self.best = Some(o.clone());
                     }
-                    // Told values are finite: failed rollouts carry FAILED_ROLLOUT_COST, and
-                    // outcomes are validated where they enter.
-                    let f = if o.cost_total.is_finite() { o.cost_total } else { FAILED_ROLLOUT_COST };
                     es.tell(&c.id, f).map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
                 }
                 if !complete {
@@ -449,13 +584,13 @@ impl Campaign {
                         .map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
                 }
                 self.generations += 1;
-                self.history.push(self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total));
+                self.history.push(score(&self.best));
                 run_history.push(run_best);
                 self.phase = self.after_generation(es, run_best, run_history);
             }
             other => self.phase = other,
         }
-        Ok(self.best.as_ref().map_or(f64::INFINITY, |b| b.cost_total) < before)
+        Ok(score(&self.best) < before)
     }
 
     /// A fresh CMA-ES run: from the copy-and-scale point first, from a seeded point on restarts.
@@ -474,8 +609,14 @@ impl Campaign {
 
     /// The stopping rules after a generation: go on, restart or stop.
     fn after_generation(&mut self, mut es: Box<Cmaes>, run_best: f64, run_history: Vec<f64>) -> Phase {
-        let verdict =
-            self.stopping.verdict(self.used, &run_history, run_best, es.max_std(), default_lambda(2), self.restarts);
+        let verdict = self.stopping.verdict(
+            self.used,
+            &run_history,
+            run_best,
+            es.max_std(),
+            default_lambda(self.u0.len()),
+            self.restarts,
+        );
         let Some((reason, restart)) = verdict else {
             let n = es.ask().len();
             return Phase::Run { es, outcomes: vec![None; n], run_best, run_history };
@@ -486,6 +627,11 @@ impl Campaign {
         }
         self.restarts += 1;
         self.new_run()
+    }
+
+    /// What the campaign searches and minimises.
+    pub fn space(&self) -> &ParameterSpace {
+        &self.space
     }
 
     /// True once the campaign has stopped.
@@ -522,6 +668,7 @@ impl Campaign {
             best_cost_per_generation: self.history.clone(),
             evaluations: self.used,
             stopped_by: self.reasons.clone(),
+            weights: self.space.custom_weights(),
         })
     }
 }
@@ -542,7 +689,18 @@ pub fn run_campaign(
     stopping: &Stopping,
     improved: &mut dyn FnMut(&RolloutOutcome, u64),
 ) -> Result<CampaignResult, CampaignError> {
-    let mut c = Campaign::new(robot, skill, seed, stopping);
+    run_campaign_in(robot, skill, evaluator, (seed, stopping, ParameterSpace::default()), improved)
+}
+
+/// [`run_campaign`] over a parameter space of its own.
+pub fn run_campaign_in(
+    robot: &RobotSummary,
+    skill: &ConditionSkill,
+    evaluator: &dyn Evaluator,
+    (seed, stopping, space): (u64, &Stopping, ParameterSpace),
+    improved: &mut dyn FnMut(&RolloutOutcome, u64),
+) -> Result<CampaignResult, CampaignError> {
+    let mut c = Campaign::in_space(robot, skill, seed, stopping, space);
     while !c.is_done() {
         let trials = c.pending();
         let outcomes = evaluator.evaluate(&robot.name, skill, &trials)?;

@@ -1,24 +1,20 @@
-//! Beyond the paper: the campaigns of [`crate::run_campaign`], with the weights of the cost terms
-//! of your choice and, optionally, the push's duration as a third skill parameter.
+//! Beyond the paper: campaigns ([`crate::Campaign`]) over a parameter space of your choice
+//! ([`ParameterSpace`]): the weights of the cost terms and, optionally, the push's duration as a
+//! third skill parameter.
 //!
 //! The paper tunes theta = (phi, 1/k) against c_t = 100 c_p + 0.01 c_a + c_h (`optimize` and
-//! `run` do exactly that). [`explore_case`] minimises `w_p c_p + w_a c_a + w_h c_h` instead, and
-//! with a `time_exponent` range it also tunes the exponent e of the push's duration (human mean
-//! x s^e, the robot TOML's `[skill] time_exponent`, fixed by the paper's method). Everything else
-//! is a campaign's: normalised parameters u in [-1, 1]^n mapped linearly onto the bounds, the
-//! copy-and-scale rollout first (phi = 0, 1/k by dynamic similarity, the robot's exponent),
-//! CMA-ES from there with sigma0 0.3, the same stopping rules ([`Stopping`]) and seeded IPOP restarts
-//! ([`crate::campaign::run_config`]).
-//! With the paper's weights and no exponent range it is a campaign: the same rollouts, the same
-//! result (a test checks it). It runs offline on this machine's cores; the outcomes keep the
-//! paper's c_t in `cost_total`, so they compare with Table III as they are.
+//! `run` do exactly that by default). [`explore_case`] runs the campaign of its settings' space
+//! on this machine's cores and reports the best beside the paper's Table III: with the paper's
+//! weights and no exponent range it is `optimize`'s campaign (a test checks it); `run` and
+//! `optimize` take the same `--weights` and `--time-exponent`, so what an exploration finds can
+//! be served and refined online. The outcomes keep the paper's c_t in `cost_total`, so they
+//! compare with Table III as they are.
 
-use pushoff_proto::{COST_WEIGHTS, ConditionSkill, FAILED_ROLLOUT_COST, RolloutOutcome, StopReason, TIME_EXPONENT_MAX};
-use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
+use pushoff_proto::{COST_WEIGHTS, ConditionSkill, RolloutOutcome, StopReason};
+use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Stopping, default_lambda, run_config, theta_of_u, u_of_copy_and_scale};
-use crate::cmaes::Cmaes;
+use crate::campaign::{LocalEvaluator, ParameterSpace, SpaceError, Stopping, run_campaign_in};
 use crate::table3::PaperRow;
 
 /// What an exploration minimises and over what.
@@ -39,41 +35,22 @@ impl Default for ExploreSettings {
     }
 }
 
-/// Why settings were refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ExploreError {
-    /// A weight that is negative or not finite, or all of them zero.
-    #[error("weights {0:?}: each must be a finite number >= 0, and one above 0")]
-    Weights([f64; 3]),
-    /// A time exponent range out of [0, 2] or upside down.
-    #[error("time exponent range {0:?}: expected lo <= hi within [0, {TIME_EXPONENT_MAX}]")]
-    TimeExponent([f64; 2]),
-}
-
 impl ExploreSettings {
+    /// The campaign's parameter space.
+    pub fn space(&self) -> ParameterSpace {
+        ParameterSpace { weights: self.weights, time_exponent: self.time_exponent }
+    }
+
     /// Checks the weights and the range.
-    pub fn check(&self) -> Result<(), ExploreError> {
-        let w = self.weights;
-        if w.iter().any(|v| !v.is_finite() || *v < 0.0) || w.iter().all(|v| *v == 0.0) {
-            return Err(ExploreError::Weights(w));
-        }
-        if let Some(r) = self.time_exponent
-            && !(r[0].is_finite() && r[1].is_finite() && 0.0 <= r[0] && r[0] <= r[1] && r[1] <= TIME_EXPONENT_MAX)
-        {
-            return Err(ExploreError::TimeExponent(r));
-        }
-        Ok(())
+    pub fn check(&self) -> Result<(), SpaceError> {
+        self.space().check()
     }
 }
 
 /// The objective of an outcome: `w_p c_p + w_a c_a + w_h c_h`, or its `cost_total`
 /// ([`FAILED_ROLLOUT_COST`]) for a failed rollout. With the paper's weights it is `cost_total`.
 pub fn objective(o: &RolloutOutcome, weights: &[f64; 3]) -> f64 {
-    let f = match (o.cost_position, o.cost_angle, o.cost_heading) {
-        (Some(p), Some(a), Some(h)) => weights[0] * p + weights[1] * a + weights[2] * h,
-        _ => o.cost_total,
-    };
-    if f.is_finite() { f } else { FAILED_ROLLOUT_COST }
+    o.objective(weights)
 }
 
 /// The best of one exploration.
@@ -94,67 +71,25 @@ pub struct ExploreResult {
 }
 
 /// Explores one (robot, condition), seeded `seed` (a run seeds it [`pushoff_proto::campaign_seed`]
-/// of its seed and the case, as `optimize` seeds a campaign).
+/// of its seed and the case, as `optimize` seeds a campaign): the campaign of `settings`'
+/// parameter space on this machine's cores.
 pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSettings, seed: u64) -> ExploreResult {
+    let space = settings.space();
+    let evaluator = LocalEvaluator::new(vec![robot.clone()]);
     let summary = robot.summary();
-    let k_max = summary.inv_k_max;
-    let k0 = pushoff_skill::retarget::copy_and_scale(&summary, skill).inv_k;
-
-    // The exponent's range as a parameter (lo < hi), or the one value it is held at.
-    let (free, e0) = match settings.time_exponent {
-        Some([lo, hi]) if lo < hi => (Some([lo, hi]), robot.config.skill.time_exponent.clamp(lo, hi)),
-        Some([lo, _]) => (None, lo),
-        None => (None, robot.config.skill.time_exponent),
-    };
-    let n = if free.is_some() { 3 } else { 2 };
-    let run = |phi_deg: f64, inv_k: f64, e: f64| {
-        let params = SkillParams { phi_deg, inv_k, time_exponent: Some(e) };
-        let o = evaluate(robot, skill, params, EvaluateOptions::default());
-        (objective(&o, &settings.weights), e, o)
-    };
-    let (f0, _, copy) = run(0.0, k0, e0);
-    let mut best = (f0, e0, copy.clone());
-    let mut u0 = u_of_copy_and_scale(k0, k_max).to_vec();
-    if let Some([lo, hi]) = free {
-        u0.push(2.0 * (e0 - lo) / (hi - lo) - 1.0);
+    let result = run_campaign_in(&summary, skill, &evaluator, (seed, &settings.stopping, space), &mut |_, _| {});
+    match result {
+        Ok(r) => ExploreResult {
+            time_exponent: r.best.time_exponent.unwrap_or(summary.time_exponent),
+            objective: space.objective(&r.best),
+            best: r.best,
+            copy_and_scale: r.copy_and_scale,
+            evaluations: r.evaluations,
+            stopped_by: r.stopped_by,
+        },
+        // The local evaluator has the robot and answers every trial: a campaign cannot fail.
+        Err(e) => unreachable!("a local campaign of {}: {e}", summary.name),
     }
-    let (mut used, mut restarts, mut stopped_by) = (1u64, 0u32, Vec::new());
-    'campaign: loop {
-        let config =
-            run_config(format!("explore/run{restarts}"), seed, restarts, &u0, used, settings.stopping.max_evaluations);
-        let mut es = Cmaes::new(config);
-        let (mut run_best, mut run_history) = (FAILED_ROLLOUT_COST, Vec::new());
-        loop {
-            for c in es.ask() {
-                // u -> (theta as a campaign maps it, e in [lo, hi]).
-                let (phi, inv_k) = theta_of_u(&c.x, k_max);
-                let e = free.map_or(e0, |[lo, hi]| lo + 0.5 * (c.x[2] + 1.0) * (hi - lo));
-                let (f, e, o) = run(phi, inv_k, e);
-                used += 1;
-                run_best = run_best.min(f);
-                if f < best.0 {
-                    best = (f, e, o);
-                }
-                if let Err(err) = es.tell(&c.id, f) {
-                    unreachable!("a candidate just asked is told once with a finite value: {err}");
-                }
-            }
-            run_history.push(run_best);
-            match settings.stopping.verdict(used, &run_history, run_best, es.max_std(), default_lambda(n), restarts) {
-                None => {}
-                Some((reason, restart)) => {
-                    stopped_by.push(reason);
-                    if !restart {
-                        break 'campaign;
-                    }
-                    restarts += 1;
-                    break;
-                }
-            }
-        }
-    }
-    let (objective, time_exponent, best) = best;
-    ExploreResult { time_exponent, objective, best, copy_and_scale: copy, evaluations: used, stopped_by }
 }
 
 /// One explored (robot, condition), as `pushoff-server explore --json` prints it.
@@ -251,6 +186,8 @@ pub fn explore_markdown(cases: &[ExploredCase], paper: &[PaperRow]) -> String {
 
 #[cfg(test)]
 mod tests {
+    use pushoff_proto::FAILED_ROLLOUT_COST;
+
     use super::*;
 
     #[test]

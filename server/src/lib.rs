@@ -51,12 +51,11 @@ mod table3;
 
 pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use campaign::{
-    Campaign, CampaignError, Evaluator, LocalEvaluator, Stopping, Told, TrialSpec, id_text, run_campaign,
+    Campaign, CampaignError, Evaluator, LocalEvaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, id_text,
+    run_campaign, run_campaign_in,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
-pub use explore::{
-    ExploreError, ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown, objective,
-};
+pub use explore::{ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown, objective};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
 pub use report::{ReportError, write_report};
 pub use seeds::{STEADY_FRACTION, SeedRun, optimize_cases, seeds_markdown};
@@ -65,5 +64,5 @@ pub use service::{
     serve_improvement, serve_skills, trajectory_of_key, trajectory_query,
 };
 pub use state::{FileJournal, StateDir, StateError, write_atomic};
-pub use store::{AnswerError, SkillStore, ThetaError};
+pub use store::{AnswerError, SkillStore, ThetaError, optimised_theta};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, WallBound, paper_table3, table3_csv, table3_markdown};

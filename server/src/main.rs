@@ -10,10 +10,10 @@ use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
 use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Condition, Message, RunPlan, SkillLibrary, outln};
-use pushoff_server::run::write_results;
+use pushoff_server::run::{settings_line, write_results};
 use pushoff_server::{
-    ExploreSettings, ExploredCase, LocalEvaluator, SeedRun, SkillStore, Stopping, explore_case, explore_markdown,
-    optimize_cases, seeds_markdown, serve_skills,
+    ExploreSettings, ExploredCase, LocalEvaluator, ParameterSpace, SeedRun, SkillStore, Stopping, explore_case,
+    explore_markdown, optimize_cases, seeds_markdown, serve_skills,
 };
 use pushoff_sim::{Robot, shipped};
 
@@ -38,6 +38,38 @@ struct Inputs {
     /// the library.
     #[arg(long, value_delimiter = ',')]
     conditions: Vec<Condition>,
+}
+
+/// What the campaigns search and minimise (the paper's by default).
+#[derive(Debug, Clone, clap::Args)]
+struct SpaceArgs {
+    /// Weights w_p,w_a,w_h of c_p (m), c_a (degrees) and c_h (degrees) in the objective the
+    /// campaigns minimise; the paper's by default (its c_t). Table III's c_t stays the paper's.
+    #[arg(long, value_delimiter = ',', default_value = "100,0.01,1", allow_hyphen_values = true)]
+    weights: Vec<f64>,
+    /// Tune the push's time exponent e (duration = human mean x s^e) within LO,HI (inside
+    /// [0, 2]) as a third parameter (LO = HI holds it there); default: each robot's `[skill]
+    /// time_exponent`, fixed.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    time_exponent: Vec<f64>,
+}
+
+impl SpaceArgs {
+    /// The parameter space, checked.
+    fn space(&self) -> anyhow::Result<ParameterSpace> {
+        let weights: [f64; 3] =
+            self.weights.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!("--weights takes three numbers w_p,w_a,w_h, got {}", self.weights.len())
+            })?;
+        let time_exponent = match self.time_exponent.as_slice() {
+            [] => None,
+            [lo, hi] => Some([*lo, *hi]),
+            other => anyhow::bail!("--time-exponent takes two numbers LO,HI, got {}", other.len()),
+        };
+        let space = ParameterSpace { weights, time_exponent };
+        space.check().map_err(|e| anyhow::anyhow!("--weights or --time-exponent: {e}"))?;
+        Ok(space)
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -70,6 +102,8 @@ enum Command {
         /// Seed of the synthetic study and of the campaigns.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        #[command(flatten)]
+        space: SpaceArgs,
         /// How long a trial's lease lasts, s (then it goes to another agent).
         #[arg(long, default_value_t = 60.0)]
         lease_s: f64,
@@ -120,6 +154,8 @@ enum Command {
         /// Evaluation budget per campaign (all its restarts together).
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
+        #[command(flatten)]
+        space: SpaceArgs,
         /// Scenario profile of every robot, overriding its TOML: paper (the humans' approach
         /// speeds and targets; the default of robot TOMLs) or dynamic-similarity.
         #[arg(long)]
@@ -142,6 +178,8 @@ enum Command {
         /// Run seeds, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
         seeds: Vec<u64>,
+        #[command(flatten)]
+        space: SpaceArgs,
         /// Evaluation budget per campaign (all its restarts together).
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
@@ -154,13 +192,8 @@ enum Command {
     Explore {
         #[command(flatten)]
         inputs: Inputs,
-        /// Weights w_p,w_a,w_h of c_p (m), c_a (degrees) and c_h (degrees); the paper's by default.
-        #[arg(long, value_delimiter = ',', default_value = "100,0.01,1", allow_hyphen_values = true)]
-        weights: Vec<f64>,
-        /// Tune the time exponent e within LO,HI (inside [0, 2]) as a third parameter (LO = HI
-        /// holds it there); default: each robot's `[skill] time_exponent`, fixed.
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-        time_exponent: Vec<f64>,
+        #[command(flatten)]
+        space: SpaceArgs,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -316,6 +349,7 @@ struct RunArgs {
     local_agents: Option<usize>,
     max_evals: u64,
     seed: u64,
+    space: SpaceArgs,
     lease_s: f64,
     exit_when_done: bool,
     foxglove: Option<String>,
@@ -369,6 +403,7 @@ fn run_inputs(args: &RunArgs, state: &pushoff_server::StateDir) -> anyhow::Resul
         "--lease-s {}: expected 0.1 to 3600 s",
         args.lease_s
     );
+    let space = args.space.space()?;
     let mut robots: Vec<Robot> = Vec::new();
     for spec in &args.inputs.robots {
         robots.push(shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?);
@@ -398,6 +433,14 @@ fn run_inputs(args: &RunArgs, state: &pushoff_server::StateDir) -> anyhow::Resul
             plan.seed,
             plan.max_evaluations
         );
+        let planned = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
+        anyhow::ensure!(
+            planned == space,
+            "{} holds a run with --weights {} and --time-exponent {}: start it with the same to resume it, or give another --state (or --out) for a new run",
+            state.path().display(),
+            planned.weights.map(|w| w.to_string()).join(","),
+            planned.time_exponent.map_or("(the robots' own)".to_owned(), |[lo, hi]| format!("{lo},{hi}"))
+        );
         if let Some(path) = &args.inputs.skills {
             let given = shipped::library_file(Some(path))?;
             anyhow::ensure!(
@@ -423,6 +466,8 @@ fn run_inputs(args: &RunArgs, state: &pushoff_server::StateDir) -> anyhow::Resul
         seed: args.seed,
         max_evaluations: args.max_evals,
         lease_ms: lease_ms as u64,
+        weights: space.custom_weights(),
+        time_exponent: space.time_exponent,
     };
     pushoff_proto::Message::validate(&plan)?;
     let files: Vec<_> =
@@ -480,12 +525,14 @@ struct OptimizeArgs {
     seed: u64,
     jobs: Option<usize>,
     max_evals: u64,
+    space: SpaceArgs,
     profile: Option<pushoff_proto::ScenarioProfile>,
     force_model: Option<pushoff_proto::ForceModel>,
 }
 
 fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
-    let OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model } = args;
+    let OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model } = args;
+    let space = space.space()?;
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     if let Some(j) = jobs {
         anyhow::ensure!(
@@ -510,13 +557,11 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let evaluator = LocalEvaluator::new(robots);
     let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
-    let results = optimize_cases(&evaluator, &library, &conditions, seed, &stopping, &mut |_| bar.inc(1))?;
+    let results = optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
-    let settings = format!(
-        "{n} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts), {secs:.0} s wall"
-    );
+    let settings = format!("{}, {secs:.0} s wall", settings_line(n, seed, max_evals, &space, ""));
     if failed == n {
         let file = CampaignsFile {
             schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
@@ -542,30 +587,15 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn explore(
-    inputs: &Inputs,
-    weights: &[f64],
-    time_exponent: &[f64],
-    seed: u64,
-    max_evals: u64,
-    json: bool,
-) -> anyhow::Result<()> {
+fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: u64, json: bool) -> anyhow::Result<()> {
     use rayon::prelude::*;
-    let weights: [f64; 3] = weights
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("--weights takes three numbers w_p,w_a,w_h, got {}", weights.len()))?;
-    let time_exponent = match time_exponent {
-        [] => None,
-        [lo, hi] => Some([*lo, *hi]),
-        other => anyhow::bail!("--time-exponent takes two numbers LO,HI, got {}", other.len()),
-    };
+    let space = space.space()?;
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let settings = ExploreSettings {
-        weights,
-        time_exponent,
+        weights: space.weights,
+        time_exponent: space.time_exponent,
         stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
     };
-    settings.check().map_err(|e| anyhow::anyhow!("--weights or --time-exponent: {e}"))?;
     let Loaded { robots, library, conditions } = load(inputs)?;
     let start = Instant::now();
     let mut cases = Vec::new();
@@ -590,12 +620,12 @@ fn explore(
         outln!("{}", serde_json::to_string_pretty(&results)?);
         return Ok(());
     }
-    let range = time_exponent.map_or("each robot's own, fixed".to_owned(), |[lo, hi]| format!("in [{lo}, {hi}]"));
+    let range = space.time_exponent.map_or("each robot's own, fixed".to_owned(), |[lo, hi]| format!("in [{lo}, {hi}]"));
     outln!(
         "explore: objective {} c_p + {} c_a + {} c_h, time exponent {range}; {} cases, seed {seed}, a budget of {max_evals} evaluations each, {secs:.0} s",
-        weights[0],
-        weights[1],
-        weights[2],
+        space.weights[0],
+        space.weights[1],
+        space.weights[2],
         results.len()
     );
     outln!("");
@@ -603,8 +633,9 @@ fn explore(
     Ok(())
 }
 
-fn seeds_command(inputs: &Inputs, out: &Path, seeds: &[u64], max_evals: u64) -> anyhow::Result<()> {
+fn seeds_command(inputs: &Inputs, out: &Path, seeds: &[u64], space: &SpaceArgs, max_evals: u64) -> anyhow::Result<()> {
     anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one seed");
+    let space = space.space()?;
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let Loaded { robots, library, conditions } = load(inputs)?;
     prepare_out(out)?;
@@ -615,21 +646,21 @@ fn seeds_command(inputs: &Inputs, out: &Path, seeds: &[u64], max_evals: u64) -> 
         let start = Instant::now();
         let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
         bar.set_prefix(format!("seed {seed}"));
-        let campaigns = optimize_cases(&evaluator, &library, &conditions, seed, &stopping, &mut |_| bar.inc(1))?;
+        let campaigns =
+            optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
         bar.finish_and_clear();
         let secs = start.elapsed().as_secs_f64();
         let dir = out.join(format!("seed-{seed}"));
-        let settings = format!(
-            "{} campaigns, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts), {secs:.0} s wall",
-            campaigns.len()
-        );
+        let line = settings_line(campaigns.len(), seed, max_evals, &space, "");
+        let settings = format!("{line}, {secs:.0} s wall");
         write_results(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
         outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
         runs.push(SeedRun { seed, campaigns });
+        // After each seed, so that a long run's table is there before it ends.
+        let md = seeds_markdown(&runs);
+        std::fs::write(out.join("seeds.md"), &md).with_context(|| format!("writing {}/seeds.md", out.display()))?;
     }
-    let md = seeds_markdown(&runs);
-    std::fs::write(out.join("seeds.md"), &md).with_context(|| format!("writing {}/seeds.md", out.display()))?;
-    outln!("{md}");
+    outln!("{}", seeds_markdown(&runs));
     Ok(())
 }
 
@@ -644,6 +675,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             local_agents,
             max_evals,
             seed,
+            space,
             lease_s,
             exit_when_done,
             foxglove,
@@ -658,6 +690,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 local_agents,
                 max_evals,
                 seed,
+                space,
                 lease_s,
                 exit_when_done,
                 foxglove,
@@ -665,13 +698,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
-        Command::Optimize { inputs, out, seed, jobs, max_evals, profile, force_model } => {
-            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, profile, force_model })
+        Command::Optimize { inputs, out, seed, jobs, max_evals, space, profile, force_model } => {
+            optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model })
         }
-        Command::Seeds { inputs, out, seeds, max_evals } => seeds_command(&inputs, &out, &seeds, max_evals),
-        Command::Explore { inputs, weights, time_exponent, seed, max_evals, json } => {
-            explore(&inputs, &weights, &time_exponent, seed, max_evals, json)
+        Command::Seeds { inputs, out, seeds, space, max_evals } => {
+            seeds_command(&inputs, &out, &seeds, &space, max_evals)
         }
+        Command::Explore { inputs, space, seed, max_evals, json } => explore(&inputs, &space, seed, max_evals, json),
     }
 }
 

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use pushoff_proto::{CampaignResult, ConditionSkill, RolloutOutcome, SkillLibrary, Speed};
-use pushoff_sim::{LogError, Robot, RolloutError, TraceSample, rollout, write_rollouts_mcap};
+use pushoff_sim::{LogError, Robot, RolloutError, SkillParams, TraceSample, rollout_with, write_rollouts_mcap};
 use pushoff_skill::plots::{RGBColor, Sketch};
 use pushoff_skill::retarget::{RetargetedSkill, copy_and_scale};
 use rayon::prelude::*;
@@ -70,7 +70,11 @@ pub fn write_report(
                     return None;
                 };
                 Some(
-                    rollout(robot, skill, r.best.phi_deg, r.best.inv_k)
+                    rollout_with(robot, skill, SkillParams {
+                        phi_deg: r.best.phi_deg,
+                        inv_k: r.best.inv_k,
+                        time_exponent: r.best.time_exponent,
+                    })
                         .map(|(o, trace)| (skill.clone(), o, trace))
                         .map_err(|cause| ReportError::Rollout { campaign: r.campaign.clone(), cause }),
                 )

@@ -120,13 +120,13 @@ impl Shared {
 
     /// After an accepted outcome: serve and publish an improvement, publish the status.
     fn published_outcome(&self, campaign: usize, improved: bool, done: bool) {
-        let (status, best, evaluations, name) = {
+        let (status, best, evaluations, name, weights) = {
             let b = self.broker();
             let c = b.campaign(campaign);
-            (b.status(campaign), c.best().cloned(), c.evaluations(), c.name.clone())
+            (b.status(campaign), c.best().cloned(), c.evaluations(), c.name.clone(), c.space().weights)
         };
         if improved && let Some(best) = &best {
-            serve_improvement(&self.session, &self.store, &self.prefix, best, evaluations);
+            serve_improvement(&self.session, &self.store, &self.prefix, (best, evaluations), &weights);
         }
         publish_json(&self.session, &keys::campaign_key(&self.prefix, &status.robot, &status.condition), &status);
         if let Some(live) = &self.live {
@@ -359,6 +359,22 @@ fn resumed_broker(
     Ok((broker, epoch))
 }
 
+/// The settings line of Table III for `n` campaigns over `space` (`how`: where they ran).
+pub fn settings_line(n: usize, seed: u64, max_evals: u64, space: &crate::ParameterSpace, how: &str) -> String {
+    let params = if space.dim() == 3 { "theta and the time exponent" } else { "theta" };
+    let mut line = format!(
+        "{n} campaigns{how}, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population {}, sigma0 0.3 in normalised {params}, seeded IPOP restarts)",
+        4 + (3.0 * (space.dim() as f64).ln()).floor() as usize
+    );
+    if !space.is_papers() {
+        line.push_str(&format!("; objective {:?} . (c_p, c_a, c_h)", space.weights));
+        if let Some([lo, hi]) = space.time_exponent {
+            line.push_str(&format!(", time exponent in [{lo}, {hi}]"));
+        }
+    }
+    line
+}
+
 /// Writes Table III (`table3.csv`, `table3.md`), `campaigns.json`, the plots and the MCAP logs
 /// of `results` into `out`; returns the files of the report.
 pub fn write_results(
@@ -447,14 +463,8 @@ pub fn run(
     for k in 0..broker.len() {
         let c = broker.campaign(k);
         if let Some(best) = c.best().filter(|b| b.succeeded()) {
-            let theta = pushoff_proto::Theta {
-                phi_deg: best.phi_deg,
-                inv_k: best.inv_k,
-                cost_total: Some(best.cost_total),
-                evaluations: c.evaluations(),
-                source: pushoff_proto::ThetaSource::Optimised,
-            };
-            store.set_theta(&best.robot, &best.condition, theta);
+            let theta = crate::store::optimised_theta(best, c.evaluations());
+            store.set_theta_ranked(&best.robot, &best.condition, theta, Some(c.space().objective(best)));
         }
     }
     let config = options.net.zenoh_config()?;
@@ -584,12 +594,9 @@ fn finish(
         (b.results(), b.server_status(), b.agents_seen())
     };
     let wall_s = started.elapsed().as_secs_f64();
-    let settings = format!(
-        "{} campaigns through Zenoh agents (start {epoch} of the state folder), seed {}, a budget of {} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population 6, sigma0 0.3 in normalised theta, seeded IPOP restarts)",
-        results.len(),
-        plan.seed,
-        plan.max_evaluations
-    );
+    let space = crate::ParameterSpace::of_plan(plan.weights, plan.time_exponent);
+    let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
+    let settings = settings_line(results.len(), plan.seed, plan.max_evaluations, &space, &how);
     let files = write_results(&options.out, results, robots, library, (plan.seed, plan.max_evaluations), &settings)?;
     let summary = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,

@@ -7,20 +7,19 @@ use std::fmt::Write as _;
 
 use pushoff_proto::{CampaignResult, Condition, SkillLibrary, campaign_seed};
 
-use crate::campaign::{CampaignError, LocalEvaluator, Stopping, run_campaign};
+use crate::campaign::{CampaignError, LocalEvaluator, ParameterSpace, Stopping, run_campaign_in};
 
 /// A case is steady when each seed's c_t is at most this fraction above the best seed's.
 pub const STEADY_FRACTION: f64 = 0.10;
 
-/// The campaigns of every robot of `evaluator` at every condition of `conditions` (robot by
-/// robot, in order), each seeded [`campaign_seed`] of `seed` and its case; `done` is called
-/// after each.
+/// The campaigns over `space` of every robot of `evaluator` at every condition of `conditions`
+/// (robot by robot, in order), each seeded [`campaign_seed`] of `seed` and its case; `done` is
+/// called after each.
 pub fn optimize_cases(
     evaluator: &LocalEvaluator,
     library: &SkillLibrary,
     conditions: &[Condition],
-    seed: u64,
-    stopping: &Stopping,
+    (seed, stopping, space): (u64, &Stopping, ParameterSpace),
     done: &mut dyn FnMut(&CampaignResult),
 ) -> Result<Vec<CampaignResult>, CampaignError> {
     let mut results = Vec::new();
@@ -30,14 +29,8 @@ pub fn optimize_cases(
             let skill = library
                 .get(condition)
                 .ok_or(CampaignError::Stopped { why: "the skill library has no skill for a condition asked" })?;
-            let r = run_campaign(
-                &summary,
-                skill,
-                evaluator,
-                campaign_seed(seed, &summary.name, condition),
-                stopping,
-                &mut |_, _| {},
-            )?;
+            let seed = campaign_seed(seed, &summary.name, condition);
+            let r = run_campaign_in(&summary, skill, evaluator, (seed, stopping, space), &mut |_, _| {})?;
             done(&r);
             results.push(r);
         }
@@ -157,6 +150,7 @@ mod tests {
             best_cost_per_generation: vec![c_t],
             evaluations: 10,
             stopped_by: Vec::new(),
+            weights: None,
         }
     }
 

@@ -15,7 +15,7 @@ use pushoff_proto::keys::ConditionKey;
 use pushoff_proto::net::{NetError, zenoh_message};
 use pushoff_proto::{
     BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CampaignStatus, Condition, ErrorAnswer, Message, PushTrajectory,
-    RolloutOutcome, SkillAnswer, SpeedQuery, Theta, ThetaSource, TrajectoryParams, TrialCounters, keys,
+    RolloutOutcome, SkillAnswer, SpeedQuery, TrajectoryParams, TrialCounters, keys,
 };
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -239,6 +239,7 @@ pub fn campaign_status(
             inv_k: b.inv_k,
             cost_total: b.cost_total,
             pos_error_m: b.pos_error_m,
+            time_exponent: b.time_exponent,
         }),
         done,
         trials,
@@ -246,24 +247,19 @@ pub fn campaign_status(
 }
 
 /// Serves an improvement: the store takes `best` as the robot's optimised theta for its
-/// condition, and when that changed the answer, publishes it on the condition's skill key.
+/// condition (ranked by the campaign's objective, of `weights`), and when that changed the
+/// answer, publishes it on the condition's skill key.
 pub fn serve_improvement(
     session: &zenoh::Session,
     store: &RwLock<SkillStore>,
     prefix: &str,
-    best: &RolloutOutcome,
-    evaluations: u64,
+    (best, evaluations): (&RolloutOutcome, u64),
+    weights: &[f64; 3],
 ) {
-    let theta = Theta {
-        phi_deg: best.phi_deg,
-        inv_k: best.inv_k,
-        cost_total: Some(best.cost_total),
-        evaluations,
-        source: ThetaSource::Optimised,
-    };
+    let theta = crate::store::optimised_theta(best, evaluations);
     let answer = {
         let mut guard = store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
-        if guard.set_theta(&best.robot, &best.condition, theta) {
+        if guard.set_theta_ranked(&best.robot, &best.condition, theta, Some(best.objective(weights))) {
             guard.answer(&best.robot, &best.condition).ok()
         } else {
             None

@@ -7,8 +7,8 @@ use std::collections::BTreeMap;
 
 use pushoff_proto::{
     ANSWER_SCHEMA_VERSION, BlendPart, CampaignResult, Condition, ConditionSkill, ProtoError, PushTrajectory,
-    RobotSummary, SkillAnswer, SkillLibrary, Speed, SpeedQuery, Theta, ThetaSource, TrajectoryParams, keys::HUMAN,
-    keys::SkillRequest,
+    RobotSummary, RolloutOutcome, SkillAnswer, SkillLibrary, Speed, SpeedQuery, Theta, ThetaSource, TrajectoryParams,
+    keys::HUMAN, keys::SkillRequest,
 };
 use pushoff_skill::reflex::{TrajectoryError, push_trajectory};
 use pushoff_skill::{blend_skills, blend_weights, retarget};
@@ -51,6 +51,9 @@ pub struct SkillStore {
     robots: BTreeMap<String, RobotSummary>,
     /// Theta per robot, per condition name.
     thetas: BTreeMap<String, BTreeMap<String, Theta>>,
+    /// What each optimised theta is ranked by (its campaign's objective), by robot and condition
+    /// name; a theta without a rank here is ranked by its `cost_total`.
+    ranks: BTreeMap<(String, String), f64>,
     revisions: BTreeMap<String, u64>,
 }
 
@@ -83,6 +86,19 @@ pub enum ThetaError {
     },
 }
 
+/// The theta a campaign's best outcome gives: its phi, 1/k and time exponent, its c_t, the
+/// evaluations spent.
+pub fn optimised_theta(best: &RolloutOutcome, evaluations: u64) -> Theta {
+    Theta {
+        phi_deg: best.phi_deg,
+        inv_k: best.inv_k,
+        cost_total: Some(best.cost_total),
+        evaluations,
+        source: ThetaSource::Optimised,
+        time_exponent: best.time_exponent,
+    }
+}
+
 impl SkillStore {
     /// A store serving `robots` (and `human`) with copy-and-scale thetas: phi = 0 and 1/k by
     /// dynamic similarity.
@@ -95,7 +111,7 @@ impl SkillStore {
         }
         let revisions = thetas.keys().map(|k| (k.clone(), 0)).chain([(HUMAN.to_owned(), 0)]).collect();
         let robots = robots.iter().map(|r| (r.name.clone(), r.clone())).collect();
-        SkillStore { library, blends: Default::default(), robots, thetas, revisions }
+        SkillStore { library, blends: Default::default(), robots, thetas, ranks: BTreeMap::new(), revisions }
     }
 
     /// The human skill library.
@@ -143,38 +159,45 @@ impl SkillStore {
                     condition: b.condition.name(),
                 });
             }
-            let theta = Theta {
-                phi_deg: b.phi_deg,
-                inv_k: b.inv_k,
-                cost_total: Some(b.cost_total),
-                evaluations: r.evaluations,
-                source: ThetaSource::Optimised,
-            };
+            let theta = optimised_theta(b, r.evaluations);
             theta
                 .validate(robot.inv_k_max)
                 .map_err(|cause| ThetaError::OutOfBounds { campaign: r.campaign.clone(), cause })?;
-            thetas.push((b.robot.clone(), b.condition, theta));
+            let rank = b.objective(&r.weights.unwrap_or(pushoff_proto::COST_WEIGHTS));
+            thetas.push((b.robot.clone(), b.condition, theta, rank));
         }
         let usable = results.iter().map(|r| r.best.succeeded());
         Ok(thetas
             .into_iter()
             .zip(usable)
-            .filter(|((robot, c, theta), ok)| *ok && self.set_theta(robot, c, theta.clone()))
+            .filter(|((robot, c, theta, rank), ok)| *ok && self.set_theta_ranked(robot, c, theta.clone(), Some(*rank)))
             .count())
     }
 
     /// Sets a robot's theta for a grid condition when it has no cost yet or a higher one; true
     /// when it changed (the robot's revision then increases).
     pub fn set_theta(&mut self, robot: &str, condition: &Condition, theta: Theta) -> bool {
+        let rank = theta.cost_total;
+        self.set_theta_ranked(robot, condition, theta, rank)
+    }
+
+    /// [`SkillStore::set_theta`] ranked by `rank` (its campaign's objective: the paper's c_t, or
+    /// the weighted sum a run with `--weights` minimises) instead of its `cost_total`.
+    pub fn set_theta_ranked(&mut self, robot: &str, condition: &Condition, theta: Theta, rank: Option<f64>) -> bool {
         let Some(per) = self.thetas.get_mut(robot) else { return false };
         let Some(held) = per.get_mut(&condition.name()) else { return false };
-        let better = match (held.cost_total, theta.cost_total) {
+        let key = (robot.to_owned(), condition.name());
+        let held_rank = self.ranks.get(&key).copied().or(held.cost_total);
+        let better = match (held_rank, rank) {
             (_, None) => false,
             (None, Some(_)) => true,
             (Some(old), Some(new)) => new < old,
         };
         if better {
             *held = theta;
+            if let Some(r) = rank {
+                self.ranks.insert(key, r);
+            }
             *self.revisions.entry(robot.to_owned()).or_default() += 1;
         }
         better
@@ -208,19 +231,37 @@ impl SkillStore {
     }
 
     /// The theta of an answer: the grid condition's own, or the blend of its parts' thetas.
-    fn blend_theta(per: &BTreeMap<String, Theta>, parts: &[(&ConditionSkill, f64)], on_grid: bool) -> Theta {
-        let mut t =
-            Theta { phi_deg: 0.0, inv_k: 0.0, cost_total: None, evaluations: 0, source: ThetaSource::Interpolated };
+    fn blend_theta(
+        per: &BTreeMap<String, Theta>,
+        parts: &[(&ConditionSkill, f64)],
+        on_grid: bool,
+        own_e: f64,
+    ) -> Theta {
+        let mut t = Theta {
+            phi_deg: 0.0,
+            inv_k: 0.0,
+            cost_total: None,
+            evaluations: 0,
+            source: ThetaSource::Interpolated,
+            time_exponent: None,
+        };
+        let tuned = parts.iter().any(|(s, _)| per.get(&s.condition.name()).is_some_and(|h| h.time_exponent.is_some()));
+        let mut e = 0.0;
         for (s, w) in parts {
             if let Some(h) = per.get(&s.condition.name()) {
                 t.phi_deg += w * h.phi_deg;
                 t.inv_k += w * h.inv_k;
+                e += w * h.time_exponent.unwrap_or(own_e);
                 t.evaluations += h.evaluations;
                 if on_grid {
                     t.cost_total = h.cost_total;
                     t.source = h.source;
+                    t.time_exponent = h.time_exponent;
                 }
             }
+        }
+        if tuned && !on_grid {
+            t.time_exponent = Some(e);
         }
         t
     }
@@ -253,7 +294,10 @@ impl SkillStore {
             extrapolated: false,
             blend: parts.iter().map(|(s, w)| BlendPart { condition: s.condition, weight: *w }).collect(),
             skill,
-            theta: thetas.map(|per| Self::blend_theta(per, &parts, on_grid)),
+            theta: thetas.map(|per| {
+                let own_e = self.robots.get(robot).map_or(pushoff_proto::DEFAULT_TIME_EXPONENT, |r| r.time_exponent);
+                Self::blend_theta(per, &parts, on_grid, own_e)
+            }),
             revision: self.revision(robot),
         })
     }
@@ -306,12 +350,15 @@ impl SkillStore {
             .map(|p| BlendPart { condition: p.condition, weight: (1.0 - w) * p.weight })
             .chain(jog.blend.iter().map(|p| BlendPart { condition: p.condition, weight: w * p.weight }))
             .collect();
+        let own_e = self.robots.get(&request.robot).map_or(pushoff_proto::DEFAULT_TIME_EXPONENT, |r| r.time_exponent);
         let theta = walk.theta.as_ref().zip(jog.theta.as_ref()).map(|(a, b)| Theta {
             phi_deg: (1.0 - w) * a.phi_deg + w * b.phi_deg,
             inv_k: (1.0 - w) * a.inv_k + w * b.inv_k,
             cost_total: None,
             evaluations: a.evaluations + b.evaluations,
             source: ThetaSource::Interpolated,
+            time_exponent: (a.time_exponent.is_some() || b.time_exponent.is_some())
+                .then(|| (1.0 - w) * a.time_exponent.unwrap_or(own_e) + w * b.time_exponent.unwrap_or(own_e)),
         });
         Ok(SkillAnswer {
             schema_version: ANSWER_SCHEMA_VERSION,
@@ -343,7 +390,10 @@ impl SkillStore {
         let Some(robot) = self.robots.get(&request.robot) else {
             return Err(TrajectoryError::NoTheta { robot: request.robot.clone() }.into());
         };
-        Ok(push_trajectory(robot, &answer, params)?)
+        match answer.theta.as_ref().and_then(|t| t.time_exponent) {
+            Some(e) => Ok(push_trajectory(&RobotSummary { time_exponent: e, ..robot.clone() }, &answer, params)?),
+            None => Ok(push_trajectory(robot, &answer, params)?),
+        }
     }
 }
 

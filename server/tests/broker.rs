@@ -33,6 +33,7 @@ fn bowl(trial: &Trial) -> RolloutOutcome {
         cost_position: Some(c / 100.0),
         contact: true,
         first_contact_s: Some(0.5),
+        time_exponent: trial.time_exponent,
         ..RolloutOutcome::failed(&trial.robot, trial.condition, trial.phi_deg, trial.inv_k)
     }
 }
@@ -46,6 +47,8 @@ fn plan(max_evaluations: u64) -> RunPlan {
         seed: 3,
         max_evaluations,
         lease_ms: 1000,
+        weights: None,
+        time_exponent: None,
     }
 }
 
@@ -131,6 +134,7 @@ fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
                         phi_deg: t.phi_deg,
                         inv_k: t.inv_k,
                         lease_ms: 0,
+                        time_exponent: t.time_exponent,
                     })
                 })
                 .collect())
@@ -313,4 +317,30 @@ fn every_snapshot_of_a_run_reads_back_through_json() {
         now += 10;
     }
     assert!(snapshots >= 80, "{snapshots}");
+}
+
+/// A plan with the time exponent tuned: every trial carries one in the plan's range, an outcome
+/// that does not echo it (an older agent that ran the robot's own) is refused by name, and the
+/// echoing one is accepted.
+#[test]
+fn a_time_exponent_travels_in_trials_and_an_outcome_must_echo_it() {
+    let tuned = RunPlan { time_exponent: Some([0.25, 1.75]), weights: Some([3000.0, 0.01, 1.0]), ..plan(40) };
+    let mut b = broker(&tuned, VecJournal::default(), 1);
+    let t = trials(b.lease(&request("a1", 1), None, 0)).remove(0);
+    // Copy-and-scale runs at the robot's own exponent (0.5), inside the range.
+    assert_eq!(t.time_exponent, Some(0.5));
+    let (key, _) = payload(&t, "a1", bowl(&t));
+    let without = RolloutOutcome { time_exponent: None, ..bowl(&t) };
+    match b.outcome("p", &key, &payload(&t, "a1", without).1) {
+        Err(Refusal::Invalid { why, .. }) => assert!(why.contains("time_exponent"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    let echoed = RolloutOutcome { time_exponent: t.time_exponent, ..bowl(&t) };
+    assert!(b.outcome("p", &key, &payload(&t, "a1", echoed).1).is_ok());
+    // The generation after it: each trial's exponent in the range.
+    let next = trials(b.lease(&request("a1", 64), None, 1));
+    let run0: Vec<&Trial> = next.iter().filter(|n| n.id.campaign.ends_with("/run0")).collect();
+    assert_eq!(run0.len(), 7, "4 + floor(3 ln 3) for three parameters");
+    assert!(next.iter().all(|t| t.time_exponent.is_some_and(|e| (0.25..=1.75).contains(&e))), "{next:?}");
+    assert!(run0.iter().any(|t| t.time_exponent != Some(0.5)), "the exponent is searched: {run0:?}");
 }

@@ -213,6 +213,7 @@ fn table3_md_says_where_and_why_we_fall_short() {
                 best_cost_per_generation: vec![100.0],
                 evaluations: 240,
                 stopped_by: vec![StopReason::TolCost, StopReason::MaxEvaluations],
+                weights: None,
             }
         })
         .collect();

@@ -95,6 +95,7 @@ fn better_campaign_thetas_replace_held_ones_and_bump_the_revision() {
         cost_total: Some(cost),
         evaluations: 50,
         source: ThetaSource::Optimised,
+        time_exponent: None,
     };
     assert!(store.set_theta("ballbot", &c, theta(80.0)));
     assert!(!store.set_theta("ballbot", &c, theta(90.0)), "a worse theta is ignored");
@@ -122,6 +123,7 @@ fn a_speed_in_metres_per_second_blends_walking_and_jogging_by_their_human_approa
         cost_total: Some(10.0),
         evaluations: 30,
         source: ThetaSource::Optimised,
+        time_exponent: None,
     };
     store.set_theta("ballbot", &walk.condition, theta(-20.0, 0.001));
     store.set_theta("ballbot", &jog.condition, theta(40.0, 0.0015));
@@ -165,4 +167,66 @@ fn a_speed_in_metres_per_second_blends_walking_and_jogging_by_their_human_approa
     let b = store.answer_request(&request).unwrap();
     assert!(b.blend.len() >= 4, "{:?}", b.blend);
     assert!((b.blend.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+/// A campaign that tuned the time exponent: the served theta carries it, off the grid it blends
+/// with the robot's own, the trajectory's push lasts what it says, and a campaign of custom
+/// weights is ranked by its own objective, not by c_t.
+#[test]
+fn a_tuned_time_exponent_is_served_blended_and_driven() {
+    use pushoff_proto::{CampaignResult, RolloutOutcome, TrajectoryParams, keys::SkillRequest};
+    let (lib, robots) = setup();
+    let mut store = SkillStore::new(lib.clone(), &robots);
+    let c = lib.skills[0].condition;
+    let best = |phi: f64, c_t: f64, c_p: f64, e: f64| RolloutOutcome {
+        cost_total: c_t,
+        cost_position: Some(c_p),
+        cost_angle: Some(100.0),
+        cost_heading: Some(10.0),
+        pos_error_m: Some(c_p),
+        contact: true,
+        first_contact_s: Some(0.5),
+        time_exponent: Some(e),
+        ..RolloutOutcome::failed("pushbot", c, phi, 0.004)
+    };
+    let result = |b: RolloutOutcome| CampaignResult {
+        campaign: CampaignResult::name_of("pushbot", &c),
+        copy_and_scale: RolloutOutcome { cost_position: Some(5.0), ..b.clone() },
+        best: b,
+        best_cost_per_generation: vec![1.0],
+        evaluations: 30,
+        stopped_by: Vec::new(),
+        weights: Some([3000.0, 0.01, 1.0]),
+    };
+    assert_eq!(store.apply_campaigns(&[result(best(-20.0, 60.0, 0.2, 1.25))]).unwrap(), 1);
+    let t = store.answer("pushbot", &c).unwrap().theta.unwrap();
+    assert_eq!((t.phi_deg, t.time_exponent), (-20.0, Some(1.25)));
+    // Higher c_t but lower by the campaign's objective (3000 x 0.1 + 1 + 10 < 3000 x 0.2 + 1 + 10).
+    assert_eq!(store.apply_campaigns(&[result(best(-30.0, 70.0, 0.1, 1.5))]).unwrap(), 1);
+    assert_eq!(store.answer("pushbot", &c).unwrap().theta.unwrap().time_exponent, Some(1.5));
+    // Halfway to a neighbour at the robot's own exponent (0.5): the blend of the two.
+    let other = lib
+        .skills
+        .iter()
+        .find(|s| s.condition.speed == c.speed && s.condition.entry_deg == c.entry_deg && s.condition != c)
+        .unwrap();
+    let mid = Condition::new(c.speed, c.entry_deg, 0.5 * (c.exit_deg + other.condition.exit_deg)).unwrap();
+    let blended = store.answer("pushbot", &mid).unwrap().theta.unwrap().time_exponent.unwrap();
+    assert!((blended - (0.5 * 1.5 + 0.5 * 0.5)).abs() < 1e-9, "{blended}");
+    // The trajectory's push lasts the human mean x s^1.5, not x s^0.5.
+    let request = SkillRequest {
+        robot: "pushbot".into(),
+        speed: pushoff_proto::SpeedQuery::Class(c.speed),
+        entry_deg: c.entry_deg,
+        exit_deg: c.exit_deg,
+    };
+    let traj = store.trajectory(&request, &TrajectoryParams::default()).unwrap();
+    assert_eq!(traj.time_exponent, 1.5);
+    let tuned = RobotSummary { time_exponent: 1.5, ..robots[0].clone() };
+    let want = pushoff_skill::retarget::duration_s(&tuned, &lib.skills[0]);
+    assert!(
+        want > 1.01 * pushoff_skill::retarget::duration_s(&robots[0], &lib.skills[0])
+            || want < 0.99 * pushoff_skill::retarget::duration_s(&robots[0], &lib.skills[0])
+    );
+    assert!((traj.push_duration_s - want).abs() < 1e-9, "{} vs {want}", traj.push_duration_s);
 }

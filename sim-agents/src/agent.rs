@@ -211,7 +211,8 @@ impl Shared {
         };
         let started = std::time::Instant::now();
         let lookups = started - asked;
-        let params = crate::SkillParams::theta(trial.phi_deg, trial.inv_k);
+        let params =
+            crate::SkillParams { phi_deg: trial.phi_deg, inv_k: trial.inv_k, time_exponent: trial.time_exponent };
         let outcome = match &self.options.live {
             Some(live) => {
                 let label = format!("{} {} ({})", trial.robot, trial.condition, trial.id);

@@ -218,7 +218,8 @@ pub struct EvaluateOptions<'a> {
 /// The one evaluation of a skill on a robot that campaigns, agents and reports use: the outcome
 /// of a rollout of `skill` on `robot` with `params` ([`rollout`] without the trace), and a
 /// rollout that cannot run (theta out of bounds, a simulation that cannot be built) a failed
-/// outcome (blown up, [`pushoff_proto::FAILED_ROLLOUT_COST`]) with a warning naming why.
+/// outcome (blown up, [`pushoff_proto::FAILED_ROLLOUT_COST`]) with a warning naming why. The
+/// outcome's `time_exponent` is the one given (none for the robot's own).
 pub fn evaluate(
     robot: &Robot,
     skill: &ConditionSkill,
@@ -230,7 +231,11 @@ pub fn evaluate(
         Err(e) => {
             let (phi, inv_k) = (params.phi_deg, params.inv_k);
             tracing::warn!(robot = %robot.config.name, condition = %skill.condition, phi, inv_k, "rollout failed: {e}");
-            RolloutOutcome { blew_up: true, ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k) }
+            RolloutOutcome {
+                blew_up: true,
+                time_exponent: params.time_exponent,
+                ..RolloutOutcome::failed(&robot.config.name, skill.condition, phi, inv_k)
+            }
         }
     }
 }
@@ -394,5 +399,5 @@ fn run(
         push_off_angle_deg: skill.targets.push_off_angle_deg,
         heading_deg: skill.targets.heading_deg,
     };
-    Ok(outcome(&record, &samples, &targets))
+    Ok(RolloutOutcome { time_exponent, ..outcome(&record, &samples, &targets) })
 }

@@ -220,6 +220,7 @@ mod tests {
                 cost_total: None,
                 evaluations: 0,
                 source: ThetaSource::CopyAndScale,
+                time_exponent: None,
             }),
             revision: 3,
         }

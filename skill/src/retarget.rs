@@ -45,6 +45,7 @@ pub fn copy_and_scale(robot: &RobotSummary, skill: &ConditionSkill) -> Theta {
         cost_total: None,
         evaluations: 0,
         source: ThetaSource::CopyAndScale,
+        time_exponent: None,
     }
 }
 

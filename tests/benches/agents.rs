@@ -46,6 +46,8 @@ fn plan(robots: &[&str], conditions: Vec<pushoff_proto::Condition>, max_evaluati
         seed: 1,
         max_evaluations,
         lease_ms: 60_000,
+        weights: None,
+        time_exponent: None,
     }
 }
 

@@ -144,6 +144,51 @@ fn two_agents_complete_the_run_and_equal_the_offline_optimisation() {
     drop((a, b));
 }
 
+/// The three-parameter run (the time exponent tuned, the objective's weights of one's own),
+/// through two agents, equals the offline `optimize` of the same options byte for byte: the
+/// exponent travels in every trial and outcome, and the served skill carries it.
+#[test]
+fn a_three_parameter_run_through_agents_equals_the_offline_optimisation() {
+    let _one = serial();
+    let lab = Lab::new();
+    let space = ["--weights", "3000,0.01,1", "--time-exponent", "0,2"];
+    let reduced = ["--robots", "pushbot", "--conditions", "walking-0-45", "--max-evals", "30"];
+    let offline = lab.path().join("offline");
+    let status = std::process::Command::new(binary("pushoff-server"))
+        .arg("optimize")
+        .args(reduced)
+        .args(space)
+        .arg("--out")
+        .arg(&offline)
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    let out = lab.out();
+    let mut args = vec!["run", "--listen", &lab.endpoint, "--local-agents", "0", "--skills"];
+    args.push(lab.skills.to_str().unwrap());
+    args.extend(reduced);
+    args.extend(space);
+    args.extend(["--out", out.to_str().unwrap(), "--exit-when-done"]);
+    let mut server = Proc::spawn(&binary("pushoff-server"), &args, lab.path(), "server");
+    let (a, b) = (lab.agent("agent-a"), lab.agent("agent-b"));
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    for f in ["table3.csv", "campaigns.json"] {
+        let (ours, theirs) = (std::fs::read(out.join(f)).unwrap(), std::fs::read(offline.join(f)).unwrap());
+        assert!(ours == theirs, "{f}: distributed and offline results differ");
+    }
+    let campaigns: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("campaigns.json")).unwrap()).unwrap();
+    let c = &campaigns["campaigns"][0];
+    let e = c["best"]["time_exponent"].as_f64().unwrap();
+    assert!((0.0..=2.0).contains(&e), "{c}");
+    assert_eq!(c["weights"], serde_json::json!([3000.0, 0.01, 1.0]));
+    assert_eq!(c["copy_and_scale"]["time_exponent"].as_f64(), Some(0.5), "the robot's own, in the range");
+    let s = lab.summary().unwrap();
+    assert_eq!((s.trials.lost, s.trials.rejected.total()), (0, 0));
+    drop((a, b));
+}
+
 #[test]
 fn kill_9_of_an_agent_re_issues_its_trials_and_loses_nothing() {
     let _one = serial();

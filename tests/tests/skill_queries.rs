@@ -101,8 +101,8 @@ fn improvements_are_served_at_once_and_published() {
             &server.session,
             &server.service.store,
             prefix,
-            &outcome(phi, cost),
-            6 * k as u64 + 1,
+            (&outcome(phi, cost), 6 * k as u64 + 1),
+            &pushoff_proto::COST_WEIGHTS,
         );
     }
     let mut published = Vec::new();
