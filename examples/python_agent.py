@@ -65,11 +65,13 @@ def run_trial(binary, trial, skill):
     }
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
         json.dump(library, f)
+    command = [binary, "rollout", "--robot", trial["robot"], "--condition", condition_name(trial["condition"]),
+               "--phi", repr(trial["phi_deg"]), "--inv-k", repr(trial["inv_k"]), "--skills", f.name, "--json"]
+    # A run that tunes the push's duration sends its exponent; the outcome must echo it.
+    if trial.get("time_exponent") is not None:
+        command += ["--time-exponent", repr(trial["time_exponent"])]
     try:
-        done = subprocess.run(
-            [binary, "rollout", "--robot", trial["robot"], "--condition", condition_name(trial["condition"]),
-             "--phi", repr(trial["phi_deg"]), "--inv-k", repr(trial["inv_k"]), "--skills", f.name, "--json"],
-            capture_output=True, text=True, check=True)
+        done = subprocess.run(command, capture_output=True, text=True, check=True)
     finally:
         os.unlink(f.name)
     return json.loads(done.stdout)

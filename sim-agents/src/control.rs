@@ -15,8 +15,44 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
+use serde::Deserialize;
+
 use crate::dynamics::Chain;
-use crate::robot::{Damping, Gains};
+
+/// The `[gains]` table (Table II).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// Cartesian stiffness, N/m.
+    pub kp_x: f64,
+    /// Cartesian damping, N s/m.
+    pub kd_x: f64,
+    /// Joint stiffness, N m/rad.
+    pub kp_q: f64,
+    /// Joint damping, N m s/rad.
+    pub kd_q: f64,
+    /// Project the joint term into the null space (redundant arms).
+    pub null_space_projection: bool,
+    /// What `Kd_x` damps ([`Damping`]; default [`Damping::Hand`]).
+    #[serde(default)]
+    pub damping: Damping,
+}
+
+/// What the Cartesian damping `Kd_x ed` of the impedance law acts on (`[gains] damping`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Damping {
+    /// The hand's velocity, `ed = -xd` (the default): the paper's skill controller sends the
+    /// impedance controller a position each step (IV-C), and `e_x` and its derivative come from
+    /// the arm's state (IV-B). The push path's acceleration is still fed forward.
+    #[default]
+    Hand,
+    /// The error's rate with the target's velocity, `ed = xd_d - xd` (the push path's analytic
+    /// rate, the force displacement's included). On a hand the wall stops, `Kd_x` times a target
+    /// moving at metres per second into it is a force of its own: the Ballbot's F+ then reached
+    /// 1388 N where the paper's stays under 965 N (README, "Status").
+    Error,
+}
 
 /// A Cartesian impedance controller for one arm.
 #[derive(Debug, Clone, PartialEq)]

@@ -55,7 +55,7 @@ mod world;
 
 pub use balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
-pub use control::{CartesianCommand, CartesianImpedance, TASK_INERTIA_RCOND, task_inertia};
+pub use control::{CartesianCommand, CartesianImpedance, Damping, Gains, TASK_INERTIA_RCOND, task_inertia};
 pub use costs::{COST_RATE_HZ, HORIZON_S, SCENE_EVERY_STEPS, TraceSample};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
@@ -66,8 +66,8 @@ pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use reflex::{PUSH_BLEND_FRACTION, Reflex, ReflexMode};
 pub use robot::{
-    ArmConfig, ChainError, Damping, Gains, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError,
-    ScenarioConfig, SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
+    ArmConfig, ChainError, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError, ScenarioConfig,
+    SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
 };
 pub use rollout::{
     CONTACT_MARGIN, EvaluateOptions, MAX_WAIT_S, RolloutError, RolloutObserver, SkillParams, WALL_CLEARANCE_M,

@@ -124,15 +124,16 @@ fn rollout_command(
     json: bool,
     mcap: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    let mut robot = shipped::robot(robot)?;
+    let robot = shipped::robot(robot)?;
     if let Some(e) = time_exponent {
         let max = pushoff_proto::TIME_EXPONENT_MAX;
         anyhow::ensure!((0.0..=max).contains(&e), "--time-exponent {e} is outside [0, {max}]");
-        robot.config.skill.time_exponent = e;
     }
     let lib = shipped::library_file(skills)?;
     let skill = skill_of(&lib, condition)?;
-    let (outcome, trace) = rollout(&robot, skill, phi, inv_k)?;
+    // The outcome echoes the exponent given (as an agent's outcome of a trial that carries one).
+    let (outcome, trace) =
+        pushoff_sim::rollout_with(&robot, skill, pushoff_sim::SkillParams { phi_deg: phi, inv_k, time_exponent })?;
     if let Some(path) = mcap {
         pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
     }

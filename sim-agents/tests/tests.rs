@@ -1451,7 +1451,8 @@ mod cli {
         let lib = pushoff_sim::shipped::library().unwrap();
         let skill = lib.skills.iter().find(|s| s.condition.name() == "walking-0-90").unwrap();
         let (want, _) = pushoff_sim::rollout(&robot, skill, -53.4, 0.0007).unwrap();
-        assert_eq!(slow, want);
+        // The same rollout, the exponent echoed as an agent echoes a trial's.
+        assert_eq!(slow, pushoff_proto::RolloutOutcome { time_exponent: Some(1.73), ..want });
         assert_ne!(slow.pos_error_m, shipped.pos_error_m);
         let out = rollout(&["--time-exponent", "2.5"]);
         let e = String::from_utf8_lossy(&out.stderr);

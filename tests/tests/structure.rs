@@ -1,0 +1,100 @@
+//! The workspace's shape: no file of a crate imports one that (through others) imports it, and
+//! the optimisation core's crate graph stays as `DESIGN.md` draws it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// The modules (top-level files of `src/`) each module names through `crate::`.
+fn module_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let files: Vec<_> = std::fs::read_dir(src)
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+        .collect();
+    let modules: BTreeSet<String> =
+        files.iter().map(|p| p.file_stem().unwrap().to_string_lossy().into_owned()).collect();
+    let mut graph = BTreeMap::new();
+    for path in &files {
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        if name == "lib" || name == "main" {
+            continue;
+        }
+        // Code only: line comments (doc comments included) dropped.
+        let text: String = std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .map(|l| l.split("//").next().unwrap_or(""))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let mut deps = BTreeSet::new();
+        for (i, _) in text.match_indices("crate::") {
+            let rest = &text[i + "crate::".len()..];
+            let names: Vec<&str> = if let Some(group) = rest.strip_prefix('{') {
+                let inner = &group[..group.find('}').unwrap_or(group.len())];
+                inner.split(',').filter_map(|part| part.trim().split("::").next()).collect()
+            } else {
+                rest.split("::").next().into_iter().collect()
+            };
+            for n in names {
+                let n: String =
+                    n.chars().take_while(|c| c.is_ascii_lowercase() || *c == '_' || c.is_ascii_digit()).collect();
+                if n != name && modules.contains(&n) && n != "lib" && n != "main" {
+                    deps.insert(n);
+                }
+            }
+        }
+        graph.insert(name, deps);
+    }
+    graph
+}
+
+/// A cycle of the graph, if it has one.
+fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    fn visit(
+        n: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        stack: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(at) = stack.iter().position(|s| s == n) {
+            let mut c = stack[at..].to_vec();
+            c.push(n.to_owned());
+            return Some(c);
+        }
+        if done.contains(n) {
+            return None;
+        }
+        stack.push(n.to_owned());
+        for m in graph.get(n).into_iter().flatten() {
+            if let Some(c) = visit(m, graph, stack, done) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        done.insert(n.to_owned());
+        None
+    }
+    let mut done = BTreeSet::new();
+    graph.keys().find_map(|n| visit(n, graph, &mut Vec::new(), &mut done))
+}
+
+#[test]
+fn no_file_of_a_crate_imports_one_that_imports_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    for krate in ["proto", "skill", "sim-agents", "server", "client", "tests"] {
+        let graph = module_graph(&root.join(krate).join("src"));
+        assert!(cycle(&graph).is_none(), "{krate}: {}", cycle(&graph).unwrap().join(" -> "));
+    }
+    // The parse sees imports, grouped or not: the robot model uses the controller's gains.
+    let sim = module_graph(&root.join("sim-agents/src"));
+    assert!(sim["robot"].contains("control") && sim["rollout"].contains("platform"), "{sim:?}");
+    // The check sees a cycle where there is one.
+    let looped: BTreeMap<String, BTreeSet<String>> = [("a", "b"), ("b", "c"), ("c", "a")]
+        .into_iter()
+        .map(|(x, y)| (x.to_owned(), BTreeSet::from([y.to_owned()])))
+        .collect();
+    assert_eq!(cycle(&looped).unwrap(), ["a", "b", "c", "a"]);
+}
