@@ -4,6 +4,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+# The optimisation core builds without the simulator (DESIGN: campaigns, broker and store are
+# the simulator's clients through one evaluator interface, never its dependants).
+cargo clippy -p pushoff-server --lib --no-default-features -- -D warnings
 # The Python examples are tested with the Python Zenoh binding of the workspace's zenoh
 # (tests/tests/python_clients.rs), in a virtual environment of its own under target/.
 # The live view is tested with a Python WebSocket client (tests/tests/live_view.rs).

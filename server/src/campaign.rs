@@ -1,5 +1,5 @@
 //! One CMA-ES campaign per (robot, condition) on theta = (phi, 1/k), as an ask/tell state
-//! machine ([`Campaign`]) that any evaluator drives: local threads ([`LocalEvaluator`] through
+//! machine ([`Campaign`]) that any evaluator drives: local threads (`LocalEvaluator` through
 //! [`run_campaign`]) or agents over the network.
 //!
 //! The optimiser works on normalised parameters u in [-1, 1]^2 (so one step size fits both
@@ -23,7 +23,6 @@ use pushoff_proto::{
     COST_WEIGHTS, CampaignResult, Condition, ConditionSkill, RobotSummary, RolloutOutcome, StopReason,
     TIME_EXPONENT_MAX,
 };
-use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
 use serde::{Deserialize, Serialize};
 
 use crate::cmaes::{CandidateId, Cmaes, CmaesConfig, TellError};
@@ -40,13 +39,6 @@ pub struct TrialSpec {
     /// The push's time exponent, when the campaign's space holds it ([`ParameterSpace`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_exponent: Option<f64>,
-}
-
-impl TrialSpec {
-    /// What a rollout of this trial runs with.
-    pub fn params(&self) -> SkillParams {
-        SkillParams { phi_deg: self.phi_deg, inv_k: self.inv_k, time_exponent: self.time_exponent }
-    }
 }
 
 /// What a campaign searches and what it minimises: theta = (phi, 1/k) always; the push's time
@@ -131,14 +123,14 @@ impl ParameterSpace {
 
     /// The parameters of normalised `u`: theta linear on the robot's bounds
     /// (phi in [-90, 90], 1/k in [0, `inv_k_max`]), e linear on its range.
-    fn params_of_u(&self, u: &[f64], inv_k_max: f64) -> SkillParams {
+    fn trial_of_u(&self, u: &[f64], inv_k_max: f64, id: CandidateId) -> TrialSpec {
         let (phi_deg, inv_k) = theta_of_u(u, inv_k_max);
         let time_exponent = match (self.free_exponent(), self.time_exponent) {
             (Some([lo, hi]), _) => Some(lo + 0.5 * (u[2] + 1.0) * (hi - lo)),
             (None, Some([lo, _])) => Some(lo),
             (None, None) => None,
         };
-        SkillParams { phi_deg, inv_k, time_exponent }
+        TrialSpec { id, phi_deg, inv_k, time_exponent }
     }
 
     /// The normalised start: copy-and-scale's theta, and the start exponent.
@@ -204,41 +196,6 @@ pub trait Evaluator {
         skill: &ConditionSkill,
         trials: &[TrialSpec],
     ) -> Result<Vec<RolloutOutcome>, CampaignError>;
-}
-
-/// Evaluates on this machine's cores (rayon).
-#[derive(Debug, Clone, Default)]
-pub struct LocalEvaluator {
-    robots: Vec<Robot>,
-}
-
-impl LocalEvaluator {
-    /// An evaluator for these robots.
-    pub fn new(robots: Vec<Robot>) -> LocalEvaluator {
-        LocalEvaluator { robots }
-    }
-
-    /// The robots it evaluates.
-    pub fn robots(&self) -> &[Robot] {
-        &self.robots
-    }
-}
-
-impl Evaluator for LocalEvaluator {
-    fn evaluate(
-        &self,
-        robot: &str,
-        skill: &ConditionSkill,
-        trials: &[TrialSpec],
-    ) -> Result<Vec<RolloutOutcome>, CampaignError> {
-        use rayon::prelude::*;
-        let r = self
-            .robots
-            .iter()
-            .find(|r| r.config.name == robot)
-            .ok_or_else(|| CampaignError::UnknownRobot { robot: robot.to_owned() })?;
-        Ok(trials.par_iter().map(|t| evaluate(r, skill, t.params(), EvaluateOptions::default())).collect())
-    }
 }
 
 /// Stopping rules.
@@ -482,10 +439,7 @@ impl Campaign {
                 cands
                     .into_iter()
                     .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))
-                    .map(|c| {
-                        let p = space.params_of_u(&c.x, k_max);
-                        TrialSpec { phi_deg: p.phi_deg, inv_k: p.inv_k, time_exponent: p.time_exponent, id: c.id }
-                    })
+                    .map(|c| space.trial_of_u(&c.x, k_max, c.id))
                     .collect()
             }
         }

@@ -14,7 +14,8 @@ use pushoff_proto::{COST_WEIGHTS, ConditionSkill, RolloutOutcome, StopReason};
 use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{LocalEvaluator, ParameterSpace, SpaceError, Stopping, run_campaign_in};
+use crate::campaign::{ParameterSpace, SpaceError, Stopping, run_campaign_in};
+use crate::local::LocalEvaluator;
 use crate::table3::PaperRow;
 
 /// What an exploration minimises and over what.

@@ -2,19 +2,26 @@
 //!
 //! - [`Cmaes`]: the ask/tell CMA-ES (Hansen's default parameters, a bijective bound transform,
 //!   candidate ids, early generation close, serialisable state).
-//! - [`Campaign`]: one campaign per (robot, condition) as a state machine with seeded IPOP restarts,
-//!   driven by any [`Evaluator`] ([`LocalEvaluator`]: this machine's threads) through
-//!   [`run_campaign`]; outcomes may arrive in any order.
+//! - [`Campaign`]: one campaign per (robot, condition) over a [`ParameterSpace`] as a state
+//!   machine with seeded IPOP restarts, driven by any [`Evaluator`] (`LocalEvaluator`: this
+//!   machine's threads through the simulator's one evaluation boundary; the broker: Zenoh agents)
+//!   through [`run_campaign`]; outcomes may arrive in any order.
+//!
+//! The optimisation core (CMA-ES, campaigns, the broker, journal and snapshots, the skill store
+//! and service, Table III) does not depend on the simulator: without the default feature `sim`
+//! (`cargo check -p pushoff-server --lib --no-default-features`) it builds alone; `sim` adds the
+//! local evaluator, `explore`, `seeds`, the report's replays, `run` with its local agents and the
+//! binary.
 //! - [`SkillStore`]: the skill library and every robot's theta, answering any condition (blends
 //!   off the grid, any approach speed in m/s) from robot summaries, and the pushing trajectory a
 //!   robot executes ([`SkillStore::trajectory`]); [`serve_skills`]: the Zenoh queryables on
-//!   `PREFIX/skill/**` and `PREFIX/trajectory/**`; [`refine`]: campaigns while serving, each improvement served and
-//!   published at once.
+//!   `PREFIX/skill/**` and `PREFIX/trajectory/**`; `run::run`: campaigns while serving, each
+//!   improvement served and published at once.
 //! - Table III ([`table3_csv`], [`table3_markdown`]), plots and one MCAP per robot
-//!   ([`write_report`]).
-//! - Beyond the paper ([`explore_case`]): a campaign with cost weights of your choice and the
+//!   (`write_report`).
+//! - Beyond the paper (`explore_case`): a campaign with cost weights of your choice and the
 //!   push's duration as an optional third skill parameter.
-//! - How a case's result hangs on the run seed ([`optimize_cases`] per seed, [`seeds_markdown`]).
+//! - How a case's result hangs on the run seed (`optimize_cases` per seed, `seeds_markdown`).
 //! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `seeds`, `explore` and `schemas`.
 //!
 //! ```
@@ -40,9 +47,15 @@
 mod broker;
 mod campaign;
 mod cmaes;
+#[cfg(feature = "sim")]
 mod explore;
+#[cfg(feature = "sim")]
+mod local;
+#[cfg(feature = "sim")]
 mod report;
+#[cfg(feature = "sim")]
 pub mod run;
+#[cfg(feature = "sim")]
 mod seeds;
 mod service;
 mod state;
@@ -51,13 +64,18 @@ mod table3;
 
 pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
 pub use campaign::{
-    Campaign, CampaignError, Evaluator, LocalEvaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, id_text,
-    run_campaign, run_campaign_in,
+    Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, id_text, run_campaign,
+    run_campaign_in,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
+#[cfg(feature = "sim")]
 pub use explore::{ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown, objective};
+#[cfg(feature = "sim")]
+pub use local::{LocalEvaluator, trial_params};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};
+#[cfg(feature = "sim")]
 pub use report::{ReportError, write_report};
+#[cfg(feature = "sim")]
 pub use seeds::{STEADY_FRACTION, SeedRun, optimize_cases, seeds_markdown};
 pub use service::{
     MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,

@@ -7,7 +7,8 @@ use std::fmt::Write as _;
 
 use pushoff_proto::{CampaignResult, Condition, SkillLibrary, campaign_seed};
 
-use crate::campaign::{CampaignError, LocalEvaluator, ParameterSpace, Stopping, run_campaign_in};
+use crate::campaign::{CampaignError, ParameterSpace, Stopping, run_campaign_in};
+use crate::local::LocalEvaluator;
 
 /// A case is steady when each seed's c_t is at most this fraction above the best seed's.
 pub const STEADY_FRACTION: f64 = 0.10;
