@@ -1,0 +1,166 @@
+//! `optimize`, `seeds` and `explore`: campaigns on this machine's cores.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Message, outln};
+use pushoff_server::run::{settings_line, write_results};
+use pushoff_server::{
+    ExploreSettings, ExploredCase, LocalEvaluator, SeedRun, Stopping, explore_case, explore_markdown, optimize_cases,
+    seeds_markdown,
+};
+
+use super::*;
+
+/// What `optimize` was asked to do.
+pub(crate) struct OptimizeArgs {
+    pub(crate) inputs: Inputs,
+    pub(crate) out: PathBuf,
+    pub(crate) seed: u64,
+    pub(crate) jobs: Option<usize>,
+    pub(crate) max_evals: u64,
+    pub(crate) space: SpaceArgs,
+    pub(crate) profile: Option<pushoff_proto::ScenarioProfile>,
+    pub(crate) force_model: Option<pushoff_proto::ForceModel>,
+}
+
+pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
+    let OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model } = args;
+    let space = space.space()?;
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    if let Some(j) = jobs {
+        anyhow::ensure!(
+            (1..=4 * cores).contains(&j),
+            "--jobs {j}: expected 1 to {} (4 per core on this machine)",
+            4 * cores
+        );
+        rayon::ThreadPoolBuilder::new().num_threads(j).build_global().context("setting up the worker threads")?;
+    }
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let Loaded { mut robots, library, conditions } = load(&inputs)?;
+    for r in &mut robots {
+        if let Some(p) = profile {
+            r.config.scenario.profile = p;
+        }
+        if let Some(m) = force_model {
+            r.config.skill.force_model = m;
+        }
+    }
+    prepare_out(&out)?;
+    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+    let start = Instant::now();
+    let evaluator = LocalEvaluator::new(robots);
+    let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
+    let results = optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
+    let settings = format!("{}, {secs:.0} s wall", settings_line(n, seed, max_evals, &space, ""));
+    if failed == n {
+        let file = CampaignsFile {
+            schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+            seed,
+            max_evaluations: max_evals,
+            campaigns: results,
+        };
+        std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;
+        anyhow::bail!(
+            "every campaign failed: no rollout made contact without falling or blowing up (see {}/campaigns.json)",
+            out.display()
+        );
+    }
+    let files = write_results(&out, results, evaluator.robots(), &library, (seed, max_evals), &settings)?;
+    outln!(
+        "optimize: {n} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
+        out.display(),
+        files.len()
+    );
+    if failed > 0 {
+        tracing::warn!("{failed} of {n} campaigns found no successful rollout");
+    }
+    Ok(())
+}
+
+pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: u64, json: bool) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let space = space.space()?;
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let settings = ExploreSettings {
+        weights: space.weights,
+        time_exponent: space.time_exponent,
+        stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
+    };
+    let Loaded { robots, library, conditions } = load(inputs)?;
+    let start = Instant::now();
+    let mut cases = Vec::new();
+    for robot in &robots {
+        for condition in &conditions {
+            let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
+            cases.push((robot, condition, skill, pushoff_proto::campaign_seed(seed, &robot.config.name, condition)));
+        }
+    }
+    let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    let results: Vec<ExploredCase> = cases
+        .par_iter()
+        .map(|(robot, condition, skill, seed)| {
+            let result = explore_case(robot, skill, &settings, *seed);
+            bar.inc(1);
+            ExploredCase { robot: robot.config.name.clone(), condition: condition.name(), result }
+        })
+        .collect();
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&results)?);
+        return Ok(());
+    }
+    let range = space.time_exponent.map_or("each robot's own, fixed".to_owned(), |[lo, hi]| format!("in [{lo}, {hi}]"));
+    outln!(
+        "explore: objective {} c_p + {} c_a + {} c_h, time exponent {range}; {} cases, seed {seed}, a budget of {max_evals} evaluations each, {secs:.0} s",
+        space.weights[0],
+        space.weights[1],
+        space.weights[2],
+        results.len()
+    );
+    outln!("");
+    outln!("{}", explore_markdown(&results, &pushoff_server::paper_table3()).trim_end());
+    Ok(())
+}
+
+pub(crate) fn seeds_command(
+    inputs: &Inputs,
+    out: &Path,
+    seeds: &[u64],
+    space: &SpaceArgs,
+    max_evals: u64,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one seed");
+    let space = space.space()?;
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let Loaded { robots, library, conditions } = load(inputs)?;
+    prepare_out(out)?;
+    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+    let evaluator = LocalEvaluator::new(robots);
+    let mut runs = Vec::new();
+    for &seed in seeds {
+        let start = Instant::now();
+        let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
+        bar.set_prefix(format!("seed {seed}"));
+        let campaigns =
+            optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
+        bar.finish_and_clear();
+        let secs = start.elapsed().as_secs_f64();
+        let dir = out.join(format!("seed-{seed}"));
+        let line = settings_line(campaigns.len(), seed, max_evals, &space, "");
+        let settings = format!("{line}, {secs:.0} s wall");
+        write_results(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
+        outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
+        runs.push(SeedRun { seed, campaigns });
+        // After each seed, so that a long run's table is there before it ends.
+        let md = seeds_markdown(&runs);
+        std::fs::write(out.join("seeds.md"), &md).with_context(|| format!("writing {}/seeds.md", out.display()))?;
+    }
+    outln!("{}", seeds_markdown(&runs));
+    Ok(())
+}

@@ -1,0 +1,190 @@
+//! `run`: the main job.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use pushoff_proto::net::CommonArgs;
+use pushoff_proto::{RunPlan, SkillLibrary, outln};
+use pushoff_server::ParameterSpace;
+use pushoff_sim::{Robot, shipped};
+
+use super::*;
+
+/// What `run` was asked to do.
+pub(crate) struct RunArgs {
+    pub(crate) net: CommonArgs,
+    pub(crate) inputs: Inputs,
+    pub(crate) recordings: Option<PathBuf>,
+    pub(crate) out: PathBuf,
+    pub(crate) state: PathBuf,
+    pub(crate) local_agents: Option<usize>,
+    pub(crate) max_evals: u64,
+    pub(crate) seed: u64,
+    pub(crate) space: SpaceArgs,
+    pub(crate) lease_s: f64,
+    pub(crate) exit_when_done: bool,
+    pub(crate) foxglove: Option<String>,
+}
+
+/// The skill library of a new run: the given file, the given recordings analysed and fitted,
+/// or the synthetic study made, analysed and fitted (Table I, figures, skills.json into OUT).
+pub(crate) fn run_library(
+    inputs: &Inputs,
+    recordings: Option<&Path>,
+    out: &Path,
+    seed: u64,
+) -> anyhow::Result<SkillLibrary> {
+    if let Some(path) = &inputs.skills {
+        return Ok(shipped::library_file(Some(path))?);
+    }
+    let settings = pushoff_skill::AnalysisSettings::default();
+    let dir = match recordings {
+        Some(d) => d.to_owned(),
+        None => {
+            let dir = out.join("recordings");
+            let config = pushoff_skill::SynthConfig { seed, ..pushoff_skill::SynthConfig::default() };
+            let start = Instant::now();
+            let (n, bytes) = pushoff_skill::study::synthesize_to(&dir, &config, &|| {})?;
+            outln!(
+                "run: synthesised {n} recordings ({:.0} MB, seed {seed}) in {:.1} s",
+                bytes as f64 / 1e6,
+                start.elapsed().as_secs_f64()
+            );
+            dir
+        }
+    };
+    let (analyses, skipped) = pushoff_skill::study::analyze_folder(&dir, &settings, false, &|| {})?;
+    for e in &skipped {
+        eprintln!("skipped: {e}");
+    }
+    let (rows, figures) = pushoff_skill::study::write_analysis(&analyses, &settings, &dir, &out.join("analysis"))?;
+    let library = pushoff_skill::study::fit_to(&analyses, &settings, &dir, &out.join("skills.json"))?;
+    outln!(
+        "run: {} recordings analysed -> {}/analysis/table1.md ({} conditions, {} figures) and {}/skills.json",
+        analyses.len(),
+        out.display(),
+        rows.len(),
+        figures.len(),
+        out.display()
+    );
+    Ok(library)
+}
+
+/// The plan, library and robots of the run: those of the state folder when it holds a run
+/// (the options must then agree with it), else new ones (written into the state folder).
+pub(crate) fn run_inputs(
+    args: &RunArgs,
+    state: &pushoff_server::StateDir,
+) -> anyhow::Result<(RunPlan, SkillLibrary, Vec<Robot>)> {
+    let lease_ms = (args.lease_s * 1000.0).round();
+    anyhow::ensure!(
+        args.lease_s.is_finite() && (0.1..=3600.0).contains(&args.lease_s),
+        "--lease-s {}: expected 0.1 to 3600 s",
+        args.lease_s
+    );
+    let space = args.space.space()?;
+    let mut robots: Vec<Robot> = Vec::new();
+    for spec in &args.inputs.robots {
+        robots.push(shipped::robot(spec.trim()).with_context(|| format!("robot {spec}"))?);
+    }
+    if let Some(plan) = state.plan()? {
+        let library = state.library()?;
+        let mut stored = Vec::new();
+        for name in &plan.robots {
+            let (toml, urdf) = state.robot(name)?;
+            let path = state.path().join("robots").join(format!("{name}.toml"));
+            stored.push(Robot::from_texts(&path, &toml, &urdf)?);
+        }
+        let names: Vec<String> = robots.iter().map(|r| r.config.name.clone()).collect();
+        let conditions =
+            if args.inputs.conditions.is_empty() { plan.conditions.clone() } else { args.inputs.conditions.clone() };
+        let same = names == plan.robots
+            && conditions.len() == plan.conditions.len()
+            && conditions.iter().zip(&plan.conditions).all(|(a, b)| a.same_as(b, 1e-9))
+            && args.seed == plan.seed
+            && args.max_evals == plan.max_evaluations;
+        anyhow::ensure!(
+            same,
+            "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals to resume it, or give another --state (or --out) for a new run",
+            state.path().display(),
+            plan.robots.join(","),
+            plan.conditions.len(),
+            plan.seed,
+            plan.max_evaluations
+        );
+        let planned = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
+        anyhow::ensure!(
+            planned == space,
+            "{} holds a run with --weights {} and --time-exponent {}: start it with the same to resume it, or give another --state (or --out) for a new run",
+            state.path().display(),
+            planned.weights.map(|w| w.to_string()).join(","),
+            planned.time_exponent.map_or("(the robots' own)".to_owned(), |[lo, hi]| format!("{lo},{hi}"))
+        );
+        if let Some(path) = &args.inputs.skills {
+            let given = shipped::library_file(Some(path))?;
+            anyhow::ensure!(
+                given == library,
+                "{}: not the skill library of the run in {} (give the same file, or another --state for a new run)",
+                path.display(),
+                state.path().display()
+            );
+        }
+        if args.recordings.is_some() {
+            outln!(
+                "run: resuming; the skill library fitted when the run began is served (--recordings is not read again)"
+            );
+        }
+        return Ok((plan, library, stored));
+    }
+    let library = run_library(&args.inputs, args.recordings.as_deref(), &args.out, args.seed)?;
+    let loaded = load_with(&args.inputs, library, robots)?;
+    let plan = RunPlan {
+        schema_version: pushoff_proto::TRIAL_SCHEMA_VERSION,
+        robots: loaded.robots.iter().map(|r| r.config.name.clone()).collect(),
+        conditions: loaded.conditions.clone(),
+        seed: args.seed,
+        max_evaluations: args.max_evals,
+        lease_ms: lease_ms as u64,
+        weights: space.custom_weights(),
+        time_exponent: space.time_exponent,
+    };
+    pushoff_proto::Message::validate(&plan)?;
+    let files: Vec<_> =
+        loaded.robots.iter().map(|r| (r.config.name.clone(), r.toml_text.clone(), r.urdf_text.clone())).collect();
+    state.init(&plan, &loaded.library, &files)?;
+    Ok((plan, loaded.library, loaded.robots))
+}
+
+pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let local_agents = args.local_agents.unwrap_or(cores);
+    anyhow::ensure!(local_agents <= 4 * cores, "--local-agents {local_agents}: expected 0 to {}", 4 * cores);
+    anyhow::ensure!(args.max_evals >= 1, "--max-evals must be at least 1");
+    prepare_out(&args.out)?;
+    let stop = pushoff_proto::cli::stop_on_signals();
+    let state = pushoff_server::StateDir::open(&args.state)?;
+    let live = match &args.foxglove {
+        Some(address) => {
+            let view = pushoff_sim::LiveView::start(address, "pushoff-server")?;
+            outln!("run: live view on {} (Foxglove: open a Foxglove WebSocket connection)", view.url());
+            Some(std::sync::Arc::new(view))
+        }
+        None => None,
+    };
+    let (plan, library, robots) = run_inputs(args, &state)?;
+    let options = pushoff_server::run::RunOptions {
+        net: args.net.clone().with_defaults("router"),
+        out: args.out.clone(),
+        local_agents,
+        exit_when_done: args.exit_when_done,
+        settings: pushoff_server::BrokerSettings { lease_ms: plan.lease_ms, ..Default::default() },
+        snapshot_every: Duration::from_secs(2),
+        live,
+    };
+    let report = pushoff_server::run::run(&plan, &library, robots, &state, &options, &stop)?;
+    if report.summary.is_none() {
+        outln!("run: stopped before every campaign was done; start it again with the same options to resume");
+    }
+    Ok(())
+}
