@@ -1,8 +1,13 @@
 //! Benchmark: skill queries through Zenoh on loopback (a server session and a client session
-//! in one process, talking TCP). Targets (DESIGN.md section 10): p50 <= 300 us, p99 <= 1 ms,
-//! >= 5 000 queries/s. Prints a table. Run with `cargo bench -p pushoff-tests --bench skill_queries`.
+//! in one process, talking TCP), beside the anchor of `DESIGN.md` section 10 measured in the
+//! same run: a bare Zenoh get of a queryable that replies the same bytes at once. Targets (the
+//! design's): p50 within 1.1x of the bare get's, p99 <= 1 ms, >= 10 000 queries/s; trajectories
+//! at rate_hz=500 p99 <= 2 ms. Prints tables that say "met" or "MISSED". Run with
+//! `cargo bench -p pushoff-tests --bench skill_queries`.
 
 use std::time::{Duration, Instant};
+
+use zenoh::Wait as _;
 
 use pushoff_proto::{Condition, Speed};
 use pushoff_tests::{TestServer, first_answer, shipped_library};
@@ -20,8 +25,58 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|k| Condition::new(Speed::ALL[k % 2], 2.5 * k as f64, 10.0 + 4.0 * k as f64))
         .collect::<Result<_, _>>()?;
     first_answer(Duration::from_secs(10), || client.skill("ballbot", &grid[0]))?;
-    println!("skill queries through Zenoh, TCP loopback, 1 client thread (targets: p50 <= 300 us, p99 <= 1000 us)");
-    let header = ["| conditions | queries | p50 (us) | p99 (us) | max (us) | queries/s |", "|---|---|---|---|---|---|"];
+    // The anchor: a bare get on its own client session of a queryable on the server's session
+    // that replies a Ballbot answer's bytes, made beforehand.
+    let bytes = serde_json::to_vec(&client.skill("ballbot", &grid[0])?)?;
+    let reply = bytes.clone();
+    let _bare = server
+        .session
+        .declare_queryable("bench/bare")
+        .callback(move |q| {
+            let _ = q.reply("bench/bare", reply.clone()).wait();
+        })
+        .wait()
+        .map_err(|e| e.to_string())?;
+    let args = pushoff_proto::net::CommonArgs {
+        connect: vec![server.endpoint.clone()],
+        mode: Some("client".into()),
+        ..pushoff_proto::net::CommonArgs::default()
+    };
+    let bare_session = args.open()?;
+    let bare_get = || -> Result<usize, Box<dyn std::error::Error>> {
+        let replies = bare_session.get("bench/bare").wait().map_err(|e| e.to_string())?;
+        let reply = replies.recv().map_err(|e| e.to_string())?;
+        Ok(reply.result().map_err(|_| "an error reply")?.payload().len())
+    };
+    let start = Instant::now();
+    while bare_get().is_err() {
+        if start.elapsed() > Duration::from_secs(10) {
+            return Err("the bare queryable did not answer within 10 s".into());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let n = 3000;
+    let mut bare = Vec::with_capacity(n);
+    for _ in 0..n {
+        let t = Instant::now();
+        std::hint::black_box(bare_get()?);
+        bare.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    bare.sort_by(f64::total_cmp);
+    let bare_p50 = percentile(&bare, 0.5);
+    println!(
+        "anchor: a bare Zenoh get of {} bytes on loopback, {n} gets: p50 {bare_p50:.0} us, p99 {:.0} us",
+        bytes.len(),
+        percentile(&bare, 0.99)
+    );
+    println!(
+        "skill queries through Zenoh, TCP loopback, 1 client thread (targets: p50 <= 1.1 x the bare get's = {:.0} us, p99 <= 1000 us)",
+        1.1 * bare_p50
+    );
+    let header = [
+        "| conditions | queries | p50 (us) | p50 / bare get | p99 (us) | max (us) | queries/s | targets |",
+        "|---|---|---|---|---|---|---|---|",
+    ];
     // The first query of an off-grid condition blends and refits its force (milliseconds).
     let t = Instant::now();
     let fresh = Condition::new(Speed::Walking, 12.5, 52.5)?;
@@ -46,12 +101,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let secs = start.elapsed().as_secs_f64();
         lat.sort_by(f64::total_cmp);
+        let (p50, p99) = (percentile(&lat, 0.5), percentile(&lat, 0.99));
+        let met = |ok: bool| if ok { "met" } else { "MISSED" };
         println!(
-            "| {name} | {n} | {:.0} | {:.0} | {:.0} | {:.0} |",
-            percentile(&lat, 0.5),
-            percentile(&lat, 0.99),
+            "| {name} | {n} | {p50:.0} | {:.2} | {p99:.0} | {:.0} | {:.0} | p50 {}, p99 {} |",
+            p50 / bare_p50,
             lat[lat.len() - 1],
-            n as f64 / secs
+            n as f64 / secs,
+            met(p50 <= 1.1 * bare_p50),
+            met(p99 <= 1000.0)
         );
     }
     // Trajectories at the default rate (DESIGN.md section 10: p99 <= 2 ms with rate_hz=500).
@@ -157,8 +215,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let qps = (threads * per) as f64 / start.elapsed().as_secs_f64();
     println!(
-        "throughput, {threads} client threads on the grid: {qps:.0} queries/s (target >= 5000: {})",
-        if qps >= 5000.0 { "met" } else { "MISSED" }
+        "throughput, {threads} client threads on the grid: {qps:.0} queries/s (target >= 10000: {})",
+        if qps >= 10_000.0 { "met" } else { "MISSED" }
     );
     Ok(())
 }
