@@ -1563,12 +1563,16 @@ mod digest {
         // The time exponent given is the one the rollout runs with: the robot's own (0.5) as
         // its TOML, another as a robot whose TOML says it.
         let own = pushoff_sim::SkillParams { time_exponent: Some(0.5), ..theta };
-        assert_eq!(pushoff_sim::evaluate(&robot, skill, own, Default::default()), plain);
+        let echoed = |o: &pushoff_proto::RolloutOutcome, e| pushoff_proto::RolloutOutcome {
+            time_exponent: Some(e),
+            ..o.clone()
+        };
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, own, Default::default()), echoed(&plain, 0.5));
         let mut slow = robot.clone();
         slow.config.skill.time_exponent = 1.2;
         let (want, _) = rollout(&slow, skill, 15.0, 0.004).unwrap();
         let given = pushoff_sim::SkillParams { time_exponent: Some(1.2), ..theta };
-        assert_eq!(pushoff_sim::evaluate(&robot, skill, given, Default::default()), want);
+        assert_eq!(pushoff_sim::evaluate(&robot, skill, given, Default::default()), echoed(&want, 1.2));
         assert_ne!(want, plain);
     }
 
