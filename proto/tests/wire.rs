@@ -647,3 +647,41 @@ fn a_campaigns_seed_is_the_readmes_hash_of_the_run_seed_and_the_case() {
     assert_eq!(seed(1, "ballbot", &c("jogging-45-90")), 16_047_739_412_613_462_279);
     assert_eq!(seed(7, "pushbot", &c("walking-0-45")), 5_800_407_345_012_667_218);
 }
+
+/// The time exponent and the objective's weights where they enter: an outcome or a theta with
+/// an exponent outside [0, 2], and a run plan with a negative, NaN or all-zero weight or an
+/// upside-down range, are refused naming the field; within bounds they pass.
+#[test]
+fn time_exponents_and_weights_out_of_bounds_are_refused_by_name() {
+    for e in [2.5, -0.1, f64::NAN] {
+        let o = RolloutOutcome { time_exponent: Some(e), ..outcome() };
+        assert!(o.validate().unwrap_err().to_string().contains("time_exponent"), "{e}");
+        let t = Theta {
+            phi_deg: 0.0,
+            inv_k: 0.001,
+            cost_total: None,
+            evaluations: 0,
+            source: ThetaSource::CopyAndScale,
+            time_exponent: Some(e),
+        };
+        assert!(t.validate(0.01).unwrap_err().to_string().contains("theta.time_exponent"), "{e}");
+    }
+    assert!(RolloutOutcome { time_exponent: Some(1.5), ..outcome() }.validate().is_ok());
+    let plan = |weights, time_exponent| RunPlan {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        robots: vec!["pushbot".into()],
+        conditions: vec![outcome().condition],
+        seed: 1,
+        max_evaluations: 10,
+        lease_ms: 1000,
+        weights,
+        time_exponent,
+    };
+    assert!(plan(Some([3000.0, 0.01, 1.0]), Some([0.0, 2.0])).validate().is_ok());
+    for w in [[-1.0, 0.01, 1.0], [f64::NAN, 0.01, 1.0], [0.0, 0.0, 0.0]] {
+        assert!(plan(Some(w), None).validate().unwrap_err().to_string().contains("weights"), "{w:?}");
+    }
+    for r in [[1.5, 0.5], [0.0, 2.5], [-1.0, 1.0]] {
+        assert!(plan(None, Some(r)).validate().unwrap_err().to_string().contains("time_exponent"), "{r:?}");
+    }
+}
