@@ -199,10 +199,18 @@ pub struct CampaignResult {
 pub fn campaign_seed(run_seed: u64, robot: &str, condition: &Condition) -> u64 {
     let name = CampaignResult::name_of(robot, condition);
     let fnv = name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
-    let mut x = (run_seed ^ fnv).wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
+    splitmix64(&mut (run_seed ^ fnv))
+}
+
+/// One step of SplitMix64 (Steele, Lea and Flood): advances `state` by 0x9E3779B97F4A7C15 and
+/// returns it mixed. The one mixer of the workspace's seeds (campaign seeds, restart points, the
+/// synthetic study's generator), so that each is fixed by this code, not by a dependency.
+pub fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 impl CampaignResult {

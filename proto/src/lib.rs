@@ -62,7 +62,7 @@ mod wire;
 pub use answer::{ANSWER_SCHEMA_VERSION, BlendPart, ErrorAnswer, SkillAnswer, Theta, ThetaSource};
 pub use campaign::{
     BestTheta, CAMPAIGN_STATUS_SCHEMA_VERSION, CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignResult, CampaignStatus,
-    CampaignsFile, RejectCounts, StopReason, TrialCounters, campaign_seed,
+    CampaignsFile, RejectCounts, StopReason, TrialCounters, campaign_seed, splitmix64,
 };
 pub use condition::{Condition, Sex, Speed, SpeedQuery, Subject};
 pub use error::{MAX_QUOTED_KEY_CHARS, Num, ProtoError, quote_key};

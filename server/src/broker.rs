@@ -487,18 +487,15 @@ impl Broker {
             self.slots[k].counters.rejected.not_lease_holder += 1;
             return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
         }
-        if let Some(spec) = self.specs.get(&id)
-            && (spec.phi_deg.to_bits() != t.outcome.phi_deg.to_bits()
-                || spec.inv_k.to_bits() != t.outcome.inv_k.to_bits()
-                || spec.time_exponent.map(f64::to_bits) != t.outcome.time_exponent.map(f64::to_bits))
-        {
-            self.slots[k].counters.rejected.invalid += 1;
-            let why = if spec.time_exponent.map(f64::to_bits) == t.outcome.time_exponent.map(f64::to_bits) {
-                "its theta is not the trial's"
-            } else {
-                "its time_exponent is not the trial's"
-            };
-            return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
+        if let Some(spec) = self.specs.get(&id) {
+            let o = &t.outcome;
+            let same_theta = spec.phi_deg.to_bits() == o.phi_deg.to_bits() && spec.inv_k.to_bits() == o.inv_k.to_bits();
+            let same_e = spec.time_exponent.map(f64::to_bits) == o.time_exponent.map(f64::to_bits);
+            if !(same_theta && same_e) {
+                self.slots[k].counters.rejected.invalid += 1;
+                let why = if same_e { "its theta is not the trial's" } else { "its time_exponent is not the trial's" };
+                return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
+            }
         }
         self.accept(k, t)
     }

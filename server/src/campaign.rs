@@ -312,14 +312,7 @@ pub(crate) fn run_config(
 /// `n`.
 pub(crate) fn restart_point(seed: u64, k: u32, n: usize) -> Vec<f64> {
     let mut z = seed ^ (u64::from(k).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let mut next = || {
-        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut x = z;
-        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        x ^= x >> 31;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = || (pushoff_proto::splitmix64(&mut z) >> 11) as f64 / (1u64 << 53) as f64;
     (0..n).map(|_| 1.8 * next() - 0.9).collect()
 }
 
@@ -675,6 +668,21 @@ pub fn run_campaign_in(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_space_refuses_weights_and_ranges_that_mean_nothing() {
+        let ok = ParameterSpace::default();
+        assert_eq!(ok.check(), Ok(()));
+        for w in [[-1.0, 0.01, 1.0], [f64::NAN, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, f64::INFINITY, 0.0]] {
+            let s = ParameterSpace { weights: w, ..ok };
+            assert!(s.check().unwrap_err().to_string().contains("weights"), "{w:?}");
+        }
+        for r in [[0.5, 0.25], [-0.1, 1.0], [0.0, 2.5], [f64::NAN, 1.0]] {
+            let s = ParameterSpace { time_exponent: Some(r), ..ok };
+            assert!(s.check().unwrap_err().to_string().contains("time exponent range"), "{r:?}");
+        }
+        assert_eq!(ParameterSpace { time_exponent: Some([1.0, 1.0]), ..ok }.check(), Ok(()));
+    }
 
     /// IPOP by hand: the first run at u0 with the default population and sigma0 0.3; restart k
     /// from a seeded point with sigma0 0.5 and 6 x 2^k, capped at a third of what is left of

@@ -10,48 +10,22 @@
 //! be served and refined online. The outcomes keep the paper's c_t in `cost_total`, so they
 //! compare with Table III as they are.
 
-use pushoff_proto::{COST_WEIGHTS, ConditionSkill, RolloutOutcome, StopReason};
+use pushoff_proto::{ConditionSkill, RolloutOutcome, StopReason};
 use pushoff_sim::Robot;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{ParameterSpace, SpaceError, Stopping, run_campaign_in};
+use crate::campaign::{ParameterSpace, Stopping, run_campaign_in};
 use crate::local::LocalEvaluator;
 use crate::table3::PaperRow;
 
-/// What an exploration minimises and over what.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// What an exploration minimises and over what: the campaign's parameter space (checked by the
+/// caller, [`ParameterSpace::check`]) and its stopping rules.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ExploreSettings {
-    /// Weights (w_p, w_a, w_h) of c_p, c_a and c_h.
-    pub weights: [f64; 3],
-    /// The range of the push's time exponent e as a third parameter, or `None` for the robot's
-    /// own (a range of one value fixes it there).
-    pub time_exponent: Option<[f64; 2]>,
+    /// The objective's weights and the time exponent's range.
+    pub space: ParameterSpace,
     /// Stopping rules and budget.
     pub stopping: Stopping,
-}
-
-impl Default for ExploreSettings {
-    fn default() -> Self {
-        ExploreSettings { weights: COST_WEIGHTS, time_exponent: None, stopping: Stopping::default() }
-    }
-}
-
-impl ExploreSettings {
-    /// The campaign's parameter space.
-    pub fn space(&self) -> ParameterSpace {
-        ParameterSpace { weights: self.weights, time_exponent: self.time_exponent }
-    }
-
-    /// Checks the weights and the range.
-    pub fn check(&self) -> Result<(), SpaceError> {
-        self.space().check()
-    }
-}
-
-/// The objective of an outcome: `w_p c_p + w_a c_a + w_h c_h`, or its `cost_total`
-/// ([`FAILED_ROLLOUT_COST`]) for a failed rollout. With the paper's weights it is `cost_total`.
-pub fn objective(o: &RolloutOutcome, weights: &[f64; 3]) -> f64 {
-    o.objective(weights)
 }
 
 /// The best of one exploration.
@@ -75,7 +49,7 @@ pub struct ExploreResult {
 /// of its seed and the case, as `optimize` seeds a campaign): the campaign of `settings`'
 /// parameter space on this machine's cores.
 pub fn explore_case(robot: &Robot, skill: &ConditionSkill, settings: &ExploreSettings, seed: u64) -> ExploreResult {
-    let space = settings.space();
+    let space = settings.space;
     let evaluator = LocalEvaluator::new(vec![robot.clone()]);
     let summary = robot.summary();
     let result = run_campaign_in(&summary, skill, &evaluator, (seed, &settings.stopping, space), &mut |_, _| {});
@@ -192,30 +166,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn settings_refuse_weights_and_ranges_that_mean_nothing() {
-        let ok = ExploreSettings::default();
-        assert_eq!(ok.check(), Ok(()));
-        for w in [[-1.0, 0.01, 1.0], [f64::NAN, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, f64::INFINITY, 0.0]] {
-            let s = ExploreSettings { weights: w, ..ok.clone() };
-            assert!(s.check().unwrap_err().to_string().contains("weights"), "{w:?}");
-        }
-        for r in [[0.5, 0.25], [-0.1, 1.0], [0.0, 2.5], [f64::NAN, 1.0]] {
-            let s = ExploreSettings { time_exponent: Some(r), ..ok.clone() };
-            assert!(s.check().unwrap_err().to_string().contains("time exponent range"), "{r:?}");
-        }
-        assert_eq!(ExploreSettings { time_exponent: Some([1.0, 1.0]), ..ok }.check(), Ok(()));
-    }
-
-    #[test]
     fn the_objective_weighs_the_terms_and_keeps_a_failures_cost() {
         let mut o = RolloutOutcome::failed("r", "walking-0-45".parse().unwrap_or_else(|e| panic!("{e}")), 0.0, 0.0);
         let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
-        assert!(close(objective(&o, &[1000.0, 0.01, 1.0]), FAILED_ROLLOUT_COST));
+        assert!(close(o.objective(&[1000.0, 0.01, 1.0]), FAILED_ROLLOUT_COST));
         (o.cost_position, o.cost_angle, o.cost_heading) = (Some(0.25), Some(400.0), Some(30.0));
-        assert!(close(objective(&o, &[1000.0, 0.01, 1.0]), 250.0 + 4.0 + 30.0));
-        assert!(close(objective(&o, &[0.0, 0.0, 2.0]), 60.0));
+        assert!(close(o.objective(&[1000.0, 0.01, 1.0]), 250.0 + 4.0 + 30.0));
+        assert!(close(o.objective(&[0.0, 0.0, 2.0]), 60.0));
         o.cost_heading = None;
-        assert!(close(objective(&o, &[0.0, 0.0, 2.0]), FAILED_ROLLOUT_COST));
+        assert!(close(o.objective(&[0.0, 0.0, 2.0]), FAILED_ROLLOUT_COST));
     }
 
     #[test]

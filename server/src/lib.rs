@@ -69,7 +69,7 @@ pub use campaign::{
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};
 #[cfg(feature = "sim")]
-pub use explore::{ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown, objective};
+pub use explore::{ExploreResult, ExploreSettings, ExploredCase, explore_case, explore_markdown};
 #[cfg(feature = "sim")]
 pub use local::{LocalEvaluator, trial_params};
 pub use pushoff_proto::{CampaignResult, Condition, SkillLibrary};

@@ -364,7 +364,7 @@ pub fn settings_line(n: usize, seed: u64, max_evals: u64, space: &crate::Paramet
     let params = if space.dim() == 3 { "theta and the time exponent" } else { "theta" };
     let mut line = format!(
         "{n} campaigns{how}, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; CMA-ES, population {}, sigma0 0.3 in normalised {params}, seeded IPOP restarts)",
-        4 + (3.0 * (space.dim() as f64).ln()).floor() as usize
+        crate::campaign::default_lambda(space.dim())
     );
     if !space.is_papers() {
         line.push_str(&format!("; objective {:?} . (c_p, c_a, c_h)", space.weights));

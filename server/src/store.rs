@@ -230,6 +230,11 @@ impl SkillStore {
         Some(s)
     }
 
+    /// A served robot's own time exponent (what a theta without one runs with).
+    fn own_exponent(&self, robot: &str) -> f64 {
+        self.robots.get(robot).map_or(pushoff_proto::DEFAULT_TIME_EXPONENT, |r| r.time_exponent)
+    }
+
     /// The theta of an answer: the grid condition's own, or the blend of its parts' thetas.
     fn blend_theta(
         per: &BTreeMap<String, Theta>,
@@ -294,10 +299,7 @@ impl SkillStore {
             extrapolated: false,
             blend: parts.iter().map(|(s, w)| BlendPart { condition: s.condition, weight: *w }).collect(),
             skill,
-            theta: thetas.map(|per| {
-                let own_e = self.robots.get(robot).map_or(pushoff_proto::DEFAULT_TIME_EXPONENT, |r| r.time_exponent);
-                Self::blend_theta(per, &parts, on_grid, own_e)
-            }),
+            theta: thetas.map(|per| Self::blend_theta(per, &parts, on_grid, self.own_exponent(robot))),
             revision: self.revision(robot),
         })
     }
@@ -350,7 +352,7 @@ impl SkillStore {
             .map(|p| BlendPart { condition: p.condition, weight: (1.0 - w) * p.weight })
             .chain(jog.blend.iter().map(|p| BlendPart { condition: p.condition, weight: w * p.weight }))
             .collect();
-        let own_e = self.robots.get(&request.robot).map_or(pushoff_proto::DEFAULT_TIME_EXPONENT, |r| r.time_exponent);
+        let own_e = self.own_exponent(&request.robot);
         let theta = walk.theta.as_ref().zip(jog.theta.as_ref()).map(|(a, b)| Theta {
             phi_deg: (1.0 - w) * a.phi_deg + w * b.phi_deg,
             inv_k: (1.0 - w) * a.inv_k + w * b.inv_k,

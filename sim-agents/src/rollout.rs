@@ -33,7 +33,7 @@ pub enum RolloutError {
     Theta {
         /// Robot name.
         robot: String,
-        /// `phi_deg` or `inv_k`.
+        /// `phi_deg`, `inv_k` or `time_exponent`.
         field: &'static str,
         /// The value given.
         value: f64,
@@ -81,7 +81,10 @@ fn hand_radius(robot: &Robot) -> f64 {
         .unwrap_or(0.0)
 }
 
-fn check_theta(robot: &Robot, phi_deg: f64, inv_k: f64) -> Result<(), RolloutError> {
+fn check_params(
+    robot: &Robot,
+    &SkillParams { phi_deg, inv_k, time_exponent }: &SkillParams,
+) -> Result<(), RolloutError> {
     let name = &robot.config.name;
     let bad = |field, value, min, max| RolloutError::Theta { robot: name.clone(), field, value, min, max };
     if !(phi_deg.is_finite() && (-PHI_MAX_DEG..=PHI_MAX_DEG).contains(&phi_deg)) {
@@ -90,6 +93,11 @@ fn check_theta(robot: &Robot, phi_deg: f64, inv_k: f64) -> Result<(), RolloutErr
     let inv_k_max = robot.config.skill.inv_k_max;
     if !(inv_k.is_finite() && (0.0..=inv_k_max).contains(&inv_k)) {
         return Err(bad("inv_k", inv_k, 0.0, inv_k_max));
+    }
+    if let Some(e) = time_exponent
+        && !(e.is_finite() && (0.0..=TIME_EXPONENT_MAX).contains(&e))
+    {
+        return Err(bad("time_exponent", e, 0.0, TIME_EXPONENT_MAX));
     }
     Ok(())
 }
@@ -283,20 +291,11 @@ fn run(
     params: SkillParams,
     mut observe: Option<RolloutObserver<'_>>,
 ) -> Result<RolloutOutcome, RolloutError> {
+    check_params(robot, &params)?;
     let SkillParams { phi_deg, inv_k, time_exponent } = params;
-    check_theta(robot, phi_deg, inv_k)?;
     let sim_err = |cause| RolloutError::Sim { robot: robot.config.name.clone(), cause };
     let mut summary = robot.summary();
     if let Some(e) = time_exponent {
-        if !(e.is_finite() && (0.0..=TIME_EXPONENT_MAX).contains(&e)) {
-            return Err(RolloutError::Theta {
-                robot: robot.config.name.clone(),
-                field: "time_exponent",
-                value: e,
-                min: 0.0,
-                max: TIME_EXPONENT_MAX,
-            });
-        }
         summary.time_exponent = e;
     }
     let target = RetargetedSkill::new(&summary, skill, phi_deg, inv_k);

@@ -1,19 +1,13 @@
 //! A small seeded random number generator whose stream is fixed by this crate, not by a
 //! dependency's version: xoshiro256** seeded through SplitMix64, with Box-Muller normals.
 
+use pushoff_proto::splitmix64;
+
 /// Deterministic generator: the same seed gives the same stream on every platform and build.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rng {
     s: [u64; 4],
     spare_normal: Option<f64>,
-}
-
-fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 impl Rng {

@@ -25,6 +25,25 @@ pub(crate) struct OptimizeArgs {
     pub(crate) force_model: Option<pushoff_proto::ForceModel>,
 }
 
+/// The campaigns of one run seed on this machine's cores behind a progress bar named `prefix`:
+/// the results, the wall time in s, and Table III's settings line.
+fn one_seed(
+    evaluator: &LocalEvaluator,
+    library: &pushoff_proto::SkillLibrary,
+    conditions: &[pushoff_proto::Condition],
+    (seed, stopping, space): (u64, &Stopping, pushoff_server::ParameterSpace),
+    prefix: &str,
+) -> anyhow::Result<(Vec<pushoff_proto::CampaignResult>, f64, String)> {
+    let start = Instant::now();
+    let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
+    bar.set_prefix(prefix.to_owned());
+    let results = optimize_cases(evaluator, library, conditions, (seed, stopping, space), &mut |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    let line = settings_line(results.len(), seed, stopping.max_evaluations, &space, "");
+    Ok((results, secs, format!("{line}, {secs:.0} s wall")))
+}
+
 pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     let OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model } = args;
     let space = space.space()?;
@@ -49,14 +68,9 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     }
     prepare_out(&out)?;
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
-    let start = Instant::now();
     let evaluator = LocalEvaluator::new(robots);
-    let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
-    let results = optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
-    bar.finish_and_clear();
-    let secs = start.elapsed().as_secs_f64();
+    let (results, secs, settings) = one_seed(&evaluator, &library, &conditions, (seed, &stopping, space), "")?;
     let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
-    let settings = format!("{}, {secs:.0} s wall", settings_line(n, seed, max_evals, &space, ""));
     if failed == n {
         let file = CampaignsFile {
             schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
@@ -86,11 +100,7 @@ pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: 
     use rayon::prelude::*;
     let space = space.space()?;
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
-    let settings = ExploreSettings {
-        weights: space.weights,
-        time_exponent: space.time_exponent,
-        stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() },
-    };
+    let settings = ExploreSettings { space, stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() } };
     let Loaded { robots, library, conditions } = load(inputs)?;
     let start = Instant::now();
     let mut cases = Vec::new();
@@ -144,16 +154,9 @@ pub(crate) fn seeds_command(
     let evaluator = LocalEvaluator::new(robots);
     let mut runs = Vec::new();
     for &seed in seeds {
-        let start = Instant::now();
-        let bar = indicatif::ProgressBar::new((conditions.len() * evaluator.robots().len()) as u64);
-        bar.set_prefix(format!("seed {seed}"));
-        let campaigns =
-            optimize_cases(&evaluator, &library, &conditions, (seed, &stopping, space), &mut |_| bar.inc(1))?;
-        bar.finish_and_clear();
-        let secs = start.elapsed().as_secs_f64();
+        let (campaigns, secs, settings) =
+            one_seed(&evaluator, &library, &conditions, (seed, &stopping, space), &format!("seed {seed}"))?;
         let dir = out.join(format!("seed-{seed}"));
-        let line = settings_line(campaigns.len(), seed, max_evals, &space, "");
-        let settings = format!("{line}, {secs:.0} s wall");
         write_results(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
         outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
         runs.push(SeedRun { seed, campaigns });
