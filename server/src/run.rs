@@ -551,8 +551,17 @@ fn supervise(
             }
             (b.server_status(), b.all_done())
         };
+        // Once a second the view shows the server's status and every campaign's, so a viewer
+        // that connects mid-run sees the whole run at once, not only the campaigns that move.
         if let Some(live) = shared.live.as_ref().filter(|_| last_live.elapsed() >= Duration::from_secs(1)) {
             live.server(&status);
+            let campaigns: Vec<_> = {
+                let b = shared.broker();
+                (0..b.len()).map(|k| b.status(k)).collect()
+            };
+            for c in &campaigns {
+                live.campaign(c);
+            }
             last_live = Instant::now();
         }
         bar.set_position(status.campaigns_done);

@@ -70,7 +70,9 @@ struct Replay {
 pub struct LiveView {
     host: String,
     ctx: Arc<foxglove::Context>,
-    server: foxglove::WebSocketServerHandle,
+    /// Taken when the view closes (on drop).
+    server: Option<foxglove::WebSocketServerHandle>,
+    port: u16,
     player: Mutex<std::sync::mpsc::SyncSender<Replay>>,
     playing: Arc<AtomicBool>,
     campaigns: foxglove::Channel<CampaignStatus>,
@@ -103,6 +105,26 @@ fn play(channels: &RolloutChannels, replays: std::sync::mpsc::Receiver<Replay>, 
         }
         channels.outcome(&r.outcome, None);
         playing.store(false, Ordering::Release);
+    }
+}
+
+/// How long a closing view waits for its viewers to see the close.
+const CLOSE_WAIT: Duration = Duration::from_secs(1);
+
+impl Drop for LiveView {
+    /// Closes the WebSocket server gracefully: every viewer gets a close frame (Foxglove shows
+    /// the connection ended, not a network error), waiting at most [`CLOSE_WAIT`].
+    fn drop(&mut self) {
+        let Some(server) = self.server.take() else { return };
+        let shutdown = server.stop();
+        let (done, wait) = std::sync::mpsc::channel();
+        let closing = std::thread::Builder::new().name("live-view-close".into()).spawn(move || {
+            shutdown.wait_blocking();
+            done.send(()).ok();
+        });
+        if closing.is_ok() {
+            wait.recv_timeout(CLOSE_WAIT).ok();
+        }
     }
 }
 
@@ -139,13 +161,14 @@ impl LiveView {
             per_campaign: Mutex::default(),
             status: named::<ServerStatus>(&ctx, TOPIC_STATUS, SCHEMA_SERVER_STATUS),
             ctx,
-            server,
+            port: server.port(),
+            server: Some(server),
         })
     }
 
     /// The port the WebSocket server listens on.
     pub fn port(&self) -> u16 {
-        self.server.port()
+        self.port
     }
 
     /// What to open in Foxglove: `ws://HOST:PORT` (the port the server took).

@@ -11,9 +11,12 @@ use std::time::Duration;
 
 use pushoff_tests::{Proc, binary, python, wait_for, workspace_root};
 
-fn watch(url: &str, topics: &[&str]) -> std::process::Child {
+/// A watcher of `url` that creates `ready` once it has subscribed to what is advertised.
+fn watch(url: &str, ready: &std::path::Path, topics: &[&str]) -> std::process::Child {
     Command::new(python())
         .arg(workspace_root().join("tests/python/foxglove_live.py"))
+        .arg("--ready")
+        .arg(ready)
         .args([url, "60"])
         .args(topics)
         .stdout(std::process::Stdio::piped())
@@ -49,7 +52,7 @@ fn foxglove_sees_the_campaigns_and_the_rollouts_while_a_run_goes_on() {
         "--conditions",
         "walking-0-45",
         "--max-evals",
-        "8",
+        "24",
         "--foxglove",
         &server_view,
         "--skills",
@@ -61,13 +64,21 @@ fn foxglove_sees_the_campaigns_and_the_rollouts_while_a_run_goes_on() {
     wait_for(Duration::from_secs(30), "the server's live view", &[&server], || {
         server.output().contains("live view on ws://").then_some(())
     });
+    // The server's view is watched before any agent runs a trial: the run cannot end before the
+    // watcher has subscribed, and the server shows its status and every campaign once a second.
+    let server_ready = dir.path().join("server-watcher-ready");
+    let on_server = watch(&format!("ws://{server_view}"), &server_ready, &["/status", "/campaigns"]);
+    wait_for(Duration::from_secs(30), "the server's watcher to subscribe", &[&server], || {
+        server_ready.exists().then_some(())
+    });
     let agent_args = ["run", "--connect", &endpoint, "--id", "live-agent", "--workers", "1", "--foxglove", &agent_view];
     let agent = Proc::spawn(&binary("pushoff-agent"), &agent_args, dir.path(), "agent");
     wait_for(Duration::from_secs(30), "the agent's live view", &[&agent], || {
         agent.output().contains("live view on ws://").then_some(())
     });
-    let on_server = watch(&format!("ws://{server_view}"), &["/status", "/campaigns"]);
-    let on_agent = watch(&format!("ws://{agent_view}"), &["/scene", "/rollout/state", "/rollout/hand_paths"]);
+    let agent_ready = dir.path().join("agent-watcher-ready");
+    let on_agent =
+        watch(&format!("ws://{agent_view}"), &agent_ready, &["/scene", "/rollout/state", "/rollout/hand_paths"]);
     let (server_seen, agent_seen) = (seen(on_server), seen(on_agent));
 
     for (view, what) in [(&server_seen, "server"), (&agent_seen, "agent")] {
