@@ -134,11 +134,13 @@ pub struct TruthHeader {
     /// True contact start and end, s.
     pub contact_s: [f64; 2],
     /// True normal wall impulse, N s.
-    pub wall_impulse_n_ns: f64,
+    #[serde(alias = "wall_impulse_n_ns")]
+    pub wall_normal_impulse_n_s: f64,
     /// True peak normal wall force, N.
     pub peak_force_n: f64,
     /// True normal momentum change, N s.
-    pub delta_p_tn_ns: f64,
+    #[serde(alias = "delta_p_tn_ns")]
+    pub delta_p_tn_n_s: f64,
     /// Rate of the truth CoM frames, Hz.
     pub mocap_rate_hz: f64,
     /// Rate of the truth foot-force samples, Hz.

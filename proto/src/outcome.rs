@@ -8,7 +8,14 @@ use crate::condition::Condition;
 use crate::error::{finite, in_range};
 
 /// Version of [`RolloutOutcome`].
-pub const OUTCOME_SCHEMA_VERSION: u32 = 2;
+pub const OUTCOME_SCHEMA_VERSION: u32 = 3;
+
+/// Reads an outcome's version, version 2 as [`OUTCOME_SCHEMA_VERSION`] (its fields differ only
+/// in spelling, read under both); another stays as found, for the version check to name.
+fn read_outcome_version<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let v = <u32 as serde::Deserialize>::deserialize(d)?;
+    Ok(if v == 2 { OUTCOME_SCHEMA_VERSION } else { v })
+}
 
 /// Total cost given to a rollout that failed (no contact, fell over, numerical blow-up). It is
 /// finite so CMA-ES can rank it, and larger than any cost a real push reaches.
@@ -27,7 +34,9 @@ pub const PHI_MAX_DEG: f64 = 90.0;
 /// measured is absent, never NaN, so every outcome decodes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RolloutOutcome {
-    /// [`OUTCOME_SCHEMA_VERSION`].
+    /// [`OUTCOME_SCHEMA_VERSION`]; an outcome of version 2 (the impulses spelled `impulse_ns`
+    /// and `other_impulse_ns`) is read as version 3, wherever it is embedded.
+    #[serde(deserialize_with = "read_outcome_version")]
     pub schema_version: u32,
     /// Robot name.
     pub robot: String,
@@ -47,16 +56,18 @@ pub struct RolloutOutcome {
     pub cost_heading: Option<f64>,
     /// Position error e_p (= c_p), m.
     pub pos_error_m: Option<f64>,
-    /// Impulse J of the hand-wall contact, N s.
-    pub impulse_ns: f64,
+    /// Impulse J of the hand-wall contact, N s (newton-seconds; read also as `impulse_ns`, its
+    /// spelling before wire version 2026-12-17).
+    #[serde(alias = "impulse_ns")]
+    pub impulse_n_s: f64,
     /// Peak hand-wall contact force F+, N: the largest mean over 1/240 s windows (the paper's
     /// simulator rate), so that one-step impact spikes of the 1 kHz rigid contact do not
     /// dominate it.
     pub max_force_n: f64,
     /// Impulse of every other contact of the robot with the wall (its body, its ball, its other
     /// links bumping into it), N s; not part of J.
-    #[serde(default)]
-    pub other_impulse_ns: f64,
+    #[serde(default, alias = "other_impulse_ns")]
+    pub other_impulse_n_s: f64,
     /// Total time the hand touched the wall, s.
     pub contact_duration_s: f64,
     /// Whether the robot touched the wall at all.
@@ -90,9 +101,9 @@ impl RolloutOutcome {
             cost_angle: None,
             cost_heading: None,
             pos_error_m: None,
-            impulse_ns: 0.0,
+            impulse_n_s: 0.0,
             max_force_n: 0.0,
-            other_impulse_ns: 0.0,
+            other_impulse_n_s: 0.0,
             contact_duration_s: 0.0,
             contact: false,
             fell: false,
@@ -131,6 +142,8 @@ impl RolloutOutcome {
 impl crate::Message for RolloutOutcome {
     const WHAT: &'static str = "rollout outcome";
     const SCHEMA_VERSION: u32 = OUTCOME_SCHEMA_VERSION;
+    /// Version 2 spelled the impulses `impulse_ns` and `other_impulse_ns` (read as such).
+    const OLDEST_SCHEMA_VERSION: u32 = 2;
 
     fn schema_version(&self) -> u32 {
         self.schema_version
@@ -160,9 +173,9 @@ impl crate::Message for RolloutOutcome {
             }
         }
         for (field, v) in [
-            ("impulse_ns", self.impulse_ns),
+            ("impulse_n_s", self.impulse_n_s),
             ("max_force_n", self.max_force_n),
-            ("other_impulse_ns", self.other_impulse_ns),
+            ("other_impulse_n_s", self.other_impulse_n_s),
             ("contact_duration_s", self.contact_duration_s),
         ] {
             finite(field, v)?;

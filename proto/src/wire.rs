@@ -14,6 +14,8 @@ pub trait Message: Serialize + DeserializeOwned + JsonSchema {
     const WHAT: &'static str;
     /// The schema version this build writes and reads.
     const SCHEMA_VERSION: u32;
+    /// The oldest version this build still reads (a renamed field read under its old name too).
+    const OLDEST_SCHEMA_VERSION: u32 = Self::SCHEMA_VERSION;
 
     /// The version the message carries.
     fn schema_version(&self) -> u32;
@@ -31,7 +33,7 @@ pub trait Message: Serialize + DeserializeOwned + JsonSchema {
         }
         let json = |e: serde_json::Error| ProtoError::Json { what: Self::WHAT, message: e.to_string() };
         let v: Version = serde_json::from_slice(bytes).map_err(json)?;
-        if v.schema_version != Self::SCHEMA_VERSION {
+        if !(Self::OLDEST_SCHEMA_VERSION..=Self::SCHEMA_VERSION).contains(&v.schema_version) {
             return Err(ProtoError::SchemaVersion {
                 what: Self::WHAT,
                 found: v.schema_version,

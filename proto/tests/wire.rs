@@ -63,9 +63,9 @@ fn outcome() -> RolloutOutcome {
         cost_angle: Some(1725.0),
         cost_heading: Some(15.0),
         pos_error_m: Some(0.25),
-        impulse_ns: 0.625,
+        impulse_n_s: 0.625,
         max_force_n: 27.5,
-        other_impulse_ns: 1.25,
+        other_impulse_n_s: 1.25,
         contact_duration_s: 0.049,
         contact: true,
         fell: false,
@@ -350,9 +350,9 @@ fn samples() -> Vec<Sample> {
             "truth_header",
             TruthHeader {
                 contact_s: [1.25, 1.625],
-                wall_impulse_n_ns: 60.5,
+                wall_normal_impulse_n_s: 60.5,
                 peak_force_n: 330.25,
-                delta_p_tn_ns: 75.0,
+                delta_p_tn_n_s: 75.0,
                 mocap_rate_hz: 120.0,
                 wall_rate_hz: 1000.0,
             },
@@ -515,7 +515,7 @@ mod round_trip {
                 RolloutOutcome {
                     schema_version: OUTCOME_SCHEMA_VERSION, robot, condition, phi_deg: th.0, inv_k: th.1, cost_total: th.2,
                     cost_position: costs.0, cost_angle: costs.1, cost_heading: costs.2, pos_error_m: costs.3,
-                    impulse_ns: rest.0, max_force_n: rest.1, other_impulse_ns: rest.2 * 0.5, contact_duration_s: rest.2,
+                    impulse_n_s: rest.0, max_force_n: rest.1, other_impulse_n_s: rest.2 * 0.5, contact_duration_s: rest.2,
                     contact: flags.0, fell: flags.1, blew_up: flags.2, first_contact_s: first, steps,
     time_exponent: None,
                 }
@@ -595,7 +595,7 @@ mod round_trip {
             serde_round_trip(&WrenchMessage { t_s: t, force_n: f, torque_nm: m });
             serde_round_trip(&TruthComMessage { t_s: t, com_m: f, com_velocity_mps: m, heading_rad: h });
             serde_round_trip(&TruthFootMessage { t_s: t, force_n: f });
-            serde_round_trip(&TruthHeader { contact_s: [t, h], wall_impulse_n_ns: f[0], peak_force_n: f[1], delta_p_tn_ns: f[2], mocap_rate_hz: m[0], wall_rate_hz: m[1] });
+            serde_round_trip(&TruthHeader { contact_s: [t, h], wall_normal_impulse_n_s: f[0], peak_force_n: f[1], delta_p_tn_n_s: f[2], mocap_rate_hz: m[0], wall_rate_hz: m[1] });
             serde_round_trip(&RolloutStateMessage { t_s: t, com_m: f, velocity_mps: m, heading_deg: h, wall_force_n: t, hand_command_m: f, hand_m: m, mode: ReflexModeName::Recovery, other_wall_link: None });
             serde_round_trip(&RolloutCaseMessage { index: idx as usize, case: o.condition.name(), start_s: t, outcome: o });
             let pose = Pose { translation_m: f, rotation_wxyz: [m[0], m[1], m[2], h] };
@@ -684,4 +684,36 @@ fn time_exponents_and_weights_out_of_bounds_are_refused_by_name() {
     for r in [[1.5, 0.5], [0.0, 2.5], [-1.0, 1.0]] {
         assert!(plan(None, Some(r)).validate().unwrap_err().to_string().contains("time_exponent"), "{r:?}");
     }
+}
+
+/// Files written before the impulses were spelled in newton-seconds as `_n_s` (outcome schema
+/// version 2: `impulse_ns`, `other_impulse_ns`; the truth header's `wall_impulse_n_ns`,
+/// `delta_p_tn_ns`) still decode, into the same values, wherever the outcome is embedded; an
+/// outcome of version 1 is refused by name.
+#[test]
+fn outcomes_and_truth_of_the_older_spelling_still_decode() {
+    let old = |name: &str| {
+        std::fs::read_to_string(golden_dir().join(format!("{name}.json")))
+            .unwrap()
+            .replace("\"impulse_n_s\"", "\"impulse_ns\"")
+            .replace("\"other_impulse_n_s\"", "\"other_impulse_ns\"")
+            .replace("\"wall_normal_impulse_n_s\"", "\"wall_impulse_n_ns\"")
+            .replace("\"delta_p_tn_n_s\"", "\"delta_p_tn_ns\"")
+            .replace("\"schema_version\": 3", "\"schema_version\": 2")
+    };
+    let v2 = old("rollout_outcome");
+    assert!(v2.contains("\"impulse_ns\"") && v2.contains("\"schema_version\": 2"), "{v2}");
+    let read = RolloutOutcome::from_json(v2.as_bytes()).unwrap();
+    assert_eq!(read, outcome());
+    assert_eq!(read.schema_version, OUTCOME_SCHEMA_VERSION);
+    let trial = TrialOutcome::from_json(old("trial_outcome").as_bytes()).unwrap();
+    assert_eq!(trial.outcome, outcome());
+    let truth: TruthHeader = serde_json::from_str(&old("truth_header")).unwrap();
+    assert_eq!(
+        truth,
+        serde_json::from_slice::<TruthHeader>(&std::fs::read(golden_dir().join("truth_header.json")).unwrap()).unwrap()
+    );
+    let v1 = v2.replace("\"schema_version\": 2", "\"schema_version\": 1");
+    let e = RolloutOutcome::from_json(v1.as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("rollout outcome") && e.contains('1'), "{e}");
 }

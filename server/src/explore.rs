@@ -117,7 +117,7 @@ pub fn explore_markdown(cases: &[ExploredCase], paper: &[PaperRow]) -> String {
             c.result.objective,
             pair(format!("{:.1}", b.cost_total), p.map(|v| v[1]), 1),
             pair(e_p, p.map(|v| v[2]), 2),
-            pair(format!("{:.2}", b.impulse_ns), p.map(|v| v[3]), 2),
+            pair(format!("{:.2}", b.impulse_n_s), p.map(|v| v[3]), 2),
             pair(format!("{:.1}", b.max_force_n), p.map(|v| v[4]), 1),
             c.result.evaluations
         );
@@ -183,7 +183,7 @@ mod tests {
         let mut best = RolloutOutcome::failed("pushbot", condition, 12.5, 0.004);
         (best.cost_position, best.cost_angle, best.cost_heading) = (Some(0.1), Some(500.0), Some(20.0));
         (best.pos_error_m, best.cost_total, best.contact) = (Some(0.1), 35.0, true);
-        (best.impulse_ns, best.max_force_n) = (0.5, 42.0);
+        (best.impulse_n_s, best.max_force_n) = (0.5, 42.0);
         let result = ExploreResult {
             time_exponent: 1.25,
             objective: 125.0,

@@ -86,7 +86,7 @@ pub fn table3_csv(results: &[CampaignResult]) -> String {
             b.inv_k,
             b.cost_total,
             b.pos_error_or_nan(),
-            b.impulse_ns,
+            b.impulse_n_s,
             b.max_force_n
         );
     }
@@ -144,7 +144,7 @@ pub fn table3_markdown(
             cell(b.inv_k, 5, 4),
             cell(b.cost_total, 1, 1),
             cell(b.pos_error_or_nan(), 2, 2),
-            cell(b.impulse_ns, 3, 2),
+            cell(b.impulse_n_s, 3, 2),
             cell(b.max_force_n, 4, 1),
             gain,
             100.0 * gain / r.copy_and_scale.cost_total,
@@ -177,7 +177,7 @@ pub fn table3_markdown(
             let mine = results.iter().filter(|r| r.best.robot == robot).map(|r| &r.best);
             match k {
                 1 => mine.map(|b| b.cost_total).collect(),
-                3 => mine.map(|b| b.impulse_ns).collect(),
+                3 => mine.map(|b| b.impulse_n_s).collect(),
                 _ => mine.map(|b| b.max_force_n).collect(),
             }
         };

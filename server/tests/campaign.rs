@@ -47,7 +47,7 @@ impl Evaluator for Bowl {
                     cost_total: c,
                     cost_position: Some(c / 100.0),
                     pos_error_m: Some(c / 100.0),
-                    impulse_ns: 1.0,
+                    impulse_n_s: 1.0,
                     max_force_n: 10.0,
                     contact: true,
                     first_contact_s: Some(0.5),

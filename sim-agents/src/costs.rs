@@ -91,9 +91,9 @@ pub struct RolloutRecord {
     /// Time of the hand's first contact, s.
     pub first_contact_s: Option<f64>,
     /// Hand-wall impulse over the run, N s.
-    pub impulse_ns: f64,
+    pub impulse_n_s: f64,
     /// Impulse of the robot's other contacts with the wall, N s.
-    pub other_impulse_ns: f64,
+    pub other_impulse_n_s: f64,
     /// Steps with hand-wall contact.
     pub contact_steps: u64,
     /// The simulation blew up.
@@ -148,9 +148,9 @@ fn sample_at(trace: &[CostSample], t: f64) -> Option<&CostSample> {
 pub fn outcome(record: &RolloutRecord, trace: &[CostSample], targets: &CostTargets) -> RolloutOutcome {
     let r = record;
     let mut o = RolloutOutcome {
-        impulse_ns: r.impulse_ns,
+        impulse_n_s: r.impulse_n_s,
         max_force_n: peak_at_cost_rate(trace),
-        other_impulse_ns: r.other_impulse_ns,
+        other_impulse_n_s: r.other_impulse_n_s,
         contact_duration_s: r.contact_steps as f64 * DT_S,
         contact: r.first_contact_s.is_some(),
         blew_up: r.blew_up,
@@ -272,8 +272,8 @@ mod tests {
             phi_deg: 0.0,
             inv_k: 0.0,
             first_contact_s,
-            impulse_ns: 0.8,
-            other_impulse_ns: 0.25,
+            impulse_n_s: 0.8,
+            other_impulse_n_s: 0.25,
             contact_steps: 8,
             blew_up: false,
             fell: false,
@@ -303,7 +303,7 @@ mod tests {
         // F+: the largest 240 Hz window mean of the pulse is 100 N (a full window inside it);
         // J and the other contacts come from the record.
         assert!((o.max_force_n - 100.0).abs() < 1e-9, "{}", o.max_force_n);
-        assert_eq!((o.impulse_ns, o.other_impulse_ns, o.contact_duration_s), (0.8, 0.25, 8.0 * DT_S));
+        assert_eq!((o.impulse_n_s, o.other_impulse_n_s, o.contact_duration_s), (0.8, 0.25, 8.0 * DT_S));
     }
 
     #[test]

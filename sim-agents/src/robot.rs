@@ -266,8 +266,9 @@ pub struct Compliance {
     pub joint: String,
     /// Spring stiffness, N/m.
     pub stiffness_n_per_m: f64,
-    /// Damping, N s/m.
-    pub damping_ns_per_m: f64,
+    /// Damping, N s/m (also read as `damping_ns_per_m`, its older spelling).
+    #[serde(alias = "damping_ns_per_m")]
+    pub damping_n_s_per_m: f64,
 }
 
 /// How a robot moves over the floor.
@@ -811,11 +812,11 @@ impl ConfigCheck<'_> {
         }
         if let Some(c) = &config.arm.compliance {
             in_range("arm.compliance.stiffness_n_per_m", c.stiffness_n_per_m, 1.0, 1e8)?;
-            in_range("arm.compliance.damping_ns_per_m", c.damping_ns_per_m, 0.0, 1e6)?;
+            in_range("arm.compliance.damping_n_s_per_m", c.damping_n_s_per_m, 0.0, 1e6)?;
         }
         if let Some(c) = config.hold.as_ref().and_then(|h| h.compliance.as_ref()) {
             in_range("hold.compliance.stiffness_n_per_m", c.stiffness_n_per_m, 1.0, 1e8)?;
-            in_range("hold.compliance.damping_ns_per_m", c.damping_ns_per_m, 0.0, 1e6)?;
+            in_range("hold.compliance.damping_n_s_per_m", c.damping_n_s_per_m, 0.0, 1e6)?;
         }
         in_range("scenario.wall_friction", config.scenario.wall_friction, 0.0, 10.0)
     }

@@ -143,11 +143,11 @@ pub fn position_error_bound_m(robot: &Robot, skill: &ConditionSkill) -> Option<f
 /// What the sensors read after a step.
 struct Reading {
     /// Hand-wall impulse of the step (both hands, when a second arm follows the reflex).
-    wall_impulse_ns: f64,
+    wall_impulse_n_s: f64,
     /// The second hand's part of it.
-    second_hand_impulse_ns: f64,
+    second_hand_impulse_n_s: f64,
     /// The other contacts' impulse of the step.
-    other_impulse_ns: f64,
+    other_impulse_n_s: f64,
     /// The link of the other contact with the largest impulse, if any.
     other_link: Option<String>,
     hand_touching: bool,
@@ -170,7 +170,7 @@ fn read(
     let touching =
         |h: ColliderHandle| world.narrow_phase.contact_pair(h, wall).is_some_and(|p| p.total_impulse_magnitude() > 0.0);
     let hand_touching = hands.iter().any(|h| touching(*h));
-    let second_hand_impulse_ns = hands
+    let second_hand_impulse_n_s = hands
         .get(1)
         .and_then(|h| world.narrow_phase.contact_pair(*h, wall))
         .map_or(0.0, ContactPair::total_impulse_magnitude);
@@ -182,9 +182,9 @@ fn read(
         }
     }
     Reading {
-        wall_impulse_ns: contacts.on_hand.norm(),
-        second_hand_impulse_ns,
-        other_impulse_ns: contacts.others.norm(),
+        wall_impulse_n_s: contacts.on_hand.norm(),
+        second_hand_impulse_n_s,
+        other_impulse_n_s: contacts.others.norm(),
         other_link: contacts.strongest_other.filter(|_| name_link).and_then(|c| sim.link_of(c)).map(str::to_owned),
         hand_touching,
         com_m: com / robot.total_mass_kg,
@@ -320,8 +320,8 @@ fn run(
         phi_deg,
         inv_k,
         first_contact_s: None,
-        impulse_ns: 0.0,
-        other_impulse_ns: 0.0,
+        impulse_n_s: 0.0,
+        other_impulse_n_s: 0.0,
         contact_steps: 0,
         blew_up: false,
         fell: false,
@@ -347,11 +347,11 @@ fn run(
         record.steps += 1;
         let r = read(platform.as_ref(), robot, wall, &hands, observe.is_some());
         hand_touching = r.hand_touching;
-        if r.wall_impulse_ns > 0.0 {
+        if r.wall_impulse_n_s > 0.0 {
             record.contact_steps += 1;
-            record.impulse_ns += r.wall_impulse_ns;
+            record.impulse_n_s += r.wall_impulse_n_s;
         }
-        record.other_impulse_ns += r.other_impulse_ns;
+        record.other_impulse_n_s += r.other_impulse_n_s;
         // The push starts when a hand touches (the body bumping into the wall is not a push).
         if hand_touching && record.first_contact_s.is_none() {
             record.first_contact_s = Some(t + DT_S);
@@ -371,7 +371,7 @@ fn run(
             com_m: r.com_m,
             velocity_mps: r.velocity_mps,
             heading_rad: yaw_of(&body_pose.rotation),
-            wall_force_n: r.wall_impulse_ns / DT_S,
+            wall_force_n: r.wall_impulse_n_s / DT_S,
         };
         samples.push(sample);
         if let Some(f) = observe.as_mut() {
@@ -383,7 +383,7 @@ fn run(
                 velocity_mps: sample.velocity_mps,
                 heading_rad: sample.heading_rad,
                 wall_force_n: sample.wall_force_n,
-                second_hand_force_n: r.second_hand_impulse_ns / DT_S,
+                second_hand_force_n: r.second_hand_impulse_n_s / DT_S,
                 hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
                 target_in_shoulder: shoulder_target,
                 hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,

@@ -776,7 +776,7 @@ impl HandSpring {
                 Ok(HandSpring {
                     joint: sim.joint(&c.joint)?,
                     stiffness: c.stiffness_n_per_m,
-                    damping: c.damping_ns_per_m,
+                    damping: c.damping_n_s_per_m,
                 })
             })
             .collect()

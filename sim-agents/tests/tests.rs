@@ -625,7 +625,7 @@ mod rollouts {
             assert!(offset.push_force_n(t).norm() == 0.0);
         }
         let (o, _) = rollout(&robot, skill, 0.0, 0.01).unwrap();
-        assert!(o.succeeded() && o.impulse_ns > 0.05, "{o:?}");
+        assert!(o.succeeded() && o.impulse_n_s > 0.05, "{o:?}");
     }
 
     /// The hand path of every push of every shipped condition lies inside the arm's workspace
@@ -673,7 +673,7 @@ mod rollouts {
             let inv_k = robot.config.skill.inv_k_max / 2.0;
             let (o, _) = rollout(&robot, skill, 88.0, inv_k).unwrap();
             assert!(o.contact && o.first_contact_s.is_some(), "{}: {o:?}", robot.config.name);
-            assert!(o.impulse_ns > 0.0);
+            assert!(o.impulse_n_s > 0.0);
         }
     }
 
@@ -759,7 +759,7 @@ mod rollouts {
             let tc = o.first_contact_s.unwrap();
             let at_contact = trace.iter().rposition(|s| s.t_s < tc).unwrap();
             let dp = (trace.last().unwrap().velocity_mps - trace[at_contact].velocity_mps) * m;
-            let j = o.impulse_ns + o.other_impulse_ns;
+            let j = o.impulse_n_s + o.other_impulse_n_s;
             eprintln!("{condition} phi {phi} 1/k {inv_k}: J {j:.3} N s, momentum change {dp:.3?}");
             // Within 10 %: rapier reports a hard impact's normal impulse up to 7 % short (the part
             // that pushes a penetration out is not in it; 1.3 % in a gentle contact).
@@ -802,7 +802,7 @@ mod rollouts {
         for skill in &lib.skills {
             let (o, trace) = rollout(&robot, skill, 0.0, inv_k).unwrap();
             assert!(o.succeeded(), "{}: {o:?}", skill.condition);
-            assert!(o.impulse_ns > 0.05 && o.max_force_n > 1.0, "{}: {o:?}", skill.condition);
+            assert!(o.impulse_n_s > 0.05 && o.max_force_n > 1.0, "{}: {o:?}", skill.condition);
             // A slow 45 degree entry turned to a
             // 90 degree exit may only stop the approach at phi = 0 (the campaign turns phi).
             if trace.last().unwrap().velocity_mps.y <= 0.05 {
@@ -1056,7 +1056,7 @@ mod iiwabot_rollouts {
             let theta = pushoff_skill::retarget::copy_and_scale(&summary, skill);
             let (o, _) = rollout(&robot, skill, theta.phi_deg, theta.inv_k).unwrap();
             assert!(o.contact && !o.fell && !o.blew_up, "{}: {o:?}", skill.condition);
-            assert!(o.impulse_ns > 10.0, "{}: J {}", skill.condition, o.impulse_ns);
+            assert!(o.impulse_n_s > 10.0, "{}: J {}", skill.condition, o.impulse_n_s);
         }
     }
 }
@@ -1200,9 +1200,9 @@ mod two_arms {
         let second_j: f64 = trace.iter().map(|s| s.second_hand_force_n * DT_S).sum();
         let second_peak = trace.iter().map(|s| s.second_hand_force_n).fold(0.0, f64::max);
         // A real share of the push, through the sprung knob (its spring, not a strut).
-        assert!(second_j > 0.1 * o.impulse_ns, "the second hand pushes: {second_j} of {} N s", o.impulse_ns);
+        assert!(second_j > 0.1 * o.impulse_n_s, "the second hand pushes: {second_j} of {} N s", o.impulse_n_s);
         assert!(second_peak > 100.0 && second_peak < 2000.0, "second hand's peak {second_peak} N");
-        assert!(second_j < o.impulse_ns, "the second hand's impulse is part of J");
+        assert!(second_j < o.impulse_n_s, "the second hand's impulse is part of J");
         let first_second = trace.iter().find(|s| s.second_hand_force_n > 0.0).map(|s| s.t_s).unwrap();
         assert!(first_second > tc && first_second < tc + 0.5, "it meets the wall during the push: {first_second}");
         // The locked arm never pushes.
@@ -1281,13 +1281,26 @@ mod rollout_logs {
         assert_eq!(counts["/rollout/outcome"], 1);
         let logged = logged.unwrap();
         assert_eq!(logged.cost_total.to_bits(), outcome.cost_total.to_bits());
-        assert_eq!(logged.impulse_ns.to_bits(), outcome.impulse_ns.to_bits());
+        assert_eq!(logged.impulse_n_s.to_bits(), outcome.impulse_n_s.to_bits());
     }
 }
 
 mod hostile_robots {
     use super::*;
     use std::time::{Duration, Instant};
+
+    /// A robot TOML of the older spelling (`damping_ns_per_m`, before newton-seconds were spelled
+    /// `_n_s`) loads as the current one.
+    #[test]
+    fn the_older_spelling_of_a_compliance_damping_still_loads() {
+        let toml = std::fs::read_to_string(robots_dir().join("ballbot.toml")).unwrap();
+        assert!(toml.contains("damping_n_s_per_m"), "the shipped Ballbot spells its knob's damping so");
+        let urdf = std::fs::read_to_string(robots_dir().join("ballbot.urdf")).unwrap();
+        let path = robots_dir().join("ballbot.toml");
+        let now = Robot::from_texts(&path, &toml, &urdf).unwrap();
+        let older = Robot::from_texts(&path, &toml.replace("damping_n_s_per_m", "damping_ns_per_m"), &urdf).unwrap();
+        assert_eq!(older.config, now.config);
+    }
 
     /// Loads the PushBot with `urdf_edit` applied to its URDF and `toml_edit` to its TOML; the
     /// error text (never a hang: the whole load is bounded by the test's 10 s check).

@@ -112,11 +112,11 @@ pub struct PushAnalysis {
     /// Contact start and end, s.
     pub contact_s: [f64; 2],
     /// Normal wall impulse J_n, N s.
-    pub jn_ns: f64,
+    pub jn_n_s: f64,
     /// Peak normal wall force, N.
     pub peak_force_n: f64,
     /// Normal momentum change Delta p_tn, N s.
-    pub dptn_ns: f64,
+    pub dptn_n_s: f64,
     /// Mean normal velocity in the before and after windows, m/s.
     pub normal_velocity_mps: [f64; 2],
     /// Mean horizontal CoM speed in the before window, m/s.
@@ -148,11 +148,11 @@ pub struct PushAnalysis {
 impl PushAnalysis {
     /// J_n / Delta p_tn in percent.
     pub fn ratio_pct(&self) -> f64 {
-        100.0 * self.jn_ns / self.dptn_ns
+        100.0 * self.jn_n_s / self.dptn_n_s
     }
 
     /// Linear momentum m v in W per frame, N s.
-    pub fn momentum_ns(&self) -> Vec<[f64; 3]> {
+    pub fn momentum_n_s(&self) -> Vec<[f64; 3]> {
         self.velocity_mps.iter().map(|v| v.map(|c| c * self.mass_kg)).collect()
     }
 }
@@ -441,9 +441,9 @@ pub fn analyze(rec: &Recording, settings: &AnalysisSettings) -> Result<PushAnaly
         com_m: k.com,
         velocity_mps: k.vel,
         contact_s: [t0, tf],
-        jn_ns: jn,
+        jn_n_s: jn,
         peak_force_n: peak,
-        dptn_ns: dptn,
+        dptn_n_s: dptn,
         normal_velocity_mps: [v_before, v_after],
         approach_speed_mps: approach,
         hand_samples: samples.hand,
@@ -466,9 +466,9 @@ impl PushAnalysis {
     /// An error naming the first non-finite result (a recording whose numbers overflow).
     fn check_finite(&self) -> Result<(), RecordingError> {
         let scalars = [
-            ("J_n", self.jn_ns),
+            ("J_n", self.jn_n_s),
             ("peak force", self.peak_force_n),
-            ("Delta p_tn", self.dptn_ns),
+            ("Delta p_tn", self.dptn_n_s),
             ("arm reach", self.arm_reach_m),
             ("push-off angle", self.push_off_angle_deg),
             ("approach speed", self.approach_speed_mps),
@@ -568,17 +568,17 @@ pub fn table1(analyses: &[PushAnalysis]) -> Vec<Table1Row> {
         .map(|c| {
             let group: Vec<&PushAnalysis> = analyses.iter().filter(|a| a.condition.same_as(&c, 1e-9)).collect();
             let peaks: Vec<f64> = group.iter().map(|a| a.peak_force_n).collect();
-            let (jm, js) = mean_std(&group.iter().map(|a| a.jn_ns).collect::<Vec<_>>());
-            let (dm, ds) = mean_std(&group.iter().map(|a| a.dptn_ns).collect::<Vec<_>>());
+            let (jm, js) = mean_std(&group.iter().map(|a| a.jn_n_s).collect::<Vec<_>>());
+            let (dm, ds) = mean_std(&group.iter().map(|a| a.dptn_n_s).collect::<Vec<_>>());
             let (rm, rs) = mean_std(&group.iter().map(|a| a.ratio_pct()).collect::<Vec<_>>());
             Table1Row {
                 condition: c,
                 fw_max_mean_n: mean_std(&peaks).0,
                 fw_max_max_n: peaks.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                jn_mean_ns: jm,
-                jn_std_ns: js,
-                dptn_mean_ns: dm,
-                dptn_std_ns: ds,
+                jn_mean_n_s: jm,
+                jn_std_n_s: js,
+                dptn_mean_n_s: dm,
+                dptn_std_n_s: ds,
                 ratio_mean_pct: rm,
                 ratio_std_pct: rs,
             }

@@ -112,9 +112,9 @@ pub fn recording_to_mcap(rec: &Recording, truth: Option<&GroundTruth>) -> Result
     if let Some(tr) = truth {
         let th = TruthHeader {
             contact_s: tr.contact_s,
-            wall_impulse_n_ns: tr.wall_impulse_n_ns,
+            wall_normal_impulse_n_s: tr.wall_normal_impulse_n_s,
             peak_force_n: tr.peak_force_n,
-            delta_p_tn_ns: tr.delta_p_tn_ns,
+            delta_p_tn_n_s: tr.delta_p_tn_n_s,
             mocap_rate_hz: tr.mocap_rate_hz,
             wall_rate_hz: tr.wall_rate_hz,
         };
@@ -225,9 +225,9 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
         wall_rate_hz: t.wall_rate_hz,
         foot_force_n: foot,
         contact_s: t.contact_s,
-        wall_impulse_n_ns: t.wall_impulse_n_ns,
+        wall_normal_impulse_n_s: t.wall_normal_impulse_n_s,
         peak_force_n: t.peak_force_n,
-        delta_p_tn_ns: t.delta_p_tn_ns,
+        delta_p_tn_n_s: t.delta_p_tn_n_s,
     });
     Ok((recording, truth))
 }

@@ -153,7 +153,7 @@ pub fn fig5_momentum(examples: &[&PushAnalysis], path: &Path) -> Result<(), File
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let panels = root.split_evenly((rows, 2));
     for (a, area) in examples.iter().zip(panels.iter()) {
-        let p = a.momentum_ns();
+        let p = a.momentum_n_s();
         let t0 = a.contact_s[0];
         let (i0, i1) = (frame_at(a, t0 - 1.0), frame_at(a, t0 + 2.0));
         type Series = (&'static str, RGBColor, Vec<(f64, f64)>);

@@ -224,9 +224,11 @@ pub struct GroundTruth {
     /// True contact start and end, seconds.
     pub contact_s: [f64; 2],
     /// True normal wall impulse over the contact, N s.
-    pub wall_impulse_n_ns: f64,
+    #[serde(alias = "wall_impulse_n_ns")]
+    pub wall_normal_impulse_n_s: f64,
     /// True peak normal wall force, N.
     pub peak_force_n: f64,
     /// True normal momentum change between the analysis windows around the true contact, N s.
-    pub delta_p_tn_ns: f64,
+    #[serde(alias = "delta_p_tn_ns")]
+    pub delta_p_tn_n_s: f64,
 }

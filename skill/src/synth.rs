@@ -254,7 +254,7 @@ struct PushPlan {
     mu_x: f64,
     mu_z: f64,
     v_in: V3,
-    redirect_ns: V3,
+    redirect_n_s: V3,
     osc: [f64; 5],
     omega: f64,
     psi_in: f64,
@@ -366,9 +366,9 @@ fn plan_push(
     };
     let a_in = condition.entry_deg.to_radians();
     let noise = |rng: &mut Rng, sd: f64| (1.0 + sd * rng.normal()).clamp(1.0 - 3.0 * sd, 1.0 + 3.0 * sd);
-    let impulse = row.jn_mean_ns * sub.impulse_scale * noise(rng, 0.15);
+    let impulse = row.jn_mean_n_s * sub.impulse_scale * noise(rng, 0.15);
     let mut peak = row.fw_max_mean_n * sub.force_scale * noise(rng, 0.08);
-    let dp_n = row.dptn_mean_ns * sub.momentum_scale * noise(rng, 0.10);
+    let dp_n = row.dptn_mean_n_s * sub.momentum_scale * noise(rng, 0.10);
 
     // Approach speed: given for 0-degree entries; for angled entries it is what makes the 45-0
     // condition's momentum change (which only stops the approach) come out as observed.
@@ -376,7 +376,7 @@ fn plan_push(
         sub.speed0_mps[speed_ix] * noise(rng, 0.04)
     } else {
         let r = row_45_0.unwrap_or(row);
-        let base = r.dptn_mean_ns * sub.momentum_scale / (m * a_in.sin());
+        let base = r.dptn_mean_n_s * sub.momentum_scale / (m * a_in.sin());
         if condition.exit_deg == 0.0 { dp_n / (m * a_in.sin()) } else { base * noise(rng, 0.04) }
     };
     let v_in = V3::new(v_in_speed * a_in.cos(), -v_in_speed * a_in.sin(), 0.0);
@@ -420,7 +420,7 @@ fn plan_push(
         mu_x,
         mu_z,
         v_in,
-        redirect_ns: redirect,
+        redirect_n_s: redirect,
         osc: [af, al, rng.range(0.0, 2.0 * PI), rng.range(0.0, 2.0 * PI), 0.0],
         omega: 2.0 * PI * sub.step_hz[speed_ix],
         psi_in,
@@ -570,7 +570,7 @@ impl PushSim<'_> {
             let t = times[i];
             let (_, vz, _) = plan.vertical(t);
             let mut v = plan.v_in + plan.oscillation(t).0 - osc0
-                + (wall_imp[i] + plan.redirect_ns * plan.bump_integral(t)) / plan.mass;
+                + (wall_imp[i] + plan.redirect_n_s * plan.bump_integral(t)) / plan.mass;
             v.z = vz;
             vel[i] = v;
         }
@@ -715,7 +715,7 @@ impl PushSim<'_> {
             wall.push(Wrench { force_n, torque_nm });
             let (_, dosc) = plan.oscillation(t);
             let (_, _, az) = plan.vertical(t);
-            let mut foot = dosc * plan.mass + plan.redirect_ns * plan.bump(t);
+            let mut foot = dosc * plan.mass + plan.redirect_n_s * plan.bump(t);
             foot.z = plan.mass * (GRAVITY_MPS2 + az) - on_body.z;
             feet.push([foot.x, foot.y, foot.z]);
         }
@@ -790,9 +790,9 @@ pub fn synthesize_push(
         wall_rate_hz: config.wall_rate_hz,
         foot_force_n: feet,
         contact_s: [plan.t0, tf],
-        wall_impulse_n_ns: d.wall_imp[n - 1].y,
+        wall_normal_impulse_n_s: d.wall_imp[n - 1].y,
         peak_force_n: plan.peak_n,
-        delta_p_tn_ns: plan.mass
+        delta_p_tn_n_s: plan.mass
             * (window_mean(&d.times, &d.vel, tf + WINDOW_AFTER_S[0], tf + WINDOW_AFTER_S[1])
                 - window_mean(&d.times, &d.vel, plan.t0 - WINDOW_BEFORE_S[0], plan.t0 - WINDOW_BEFORE_S[1])),
     };

@@ -32,13 +32,13 @@ pub struct Table1Row {
     /// Largest peak wall force of any push, N.
     pub fw_max_max_n: f64,
     /// Mean normal wall impulse J_n, N s.
-    pub jn_mean_ns: f64,
+    pub jn_mean_n_s: f64,
     /// Its standard deviation.
-    pub jn_std_ns: f64,
+    pub jn_std_n_s: f64,
     /// Mean normal momentum change Delta p_tn, N s.
-    pub dptn_mean_ns: f64,
+    pub dptn_mean_n_s: f64,
     /// Its standard deviation.
-    pub dptn_std_ns: f64,
+    pub dptn_std_n_s: f64,
     /// Mean of the per-push ratio J_n / Delta p_tn, %.
     pub ratio_mean_pct: f64,
     /// Its standard deviation.
@@ -60,10 +60,10 @@ impl Table1Row {
         [
             self.fw_max_mean_n,
             self.fw_max_max_n,
-            self.jn_mean_ns,
-            self.jn_std_ns,
-            self.dptn_mean_ns,
-            self.dptn_std_ns,
+            self.jn_mean_n_s,
+            self.jn_std_n_s,
+            self.dptn_mean_n_s,
+            self.dptn_std_n_s,
             self.ratio_mean_pct,
             self.ratio_std_pct,
         ]
@@ -96,10 +96,10 @@ pub fn parse_table1(csv: &str) -> Result<Vec<Table1Row>, TableParseError> {
                 condition,
                 fw_max_mean_n: num(3)?,
                 fw_max_max_n: num(4)?,
-                jn_mean_ns: num(5)?,
-                jn_std_ns: num(6)?,
-                dptn_mean_ns: num(7)?,
-                dptn_std_ns: num(8)?,
+                jn_mean_n_s: num(5)?,
+                jn_std_n_s: num(6)?,
+                dptn_mean_n_s: num(7)?,
+                dptn_std_n_s: num(8)?,
                 ratio_mean_pct: num(9)?,
                 ratio_std_pct: num(10)?,
             })
@@ -173,10 +173,10 @@ pub fn table1_markdown(rows: &[Table1Row], source: &str, settings: &[String]) ->
                 r.condition.exit_deg,
                 r.fw_max_mean_n,
                 r.fw_max_max_n,
-                r.jn_mean_ns,
-                r.jn_std_ns,
-                r.dptn_mean_ns,
-                r.dptn_std_ns,
+                r.jn_mean_n_s,
+                r.jn_std_n_s,
+                r.dptn_mean_n_s,
+                r.dptn_std_n_s,
                 r.ratio_mean_pct,
                 r.ratio_std_pct
             );
@@ -184,7 +184,7 @@ pub fn table1_markdown(rows: &[Table1Row], source: &str, settings: &[String]) ->
         };
         let d = |a: f64, b: f64| format!("{a:.1} / {b:.1} ({:+.1} %)", rel_diff_pct(a, b));
         for (k, (a, b)) in
-            [(r.fw_max_mean_n, p.fw_max_mean_n), (r.jn_mean_ns, p.jn_mean_ns), (r.dptn_mean_ns, p.dptn_mean_ns)]
+            [(r.fw_max_mean_n, p.fw_max_mean_n), (r.jn_mean_n_s, p.jn_mean_n_s), (r.dptn_mean_n_s, p.dptn_mean_n_s)]
                 .into_iter()
                 .enumerate()
         {
@@ -201,12 +201,12 @@ pub fn table1_markdown(rows: &[Table1Row], source: &str, settings: &[String]) ->
             r.condition.exit_deg,
             d(r.fw_max_mean_n, p.fw_max_mean_n),
             d(r.fw_max_max_n, p.fw_max_max_n),
-            d(r.jn_mean_ns, p.jn_mean_ns),
-            r.jn_std_ns,
-            p.jn_std_ns,
-            d(r.dptn_mean_ns, p.dptn_mean_ns),
-            r.dptn_std_ns,
-            p.dptn_std_ns,
+            d(r.jn_mean_n_s, p.jn_mean_n_s),
+            r.jn_std_n_s,
+            p.jn_std_n_s,
+            d(r.dptn_mean_n_s, p.dptn_mean_n_s),
+            r.dptn_std_n_s,
+            p.dptn_std_n_s,
             d(r.ratio_mean_pct, p.ratio_mean_pct),
             r.ratio_std_pct,
             p.ratio_std_pct,

@@ -89,12 +89,12 @@ mod truth {
     fn wall_impulse_within_1_percent_of_truth() {
         for (rec, truth) in small_study() {
             let a = analyze(&rec, &AnalysisSettings::default()).unwrap();
-            let rel = (a.jn_ns - truth.wall_impulse_n_ns).abs() / truth.wall_impulse_n_ns;
-            assert!(rel < 0.01, "{}: J_n {} vs truth {}", rec.name, a.jn_ns, truth.wall_impulse_n_ns);
+            let rel = (a.jn_n_s - truth.wall_normal_impulse_n_s).abs() / truth.wall_normal_impulse_n_s;
+            assert!(rel < 0.01, "{}: J_n {} vs truth {}", rec.name, a.jn_n_s, truth.wall_normal_impulse_n_s);
             assert!((a.contact_s[0] - truth.contact_s[0]).abs() < 0.03, "{}: t0", rec.name);
             assert!((a.contact_s[1] - truth.contact_s[1]).abs() < 0.03, "{}: tf", rec.name);
-            let rel_dp = (a.dptn_ns - truth.delta_p_tn_ns).abs() / truth.delta_p_tn_ns.abs();
-            assert!(rel_dp < 0.05, "{}: Dp_tn {} vs truth {}", rec.name, a.dptn_ns, truth.delta_p_tn_ns);
+            let rel_dp = (a.dptn_n_s - truth.delta_p_tn_n_s).abs() / truth.delta_p_tn_n_s.abs();
+            assert!(rel_dp < 0.05, "{}: Dp_tn {} vs truth {}", rec.name, a.dptn_n_s, truth.delta_p_tn_n_s);
         }
     }
 
@@ -163,8 +163,8 @@ mod calibration {
             let p = paper_row(&r.condition).unwrap();
             for (what, ours, paper) in [
                 ("peak force", r.fw_max_mean_n, p.fw_max_mean_n),
-                ("J_n", r.jn_mean_ns, p.jn_mean_ns),
-                ("Dp_tn", r.dptn_mean_ns, p.dptn_mean_ns),
+                ("J_n", r.jn_mean_n_s, p.jn_mean_n_s),
+                ("Dp_tn", r.dptn_mean_n_s, p.dptn_mean_n_s),
             ] {
                 let rel = rel_diff_pct(ours, paper).abs();
                 assert!(rel < 15.0, "{} {what}: ours {ours:.1}, paper {paper:.1} ({rel:.1} %)", r.condition);

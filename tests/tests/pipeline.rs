@@ -21,7 +21,11 @@ fn recordings_to_files_to_skills_to_json() {
         let path = dir.path().join(format!("{}.mcap", rec.name));
         write_recording(&path, &rec, Some(&truth)).unwrap();
         let (back, back_truth) = read_recording(&path).unwrap();
-        assert_eq!(back_truth.unwrap().wall_impulse_n_ns.to_bits(), truth.wall_impulse_n_ns.to_bits(), "lossless");
+        assert_eq!(
+            back_truth.unwrap().wall_normal_impulse_n_s.to_bits(),
+            truth.wall_normal_impulse_n_s.to_bits(),
+            "lossless"
+        );
         analyses.push(analyze(&back, &AnalysisSettings::default()).unwrap());
     }
     let lib = fit_library(&analyses, "pipeline test", AnalysisSettings::default().describe()).unwrap();

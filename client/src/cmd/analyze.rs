@@ -38,10 +38,10 @@ pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path,
             r.condition.name(),
             r.fw_max_mean_n,
             rel(r.fw_max_mean_n, paper.as_ref().map(|p| p.fw_max_mean_n)),
-            r.jn_mean_ns,
-            rel(r.jn_mean_ns, paper.as_ref().map(|p| p.jn_mean_ns)),
-            r.dptn_mean_ns,
-            rel(r.dptn_mean_ns, paper.as_ref().map(|p| p.dptn_mean_ns)),
+            r.jn_mean_n_s,
+            rel(r.jn_mean_n_s, paper.as_ref().map(|p| p.jn_mean_n_s)),
+            r.dptn_mean_n_s,
+            rel(r.dptn_mean_n_s, paper.as_ref().map(|p| p.dptn_mean_n_s)),
         );
     }
     Ok(())

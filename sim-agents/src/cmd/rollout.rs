@@ -39,7 +39,7 @@ pub(crate) fn rollout_command(
         term(outcome.cost_position, 3),
         term(outcome.cost_angle, 0),
         term(outcome.cost_heading, 1),
-        outcome.impulse_ns,
+        outcome.impulse_n_s,
         outcome.max_force_n,
         outcome.contact_duration_s,
         if outcome.succeeded() { "" } else { " (FAILED: see flags with --json)" }
@@ -83,7 +83,7 @@ pub(crate) fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, js
                     o.inv_k,
                     o.cost_total,
                     o.pos_error_m.map_or_else(|| "-".to_owned(), |e| format!("{e:.2}")),
-                    o.impulse_ns,
+                    o.impulse_n_s,
                     o.max_force_n,
                     o.contact_duration_s,
                     if o.contact && !o.fell && away { "yes" } else { "NO" }
@@ -145,11 +145,11 @@ pub(crate) fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failur
         ));
     }
     let ok = |o: &RolloutOutcome| !o.blew_up && !o.fell;
-    let (bumped, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_ns > 0.0);
+    let (bumped, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_n_s > 0.0);
     if let Some(c) = bumped.first().map(|x| x.condition) {
         let range = bumped
             .iter()
-            .map(|x| x.outcome.other_impulse_ns)
+            .map(|x| x.outcome.other_impulse_n_s)
             .fold((f64::INFINITY, 0.0_f64), |(lo, hi), j| (lo.min(j), hi.max(j)));
         let mut links = std::collections::BTreeMap::<&str, usize>::new();
         for x in &bumped {
@@ -166,7 +166,7 @@ pub(crate) fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failur
             links.join(", ")
         ));
     }
-    let (_, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_ns <= 0.0);
+    let (_, k, which) = of_kind(&|o, _| ok(o) && !o.contact && o.other_impulse_n_s <= 0.0);
     if k > 0 {
         lines.push(format!(
             "- nothing touched the wall within {} s in {k} ({which}): the robot never reached it",
