@@ -2,19 +2,20 @@
 //! rides on it through a spherical joint, and every tick the balancer's drive torque is applied
 //! as a couple between ball and body. The pushing arm runs the Cartesian impedance controller,
 //! the other arm is locked, held by joint PD with gravity compensation, or follows the reflex
-//! controller as a second pushing arm ([`crate::robot::HoldMode`]).
+//! controller as a second pushing arm ([`crate::robot_config::HoldMode`]).
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
+use crate::actuation::{HandSpring, SecondArmDrive, clear_efforts, drive_arm};
 use crate::balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::dynamics::Chain;
-use crate::robot::{HoldMode, Robot, urdf_pose};
-use crate::world::{
-    DT_S, GRAVITY_MPS2, HandSpring, SecondArmDrive, SimError, SimRobot, add_colliders, add_floor, add_robot_locked,
-    clear_efforts, drive_arm, from_pose, from_vec, new_world, to_vec,
-};
+use crate::multibody::{SimRobot, add_colliders, add_robot_locked};
+use crate::robot::Robot;
+use crate::robot_config::HoldMode;
+use crate::urdf_model::urdf_pose;
+use crate::world::{DT_S, GRAVITY_MPS2, SimError, add_floor, from_pose, from_vec, new_world, to_vec};
 
 /// LQR weights of `DESIGN.md` section 5.
 pub const LQR_Q: [f64; 4] = [1.0, 100.0, 1.0, 100.0];

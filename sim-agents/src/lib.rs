@@ -37,6 +37,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod actuation;
 pub mod agent;
 mod balance;
 mod ballbot;
@@ -45,14 +46,18 @@ pub mod costs;
 mod dynamics;
 pub mod live;
 mod mcap_log;
+mod multibody;
 mod platform;
 mod reflex;
 mod robot;
+mod robot_config;
 mod rollout;
 pub mod scan;
 pub mod shipped;
+mod urdf_model;
 mod world;
 
+pub use actuation::{clear_efforts, drive_arm};
 pub use balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
 pub use control::{CartesianCommand, CartesianImpedance, Damping, Gains, TASK_INERTIA_RCOND, task_inertia};
@@ -62,19 +67,23 @@ pub use dynamics::{
 };
 pub use live::{LiveError, LiveView};
 pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap};
+pub use multibody::{
+    SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_robot, add_robot_locked, external_normal_impulse,
+    linear_momentum, mesh_stand_in,
+};
 pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
 pub use reflex::{PUSH_BLEND_FRACTION, Reflex, ReflexMode};
-pub use robot::{
-    ArmConfig, ChainError, Hold, HoldMode, Locomotion, LocomotionModel, Robot, RobotConfig, RobotError, ScenarioConfig,
-    SecondArm, SkillBounds, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf,
+pub use robot::{Robot, RobotError};
+pub use robot_config::{
+    ArmConfig, Hold, HoldMode, Locomotion, LocomotionModel, RobotConfig, ScenarioConfig, SecondArm, SkillBounds,
 };
 pub use rollout::{
     CONTACT_MARGIN, EvaluateOptions, MAX_WAIT_S, RolloutError, RolloutObserver, SkillParams, WALL_CLEARANCE_M,
     evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
 };
+pub use urdf_model::{ChainError, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf};
 pub use world::{
-    DT_S, GRAVITY_MPS2, SimError, SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, WallContacts, add_colliders, add_floor,
-    add_robot, add_robot_locked, add_wall, clear_efforts, drive_arm, external_normal_impulse, from_pose, from_vec,
-    linear_momentum, mesh_stand_in, new_world, to_pose, to_vec, wall_impulse_by_contact, wall_normal_impulse,
+    DT_S, GRAVITY_MPS2, SimError, WallContacts, add_floor, add_wall, from_pose, from_vec, new_world, to_pose, to_vec,
+    wall_impulse_by_contact, wall_normal_impulse,
 };

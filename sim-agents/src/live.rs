@@ -3,7 +3,7 @@
 //! Foxglove (Open connection -> Foxglove WebSocket -> `ws://HOST:PORT`) shows a campaign while it
 //! runs. Off unless `--foxglove HOST:PORT` is given.
 //!
-//! - On an agent ([`LiveView::rollout`]): its rollouts, on the channels of a rollout log
+//! - On an agent ([`LiveView::evaluate`]): its rollouts, on the channels of a rollout log
 //!   (`/scene` with the robot links and the wall, `/tf`, `/rollout/hand_paths` with the commanded
 //!   and actual hand path, the CoM path and the contact force as an arrow, `/rollout/state` with
 //!   the reflex mode, `/rollout/case`, `/rollout/outcome`). A rollout runs tens of times faster
@@ -113,7 +113,7 @@ const CLOSE_WAIT: Duration = Duration::from_secs(1);
 
 impl Drop for LiveView {
     /// Closes the WebSocket server gracefully: every viewer gets a close frame (Foxglove shows
-    /// the connection ended, not a network error), waiting at most [`CLOSE_WAIT`].
+    /// the connection ended, not a network error), waiting at most `CLOSE_WAIT` (1 s).
     fn drop(&mut self) {
         let Some(server) = self.server.take() else { return };
         let shutdown = server.stop();

@@ -20,7 +20,8 @@ use pushoff_proto::channels::{
 };
 
 use crate::costs::{COST_RATE_HZ, TraceSample};
-use crate::robot::{Robot, urdf_pose};
+use crate::robot::Robot;
+use crate::urdf_model::urdf_pose;
 use crate::world::DT_S;
 
 /// A log that cannot be written.

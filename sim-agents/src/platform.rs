@@ -6,13 +6,13 @@
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
+use crate::actuation::{HandSpring, SecondArmDrive, clear_efforts, drive_arm};
 use crate::ballbot::BallbotSim;
 use crate::control::{CartesianCommand, CartesianImpedance};
-use crate::robot::{HoldMode, LocomotionModel, Robot};
-use crate::world::{
-    DT_S, GRAVITY_MPS2, HandSpring, SecondArmDrive, SimError, SimRobot, add_colliders, add_robot_locked, clear_efforts,
-    drive_arm, new_world,
-};
+use crate::multibody::{SimRobot, add_colliders, add_robot_locked};
+use crate::robot::Robot;
+use crate::robot_config::{HoldMode, LocomotionModel};
+use crate::world::{DT_S, GRAVITY_MPS2, SimError, new_world};
 
 /// Lean beyond which a Ballbot has fallen, rad.
 pub const FALL_LEAN_RAD: f64 = 0.7;

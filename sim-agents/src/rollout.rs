@@ -10,10 +10,12 @@ use rapier3d_f64::prelude::*;
 
 use crate::control::CartesianCommand;
 use crate::costs::{self, CostSample, CostTargets, RolloutRecord, SCENE_EVERY_STEPS, TraceSample, outcome};
+use crate::multibody::SimRobot;
 use crate::platform::{Platform, Start, build, start_clearance};
 use crate::reflex::Reflex;
-use crate::robot::{LocomotionModel, Robot};
-use crate::world::{DT_S, SimError, SimRobot, add_wall, from_vec, wall_impulse_by_contact};
+use crate::robot::Robot;
+use crate::robot_config::LocomotionModel;
+use crate::world::{DT_S, SimError, add_wall, from_vec, wall_impulse_by_contact};
 
 /// Longest wait for a first contact, s.
 pub const MAX_WAIT_S: f64 = 3.0;

@@ -90,7 +90,7 @@ fn no_file_of_a_crate_imports_one_that_imports_it() {
     }
     // The parse sees imports, grouped or not: the robot model uses the controller's gains.
     let sim = module_graph(&root.join("sim-agents/src"));
-    assert!(sim["robot"].contains("control") && sim["rollout"].contains("platform"), "{sim:?}");
+    assert!(sim["robot_config"].contains("control") && sim["rollout"].contains("platform"), "{sim:?}");
     // The check sees a cycle where there is one.
     let looped: BTreeMap<String, BTreeSet<String>> = [("a", "b"), ("b", "c"), ("c", "a")]
         .into_iter()
