@@ -211,15 +211,36 @@ pub struct Stopping {
     pub tol_u: f64,
     /// Restarts after the first run.
     pub max_restarts: u32,
+    /// Design points per normalised parameter, at most ([`DESIGN_POINTS_PER_DIM`]; 0: none, the
+    /// first run starts at copy-and-scale, restarts at seeded points).
+    #[serde(default = "default_design_per_dim")]
+    pub design_per_dim: usize,
+}
+
+fn default_design_per_dim() -> usize {
+    DESIGN_POINTS_PER_DIM
 }
 
 impl Default for Stopping {
     fn default() -> Self {
-        Stopping { max_evaluations: 240, tol_cost: 0.5, stall_generations: 6, tol_u: 1e-3, max_restarts: 6 }
+        Stopping {
+            max_evaluations: 240,
+            tol_cost: 0.5,
+            stall_generations: 6,
+            tol_u: 1e-3,
+            max_restarts: 6,
+            design_per_dim: DESIGN_POINTS_PER_DIM,
+        }
     }
 }
 
 impl Stopping {
+    /// How many design points a campaign over `n` parameters evaluates:
+    /// `min(design_per_dim x n, max_evaluations / 5)`.
+    pub fn design_points(&self, n: usize) -> usize {
+        (self.design_per_dim * n).min((self.max_evaluations / 5) as usize)
+    }
+
     /// After a generation of a run that has used `used` evaluations of the campaign (restarts
     /// included), whose best per generation is `run_history` and best `run_best`, with largest
     /// standard deviation `max_std` in u, the smallest population a restart runs with `lambda`,
@@ -284,18 +305,19 @@ pub(crate) fn run_config(
     name: String,
     seed: u64,
     restarts: u32,
-    u0: &[f64],
+    (u0, starts): (&[f64], &[Vec<f64>]),
     used: u64,
     max_evaluations: u64,
 ) -> CmaesConfig {
     let n = u0.len();
     let base = default_lambda(n);
-    let (x0, sigma0, lambda) = if restarts == 0 {
-        (u0.to_vec(), SIGMA0, base)
-    } else {
-        let grown = base.saturating_mul(1usize << restarts.min(16));
-        let room = (max_evaluations.saturating_sub(used) / 3) as usize;
-        (restart_point(seed, restarts, n), RESTART_SIGMA0, grown.min(room).max(base))
+    let grown = base.saturating_mul(1usize << restarts.min(16));
+    let room = (max_evaluations.saturating_sub(used) / 3) as usize;
+    let lambda = grown.min(room).max(base);
+    let (x0, sigma0, lambda) = match starts.get(restarts as usize) {
+        Some(start) => (start.clone(), DESIGN_SIGMA0, lambda),
+        None if restarts == 0 => (u0.to_vec(), SIGMA0, base),
+        None => (restart_point(seed, restarts, n), RESTART_SIGMA0, lambda),
     };
     CmaesConfig {
         campaign: name,
@@ -316,11 +338,41 @@ pub(crate) fn restart_point(seed: u64, k: u32, n: usize) -> Vec<f64> {
     (0..n).map(|_| 1.8 * next() - 0.9).collect()
 }
 
+/// Design points per normalised parameter, at most: after the copy-and-scale rollout a campaign
+/// evaluates the first `min(DESIGN_POINTS_PER_DIM x n, max_evaluations / 5)` points of
+/// [`design_points`] (one step, the same points for every seed: [`Stopping::design_points`]),
+/// and its CMA-ES runs start from the best of them in turn.
+pub const DESIGN_POINTS_PER_DIM: usize = 24;
+/// Step size in u of a run that starts at a design point (48 points of a plane lie about 0.26
+/// apart: a run looks around its point, the next run starts at another).
+pub const DESIGN_SIGMA0: f64 = 0.2;
+
+/// The radical inverse of `i` in base `b` (the Halton sequence's coordinate), in [0, 1).
+fn radical_inverse(mut i: u64, b: u64) -> f64 {
+    let (mut x, mut f) = (0.0, 1.0 / b as f64);
+    while i > 0 {
+        x += (i % b) as f64 * f;
+        i /= b;
+        f /= b as f64;
+    }
+    x
+}
+
+/// The space-filling design of a campaign over `n` normalised parameters (at most 3): the Halton
+/// points 1 to `count` in bases 2, 3, 5, scaled into [-0.9, 0.9]^n. No seed: every run of a case
+/// evaluates the same points.
+pub fn design_points(n: usize, count: usize) -> Vec<Vec<f64>> {
+    const BASES: [u64; 3] = [2, 3, 5];
+    (1..=count as u64).map(|i| BASES.iter().take(n).map(|&b| 1.8 * radical_inverse(i, b) - 0.9).collect()).collect()
+}
+
 /// Where a campaign stands.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum Phase {
     /// Waiting for the copy-and-scale rollout.
     CopyAndScale { outcome: Option<RolloutOutcome> },
+    /// Waiting for the outcomes of the design points ([`design_points`]).
+    Design { outcomes: Vec<Option<RolloutOutcome>> },
     /// A CMA-ES run (`restarts` numbers it), waiting for the outcomes of its current generation.
     Run { es: Box<Cmaes>, outcomes: Vec<Option<RolloutOutcome>>, run_best: f64, run_history: Vec<f64> },
     /// Stopped.
@@ -362,6 +414,10 @@ pub struct Campaign {
     #[serde(default)]
     e0: Option<f64>,
     phase: Phase,
+    /// Where the CMA-ES runs start, in turn: the copy-and-scale point and the design points,
+    /// best first (empty before the design is in, and in a campaign of an older snapshot).
+    #[serde(default)]
+    starts: Vec<Vec<f64>>,
     best: Option<RolloutOutcome>,
     copy_and_scale: Option<RolloutOutcome>,
     history: Vec<f64>,
@@ -399,6 +455,7 @@ impl Campaign {
             k0,
             e0: space.start_exponent(robot.time_exponent),
             phase: Phase::CopyAndScale { outcome: None },
+            starts: Vec::new(),
             best: None,
             copy_and_scale: None,
             history: Vec::new(),
@@ -413,6 +470,15 @@ impl Campaign {
         CandidateId { campaign: format!("{}/copy-and-scale", self.name), generation: 0, index: 0 }
     }
 
+    /// The design points of this campaign.
+    fn design(&self) -> Vec<Vec<f64>> {
+        design_points(self.u0.len(), self.stopping.design_points(self.u0.len()))
+    }
+
+    fn design_name(&self) -> String {
+        format!("{}/design", self.name)
+    }
+
     fn run_name(&self) -> String {
         format!("{}/run{}", self.name, self.restarts)
     }
@@ -421,11 +487,24 @@ impl Campaign {
     /// trials with the same ids until their step closes.
     pub fn pending(&mut self) -> Vec<TrialSpec> {
         let (copy_id, k0, e0, space) = (self.copy_id(), self.k0, self.e0, self.space);
+        let (design, design_name, k_max) = (self.design(), self.design_name(), self.robot.inv_k_max);
         match &mut self.phase {
             Phase::CopyAndScale { outcome: None } => {
                 vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0, time_exponent: e0 }]
             }
             Phase::CopyAndScale { .. } | Phase::Done => Vec::new(),
+            Phase::Design { outcomes } => {
+                let campaign = design_name;
+                design
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| outcomes.get(*i).is_some_and(Option::is_none))
+                    .map(|(index, u)| {
+                        let id = CandidateId { campaign: campaign.clone(), generation: 0, index };
+                        space.trial_of_u(u, k_max, id)
+                    })
+                    .collect()
+            }
             Phase::Run { es, outcomes, .. } => {
                 let cands = es.ask();
                 let k_max = self.robot.inv_k_max;
@@ -442,6 +521,11 @@ impl Campaign {
     pub fn is_pending(&self, id: &CandidateId) -> bool {
         match &self.phase {
             Phase::CopyAndScale { outcome: None } => *id == self.copy_id(),
+            Phase::Design { outcomes } => {
+                id.campaign == self.design_name()
+                    && id.generation == 0
+                    && outcomes.get(id.index).is_some_and(Option::is_none)
+            }
             Phase::Run { es, outcomes, .. } => {
                 id.campaign == self.run_name()
                     && id.generation == es.generation()
@@ -470,7 +554,7 @@ impl Campaign {
         }
         match &mut self.phase {
             Phase::CopyAndScale { outcome: slot } => *slot = Some(outcome),
-            Phase::Run { outcomes, .. } => outcomes[id.index] = Some(outcome),
+            Phase::Design { outcomes } | Phase::Run { outcomes, .. } => outcomes[id.index] = Some(outcome),
             Phase::Done => {}
         }
         if self.step_complete() { Ok(Told::StepClosed { improved: self.close()? }) } else { Ok(Told::Stored) }
@@ -479,7 +563,7 @@ impl Campaign {
     fn step_complete(&self) -> bool {
         match &self.phase {
             Phase::CopyAndScale { outcome } => outcome.is_some(),
-            Phase::Run { outcomes, .. } => outcomes.iter().all(Option::is_some),
+            Phase::Design { outcomes } | Phase::Run { outcomes, .. } => outcomes.iter().all(Option::is_some),
             Phase::Done => false,
         }
     }
@@ -488,7 +572,7 @@ impl Campaign {
     /// missing trials are dropped); true when it closed, false when too few are in or the step
     /// is the copy-and-scale rollout, which cannot close without its outcome.
     pub fn close_step(&mut self, min_fraction: f64) -> Result<bool, CampaignError> {
-        let Phase::Run { outcomes, .. } = &self.phase else { return Ok(false) };
+        let (Phase::Design { outcomes } | Phase::Run { outcomes, .. }) = &self.phase else { return Ok(false) };
         let told = outcomes.iter().filter(|o| o.is_some()).count();
         let need = ((min_fraction * outcomes.len() as f64).ceil() as usize).max(2);
         if told < need {
@@ -508,6 +592,27 @@ impl Campaign {
                 self.used = 1;
                 self.best = Some(o.clone());
                 self.copy_and_scale = Some(o);
+                let n = self.design().len();
+                self.phase = if n == 0 { self.new_run() } else { Phase::Design { outcomes: vec![None; n] } };
+            }
+            Phase::Design { outcomes } => {
+                // The starts, best first: copy-and-scale's point and every design point told
+                // (a tie keeps the earlier; a point dropped at a deadline is no start).
+                let copy = self.copy_and_scale.as_ref().map_or(f64::INFINITY, |o| space.objective(o));
+                let mut ranked = vec![(copy, self.u0.clone())];
+                for (u, o) in self.design().into_iter().zip(outcomes) {
+                    let Some(o) = o else { continue };
+                    self.used += 1;
+                    let f = space.objective(&o);
+                    if self.best.as_ref().is_none_or(|b| f < space.objective(b)) {
+                        self.best = Some(o);
+                    }
+                    ranked.push((f, u));
+                }
+                ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+                self.starts = ranked.into_iter().map(|(_, u)| u).collect();
+                self.generations += 1;
+                self.history.push(score(&self.best));
                 self.phase = self.new_run();
             }
             Phase::Run { mut es, outcomes, mut run_best, mut run_history } => {
@@ -540,11 +645,18 @@ impl Campaign {
         Ok(score(&self.best) < before)
     }
 
-    /// A fresh CMA-ES run: from the copy-and-scale point first, from a seeded point on restarts.
+    /// A fresh CMA-ES run: run k from the k-th best start ([`Campaign::starts`]), from a seeded
+    /// point once the starts are used up.
     fn new_run(&self) -> Phase {
         // Each run names its candidates apart: (campaign/run, generation, index).
-        let config =
-            run_config(self.run_name(), self.seed, self.restarts, &self.u0, self.used, self.stopping.max_evaluations);
+        let config = run_config(
+            self.run_name(),
+            self.seed,
+            self.restarts,
+            (&self.u0, &self.starts),
+            self.used,
+            self.stopping.max_evaluations,
+        );
         let mut es = Cmaes::new(config);
         let n = es.ask().len();
         // No cost exceeds FAILED_ROLLOUT_COST (outcomes are validated), so it starts the minimum
@@ -690,23 +802,59 @@ mod tests {
     #[test]
     fn restarts_double_the_population_within_the_budget() {
         let u0 = [0.0, -0.5];
-        let first = run_config("c/run0".into(), 9, 0, &u0, 1, 240);
+        let first = run_config("c/run0".into(), 9, 0, (&u0, &[]), 1, 240);
         assert_eq!(
             (first.x0, first.sigma0.to_bits(), first.lambda, first.seed),
             (u0.to_vec(), SIGMA0.to_bits(), Some(6), 9)
         );
-        let second = run_config("c/run1".into(), 9, 1, &u0, 61, 240);
+        let second = run_config("c/run1".into(), 9, 1, (&u0, &[]), 61, 240);
         assert_eq!(
             (second.x0, second.sigma0.to_bits(), second.lambda, second.seed),
             (restart_point(9, 1, 2), RESTART_SIGMA0.to_bits(), Some(12), 10)
         );
-        assert_eq!(run_config("c/run2".into(), 9, 2, &u0, 61, 240).lambda, Some(24));
+        assert_eq!(run_config("c/run2".into(), 9, 2, (&u0, &[]), 61, 240).lambda, Some(24));
         // 240 - 200 = 40 left: at most 13 per generation.
-        assert_eq!(run_config("c/run3".into(), 9, 3, &u0, 200, 240).lambda, Some(13));
+        assert_eq!(run_config("c/run3".into(), 9, 3, (&u0, &[]), 200, 240).lambda, Some(13));
         // Nearly spent: the default, however little is left.
-        assert_eq!(run_config("c/run3".into(), 9, 3, &u0, 236, 240).lambda, Some(6));
+        assert_eq!(run_config("c/run3".into(), 9, 3, (&u0, &[]), 236, 240).lambda, Some(6));
         // Three parameters: 4 + floor(3 ln 3) = 7, doubled on the first restart.
-        assert_eq!(run_config("e/run1".into(), 9, 1, &[0.0; 3], 50, 240).lambda, Some(14));
-        assert_eq!(run_config("e/run1".into(), 9, 1, &[0.0; 3], 50, 240).x0.len(), 3);
+        assert_eq!(run_config("e/run1".into(), 9, 1, (&[0.0; 3], &[]), 50, 240).lambda, Some(14));
+        assert_eq!(run_config("e/run1".into(), 9, 1, (&[0.0; 3], &[]), 50, 240).x0.len(), 3);
+    }
+
+    /// The design is Halton's sequence from its second point, the same for every seed: bases 2
+    /// and 3 on a plane (a third in base 5), scaled into [-0.9, 0.9]; a fifth of the budget at
+    /// most.
+    #[test]
+    fn the_design_is_the_halton_points_within_a_fifth_of_the_budget() {
+        let d = design_points(2, 48);
+        assert_eq!(d.len(), 48);
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(close(&d[0], &[0.0, 1.8 / 3.0 - 0.9]), "{:?}", d[0]);
+        assert!(close(&d[1], &[1.8 * 0.25 - 0.9, 1.8 * 2.0 / 3.0 - 0.9]), "{:?}", d[1]);
+        assert!(close(&d[2], &[1.8 * 0.75 - 0.9, 1.8 / 9.0 - 0.9]), "{:?}", d[2]);
+        assert!(d.iter().flatten().all(|u| (-0.9..=0.9).contains(u)));
+        assert!((design_points(3, 72)[3][2] - (1.8 * 4.0 / 5.0 - 0.9)).abs() < 1e-12);
+        let stop = Stopping::default();
+        assert_eq!((stop.design_points(2), stop.design_points(3)), (48, 48));
+        assert_eq!(Stopping { max_evaluations: 24, ..stop }.design_points(2), 4);
+        assert_eq!(Stopping { design_per_dim: 0, ..stop }.design_points(2), 0);
+    }
+
+    /// A run starts at its start in the ranked list, with sigma0 0.2; past the list, at a seeded
+    /// point.
+    #[test]
+    fn runs_start_from_the_ranked_design_points() {
+        let u0 = [0.0, -0.5];
+        let starts = vec![vec![0.3, 0.1], vec![-0.6, 0.4]];
+        let first = run_config("c/run0".into(), 9, 0, (&u0, &starts), 49, 240);
+        assert_eq!(
+            (first.x0, first.sigma0.to_bits(), first.lambda),
+            (starts[0].clone(), DESIGN_SIGMA0.to_bits(), Some(6))
+        );
+        let second = run_config("c/run1".into(), 9, 1, (&u0, &starts), 100, 240);
+        assert_eq!((second.x0, second.lambda), (starts[1].clone(), Some(12)));
+        let third = run_config("c/run2".into(), 9, 2, (&u0, &starts), 150, 240);
+        assert_eq!((third.x0, third.sigma0.to_bits()), (restart_point(9, 2, 2), RESTART_SIGMA0.to_bits()));
     }
 }

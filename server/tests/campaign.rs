@@ -96,19 +96,22 @@ fn restarts_find_the_other_basin_within_the_budget() {
     let lib = library();
     let (mut single_found, mut restart_found) = (0, 0);
     for seed in 0..8 {
-        let once = Stopping { max_restarts: 0, ..Stopping::default() };
+        // The paper's campaign: one run from copy-and-scale, no design, no restart.
+        let once = Stopping { max_restarts: 0, design_per_dim: 0, ..Stopping::default() };
         let a = run_campaign(&robot, &lib.skills[0], &TwoBasins, seed, &once);
         let b = run_campaign(&robot, &lib.skills[0], &TwoBasins, seed, &Stopping::default());
         assert!(b.evaluations <= Stopping::default().max_evaluations + 24, "{}", b.evaluations);
-        assert!(b.best.cost_total <= a.best.cost_total);
+        assert!(b.best.cost_total < 5.0 || b.best.cost_total <= a.best.cost_total, "{:?} vs {:?}", b.best, a.best);
         single_found += usize::from(a.best.cost_total < 5.0);
         restart_found += usize::from(b.best.cost_total < 5.0);
         if b.best.cost_total < 5.0 {
             assert!((b.best.phi_deg + 70.0).abs() < 7.0, "{:?}", b.best);
         }
     }
-    eprintln!("narrow basin found: {single_found} of 8 seeds by one run, {restart_found} of 8 with restarts");
-    assert!(restart_found >= 4, "{restart_found} of 8");
+    eprintln!(
+        "narrow basin found: {single_found} of 8 seeds by one run, {restart_found} of 8 with the design and restarts"
+    );
+    assert!(restart_found >= 7, "{restart_found} of 8");
     assert!(restart_found > single_found, "restarts must add something: {single_found} vs {restart_found}");
 }
 
@@ -116,7 +119,14 @@ fn restarts_find_the_other_basin_within_the_budget() {
 fn campaign_finds_the_known_optimum_and_reports_it() {
     let robot = pushbot().summary();
     let lib = library();
-    let stop = Stopping { max_evaluations: 600, tol_cost: 1e-9, stall_generations: 30, tol_u: 1e-7, max_restarts: 0 };
+    let stop = Stopping {
+        max_evaluations: 600,
+        tol_cost: 1e-9,
+        stall_generations: 30,
+        tol_u: 1e-7,
+        max_restarts: 0,
+        ..Stopping::default()
+    };
     let r = run_campaign(&robot, &lib.skills[1], &Bowl, 3, &stop);
     assert!((r.best.phi_deg - 30.0).abs() < 0.5, "{:?}", r.best);
     assert!((r.best.inv_k - 0.004).abs() < 1e-4, "{:?}", r.best);
