@@ -21,8 +21,8 @@ pub const MAX_TRIALS_PER_LEASE: u32 = 64;
 /// CMA-ES campaign. A re-issued trial keeps its id (and its theta).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
 pub struct TrialId {
-    /// The candidate's campaign run, e.g. `pushbot/walking-0-45/run0` or
-    /// `pushbot/walking-0-45/copy-and-scale`.
+    /// The candidate's campaign step, e.g. `pushbot/walking-0-45/run0`,
+    /// `pushbot/walking-0-45/design` or `pushbot/walking-0-45/copy-and-scale`.
     pub campaign: String,
     /// Generation number (0-based) within the run.
     pub generation: u64,
@@ -32,7 +32,7 @@ pub struct TrialId {
 
 impl TrialId {
     /// The key chunk of this trial in outcome keys: `{run}~{generation}~{index}`, the run being
-    /// the last part of `campaign` (`run0`, `copy-and-scale`).
+    /// the last part of `campaign` (`run0`, `design`, `copy-and-scale`).
     pub fn key_chunk(&self) -> String {
         let run = self.campaign.rsplit('/').next().unwrap_or("");
         format!("{run}~{}~{}", self.generation, self.index)

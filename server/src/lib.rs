@@ -3,7 +3,8 @@
 //! - [`Cmaes`]: the ask/tell CMA-ES (Hansen's default parameters, a bijective bound transform,
 //!   candidate ids, early generation close, serialisable state).
 //! - [`Campaign`]: one campaign per (robot, condition) over a [`ParameterSpace`] as a state
-//!   machine with seeded IPOP restarts, driven by any [`Evaluator`] (`LocalEvaluator`: this
+//!   machine: copy-and-scale, a space-filling design, CMA-ES runs from its best points with IPOP
+//!   restarts, driven by any [`Evaluator`] (`LocalEvaluator`: this
 //!   machine's threads through the simulator's one evaluation boundary; the broker: Zenoh agents)
 //!   through [`run_campaign`]; outcomes may arrive in any order.
 //!

@@ -337,10 +337,24 @@ fn a_time_exponent_travels_in_trials_and_an_outcome_must_echo_it() {
     }
     let echoed = RolloutOutcome { time_exponent: t.time_exponent, ..bowl(&t) };
     assert!(b.outcome("p", &key, &payload(&t, "a1", echoed).1).is_ok());
-    // The generation after it: each trial's exponent in the range.
-    let next = trials(b.lease(&request("a1", 64), None, 1));
-    let run0: Vec<&Trial> = next.iter().filter(|n| n.id.campaign.ends_with("/run0")).collect();
+    // The step after it, the design (a fifth of the 40-evaluation budget), then the first
+    // CMA-ES generation: each trial's exponent in the range.
+    let case = t.id.campaign.trim_end_matches("/copy-and-scale").to_owned();
+    let design: Vec<Trial> =
+        trials(b.lease(&request("a1", 64), None, 1)).into_iter().filter(|d| d.id.campaign.starts_with(&case)).collect();
+    assert_eq!(design.len(), 8, "{design:?}");
+    assert!(design.iter().all(|d| d.id.campaign == format!("{case}/design")), "{design:?}");
+    for d in &design {
+        let echoed = RolloutOutcome { time_exponent: d.time_exponent, ..bowl(d) };
+        let (key, bytes) = payload(d, "a1", echoed);
+        assert!(b.outcome("p", &key, &bytes).is_ok());
+    }
+    let next = trials(b.lease(&request("a1", 64), None, 2));
+    let run0: Vec<&Trial> = next.iter().filter(|n| n.id.campaign == format!("{case}/run0")).collect();
     assert_eq!(run0.len(), 7, "4 + floor(3 ln 3) for three parameters");
-    assert!(next.iter().all(|t| t.time_exponent.is_some_and(|e| (0.25..=1.75).contains(&e))), "{next:?}");
+    for step in [&design, &next] {
+        assert!(step.iter().all(|t| t.time_exponent.is_some_and(|e| (0.25..=1.75).contains(&e))), "{step:?}");
+    }
     assert!(run0.iter().any(|t| t.time_exponent != Some(0.5)), "the exponent is searched: {run0:?}");
+    assert!(design.iter().any(|t| t.time_exponent != Some(0.5)), "the design spans the exponent: {design:?}");
 }

@@ -274,5 +274,7 @@ fn a_case_gives_the_same_result_whatever_runs_beside_it() {
     let alone = campaign("walking-0-45");
     let beside = campaign("walking-45-0,walking-0-45");
     assert_eq!(alone, beside);
-    assert_eq!(alone["evaluations"], 13);
+    // Copy-and-scale, 2 design points (a fifth of 13), then two generations of 6: the one that
+    // reaches the budget completes.
+    assert_eq!(alone["evaluations"], 15);
 }

@@ -457,6 +457,7 @@ fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
         client.status().filter(|s| s.campaigns_done == s.campaigns)
     });
     assert_eq!(s.trials.rejected.total(), 0, "the client's outcome must not reach the broker: {s:?}");
-    assert_eq!(s.trials.completed, 13);
+    // Copy-and-scale, 2 design points (a fifth of 13), two generations of 6.
+    assert_eq!(s.trials.completed, 15);
     drop((server, agent));
 }

@@ -138,7 +138,8 @@ fn a_python_agent_alone_completes_a_run_equal_to_the_offline_optimisation() {
     let agent_text = std::fs::read_to_string(&agent_log).unwrap_or_default();
     assert!(status.success(), "{}\n--- python agent ---\n{agent_text}", server.output());
     assert!(agent_status.is_ok_and(|s| s.success()), "{agent_text}");
-    assert!(agent_text.contains("py-agent: 25 trials run"), "{agent_text}");
+    // Copy-and-scale, 4 design points (a fifth of 20), three generations of 6.
+    assert!(agent_text.contains("py-agent: 23 trials run"), "{agent_text}");
 
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("run-summary.json")).unwrap()).unwrap();
