@@ -1,9 +1,12 @@
 //! Benchmark: analyse and fit all 594 recordings of the synthetic study on one core
-//! (target: at most 2 s, DESIGN.md section 10). Prints a table.
+//! (target: at most 1 s, DESIGN.md section 10). Prints a table.
 //!
 //! Run with `cargo bench -p pushoff-skill --bench analyze_fit`.
 
 use std::time::Instant;
+
+/// DESIGN.md section 10: analysis + fit of 594 recordings, s.
+const TARGET_S: f64 = 1.0;
 
 use pushoff_skill::{
     AnalysisSettings, SynthConfig, analyze, fit_library, recording_from_mcap, recording_to_mcap, synthesize_study,
@@ -35,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let t_decode = t.elapsed().as_secs_f64();
 
-    println!("analyse + fit of {} recordings, 1 thread (target <= 2.0 s)", recordings.len());
+    println!("analyse + fit of {} recordings, 1 thread (target <= {TARGET_S} s)", recordings.len());
     println!("| run | analyse (s) | fit (s) | analyse + fit (s) |");
     println!("|---|---|---|---|");
     for (run, a, f) in &rows {
@@ -44,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let best = rows.iter().map(|(_, a, f)| a + f).fold(f64::INFINITY, f64::min);
     println!(
         "best analyse + fit: {best:.3} s ({})",
-        if best <= 2.0 { "meets the 2 s target" } else { "MISSES the 2 s target" }
+        if best <= TARGET_S { "meets the target" } else { "MISSES the target" }
     );
     println!("MCAP decode of the same recordings (not part of the target): {t_decode:.3} s");
     Ok(())
