@@ -717,3 +717,32 @@ fn outcomes_and_truth_of_the_older_spelling_still_decode() {
     let e = RolloutOutcome::from_json(v1.as_bytes()).unwrap_err().to_string();
     assert!(e.contains("rollout outcome") && e.contains('1'), "{e}");
 }
+
+/// Names say their units without a clash: no field of any golden message (every message kind
+/// has one) ends in `_ns`, which reads as nanoseconds beside `_us`; newton-seconds are `_n_s`.
+#[test]
+fn no_field_name_spells_newton_seconds_as_nanoseconds() {
+    fn keys(v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    out.push(k.clone());
+                    keys(x, out);
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+            _ => {}
+        }
+    }
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(golden_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            keys(&v, &mut names);
+        }
+    }
+    assert!(names.iter().any(|n| n == "impulse_n_s"), "the goldens hold an outcome");
+    let clashing: Vec<&String> = names.iter().filter(|n| n.ends_with("_ns") || n.contains("_ns_")).collect();
+    assert!(clashing.is_empty(), "{clashing:?}");
+}
