@@ -57,7 +57,7 @@ pub struct RolloutOutcome {
     /// Position error e_p (= c_p), m.
     pub pos_error_m: Option<f64>,
     /// Impulse J of the hand-wall contact, N s (newton-seconds; read also as `impulse_ns`, its
-    /// spelling before wire version 2026-12-17).
+    /// spelling in outcome schema version 2).
     #[serde(alias = "impulse_ns")]
     pub impulse_n_s: f64,
     /// Peak hand-wall contact force F+, N: the largest mean over 1/240 s windows (the paper's

@@ -648,6 +648,11 @@ impl Broker {
         )
     }
 
+    /// Every campaign's status, in run order.
+    pub fn statuses(&self) -> Vec<CampaignStatus> {
+        (0..self.len()).map(|k| self.status(k)).collect()
+    }
+
     /// The counters of all campaigns together, refusals that named none included.
     pub fn counters(&self) -> TrialCounters {
         let mut total = self.unattributed;

@@ -486,28 +486,26 @@ impl Campaign {
     /// The trials of the current step not told yet (none once done). Asking again gives the same
     /// trials with the same ids until their step closes.
     pub fn pending(&mut self) -> Vec<TrialSpec> {
-        let (copy_id, k0, e0, space) = (self.copy_id(), self.k0, self.e0, self.space);
-        let (design, design_name, k_max) = (self.design(), self.design_name(), self.robot.inv_k_max);
+        let (copy_id, k0, e0, space, k_max) = (self.copy_id(), self.k0, self.e0, self.space, self.robot.inv_k_max);
+        if let Phase::Design { outcomes } = &self.phase {
+            let campaign = self.design_name();
+            return self
+                .design()
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| outcomes.get(*i).is_some_and(Option::is_none))
+                .map(|(index, u)| {
+                    space.trial_of_u(u, k_max, CandidateId { campaign: campaign.clone(), generation: 0, index })
+                })
+                .collect();
+        }
         match &mut self.phase {
             Phase::CopyAndScale { outcome: None } => {
                 vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0, time_exponent: e0 }]
             }
-            Phase::CopyAndScale { .. } | Phase::Done => Vec::new(),
-            Phase::Design { outcomes } => {
-                let campaign = design_name;
-                design
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| outcomes.get(*i).is_some_and(Option::is_none))
-                    .map(|(index, u)| {
-                        let id = CandidateId { campaign: campaign.clone(), generation: 0, index };
-                        space.trial_of_u(u, k_max, id)
-                    })
-                    .collect()
-            }
+            Phase::CopyAndScale { .. } | Phase::Design { .. } | Phase::Done => Vec::new(),
             Phase::Run { es, outcomes, .. } => {
                 let cands = es.ask();
-                let k_max = self.robot.inv_k_max;
                 cands
                     .into_iter()
                     .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))

@@ -290,10 +290,7 @@ fn declare_campaigns(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>
         .session
         .declare_queryable(&key)
         .callback(move |query| {
-            let statuses: Vec<_> = {
-                let b = s.broker();
-                (0..b.len()).map(|k| b.status(k)).collect()
-            };
+            let statuses = s.broker().statuses();
             let mut any = false;
             for st in statuses {
                 let k = keys::campaign_key(&s.prefix, &st.robot, &st.condition);
@@ -558,10 +555,7 @@ fn supervise(
         // that connects mid-run sees the whole run at once, not only the campaigns that move.
         if let Some(live) = shared.live.as_ref().filter(|_| last_live.elapsed() >= Duration::from_secs(1)) {
             live.server(&status);
-            let campaigns: Vec<_> = {
-                let b = shared.broker();
-                (0..b.len()).map(|k| b.status(k)).collect()
-            };
+            let campaigns = shared.broker().statuses();
             for c in &campaigns {
                 live.campaign(c);
             }
