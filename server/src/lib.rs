@@ -22,8 +22,10 @@
 //!   (`write_report`).
 //! - Beyond the paper (`explore_case`): a campaign with cost weights of your choice and the
 //!   push's duration as an optional third skill parameter.
-//! - How a case's result hangs on the run seed (`optimize_cases` per seed, `seeds_markdown`).
-//! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `seeds`, `explore` and `schemas`.
+//! - How a case's result hangs on the run seed (`optimize_cases` per seed, `seeds_markdown`),
+//!   and Table III over several draws of the synthetic study (`studies_markdown`).
+//! - The `pushoff-server` binary: `run`, `serve`, `optimize`, `seeds`, `studies`, `explore` and
+//!   `schemas`.
 //!
 //! ```
 //! use pushoff_server::{Cmaes, CmaesConfig};
@@ -61,6 +63,8 @@ mod seeds;
 mod service;
 mod state;
 mod store;
+#[cfg(feature = "sim")]
+mod studies;
 mod table3;
 
 pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
@@ -84,4 +88,6 @@ pub use service::{
 };
 pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use store::{AnswerError, SkillStore, ThetaError, optimised_theta};
+#[cfg(feature = "sim")]
+pub use studies::{NEAR_TARGET_M, RobotStats, StudyRun, paper_stats, studies_markdown};
 pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, WallBound, paper_table3, table3_csv, table3_markdown};

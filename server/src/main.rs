@@ -1,6 +1,6 @@
 //! `pushoff-server`: the main job over Zenoh (`run`), the skill server (`serve`), the offline
-//! optimisation (`optimize`), the same beyond the paper's cost and skill (`explore`) and the JSON
-//! Schemas of what it sends (`schemas`).
+//! optimisation (`optimize`, `seeds`, `studies`), the same beyond the paper's cost and skill
+//! (`explore`) and the JSON Schemas of what it sends (`schemas`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,6 +14,7 @@ mod cmd;
 use cmd::optimize::{OptimizeArgs, explore, optimize, seeds_command};
 use cmd::run::{RunArgs, run_command};
 use cmd::serve::{ServeArgs, serve, write_schemas};
+use cmd::studies::{StudiesArgs, studies};
 use cmd::{Inputs, SpaceArgs};
 
 /// pushoff-server: CMA-ES campaigns over robot rollouts of pushing skills, and the skill server.
@@ -136,6 +137,43 @@ enum Command {
         #[arg(long, default_value_t = Stopping::default().max_evaluations)]
         max_evals: u64,
     },
+    /// Table III over several draws of the synthetic study: for each study seed N, the study
+    /// synthesised with seed N, analysed and fitted (OUT/study-N/skills.json, analysis/), the
+    /// paper's campaigns on those skills seeded N (what optimize writes, into OUT/study-N) and an
+    /// exploration (OUT/study-N/explore.json); then OUT/studies.md: per robot and draw the mean
+    /// e_p, mean c_t and cases under 0.2 m beside the paper's, and whether the comparison holds.
+    /// Started again on the same OUT, it reuses what an earlier run finished.
+    Studies {
+        /// Robots, comma separated: shipped names (pushbot, ballbot, iiwabot) or paths to robot TOMLs.
+        #[arg(long, value_delimiter = ',', default_value = "pushbot,ballbot")]
+        robots: Vec<String>,
+        /// Only these conditions (comma separated); default all of each draw's skills.
+        #[arg(long, value_delimiter = ',')]
+        conditions: Vec<pushoff_proto::Condition>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Study seeds, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
+        seeds: Vec<u64>,
+        /// Evaluation budget per campaign (all its restarts together), the paper's and the
+        /// exploration's.
+        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
+        max_evals: u64,
+        /// The exploration's weights w_p,w_a,w_h (README's "Beyond the paper").
+        #[arg(long, value_delimiter = ',', default_value = "3000,0.01,1", allow_hyphen_values = true)]
+        explore_weights: Vec<f64>,
+        /// The exploration's time exponent range LO,HI (README's "Beyond the paper").
+        #[arg(long, value_delimiter = ',', default_value = "0,2", allow_hyphen_values = true)]
+        explore_time_exponent: Vec<f64>,
+        /// No exploration: the paper's method only.
+        #[arg(long)]
+        no_explore: bool,
+        /// Keep each draw's synthesised recordings (OUT/study-N/recordings; removed after the
+        /// fit by default, the seed makes them again).
+        #[arg(long)]
+        keep_recordings: bool,
+    },
     /// Beyond the paper: a campaign per (robot, condition) like optimize's, minimising
     /// w_p c_p + w_a c_a + w_h c_h with weights of your choice, and with --time-exponent LO,HI
     /// tuning the push's duration exponent (duration = human mean x s^e) as a third skill
@@ -198,6 +236,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Seeds { inputs, out, seeds, space, max_evals } => {
             seeds_command(&inputs, &out, &seeds, &space, max_evals)
         }
+        Command::Studies {
+            robots,
+            conditions,
+            out,
+            seeds,
+            max_evals,
+            explore_weights,
+            explore_time_exponent,
+            no_explore,
+            keep_recordings,
+        } => studies(StudiesArgs {
+            robots,
+            conditions,
+            out,
+            seeds,
+            max_evals,
+            explore: (!no_explore)
+                .then_some(SpaceArgs { weights: explore_weights, time_exponent: explore_time_exponent }),
+            keep_recordings,
+        }),
         Command::Explore { inputs, space, seed, max_evals, json } => explore(&inputs, &space, seed, max_evals, json),
     }
 }

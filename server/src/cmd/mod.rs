@@ -5,6 +5,9 @@
 pub(crate) mod optimize;
 pub(crate) mod run;
 pub(crate) mod serve;
+pub(crate) mod studies;
+
+use optimize::explore_cases;
 
 use std::path::{Path, PathBuf};
 

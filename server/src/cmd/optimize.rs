@@ -96,30 +96,45 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: u64, json: bool) -> anyhow::Result<()> {
+/// The explorations of every robot at every condition (seeded [`pushoff_proto::campaign_seed`]
+/// of `seed` and the case), the cases in parallel behind a progress bar named `prefix`.
+pub(crate) fn explore_cases(
+    robots: &[pushoff_sim::Robot],
+    library: &pushoff_proto::SkillLibrary,
+    conditions: &[pushoff_proto::Condition],
+    settings: &ExploreSettings,
+    seed: u64,
+    prefix: &str,
+) -> anyhow::Result<Vec<ExploredCase>> {
     use rayon::prelude::*;
-    let space = space.space()?;
-    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
-    let settings = ExploreSettings { space, stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() } };
-    let Loaded { robots, library, conditions } = load(inputs)?;
-    let start = Instant::now();
     let mut cases = Vec::new();
-    for robot in &robots {
-        for condition in &conditions {
+    for robot in robots {
+        for condition in conditions {
             let skill = library.get(condition).with_context(|| format!("the skill library has no {condition}"))?;
             cases.push((robot, condition, skill, pushoff_proto::campaign_seed(seed, &robot.config.name, condition)));
         }
     }
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    bar.set_prefix(prefix.to_owned());
     let results: Vec<ExploredCase> = cases
         .par_iter()
         .map(|(robot, condition, skill, seed)| {
-            let result = explore_case(robot, skill, &settings, *seed);
+            let result = explore_case(robot, skill, settings, *seed);
             bar.inc(1);
             ExploredCase { robot: robot.config.name.clone(), condition: condition.name(), result }
         })
         .collect();
     bar.finish_and_clear();
+    Ok(results)
+}
+
+pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: u64, json: bool) -> anyhow::Result<()> {
+    let space = space.space()?;
+    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let settings = ExploreSettings { space, stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() } };
+    let Loaded { robots, library, conditions } = load(inputs)?;
+    let start = Instant::now();
+    let results = explore_cases(&robots, &library, &conditions, &settings, seed, "")?;
     let secs = start.elapsed().as_secs_f64();
     if json {
         outln!("{}", serde_json::to_string_pretty(&results)?);
