@@ -172,8 +172,8 @@ impl crate::Message for CampaignStatus {
 /// What one campaign found.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct CampaignResult {
-    /// Campaign name `robot/condition`.
-    pub campaign: String,
+    /// Campaign `robot/condition`.
+    pub campaign: crate::CampaignId,
     /// Best outcome (its phi and 1/k are theta*).
     pub best: RolloutOutcome,
     /// The copy-and-scale outcome (phi = 0, the dynamic-similarity 1/k).
@@ -214,9 +214,10 @@ pub fn splitmix64(state: &mut u64) -> u64 {
 }
 
 impl CampaignResult {
-    /// The campaign name of `robot` at `condition`: `robot/condition`.
+    /// The campaign name of `robot` at `condition`: `robot/condition`, the text of their
+    /// [`crate::CampaignId`] (unchecked: for comparing what a message says).
     pub fn name_of(robot: &str, condition: &Condition) -> String {
-        format!("{robot}/{condition}")
+        crate::ids::campaign_text(robot, condition)
     }
 
     /// Checks both outcomes, that they belong to this campaign, and that `best` is no worse
@@ -226,7 +227,7 @@ impl CampaignResult {
             self.best.validate()?;
             self.copy_and_scale.validate()?;
             let inconsistent = |field, why| ProtoError::Inconsistent { what: "campaign", field, why };
-            if self.campaign != Self::name_of(&self.best.robot, &self.best.condition) {
+            if self.campaign.as_str() != Self::name_of(&self.best.robot, &self.best.condition) {
                 return Err(inconsistent("campaign", "is not best.robot/best.condition"));
             }
             if self.copy_and_scale.robot != self.best.robot || self.copy_and_scale.condition != self.best.condition {
@@ -274,7 +275,7 @@ impl crate::Message for CampaignsFile {
         for (i, c) in self.campaigns.iter().enumerate() {
             c.validate()?;
             if self.campaigns[..i].iter().any(|o| o.campaign == c.campaign) {
-                return Err(ProtoError::Duplicate { what: "campaign", name: c.campaign.clone() });
+                return Err(ProtoError::Duplicate { what: "campaign", name: c.campaign.to_string() });
             }
         }
         Ok(())

@@ -101,7 +101,7 @@ pub fn lease_key_expr(prefix: &str) -> String {
 }
 
 /// The robot a lease key asks for (`None` for `*`: any of the request's robots).
-pub fn parse_lease_key(prefix: &str, key: &str) -> Result<Option<String>, ProtoError> {
+pub fn parse_lease_key(prefix: &str, key: &str) -> Result<Option<crate::RobotName>, ProtoError> {
     let robot =
         key.strip_prefix(prefix).and_then(|r| r.strip_prefix("/lease/")).filter(|r| !r.contains('/')).ok_or_else(
             || ProtoError::BadKey { key: key.to_owned(), why: "expected PREFIX/lease/ROBOT or PREFIX/lease/*" },
@@ -109,13 +109,13 @@ pub fn parse_lease_key(prefix: &str, key: &str) -> Result<Option<String>, ProtoE
     if robot == "*" {
         return Ok(None);
     }
-    validate_robot_name(robot)?;
-    Ok(Some(robot.to_owned()))
+    Ok(Some(robot.parse()?))
 }
 
-/// The key an outcome of `trial` is put on: `{prefix}/outcome/{robot}/{condition}/{trial}`.
-pub fn outcome_key(prefix: &str, robot: &str, condition: &Condition, trial: &crate::TrialId) -> String {
-    format!("{prefix}/outcome/{robot}/{condition}/{}", trial.key_chunk())
+/// The key an outcome of `trial` is put on: `{prefix}/outcome/{robot}/{condition}/{trial}`, the
+/// trial as its key chunk `{step}~{generation}~{index}` ([`crate::TrialId::key_chunk`]).
+pub fn outcome_key(prefix: &str, trial: &crate::TrialId) -> String {
+    format!("{prefix}/outcome/{}/{}", trial.campaign_id(), trial.key_chunk())
 }
 
 /// The key expression of every outcome: `{prefix}/outcome/**`.
@@ -123,8 +123,8 @@ pub fn outcome_key_expr(prefix: &str) -> String {
     format!("{prefix}/outcome/**")
 }
 
-/// The robot, condition and trial chunk of an outcome key.
-pub fn parse_outcome_key(prefix: &str, key: &str) -> Result<(String, Condition, String), ProtoError> {
+/// The trial an outcome key names (its robot, condition and key chunk, each checked).
+pub fn parse_outcome_key(prefix: &str, key: &str) -> Result<crate::TrialId, ProtoError> {
     let bad = |why| ProtoError::BadKey { key: key.to_owned(), why };
     let rest = key
         .strip_prefix(prefix)
@@ -132,8 +132,8 @@ pub fn parse_outcome_key(prefix: &str, key: &str) -> Result<(String, Condition, 
         .ok_or_else(|| bad("expected PREFIX/outcome/ROBOT/CONDITION/TRIAL"))?;
     let parts: Vec<&str> = rest.split('/').collect();
     let [robot, condition, trial] = parts[..] else { return Err(bad("expected PREFIX/outcome/ROBOT/CONDITION/TRIAL")) };
-    validate_robot_name(robot)?;
-    Ok((robot.to_owned(), condition.parse()?, trial.to_owned()))
+    let campaign = crate::CampaignId::new(robot.parse()?, condition.parse()?)?;
+    crate::TrialId::from_key_chunk(&campaign, trial)
 }
 
 /// An agent's liveliness token: `{prefix}/agent/{agent}`.

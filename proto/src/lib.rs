@@ -49,12 +49,14 @@ pub mod channels;
 pub mod cli;
 mod condition;
 mod error;
+mod ids;
 pub mod keys;
 #[cfg(feature = "net")]
 pub mod net;
 mod outcome;
 mod robot;
 mod skill;
+pub mod snapshot;
 mod trajectory;
 mod trial;
 mod wire;
@@ -66,6 +68,7 @@ pub use campaign::{
 };
 pub use condition::{Condition, Sex, Speed, SpeedQuery, Subject};
 pub use error::{MAX_QUOTED_KEY_CHARS, Num, ProtoError, quote_key};
+pub use ids::{CampaignId, RobotName, Step, StepId, TrialId};
 pub use outcome::{COST_WEIGHTS, FAILED_ROLLOUT_COST, OUTCOME_SCHEMA_VERSION, PHI_MAX_DEG, RolloutOutcome};
 pub use robot::{DEFAULT_TIME_EXPONENT, ForceModel, RobotSummary, ScenarioProfile, TIME_EXPONENT_MAX};
 pub use skill::{
@@ -79,6 +82,6 @@ pub use trajectory::{
 };
 pub use trial::{
     JournalEntry, LeaseReply, LeaseRequest, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, ServerStatus,
-    TRIAL_SCHEMA_VERSION, Trial, TrialId, TrialOutcome, skill_matches,
+    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, skill_matches,
 };
 pub use wire::Message;

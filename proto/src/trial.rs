@@ -9,46 +9,13 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{in_range, positive};
-use crate::{CampaignResult, Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters};
+use crate::{CampaignResult, Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters, TrialId};
 
 /// Version of every message of this module.
 pub const TRIAL_SCHEMA_VERSION: u32 = 1;
 
 /// Most trials one lease request may ask for.
 pub const MAX_TRIALS_PER_LEASE: u32 = 64;
-
-/// Identifies a trial across processes: the candidate (campaign run, generation, index) of one
-/// CMA-ES campaign. A re-issued trial keeps its id (and its theta).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
-pub struct TrialId {
-    /// The candidate's campaign step, e.g. `pushbot/walking-0-45/run0`,
-    /// `pushbot/walking-0-45/design` or `pushbot/walking-0-45/copy-and-scale`.
-    pub campaign: String,
-    /// Generation number (0-based) within the run.
-    pub generation: u64,
-    /// Index within the generation.
-    pub index: usize,
-}
-
-impl TrialId {
-    /// The key chunk of this trial in outcome keys: `{run}~{generation}~{index}`, the run being
-    /// the last part of `campaign` (`run0`, `design`, `copy-and-scale`).
-    pub fn key_chunk(&self) -> String {
-        let run = self.campaign.rsplit('/').next().unwrap_or("");
-        format!("{run}~{}~{}", self.generation, self.index)
-    }
-
-    /// The campaign (`robot/condition`) this trial belongs to.
-    pub fn campaign_name(&self) -> &str {
-        self.campaign.rsplit_once('/').map_or(self.campaign.as_str(), |(c, _)| c)
-    }
-}
-
-impl std::fmt::Display for TrialId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}/{}", self.campaign, self.generation, self.index)
-    }
-}
 
 /// What an agent asks the lease queryable for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -141,6 +108,21 @@ impl crate::Message for LeaseReply {
             LeaseReply::Trials { schema_version, .. } | LeaseReply::NoWork { schema_version, .. } => *schema_version,
         }
     }
+
+    /// Every trial's id names the trial's own robot and condition.
+    fn validate(&self) -> Result<(), ProtoError> {
+        let LeaseReply::Trials { trials, .. } = self else { return Ok(()) };
+        for t in trials {
+            if t.id.campaign_id().as_str() != CampaignResult::name_of(&t.robot, &t.condition) {
+                return Err(ProtoError::Inconsistent {
+                    what: "lease reply",
+                    field: "trials",
+                    why: "holds a trial whose id names another robot or condition than the trial's",
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// What an agent puts on `{prefix}/outcome/{robot}/{condition}/{trial}`.
@@ -167,7 +149,7 @@ impl crate::Message for TrialOutcome {
     fn validate(&self) -> Result<(), ProtoError> {
         crate::keys::validate_agent_id(&self.agent)?;
         self.outcome.validate()?;
-        if self.trial.campaign_name() != CampaignResult::name_of(&self.outcome.robot, &self.outcome.condition) {
+        if self.trial.campaign_id().as_str() != CampaignResult::name_of(&self.outcome.robot, &self.outcome.condition) {
             return Err(ProtoError::Inconsistent {
                 what: "trial outcome",
                 field: "trial",
@@ -381,9 +363,9 @@ mod tests {
 
     #[test]
     fn trial_ids_make_key_chunks_and_robot_files_check_their_hash() {
-        let id = TrialId { campaign: "pushbot/walking-0-45/run2".into(), generation: 7, index: 3 };
+        let id: TrialId = "pushbot/walking-0-45/run2/7/3".parse().unwrap();
         assert_eq!(id.key_chunk(), "run2~7~3");
-        assert_eq!(id.campaign_name(), "pushbot/walking-0-45");
+        assert_eq!(id.campaign_id().as_str(), "pushbot/walking-0-45");
         let files = RobotFiles::new("pushbot", "name = \"pushbot\"", "<robot/>");
         assert_eq!(files.hash.len(), 64);
         assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);

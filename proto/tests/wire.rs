@@ -76,6 +76,109 @@ fn outcome() -> RolloutOutcome {
     }
 }
 
+/// A server's state: one campaign in its first CMA-ES run (one candidate of the generation told),
+/// one done.
+fn state_snapshot(summary: &RobotSummary) -> snapshot::StateSnapshot {
+    use snapshot::*;
+    let es = CmaesState {
+        config: CmaesConfig {
+            campaign: "pushbot/walking-0-45/run0".into(),
+            x0: vec![-0.5, 0.25],
+            sigma0: 0.2,
+            bounds: vec![[-1.0, 1.0], [-1.0, 1.0]],
+            lambda: Some(6),
+            seed: 7,
+        },
+        n: 2,
+        lambda: 6,
+        weights: vec![0.625, 0.25, 0.125],
+        mu_eff: 2.25,
+        c_sigma: 0.5,
+        d_sigma: 1.5,
+        c_c: 0.625,
+        c_1: 0.125,
+        c_mu: 0.0625,
+        chi_n: 1.25,
+        mean: vec![-0.5, 0.25],
+        sigma: 0.2,
+        cov: vec![1.0, 0.0, 0.0, 1.0],
+        p_sigma: vec![0.0, 0.0],
+        p_c: vec![0.0, 0.0],
+        generation: 0,
+        rng: RngState { s: [1, 2, 3, u64::MAX], spare_normal: Some(-0.75) },
+        pending: vec![(vec![-0.25, 0.5], Some(57.25)), (vec![-0.75, 0.0], None)],
+        evaluations: 1,
+        best: Some((vec![-0.25, 0.5], 57.25)),
+    };
+    let stopping = StoppingState {
+        max_evaluations: 240,
+        tol_cost: 0.5,
+        stall_generations: 6,
+        tol_u: 1e-3,
+        max_restarts: 6,
+        design_per_dim: 24,
+    };
+    let running = CampaignState {
+        name: "pushbot/walking-0-45".parse().unwrap(),
+        robot: summary.clone(),
+        condition: condition("walking-0-45"),
+        seed: 7,
+        stopping,
+        space: SpaceState::default(),
+        u0: vec![-1.0, -0.5],
+        k0: 0.005,
+        e0: None,
+        phase: PhaseState::Run {
+            es: Box::new(es),
+            outcomes: vec![Some(outcome()), None],
+            run_best: 57.25,
+            run_history: vec![],
+        },
+        starts: vec![vec![-0.5, 0.25], vec![-1.0, -0.5]],
+        best: Some(outcome()),
+        copy_and_scale: Some(RolloutOutcome { phi_deg: 0.0, cost_total: 99.5, ..outcome() }),
+        history: vec![99.5, 57.25],
+        used: 3,
+        restarts: 0,
+        generations: 1,
+        reasons: vec![],
+    };
+    let done_outcome = RolloutOutcome { condition: condition("walking-45-0"), ..outcome() };
+    let done = CampaignState {
+        name: "pushbot/walking-45-0".parse().unwrap(),
+        condition: condition("walking-45-0"),
+        space: SpaceState { weights: [3000.0, 0.01, 1.0], time_exponent: Some([0.0, 2.0]) },
+        e0: Some(0.75),
+        u0: vec![-1.0, -0.5, -0.25],
+        phase: PhaseState::Done,
+        starts: vec![],
+        best: Some(done_outcome.clone()),
+        copy_and_scale: Some(done_outcome),
+        history: vec![57.25],
+        used: 240,
+        restarts: 6,
+        generations: 30,
+        reasons: vec![StopReason::TolCost, StopReason::MaxEvaluations],
+        ..running.clone()
+    };
+    StateSnapshot {
+        schema_version: STATE_SNAPSHOT_SCHEMA_VERSION,
+        journal_entries: 12,
+        campaigns: vec![running, done],
+        counters: vec![TrialCounters { issued: 4, completed: 3, ..TrialCounters::default() }, TrialCounters::default()],
+        completed: vec![
+            vec![
+                "pushbot/walking-0-45/copy-and-scale/0/0".parse().unwrap(),
+                "pushbot/walking-0-45/design/0/0".parse().unwrap(),
+                "pushbot/walking-0-45/run0/0/0".parse().unwrap(),
+            ],
+            vec![],
+        ],
+        unattributed: TrialCounters::default(),
+        agents_seen: vec!["lab-pc-1.0".into()],
+    }
+}
+
 fn failed_outcome() -> RolloutOutcome {
     RolloutOutcome { steps: 3001, ..RolloutOutcome::failed("ballbot", condition("jogging-45-90"), 90.0, 0.0015) }
 }
@@ -201,7 +304,7 @@ fn samples() -> Vec<Sample> {
         },
     };
     let result = CampaignResult {
-        campaign: "pushbot/walking-0-45".into(),
+        campaign: "pushbot/walking-0-45".parse().unwrap(),
         best: outcome(),
         copy_and_scale: RolloutOutcome { phi_deg: 0.0, cost_total: 99.5, ..outcome() },
         best_cost_per_generation: vec![99.5, 70.0, 57.25],
@@ -228,6 +331,7 @@ fn samples() -> Vec<Sample> {
         base_link: Some("body".into()),
         shoulder_in_base_m: Some([0.0, -0.0625, 0.025]),
     };
+    let snapshot = state_snapshot(&summary);
     let header = RecordingHeader {
         schema_version: channels::RECORDING_SCHEMA_VERSION,
         name: "S01-walking-0-45-r1".into(),
@@ -242,7 +346,7 @@ fn samples() -> Vec<Sample> {
         wall_start_s: 0.0,
         joint_names: vec!["Pelvis".into(), "RHand".into()],
     };
-    let trial_id = TrialId { campaign: "pushbot/walking-0-45/run0".into(), generation: 3, index: 2 };
+    let trial_id: TrialId = "pushbot/walking-0-45/run0/3/2".parse().unwrap();
     let trial = Trial {
         id: trial_id.clone(),
         lease: (2 << 32) | 17,
@@ -345,6 +449,7 @@ fn samples() -> Vec<Sample> {
         entry("campaign_status", status, msg::<CampaignStatus>),
         entry("campaigns_file", campaigns, msg::<CampaignsFile>),
         entry("robot_summary", summary, serde::<RobotSummary>),
+        entry("state_snapshot", snapshot, msg::<snapshot::StateSnapshot>),
         entry("recording_header", header, serde::<RecordingHeader>),
         entry(
             "truth_header",
@@ -571,7 +676,8 @@ mod round_trip {
         fn outcomes_and_campaigns(o in outcome_s(), c in outcome_s(), hist in prop::collection::vec(num(), 0..10),
                                   evals in any::<u64>(), stops in prop::collection::vec(stop(), 0..4), seed in any::<u64>()) {
             serde_round_trip(&o);
-            let r = CampaignResult { campaign: "x/y".into(), best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops, weights: None };
+            let campaign = CampaignId::new(o.robot.parse().unwrap(), o.condition).unwrap();
+            let r = CampaignResult { campaign, best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops, weights: None };
             serde_round_trip(&r);
             serde_round_trip(&CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations: evals, campaigns: vec![r] });
         }
@@ -606,11 +712,13 @@ mod round_trip {
 
         #[test]
         fn trials_leases_and_state(agent in "[A-Za-z0-9_.-]{1,20}", robots in prop::collection::vec(name(), 0..3), n in any::<u32>(),
-                                   run in "[a-z0-9-]{1,12}", g in any::<u64>(), i in any::<u32>(), lease in any::<u64>(),
+                                   run in any::<u32>(), g in any::<u64>(), i in any::<u32>(), lease in any::<u64>(),
                                    th in (num(), num()), o in outcome_s(), retry in any::<u64>(), done in any::<bool>(),
                                    text in (".{0,40}", ".{0,40}"), counters in counters(), seed in any::<u64>()) {
             serde_round_trip(&LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.clone(), robots: robots.clone(), max_trials: n });
-            let id = TrialId { campaign: format!("{}/{}/{run}", o.robot, o.condition), generation: g, index: i as usize };
+            let step = [Step::CopyAndScale, Step::Design, Step::Run(run)][(run % 3) as usize];
+            let id = TrialId::new(CampaignId::new(o.robot.parse().unwrap(), o.condition).unwrap().step(step), g, i as usize);
+            prop_assert_eq!(id.to_string().parse::<TrialId>().unwrap(), id.clone());
             let trial = Trial { id: id.clone(), lease, robot: o.robot.clone(), robot_hash: text.0.clone(), condition: o.condition,
                 skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2, time_exponent: None };
             serde_round_trip(&LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials: vec![trial] });
@@ -745,4 +853,35 @@ fn no_field_name_spells_newton_seconds_as_nanoseconds() {
     assert!(names.iter().any(|n| n == "impulse_n_s"), "the goldens hold an outcome");
     let clashing: Vec<&String> = names.iter().filter(|n| n.ends_with("_ns") || n.contains("_ns_")).collect();
     assert!(clashing.is_empty(), "{clashing:?}");
+}
+
+/// A trial id is checked where a message enters: a step nobody spells, a campaign of another
+/// robot than the trial's, refused by what is wrong.
+#[test]
+fn trial_ids_are_checked_where_messages_enter() {
+    let golden = std::fs::read_to_string(golden_dir().join("lease_reply_trials.json")).unwrap();
+    assert!(LeaseReply::from_json(golden.as_bytes()).is_ok());
+    let e = LeaseReply::from_json(golden.replace("/run0", "/run00").as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("run00") && e.contains("step"), "{e}");
+    let e = LeaseReply::from_json(golden.replace("pushbot/walking-0-45", "ballbot/walking-0-45").as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another robot or condition"), "{e}");
+    let e = LeaseReply::from_json(golden.replace("pushbot/walking-0-45", "pushbot/walking-0-95").as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("exit_deg"), "{e}");
+    let outcome = std::fs::read_to_string(golden_dir().join("trial_outcome.json")).unwrap();
+    assert!(TrialOutcome::from_json(outcome.as_bytes()).is_ok());
+    let e = TrialOutcome::from_json(outcome.replace("\"campaign\": \"pushbot", "\"campaign\": \"Push Bot").as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("robot name"), "{e}");
+    // The key of an outcome names the trial: the same id, parsed back.
+    let t = TrialOutcome::from_json(outcome.as_bytes()).unwrap();
+    let key = keys::outcome_key("pushoff", &t.trial);
+    assert_eq!(keys::parse_outcome_key("pushoff", &key).unwrap(), t.trial);
+    for bad in ["pushoff/outcome/pushbot/walking-0-45/run0~3", "pushoff/outcome/pushbot/walking-0-45/run0~3~02"] {
+        assert!(keys::parse_outcome_key("pushoff", bad).is_err(), "{bad}");
+    }
 }

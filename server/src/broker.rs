@@ -20,12 +20,12 @@
 
 use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
 
+use pushoff_proto::snapshot::{STATE_SNAPSHOT_SCHEMA_VERSION, StateSnapshot};
 use pushoff_proto::{
-    CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _, ProtoError,
-    RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial, TrialCounters,
-    TrialId, TrialOutcome, keys,
+    CampaignId, CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
+    ProtoError, RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial,
+    TrialCounters, TrialId, TrialOutcome, keys,
 };
-use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Campaign, CampaignError, ParameterSpace, Stopping, Told, TrialSpec};
 
@@ -144,30 +144,13 @@ struct Slot {
     completed: HashSet<TrialId>,
 }
 
-/// The part of the broker a snapshot keeps (the rest is rebuilt from the campaigns).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BrokerSnapshot {
-    /// Journal entries the snapshot includes.
-    pub journal_entries: u64,
-    /// Every campaign's state, in run order.
-    pub campaigns: Vec<Campaign>,
-    /// Every campaign's counters.
-    pub counters: Vec<TrialCounters>,
-    /// Every campaign's accepted trials.
-    pub completed: Vec<Vec<TrialId>>,
-    /// Refusals that named no campaign.
-    pub unattributed: TrialCounters,
-    /// Agents seen.
-    pub agents_seen: Vec<String>,
-}
-
 /// The broker.
 pub struct Broker {
     settings: BrokerSettings,
     plan: RunPlan,
     skill_revision: u64,
     slots: Vec<Slot>,
-    by_name: HashMap<String, usize>,
+    by_name: HashMap<CampaignId, usize>,
     queue: VecDeque<TrialId>,
     specs: HashMap<TrialId, TrialSpec>,
     leases: HashMap<TrialId, LeaseInfo>,
@@ -227,7 +210,7 @@ impl Broker {
                     known: library.skills.iter().map(|s| s.condition.name()).collect::<Vec<_>>().join(", "),
                 })?;
                 let seed = pushoff_proto::campaign_seed(plan.seed, name, condition);
-                let campaign = Campaign::in_space(summary, skill, seed, &stopping, space);
+                let campaign = Campaign::in_space(summary, skill, seed, &stopping, space)?;
                 slots.push(Slot {
                     campaign,
                     skill: skill.clone(),
@@ -237,7 +220,7 @@ impl Broker {
                 });
             }
         }
-        let by_name = slots.iter().enumerate().map(|(i, s)| (s.campaign.name.clone(), i)).collect();
+        let by_name = slots.iter().enumerate().map(|(i, s)| (s.campaign.id().clone(), i)).collect();
         let mut b = Broker {
             settings,
             plan: plan.clone(),
@@ -267,7 +250,9 @@ impl Broker {
 
     /// Takes a snapshot's state (campaigns, counters, accepted trials), then the journal
     /// entries after it are replayed with [`Broker::replay`].
-    pub fn restore(&mut self, snapshot: BrokerSnapshot) -> Result<(), ProtoError> {
+    /// Nothing changes unless the whole snapshot is taken.
+    pub fn restore(&mut self, snapshot: StateSnapshot) -> Result<(), ProtoError> {
+        snapshot.validate()?;
         if snapshot.campaigns.len() != self.slots.len() {
             return Err(ProtoError::Inconsistent {
                 what: "snapshot",
@@ -275,17 +260,23 @@ impl Broker {
                 why: "are not the run plan's (another run's state folder?)",
             });
         }
-        for (k, (slot, c)) in self.slots.iter_mut().zip(snapshot.campaigns).enumerate() {
-            if slot.campaign.name != c.name {
+        let mut campaigns = Vec::with_capacity(self.slots.len());
+        for (slot, c) in self.slots.iter().zip(snapshot.campaigns) {
+            if *slot.campaign.id() != c.name {
                 return Err(ProtoError::Inconsistent {
                     what: "snapshot",
                     field: "campaigns",
                     why: "are in another order than the run plan's",
                 });
             }
-            slot.campaign = c;
-            slot.counters = snapshot.counters.get(k).copied().unwrap_or_default();
-            slot.completed = snapshot.completed.get(k).map(|v| v.iter().cloned().collect()).unwrap_or_default();
+            let name = c.name.to_string();
+            campaigns.push(Campaign::from_state(c).map_err(|e| e.within(format!("snapshot campaign {name}")))?);
+        }
+        let parts = campaigns.into_iter().zip(snapshot.counters).zip(snapshot.completed);
+        for (slot, ((campaign, counters), completed)) in self.slots.iter_mut().zip(parts) {
+            slot.campaign = campaign;
+            slot.counters = counters;
+            slot.completed = completed.into_iter().collect();
         }
         self.unattributed = snapshot.unattributed;
         self.agents_seen = snapshot.agents_seen.into_iter().collect();
@@ -305,7 +296,7 @@ impl Broker {
             match entry {
                 JournalEntry::Outcome { outcome } => {
                     let id = outcome.trial.clone();
-                    let Some(&k) = self.by_name.get(id.campaign_name()) else {
+                    let Some(&k) = self.by_name.get(id.campaign_id()) else {
                         tracing::warn!(trial = %id, "journal entry for a campaign not in the plan, skipped");
                         continue;
                     };
@@ -319,7 +310,7 @@ impl Broker {
                     }
                 }
                 JournalEntry::Close { campaign } => {
-                    if let Some(&k) = self.by_name.get(&campaign)
+                    if let Some(&k) = self.by_name.get(campaign.as_str())
                         && let Err(e) = self.slots[k].campaign.close_step(0.0)
                     {
                         tracing::warn!("journaled close no longer applies, skipped: {e}");
@@ -333,10 +324,11 @@ impl Broker {
     }
 
     /// What a snapshot keeps now.
-    pub fn snapshot(&self) -> BrokerSnapshot {
-        BrokerSnapshot {
+    pub fn snapshot(&self) -> StateSnapshot {
+        StateSnapshot {
+            schema_version: STATE_SNAPSHOT_SCHEMA_VERSION,
             journal_entries: self.journal_entries,
-            campaigns: self.slots.iter().map(|s| s.campaign.clone()).collect(),
+            campaigns: self.slots.iter().map(|s| s.campaign.to_state()).collect(),
             counters: self.slots.iter().map(|s| s.counters).collect(),
             completed: self
                 .slots
@@ -380,13 +372,12 @@ impl Broker {
         let mut trials = Vec::new();
         let mut kept = VecDeque::with_capacity(self.queue.len());
         while let Some(id) = self.queue.pop_front() {
-            let robot = id.campaign_name().split('/').next().unwrap_or("").to_owned();
-            if trials.len() >= request.max_trials as usize || !wanted(&robot) {
+            if trials.len() >= request.max_trials as usize || !wanted(id.robot().as_str()) {
                 kept.push_back(id);
                 continue;
             }
             let Some(spec) = self.specs.get(&id) else { continue };
-            let Some(&k) = self.by_name.get(id.campaign_name()) else { continue };
+            let Some(&k) = self.by_name.get(id.campaign_id()) else { continue };
             let slot = &mut self.slots[k];
             let lease = self.epoch << 32 | self.next_lease;
             self.next_lease += 1;
@@ -403,7 +394,7 @@ impl Broker {
             trials.push(Trial {
                 id: id.clone(),
                 lease,
-                robot: robot.clone(),
+                robot: id.robot().to_string(),
                 robot_hash: slot.robot_hash.clone(),
                 condition: slot.campaign.condition,
                 skill_revision: self.skill_revision,
@@ -435,15 +426,14 @@ impl Broker {
 
     /// Takes an outcome put on `key`: accepted (journaled, then told), or refused and counted.
     pub fn outcome(&mut self, prefix: &str, key: &str, payload: &[u8]) -> Result<Accepted, Refusal> {
-        let (robot, condition, chunk) = match keys::parse_outcome_key(prefix, key) {
-            Ok(parts) => parts,
+        let key_trial = match keys::parse_outcome_key(prefix, key) {
+            Ok(trial) => trial,
             Err(cause) => {
                 self.count(None, |c| c.rejected.malformed += 1);
                 return Err(Refusal::Malformed { key: cut(key), cause });
             }
         };
-        let key_campaign = CampaignResult::name_of(&robot, &condition);
-        let by_key = self.by_name.get(&key_campaign).copied();
+        let by_key = self.by_name.get(key_trial.campaign_id()).copied();
         let t = match TrialOutcome::from_json(payload) {
             Ok(t) => t,
             Err(cause) => {
@@ -458,7 +448,7 @@ impl Broker {
             }
         };
         let id = t.trial.clone();
-        if id.key_chunk() != chunk || id.campaign_name() != key_campaign {
+        if id != key_trial {
             self.count(by_key, |c| c.rejected.malformed += 1);
             let cause = ProtoError::Inconsistent {
                 what: "trial outcome",
@@ -467,7 +457,7 @@ impl Broker {
             };
             return Err(Refusal::Malformed { key: cut(key), cause });
         }
-        let Some(&k) = self.by_name.get(id.campaign_name()) else {
+        let Some(&k) = self.by_name.get(id.campaign_id()) else {
             self.count(None, |c| c.rejected.unknown_trial += 1);
             return Err(Refusal::UnknownTrial { trial: id.to_string() });
         };
@@ -533,11 +523,11 @@ impl Broker {
         let stale: Vec<TrialId> = self
             .specs
             .keys()
-            .filter(|id| self.by_name.get(id.campaign_name()).is_some_and(|&k| !self.slots[k].campaign.is_pending(id)))
+            .filter(|id| self.by_name.get(id.campaign_id()).is_some_and(|&k| !self.slots[k].campaign.is_pending(id)))
             .cloned()
             .collect();
         for id in stale {
-            if let Some(&k) = self.by_name.get(id.campaign_name()) {
+            if let Some(&k) = self.by_name.get(id.campaign_id()) {
                 self.slots[k].counters.lost += 1;
             }
             self.specs.remove(&id);
@@ -575,10 +565,10 @@ impl Broker {
             .handouts
             .iter()
             .filter(|(id, n)| **n > max && !self.leases.contains_key(*id))
-            .filter_map(|(id, _)| self.by_name.get(id.campaign_name()).copied())
+            .filter_map(|(id, _)| self.by_name.get(id.campaign_id()).copied())
             .collect();
         for k in poisoned {
-            let name = self.slots[k].campaign.name.clone();
+            let name = self.slots[k].campaign.id().to_string();
             let mut probe = self.slots[k].campaign.clone();
             if !matches!(probe.close_step(self.settings.early_close_fraction), Ok(true)) {
                 continue;

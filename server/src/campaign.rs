@@ -19,19 +19,20 @@
 //! result depends on the outcomes only, never on their arrival order. The whole state is
 //! serialisable: a checkpoint after every tell resumes exactly.
 
+use pushoff_proto::snapshot::{CampaignState, PhaseState, SpaceState, StoppingState};
 use pushoff_proto::{
-    COST_WEIGHTS, CampaignResult, Condition, ConditionSkill, RobotSummary, RolloutOutcome, StopReason,
-    TIME_EXPONENT_MAX,
+    COST_WEIGHTS, CampaignId, CampaignResult, Condition, ConditionSkill, ProtoError, RobotSummary, RolloutOutcome,
+    Step, StepId, StopReason, TIME_EXPONENT_MAX, TrialId,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::cmaes::{CandidateId, Cmaes, CmaesConfig, TellError};
+use crate::cmaes::{Cmaes, CmaesConfig, TellError};
 
 /// One trial a campaign asks for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialSpec {
-    /// The candidate (campaign, generation, index); a re-issued trial keeps it.
-    pub id: CandidateId,
+    /// The trial (campaign step, generation, index); a re-issued trial keeps it.
+    pub id: TrialId,
     /// phi, degrees.
     pub phi_deg: f64,
     /// 1/k, m/N.
@@ -123,7 +124,7 @@ impl ParameterSpace {
 
     /// The parameters of normalised `u`: theta linear on the robot's bounds
     /// (phi in [-90, 90], 1/k in [0, `inv_k_max`]), e linear on its range.
-    fn trial_of_u(&self, u: &[f64], inv_k_max: f64, id: CandidateId) -> TrialSpec {
+    fn trial_of_u(&self, u: &[f64], inv_k_max: f64, id: TrialId) -> TrialSpec {
         let (phi_deg, inv_k) = theta_of_u(u, inv_k_max);
         let time_exponent = match (self.free_exponent(), self.time_exponent) {
             (Some([lo, hi]), _) => Some(lo + 0.5 * (u[2] + 1.0) * (hi - lo)),
@@ -164,6 +165,14 @@ pub enum CampaignError {
         trial: String,
         /// The field that differs.
         field: &'static str,
+    },
+    /// A campaign of a robot whose name is not a valid robot name.
+    #[error("a campaign of robot {robot:?}: {cause}")]
+    BadRobotName {
+        /// The name.
+        robot: String,
+        /// What is wrong with it.
+        cause: ProtoError,
     },
     /// The evaluator has no such robot.
     #[error("the evaluator has no robot {robot:?}")]
@@ -342,7 +351,7 @@ pub(crate) fn restart_point(seed: u64, k: u32, n: usize) -> Vec<f64> {
 /// evaluates the first `min(DESIGN_POINTS_PER_DIM x n, max_evaluations / 5)` points of
 /// [`design_points`] (one step, the same points for every seed: [`Stopping::design_points`]),
 /// and its CMA-ES runs start from the best of them in turn.
-pub const DESIGN_POINTS_PER_DIM: usize = 24;
+pub const DESIGN_POINTS_PER_DIM: usize = pushoff_proto::snapshot::DESIGN_POINTS_PER_DIM;
 /// Step size in u of a run that starts at a design point (48 points of a plane lie about 0.26
 /// apart: a run looks around its point, the next run starts at another).
 pub const DESIGN_SIGMA0: f64 = 0.2;
@@ -367,7 +376,7 @@ pub fn design_points(n: usize, count: usize) -> Vec<Vec<f64>> {
 }
 
 /// Where a campaign stands.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 enum Phase {
     /// Waiting for the copy-and-scale rollout.
     CopyAndScale { outcome: Option<RolloutOutcome> },
@@ -392,11 +401,13 @@ pub enum Told {
 }
 
 /// One campaign as a state machine: [`Campaign::pending`] the trials of the current step,
-/// [`Campaign::tell`] their outcomes (any order), [`Campaign::close_step`] at a deadline.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// [`Campaign::tell`] their outcomes (any order), [`Campaign::close_step`] at a deadline. Its
+/// whole state is written and read as a snapshot's [`CampaignState`] ([`Campaign::to_state`],
+/// [`Campaign::from_state`]).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Campaign {
-    /// Campaign name `robot/condition`.
-    pub name: String,
+    /// Campaign id `robot/condition`.
+    name: CampaignId,
     /// The robot.
     pub robot: RobotSummary,
     /// The condition.
@@ -404,19 +415,16 @@ pub struct Campaign {
     seed: u64,
     stopping: Stopping,
     /// What it searches and minimises.
-    #[serde(default)]
     space: ParameterSpace,
     /// Starting point in u.
     u0: Vec<f64>,
     /// Copy-and-scale 1/k.
     k0: f64,
     /// The time exponent of the copy-and-scale trial (none in the paper's space).
-    #[serde(default)]
     e0: Option<f64>,
     phase: Phase,
     /// Where the CMA-ES runs start, in turn: the copy-and-scale point and the design points,
     /// best first (empty before the design is in, and in a campaign of an older snapshot).
-    #[serde(default)]
     starts: Vec<Vec<f64>>,
     best: Option<RolloutOutcome>,
     copy_and_scale: Option<RolloutOutcome>,
@@ -430,22 +438,29 @@ pub struct Campaign {
 impl Campaign {
     /// A campaign of `robot` on `skill`, seeded `seed` (a run seeds it
     /// [`pushoff_proto::campaign_seed`] of its seed and the case).
-    pub fn new(robot: &RobotSummary, skill: &ConditionSkill, seed: u64, stopping: &Stopping) -> Campaign {
+    pub fn new(
+        robot: &RobotSummary,
+        skill: &ConditionSkill,
+        seed: u64,
+        stopping: &Stopping,
+    ) -> Result<Campaign, ProtoError> {
         Campaign::in_space(robot, skill, seed, stopping, ParameterSpace::default())
     }
 
-    /// A campaign over `space` (checked by the caller: [`ParameterSpace::check`]).
+    /// A campaign over `space` (checked by the caller: [`ParameterSpace::check`]); refused when
+    /// the robot's name or the skill's condition cannot name a campaign.
     pub fn in_space(
         robot: &RobotSummary,
         skill: &ConditionSkill,
         seed: u64,
         stopping: &Stopping,
         space: ParameterSpace,
-    ) -> Campaign {
+    ) -> Result<Campaign, ProtoError> {
+        let name = CampaignId::new(robot.name.parse()?, skill.condition)?;
         let theta = pushoff_skill::retarget::copy_and_scale(robot, skill);
         let k0 = theta.inv_k;
-        Campaign {
-            name: CampaignResult::name_of(&robot.name, &skill.condition),
+        Ok(Campaign {
+            name,
             robot: robot.clone(),
             condition: skill.condition,
             seed,
@@ -463,11 +478,101 @@ impl Campaign {
             restarts: 0,
             generations: 0,
             reasons: Vec::new(),
+        })
+    }
+
+    /// The campaign's id, `robot/condition`.
+    pub fn id(&self) -> &CampaignId {
+        &self.name
+    }
+
+    /// The whole state, as a snapshot holds it.
+    pub fn to_state(&self) -> CampaignState {
+        let phase = match &self.phase {
+            Phase::CopyAndScale { outcome } => PhaseState::CopyAndScale { outcome: outcome.clone() },
+            Phase::Design { outcomes } => PhaseState::Design { outcomes: outcomes.clone() },
+            Phase::Run { es, outcomes, run_best, run_history } => PhaseState::Run {
+                es: Box::new(es.to_state()),
+                outcomes: outcomes.clone(),
+                run_best: *run_best,
+                run_history: run_history.clone(),
+            },
+            Phase::Done => PhaseState::Done,
+        };
+        let s = &self.stopping;
+        CampaignState {
+            name: self.name.clone(),
+            robot: self.robot.clone(),
+            condition: self.condition,
+            seed: self.seed,
+            stopping: StoppingState {
+                max_evaluations: s.max_evaluations,
+                tol_cost: s.tol_cost,
+                stall_generations: s.stall_generations,
+                tol_u: s.tol_u,
+                max_restarts: s.max_restarts,
+                design_per_dim: s.design_per_dim,
+            },
+            space: SpaceState { weights: self.space.weights, time_exponent: self.space.time_exponent },
+            u0: self.u0.clone(),
+            k0: self.k0,
+            e0: self.e0,
+            phase,
+            starts: self.starts.clone(),
+            best: self.best.clone(),
+            copy_and_scale: self.copy_and_scale.clone(),
+            history: self.history.clone(),
+            used: self.used,
+            restarts: self.restarts,
+            generations: self.generations,
+            reasons: self.reasons.clone(),
         }
     }
 
-    fn copy_id(&self) -> CandidateId {
-        CandidateId { campaign: format!("{}/copy-and-scale", self.name), generation: 0, index: 0 }
+    /// The campaign of a snapshot's state (checked: [`CampaignState::validate`]); it goes on
+    /// exactly where the one that wrote it stood.
+    pub fn from_state(c: CampaignState) -> Result<Campaign, ProtoError> {
+        c.validate()?;
+        let phase = match c.phase {
+            PhaseState::CopyAndScale { outcome } => Phase::CopyAndScale { outcome },
+            PhaseState::Design { outcomes } => Phase::Design { outcomes },
+            PhaseState::Run { es, outcomes, run_best, run_history } => {
+                Phase::Run { es: Box::new(Cmaes::from_state(*es)?), outcomes, run_best, run_history }
+            }
+            PhaseState::Done => Phase::Done,
+        };
+        let s = c.stopping;
+        Ok(Campaign {
+            name: c.name,
+            robot: c.robot,
+            condition: c.condition,
+            seed: c.seed,
+            stopping: Stopping {
+                max_evaluations: s.max_evaluations,
+                tol_cost: s.tol_cost,
+                stall_generations: s.stall_generations,
+                tol_u: s.tol_u,
+                max_restarts: s.max_restarts,
+                design_per_dim: s.design_per_dim,
+            },
+            space: ParameterSpace { weights: c.space.weights, time_exponent: c.space.time_exponent },
+            u0: c.u0,
+            k0: c.k0,
+            e0: c.e0,
+            phase,
+            starts: c.starts,
+            best: c.best,
+            copy_and_scale: c.copy_and_scale,
+            history: c.history,
+            used: c.used,
+            restarts: c.restarts,
+            generations: c.generations,
+            reasons: c.reasons,
+        })
+    }
+
+    fn copy_id(&self) -> TrialId {
+        TrialId::new(self.name.step(Step::CopyAndScale), 0, 0)
     }
 
     /// The design points of this campaign.
@@ -475,12 +580,12 @@ impl Campaign {
         design_points(self.u0.len(), self.stopping.design_points(self.u0.len()))
     }
 
-    fn design_name(&self) -> String {
-        format!("{}/design", self.name)
+    fn design_name(&self) -> StepId {
+        self.name.step(Step::Design)
     }
 
-    fn run_name(&self) -> String {
-        format!("{}/run{}", self.name, self.restarts)
+    fn run_name(&self) -> StepId {
+        self.name.step(Step::Run(self.restarts))
     }
 
     /// The trials of the current step not told yet (none once done). Asking again gives the same
@@ -494,11 +599,10 @@ impl Campaign {
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| outcomes.get(*i).is_some_and(Option::is_none))
-                .map(|(index, u)| {
-                    space.trial_of_u(u, k_max, CandidateId { campaign: campaign.clone(), generation: 0, index })
-                })
+                .map(|(index, u)| space.trial_of_u(u, k_max, TrialId::new(campaign.clone(), 0, index)))
                 .collect();
         }
+        let run = self.run_name();
         match &mut self.phase {
             Phase::CopyAndScale { outcome: None } => {
                 vec![TrialSpec { id: copy_id, phi_deg: 0.0, inv_k: k0, time_exponent: e0 }]
@@ -509,14 +613,14 @@ impl Campaign {
                 cands
                     .into_iter()
                     .filter(|c| outcomes.get(c.id.index).is_some_and(Option::is_none))
-                    .map(|c| space.trial_of_u(&c.x, k_max, c.id))
+                    .map(|c| space.trial_of_u(&c.x, k_max, TrialId::new(run.clone(), c.id.generation, c.id.index)))
                     .collect()
             }
         }
     }
 
     /// Whether `id` is a trial of the current step that has no outcome yet.
-    pub fn is_pending(&self, id: &CandidateId) -> bool {
+    pub fn is_pending(&self, id: &TrialId) -> bool {
         match &self.phase {
             Phase::CopyAndScale { outcome: None } => *id == self.copy_id(),
             Phase::Design { outcomes } => {
@@ -534,8 +638,9 @@ impl Campaign {
     }
 
     /// Records the outcome of trial `id`; when that completes its step, the step is processed.
-    pub fn tell(&mut self, id: &CandidateId, outcome: RolloutOutcome) -> Result<Told, CampaignError> {
-        let mismatch = |field| CampaignError::Mismatch { campaign: self.name.clone(), trial: id_text(id), field };
+    pub fn tell(&mut self, id: &TrialId, outcome: RolloutOutcome) -> Result<Told, CampaignError> {
+        let mismatch =
+            |field| CampaignError::Mismatch { campaign: self.name.to_string(), trial: id.to_string(), field };
         if outcome.robot != self.robot.name {
             return Err(mismatch("robot"));
         }
@@ -548,7 +653,7 @@ impl Campaign {
                 _ => 0,
             };
             let cause = TellError::NotPending { generation: id.generation, index: id.index, current: generation };
-            return Err(CampaignError::Tell { campaign: self.name.clone(), cause });
+            return Err(CampaignError::Tell { campaign: self.name.to_string(), cause });
         }
         match &mut self.phase {
             Phase::CopyAndScale { outcome: slot } => *slot = Some(outcome),
@@ -627,11 +732,12 @@ impl Campaign {
                     if self.best.as_ref().is_none_or(|b| f < space.objective(b)) {
                         self.best = Some(o.clone());
                     }
-                    es.tell(&c.id, f).map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
+                    es.tell(&c.id, f)
+                        .map_err(|cause| CampaignError::Tell { campaign: self.name.to_string(), cause })?;
                 }
                 if !complete {
                     es.close_generation(0.0)
-                        .map_err(|cause| CampaignError::Tell { campaign: self.name.clone(), cause })?;
+                        .map_err(|cause| CampaignError::Tell { campaign: self.name.to_string(), cause })?;
                 }
                 self.generations += 1;
                 self.history.push(score(&self.best));
@@ -648,7 +754,7 @@ impl Campaign {
     fn new_run(&self) -> Phase {
         // Each run names its candidates apart: (campaign/run, generation, index).
         let config = run_config(
-            self.run_name(),
+            self.run_name().to_string(),
             self.seed,
             self.restarts,
             (&self.u0, &self.starts),
@@ -730,11 +836,6 @@ impl Campaign {
     }
 }
 
-/// A candidate id as text: `campaign/generation/index`.
-pub fn id_text(id: &CandidateId) -> String {
-    format!("{}/{}/{}", id.campaign, id.generation, id.index)
-}
-
 /// Runs one campaign to its end on `evaluator`, calling `improved(best, evaluations_so_far)`
 /// whenever the best outcome improves (first with the copy-and-scale outcome), so that a server
 /// can serve and publish it.
@@ -757,7 +858,8 @@ pub fn run_campaign_in(
     (seed, stopping, space): (u64, &Stopping, ParameterSpace),
     improved: &mut dyn FnMut(&RolloutOutcome, u64),
 ) -> Result<CampaignResult, CampaignError> {
-    let mut c = Campaign::in_space(robot, skill, seed, stopping, space);
+    let mut c = Campaign::in_space(robot, skill, seed, stopping, space)
+        .map_err(|cause| CampaignError::BadRobotName { robot: robot.name.clone(), cause })?;
     while !c.is_done() {
         let trials = c.pending();
         let outcomes = evaluator.evaluate(&robot.name, skill, &trials)?;

@@ -7,14 +7,32 @@
 //! - a generation closes when all its candidates are told, or early with at least a minimum
 //!   fraction of them ([`Cmaes::close_generation`]), the missing ones dropped; a late outcome for
 //!   an older generation is refused;
-//! - the whole state (including the RNG) is serde-serialisable; restoring it continues exactly.
+//! - the whole state (including the RNG) is a snapshot's `CmaesState` ([`Cmaes::to_state`]);
+//!   restoring it ([`Cmaes::from_state`]) continues exactly.
 
 use nalgebra::{DMatrix, DVector};
+use pushoff_proto::snapshot::CmaesState;
 use pushoff_skill::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Identifies a candidate across processes (the wire type [`pushoff_proto::TrialId`]).
-pub use pushoff_proto::TrialId as CandidateId;
+/// Identifies a candidate: the optimiser's name (its [`CmaesConfig::campaign`]), the generation
+/// and the index within it. A campaign maps it to its typed trial id
+/// ([`pushoff_proto::TrialId`]), which has the same three fields on the wire.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct CandidateId {
+    /// The optimiser's name.
+    pub campaign: String,
+    /// Generation number (0-based).
+    pub generation: u64,
+    /// Index within the generation.
+    pub index: usize,
+}
+
+impl std::fmt::Display for CandidateId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}/{}", self.campaign, self.generation, self.index)
+    }
+}
 
 /// A point to evaluate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,25 +87,12 @@ pub enum TellError {
     },
 }
 
-/// Settings of one optimisation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CmaesConfig {
-    /// Campaign name (goes into every candidate id).
-    pub campaign: String,
-    /// Starting mean, problem coordinates.
-    pub x0: Vec<f64>,
-    /// Starting step size, problem coordinates (near the middle of the bounds).
-    pub sigma0: f64,
-    /// Lower and upper bound per coordinate (infinite for none).
-    pub bounds: Vec<[f64; 2]>,
-    /// Population size (default 4 + floor(3 ln n)).
-    pub lambda: Option<usize>,
-    /// Seed.
-    pub seed: u64,
-}
+/// Settings of one optimisation (a snapshot's type: the optimiser's state is written as it is).
+pub use pushoff_proto::snapshot::CmaesConfig;
 
-/// The optimiser's state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The optimiser. Its whole state is written and read as a snapshot's
+/// [`pushoff_proto::snapshot::CmaesState`] ([`Cmaes::to_state`], [`Cmaes::from_state`]).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Cmaes {
     config: CmaesConfig,
     n: usize,
@@ -138,6 +143,62 @@ fn to_external(y: f64, b: [f64; 2]) -> f64 {
 }
 
 impl Cmaes {
+    /// The whole state, as a snapshot holds it.
+    pub fn to_state(&self) -> CmaesState {
+        CmaesState {
+            config: self.config.clone(),
+            n: self.n,
+            lambda: self.lambda,
+            weights: self.weights.clone(),
+            mu_eff: self.mu_eff,
+            c_sigma: self.c_sigma,
+            d_sigma: self.d_sigma,
+            c_c: self.c_c,
+            c_1: self.c_1,
+            c_mu: self.c_mu,
+            chi_n: self.chi_n,
+            mean: self.mean.clone(),
+            sigma: self.sigma,
+            cov: self.cov.clone(),
+            p_sigma: self.p_sigma.clone(),
+            p_c: self.p_c.clone(),
+            generation: self.generation,
+            rng: self.rng.to_state(),
+            pending: self.pending.clone(),
+            evaluations: self.evaluations,
+            best: self.best.clone(),
+        }
+    }
+
+    /// The optimiser of a snapshot's state (checked: [`CmaesState::validate`]); it goes on
+    /// exactly where the one that wrote it stood.
+    pub fn from_state(s: CmaesState) -> Result<Cmaes, pushoff_proto::ProtoError> {
+        s.validate()?;
+        Ok(Cmaes {
+            rng: Rng::from_state(&s.rng),
+            config: s.config,
+            n: s.n,
+            lambda: s.lambda,
+            weights: s.weights,
+            mu_eff: s.mu_eff,
+            c_sigma: s.c_sigma,
+            d_sigma: s.d_sigma,
+            c_c: s.c_c,
+            c_1: s.c_1,
+            c_mu: s.c_mu,
+            chi_n: s.chi_n,
+            mean: s.mean,
+            sigma: s.sigma,
+            cov: s.cov,
+            p_sigma: s.p_sigma,
+            p_c: s.p_c,
+            generation: s.generation,
+            pending: s.pending,
+            evaluations: s.evaluations,
+            best: s.best,
+        })
+    }
+
     /// A new optimiser. Panics never: the dimension is the length of `x0` (at least 1), a missing
     /// bound means none, extra bounds are ignored.
     pub fn new(config: CmaesConfig) -> Cmaes {

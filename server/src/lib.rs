@@ -67,9 +67,9 @@ mod store;
 mod studies;
 mod table3;
 
-pub use broker::{Accepted, Broker, BrokerSettings, BrokerSnapshot, Journal, NoJournal, Refusal};
+pub use broker::{Accepted, Broker, BrokerSettings, Journal, NoJournal, Refusal};
 pub use campaign::{
-    Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, id_text, run_campaign,
+    Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, run_campaign,
     run_campaign_in,
 };
 pub use cmaes::{Candidate, CandidateId, Cmaes, CmaesConfig, TellError};

@@ -70,7 +70,8 @@ enum Command {
     },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
-    /// trial outcomes, robot files, server status, run summary) into OUT.
+    /// trial outcomes, robot files, server status, run summary, the state folder's snapshot) into
+    /// OUT.
     Schemas {
         /// Output folder.
         #[arg(long)]

@@ -76,7 +76,7 @@ pub fn write_report(
                         time_exponent: r.best.time_exponent,
                     })
                         .map(|(o, trace)| (skill.clone(), o, trace))
-                        .map_err(|cause| ReportError::Rollout { campaign: r.campaign.clone(), cause }),
+                        .map_err(|cause| ReportError::Rollout { campaign: r.campaign.to_string(), cause }),
                 )
             })
             .collect::<Result<_, _>>()?;

@@ -123,7 +123,7 @@ impl Shared {
         let (status, best, evaluations, name, weights) = {
             let b = self.broker();
             let c = b.campaign(campaign);
-            (b.status(campaign), c.best().cloned(), c.evaluations(), c.name.clone(), c.space().weights)
+            (b.status(campaign), c.best().cloned(), c.evaluations(), c.id().to_string(), c.space().weights)
         };
         if improved && let Some(best) = &best {
             serve_improvement(&self.session, &self.store, &self.prefix, (best, evaluations), &weights);
@@ -192,9 +192,9 @@ fn declare_lease(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, Ne
                 Err(e) => return reply_error(&query, &asked, e.to_string()),
             };
             let now = s.now_ms();
-            let reply = s.broker().lease(&request, robot.as_deref(), now);
+            let reply = s.broker().lease(&request, robot.as_ref().map(pushoff_proto::RobotName::as_str), now);
             let reply_key = match (&reply, &robot) {
-                (_, Some(r)) => keys::lease_key(&s.prefix, r),
+                (_, Some(r)) => keys::lease_key(&s.prefix, r.as_str()),
                 (LeaseReply::Trials { trials, .. }, None) => {
                     keys::lease_key(&s.prefix, trials.first().map_or("any", |t| t.robot.as_str()))
                 }

@@ -59,10 +59,10 @@ pub fn seeds_markdown(runs: &[SeedRun]) -> String {
     md.push_str(" best | worst / best |\n|---|");
     md.push_str(&"---|".repeat(runs.len() + 2));
     md.push('\n');
-    let mut names: Vec<&str> = Vec::new();
+    let mut names: Vec<&pushoff_proto::CampaignId> = Vec::new();
     for r in runs {
         for c in &r.campaigns {
-            if !names.contains(&c.campaign.as_str()) {
+            if !names.contains(&&c.campaign) {
                 names.push(&c.campaign);
             }
         }
@@ -71,7 +71,7 @@ pub fn seeds_markdown(runs: &[SeedRun]) -> String {
     let mut robots: Vec<&str> = Vec::new();
     for name in &names {
         let costs: Vec<Option<f64>> =
-            runs.iter().map(|r| r.campaigns.iter().find(|c| c.campaign == *name).map(|c| c.best.cost_total)).collect();
+            runs.iter().map(|r| r.campaigns.iter().find(|c| c.campaign == **name).map(|c| c.best.cost_total)).collect();
         let known: Vec<f64> = costs.iter().flatten().copied().collect();
         let best = known.iter().copied().fold(f64::INFINITY, f64::min);
         let worst = known.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -84,7 +84,7 @@ pub fn seeds_markdown(runs: &[SeedRun]) -> String {
             let _ = write!(md, " {} |", c.map_or("-".to_owned(), |v| format!("{v:.1}")));
         }
         let _ = writeln!(md, " {best:.1} | {ratio:.3}{} |", if is_steady { "" } else { " (not steady)" });
-        let robot = name.split('/').next().unwrap_or(name);
+        let robot = name.robot().as_str();
         if !robots.contains(&robot) {
             robots.push(robot);
         }
@@ -145,7 +145,7 @@ mod tests {
         (best.cost_total, best.pos_error_m, best.contact) = (c_t, Some(e_p), true);
         (best.cost_position, best.cost_angle, best.cost_heading) = (Some(e_p), Some(1.0), Some(1.0));
         CampaignResult {
-            campaign: CampaignResult::name_of(robot, &condition),
+            campaign: pushoff_proto::CampaignId::new(robot.parse().unwrap(), condition).unwrap(),
             best: best.clone(),
             copy_and_scale: best,
             best_cost_per_generation: vec![c_t],

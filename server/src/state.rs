@@ -15,7 +15,9 @@ use std::path::{Path, PathBuf};
 
 use pushoff_proto::{JournalEntry, Message, RunPlan, SkillLibrary};
 
-use crate::broker::{BrokerSnapshot, Journal};
+use pushoff_proto::snapshot::StateSnapshot;
+
+use crate::broker::Journal;
 
 /// A state folder that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -143,23 +145,29 @@ impl StateDir {
         Ok(n + 1)
     }
 
-    /// The snapshot, if one was written.
-    pub fn snapshot(&self) -> Result<Option<BrokerSnapshot>, StateError> {
+    /// The snapshot, if one was written (checked; one of before the snapshot's version, which
+    /// has no `schema_version`, is read as version 1).
+    pub fn snapshot(&self) -> Result<Option<StateSnapshot>, StateError> {
         let path = self.file("snapshot.json");
+        let corrupt = |why: String| StateError::Corrupt { path: path.clone(), why };
         match std::fs::read(&path) {
-            Ok(bytes) => serde_json::from_slice(&bytes)
-                .map(Some)
-                .map_err(|e| StateError::Corrupt { path: path.clone(), why: e.to_string() }),
+            Ok(bytes) => {
+                let mut value: serde_json::Value =
+                    serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
+                if let Some(object) = value.as_object_mut() {
+                    object.entry("schema_version").or_insert(serde_json::Value::from(1));
+                }
+                let bytes = serde_json::to_vec(&value).map_err(|e| corrupt(e.to_string()))?;
+                StateSnapshot::from_json(&bytes).map(Some).map_err(|e| corrupt(e.to_string()))
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(cause) => Err(StateError::Io { path, cause }),
         }
     }
 
     /// Writes a snapshot atomically.
-    pub fn save_snapshot(&self, snapshot: &BrokerSnapshot) -> Result<(), StateError> {
-        let bytes = serde_json::to_vec(snapshot)
-            .map_err(|e| StateError::Corrupt { path: self.file("snapshot.json"), why: e.to_string() })?;
-        write_atomic(&self.file("snapshot.json"), &bytes)
+    pub fn save_snapshot(&self, snapshot: &StateSnapshot) -> Result<(), StateError> {
+        write_atomic(&self.file("snapshot.json"), &snapshot.to_json())
     }
 
     /// Every complete entry of the journal, in order. A last line torn by a kill (no newline,

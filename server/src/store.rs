@@ -152,17 +152,17 @@ impl SkillStore {
             let robot = self
                 .robots
                 .get(&b.robot)
-                .ok_or_else(|| ThetaError::UnknownRobot { campaign: r.campaign.clone(), robot: b.robot.clone() })?;
+                .ok_or_else(|| ThetaError::UnknownRobot { campaign: r.campaign.to_string(), robot: b.robot.clone() })?;
             if self.library.get(&b.condition).is_none() {
                 return Err(ThetaError::UnknownCondition {
-                    campaign: r.campaign.clone(),
+                    campaign: r.campaign.to_string(),
                     condition: b.condition.name(),
                 });
             }
             let theta = optimised_theta(b, r.evaluations);
             theta
                 .validate(robot.inv_k_max)
-                .map_err(|cause| ThetaError::OutOfBounds { campaign: r.campaign.clone(), cause })?;
+                .map_err(|cause| ThetaError::OutOfBounds { campaign: r.campaign.to_string(), cause })?;
             let rank = b.objective(&r.weights.unwrap_or(pushoff_proto::COST_WEIGHTS));
             thetas.push((b.robot.clone(), b.condition, theta, rank));
         }

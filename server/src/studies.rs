@@ -233,7 +233,7 @@ mod tests {
     fn campaign(robot: &str, condition: &str, c_t: f64, e_p: f64) -> CampaignResult {
         let best = outcome(robot, condition, c_t, e_p);
         CampaignResult {
-            campaign: format!("{robot}/{condition}"),
+            campaign: pushoff_proto::CampaignId::new(robot.parse().unwrap(), best.condition).unwrap(),
             copy_and_scale: best.clone(),
             best,
             best_cost_per_generation: vec![c_t],

@@ -7,8 +7,8 @@
 use std::sync::{Arc, Mutex};
 
 use pushoff_proto::{
-    JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, TRIAL_SCHEMA_VERSION,
-    Trial, TrialOutcome, keys,
+    JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, Step,
+    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
 };
 use pushoff_server::{Broker, BrokerSettings, Journal, Refusal, Stopping};
 use pushoff_sim::shipped;
@@ -79,7 +79,7 @@ fn payload(t: &Trial, agent: &str, outcome: RolloutOutcome) -> (String, Vec<u8>)
         agent: agent.into(),
         outcome,
     };
-    (keys::outcome_key("p", &t.robot, &t.condition, &t.id), m.to_json())
+    (keys::outcome_key("p", &t.id), m.to_json())
 }
 
 /// Runs the broker to its end with one agent, telling each leased batch in reverse order.
@@ -296,7 +296,8 @@ fn a_restart_replays_the_journal_and_ends_where_an_uninterrupted_run_ends() {
 }
 
 /// A snapshot taken after any outcome, a restart's first generation included (whose best so far
-/// was once infinity, which JSON cannot hold), reads back through JSON into the same broker.
+/// was once infinity, which JSON cannot hold), reads back through JSON as a checked message, and
+/// a fresh broker restored from it takes the same snapshot.
 #[test]
 fn every_snapshot_of_a_run_reads_back_through_json() {
     let plan = plan(40);
@@ -308,10 +309,14 @@ fn every_snapshot_of_a_run_reads_back_through_json() {
             let (key, bytes) = payload(&t, "a1", bowl(&t));
             b.outcome("p", &key, &bytes).unwrap();
             let snapshot = b.snapshot();
-            let text = serde_json::to_string(&snapshot).unwrap();
-            let back: pushoff_server::BrokerSnapshot =
-                serde_json::from_str(&text).unwrap_or_else(|e| panic!("snapshot {snapshots}: {e}"));
+            let back = pushoff_proto::snapshot::StateSnapshot::from_json(&snapshot.to_json())
+                .unwrap_or_else(|e| panic!("snapshot {snapshots}: {e}"));
             assert_eq!(back, snapshot);
+            if snapshots % 10 == 0 {
+                let mut fresh = broker(&plan, VecJournal::default(), 1);
+                fresh.restore(back).unwrap_or_else(|e| panic!("snapshot {snapshots}: {e}"));
+                assert_eq!(fresh.snapshot(), snapshot, "snapshot {snapshots}");
+            }
             snapshots += 1;
         }
         now += 10;
@@ -339,18 +344,19 @@ fn a_time_exponent_travels_in_trials_and_an_outcome_must_echo_it() {
     assert!(b.outcome("p", &key, &payload(&t, "a1", echoed).1).is_ok());
     // The step after it, the design (a fifth of the 40-evaluation budget), then the first
     // CMA-ES generation: each trial's exponent in the range.
-    let case = t.id.campaign.trim_end_matches("/copy-and-scale").to_owned();
+    let case = t.id.campaign_id().clone();
     let design: Vec<Trial> =
-        trials(b.lease(&request("a1", 64), None, 1)).into_iter().filter(|d| d.id.campaign.starts_with(&case)).collect();
+        trials(b.lease(&request("a1", 64), None, 1)).into_iter().filter(|d| *d.id.campaign_id() == case).collect();
     assert_eq!(design.len(), 8, "{design:?}");
-    assert!(design.iter().all(|d| d.id.campaign == format!("{case}/design")), "{design:?}");
+    assert!(design.iter().all(|d| d.id.step() == Step::Design), "{design:?}");
     for d in &design {
         let echoed = RolloutOutcome { time_exponent: d.time_exponent, ..bowl(d) };
         let (key, bytes) = payload(d, "a1", echoed);
         assert!(b.outcome("p", &key, &bytes).is_ok());
     }
     let next = trials(b.lease(&request("a1", 64), None, 2));
-    let run0: Vec<&Trial> = next.iter().filter(|n| n.id.campaign == format!("{case}/run0")).collect();
+    let run0: Vec<&Trial> =
+        next.iter().filter(|n| *n.id.campaign_id() == case && n.id.step() == Step::Run(0)).collect();
     assert_eq!(run0.len(), 7, "4 + floor(3 ln 3) for three parameters");
     for step in [&design, &next] {
         assert!(step.iter().all(|t| t.time_exponent.is_some_and(|e| (0.25..=1.75).contains(&e))), "{step:?}");

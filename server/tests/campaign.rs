@@ -217,7 +217,7 @@ fn table3_md_says_where_and_why_we_fall_short() {
                 ..RolloutOutcome::failed("pushbot", s.condition, 0.0, 0.001)
             };
             CampaignResult {
-                campaign: format!("pushbot/{}", s.condition),
+                campaign: format!("pushbot/{}", s.condition).parse().unwrap(),
                 copy_and_scale: best.clone(),
                 best,
                 best_cost_per_generation: vec![100.0],

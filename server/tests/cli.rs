@@ -23,13 +23,19 @@ fn schemas_describe_what_the_server_sends() {
     for field in ["hand_in_frame_m", "shoulder_in_base_m", "expected_force_in_frame_n", "heading_in_wall_deg", "t_s"] {
         assert!(trajectory.contains(&format!("\"{field}\"")), "{field} missing from push_trajectory");
     }
-    for name in ["error_answer", "campaign_status", "lease_request", "trial_outcome", "server_status"] {
+    for name in ["error_answer", "campaign_status", "lease_request", "trial_outcome", "server_status", "state_snapshot"]
+    {
         assert!(dir.path().join(format!("{name}.schema.json")).exists(), "{name}");
     }
     // An agent in another language needs the trial's fields from the lease reply's schema.
     let reply = std::fs::read_to_string(dir.path().join("lease_reply.schema.json")).unwrap();
     for field in ["skill_revision", "phi_deg", "inv_k", "lease_ms", "retry_after_ms"] {
         assert!(reply.contains(&format!("\"{field}\"")), "{field} missing from lease_reply");
+    }
+    // A tool that reads a state folder finds the optimiser's state in the snapshot's schema.
+    let snapshot = std::fs::read_to_string(dir.path().join("state_snapshot.schema.json")).unwrap();
+    for field in ["journal_entries", "cov", "p_sigma", "spare_normal", "design_per_dim"] {
+        assert!(snapshot.contains(&format!("\"{field}\"")), "{field} missing from state_snapshot");
     }
 }
 

@@ -109,12 +109,13 @@ fn restored_state_continues_identically() {
     // Mid-generation checkpoint: some candidates told, some pending.
     let cands = a.ask();
     a.tell(&cands[0].id, rosenbrock(&cands[0].x)).unwrap();
-    let saved = serde_json::to_string(&a).unwrap();
-    let mut b: Cmaes = serde_json::from_str(&saved).unwrap();
+    let saved = serde_json::to_string(&a.to_state()).unwrap();
+    let mut b = Cmaes::from_state(serde_json::from_str(&saved).unwrap()).unwrap();
     assert_eq!(b.ask(), a.ask(), "same pending candidates after restore");
     run(&mut a, 30);
     run(&mut b, 30);
-    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+    assert_eq!(a, b);
+    assert_eq!(serde_json::to_string(&a.to_state()).unwrap(), serde_json::to_string(&b.to_state()).unwrap());
 }
 
 #[test]

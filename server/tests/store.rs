@@ -190,7 +190,7 @@ fn a_tuned_time_exponent_is_served_blended_and_driven() {
         ..RolloutOutcome::failed("pushbot", c, phi, 0.004)
     };
     let result = |b: RolloutOutcome| CampaignResult {
-        campaign: CampaignResult::name_of("pushbot", &c),
+        campaign: CampaignResult::name_of("pushbot", &c).parse().unwrap(),
         copy_and_scale: RolloutOutcome { cost_position: Some(5.0), ..b.clone() },
         best: b,
         best_cost_per_generation: vec![1.0],

@@ -228,7 +228,7 @@ impl Shared {
             outcome,
         };
         let rolled = started.elapsed();
-        let key = keys::outcome_key(&self.prefix, &trial.robot, &trial.condition, &trial.id);
+        let key = keys::outcome_key(&self.prefix, &trial.id);
         let put_at = std::time::Instant::now();
         match self.session.put(&key, message.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
             Ok(()) => {

@@ -25,6 +25,16 @@ impl Rng {
         Rng::new(splitmix64(&mut st))
     }
 
+    /// The generator's state, for a snapshot.
+    pub fn to_state(&self) -> pushoff_proto::snapshot::RngState {
+        pushoff_proto::snapshot::RngState { s: self.s, spare_normal: self.spare_normal }
+    }
+
+    /// The generator of a snapshot's state: it goes on exactly where that one stood.
+    pub fn from_state(state: &pushoff_proto::snapshot::RngState) -> Self {
+        Rng { s: state.s, spare_normal: state.spare_normal }
+    }
+
     /// Next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);

@@ -134,10 +134,7 @@ fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done:
                 agent: id.to_owned(),
                 outcome,
             };
-            session
-                .put(keys::outcome_key("pushoff", &t.robot, &t.condition, &t.id), m.to_json())
-                .wait()
-                .map_err(|e| e.to_string())?;
+            session.put(keys::outcome_key("pushoff", &t.id), m.to_json()).wait().map_err(|e| e.to_string())?;
             done.fetch_add(1, Ordering::Relaxed);
         }
     }

@@ -299,7 +299,7 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     let probe = Probe::connect(&lab.endpoint, "pushoff");
     let t = lease_one(&probe);
     let put = |key: &str, bytes: Vec<u8>| probe.session.put(key, bytes).wait().unwrap();
-    let key = keys::outcome_key("pushoff", &t.robot, &t.condition, &t.id);
+    let key = keys::outcome_key("pushoff", &t.id);
     let good = |agent: &str, outcome: RolloutOutcome| TrialOutcome {
         schema_version: TRIAL_SCHEMA_VERSION,
         trial: t.id.clone(),
@@ -313,7 +313,7 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     nan.cost_total = f64::NAN;
     let mut ghost = good("tester", failed.clone());
     ghost.trial.generation = 99;
-    put(&keys::outcome_key("pushoff", &t.robot, &t.condition, &ghost.trial), ghost.to_json());
+    put(&keys::outcome_key("pushoff", &ghost.trial), ghost.to_json());
     put(&key, good("intruder", failed.clone()).to_json());
     put(&key, b"{\"schema_version\": 1, \"trial\": 7".to_vec());
     put(&key, good("tester", nan).to_json());

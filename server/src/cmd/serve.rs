@@ -88,6 +88,7 @@ pub(crate) fn write_schemas(out: &Path) -> anyhow::Result<()> {
         ("robot_files", <pushoff_proto::RobotFiles as Message>::schema()),
         ("server_status", <pushoff_proto::ServerStatus as Message>::schema()),
         ("run_summary", <pushoff_proto::RunSummary as Message>::schema()),
+        ("state_snapshot", <pushoff_proto::snapshot::StateSnapshot as Message>::schema()),
     ];
     for (name, schema) in &schemas {
         let path = out.join(format!("{name}.schema.json"));

@@ -43,7 +43,7 @@ pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let explore = match &explore {
-        Some(s) => Some(ExploreSettings { space: s.space()?, stopping: stopping.clone() }),
+        Some(s) => Some(ExploreSettings { space: s.space()?, stopping }),
         None => None,
     };
     let label = explore.as_ref().map_or(String::new(), |e| {
@@ -117,7 +117,7 @@ fn paper_campaigns(
             && robots.iter().all(|r| {
                 conditions.iter().all(|c| {
                     let name = pushoff_proto::CampaignResult::name_of(&r.config.name, c);
-                    file.campaigns.iter().any(|f| f.campaign == name)
+                    file.campaigns.iter().any(|f| f.campaign.as_str() == name)
                 })
             });
         if file.seed == seed && file.max_evaluations == stopping.max_evaluations && covers {
