@@ -17,7 +17,11 @@
 //!   an optimisation found.
 //! - Trials between the server and its agents: [`LeaseRequest`], [`LeaseReply`], [`Trial`],
 //!   [`TrialOutcome`], [`RobotFiles`]; [`ServerStatus`], [`RunSummary`] (`run-summary.json`) and
-//!   the state folder's [`RunPlan`] and [`JournalEntry`] lines.
+//!   the state folder's [`RunPlan`], [`JournalEntry`] lines and [`snapshot::StateSnapshot`]
+//!   (every campaign's step and CMA-ES state).
+//! - Typed identities, one spelling each: [`RobotName`], [`CampaignId`] (`robot/condition`),
+//!   [`Step`] and [`StepId`] (`robot/condition/step`), [`TrialId`]; serde reads them as their
+//!   text, so a malformed one is refused where it enters.
 //! - [`channels`]: the messages of pushoff's MCAP files (recordings and rollout logs).
 //! - [`Message`]: the one strict decode of every versioned message (schema version first, then
 //!   the message, then its validation); [`ProtoError`]: what is wrong, naming the field.

@@ -75,6 +75,10 @@ pub fn paper_stats(paper: &[PaperRow], robot: &str, conditions: &[String]) -> Op
     })
 }
 
+fn draws(n: usize) -> String {
+    if n == 1 { "1 draw".to_owned() } else { format!("{n} draws") }
+}
+
 fn met(ok: bool) -> &'static str {
     if ok { "met" } else { "NOT met" }
 }
@@ -187,8 +191,8 @@ pub fn studies_markdown(runs: &[StudyRun], paper: &[PaperRow], explore_label: &s
         let Some(p) = theirs else { continue };
         let _ = write!(
             checks,
-            "- {robot}, the paper's method averaged over {} draws: mean e_p {e_mean:.3} <= {:.3} m ({}), mean c_t {c_mean:.1} <= {:.1} ({}), cases under 0.2 m {u_mean:.1} >= {} ({})",
-            runs.len(),
+            "- {robot}, the paper's method averaged over {}: mean e_p {e_mean:.3} <= {:.3} m ({}), mean c_t {c_mean:.1} <= {:.1} ({}), cases under 0.2 m {u_mean:.1} >= {} ({})",
+            draws(runs.len()),
             p.mean_e_p_m,
             met(e_mean <= p.mean_e_p_m),
             p.mean_c_t,
@@ -201,8 +205,8 @@ pub fn studies_markdown(runs: &[StudyRun], paper: &[PaperRow], explore_label: &s
             let good = explored.iter().filter(|s| s.is_some_and(|s| s.mean_e_p_m <= half)).count();
             let _ = write!(
                 checks,
-                "; explore ({explore_label}) at or below half the paper's mean e_p ({half:.3} m) on {good} of {} draws ({})",
-                runs.len(),
+                "; explore ({explore_label}) at or below half the paper's mean e_p ({half:.3} m) on {good} of {} ({})",
+                draws(runs.len()),
                 met(good == runs.len()),
             );
         }

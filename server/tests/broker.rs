@@ -364,3 +364,44 @@ fn a_time_exponent_travels_in_trials_and_an_outcome_must_echo_it() {
     assert!(run0.iter().any(|t| t.time_exponent != Some(0.5)), "the exponent is searched: {run0:?}");
     assert!(design.iter().any(|t| t.time_exponent != Some(0.5)), "the design spans the exponent: {design:?}");
 }
+
+/// The state folder's snapshot: written as the versioned message, read back equal; one written
+/// before the version (no `schema_version`) is read as version 1; a torn or inconsistent one is
+/// refused by what is wrong, and a broker refusing it keeps its own state.
+#[test]
+fn the_state_folder_keeps_a_versioned_snapshot_and_refuses_a_broken_one() {
+    let plan = plan(40);
+    let mut b = broker(&plan, VecJournal::default(), 1);
+    for t in trials(b.lease(&request("a1", 8), None, 0)) {
+        let (key, bytes) = payload(&t, "a1", bowl(&t));
+        b.outcome("p", &key, &bytes).unwrap();
+    }
+    let snapshot = b.snapshot();
+    let dir = tempfile::tempdir().unwrap();
+    let state = pushoff_server::StateDir::open(dir.path()).unwrap();
+    state.save_snapshot(&snapshot).unwrap();
+    assert_eq!(state.snapshot().unwrap().as_ref(), Some(&snapshot));
+    let path = dir.path().join("snapshot.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("{\"schema_version\":1,"), "{}", &text[..40]);
+    std::fs::write(&path, text.replacen("\"schema_version\":1,", "", 1)).unwrap();
+    assert_eq!(state.snapshot().unwrap().as_ref(), Some(&snapshot), "an unversioned snapshot reads as version 1");
+    std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    let torn = state.snapshot().unwrap_err().to_string();
+    assert!(torn.contains("snapshot.json"), "{torn}");
+    std::fs::write(&path, text.replacen("\"schema_version\":1,", "\"schema_version\":9,", 1)).unwrap();
+    let newer = state.snapshot().unwrap_err().to_string();
+    assert!(newer.contains("schema_version 9"), "{newer}");
+    let mut wrong = snapshot.clone();
+    wrong.counters.pop();
+    let before = b.snapshot();
+    let e = b.restore(wrong).unwrap_err().to_string();
+    assert!(e.contains("counters"), "{e}");
+    let mut swapped = snapshot.clone();
+    swapped.campaigns.swap(0, 1);
+    swapped.counters.swap(0, 1);
+    swapped.completed.swap(0, 1);
+    let e = b.restore(swapped).unwrap_err().to_string();
+    assert!(e.contains("another order"), "{e}");
+    assert_eq!(b.snapshot(), before, "a refused snapshot changes nothing");
+}
