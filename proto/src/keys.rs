@@ -9,7 +9,7 @@
 //! - `{prefix}/robot/{name}`: a robot's files.
 //! - `{prefix}/status`: the server's status.
 //! - `{prefix}/trajectory/{robot}/{speed}/{entry}/{exit}`: the queryable answering the pushing
-//!   trajectory a robot executes (selector parameters `rate_hz`, `frame`: [`TrajectoryParams`]).
+//!   trajectory a robot executes (selector parameters `rate_hz`, `frame`: [`crate::TrajectoryParams`]).
 //!
 //! `{speed}` is `walking`, `jogging` (or `running`) or an approach speed in m/s ([`SpeedQuery`]).
 //!

@@ -220,7 +220,7 @@ pub struct Stopping {
     pub tol_u: f64,
     /// Restarts after the first run.
     pub max_restarts: u32,
-    /// Design points per normalised parameter, at most ([`DESIGN_POINTS_PER_DIM`]; 0: none, the
+    /// Design points per normalised parameter, at most ([`pushoff_proto::snapshot::DESIGN_POINTS_PER_DIM`]; 0: none, the
     /// first run starts at copy-and-scale, restarts at seeded points).
     #[serde(default = "default_design_per_dim")]
     pub design_per_dim: usize,
