@@ -284,3 +284,46 @@ fn a_case_gives_the_same_result_whatever_runs_beside_it() {
     // reaches the budget completes.
     assert_eq!(alone["evaluations"], 15);
 }
+
+/// `studies` on one small draw: the draw's skills fitted from its own synthetic study (the
+/// recordings removed after the fit), its campaigns and exploration written, the table with the
+/// checks against the paper's row of the one condition run; started again, it reuses all of it
+/// and prints the same table.
+#[test]
+fn studies_fits_a_draw_runs_both_methods_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |d: &std::path::Path| {
+        let mut c = server();
+        c.args(["studies", "--seeds", "2", "--robots", "pushbot", "--conditions", "walking-0-45", "--max-evals", "13"]);
+        c.arg("--out").arg(d);
+        c
+    };
+    let first = args(dir.path()).output().unwrap();
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let draw = dir.path().join("study-2");
+    for file in ["skills.json", "campaigns.json", "explore.json", "table3.csv", "analysis/table1.md"] {
+        assert!(draw.join(file).exists(), "{file}");
+    }
+    assert!(!draw.join("recordings").exists(), "the recordings are removed after the fit");
+    let table = std::fs::read_to_string(dir.path().join("studies.md")).unwrap();
+    // The paper's walking-0-45 row: c_t 59.1, e_p 0.40; half of it 0.200.
+    assert!(table.contains("| pushbot | paper's method: mean c_t |") && table.contains("| 59.1 |"), "{table}");
+    assert!(table.contains("half: 0.200"), "{table}");
+    assert!(table.contains("the paper's method averaged over 1 draw: mean e_p"), "{table}");
+    let stdout = String::from_utf8_lossy(&first.stdout).into_owned();
+    let again = args(dir.path()).output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let second = String::from_utf8_lossy(&again.stdout).into_owned();
+    for reused in
+        ["the skills of an earlier run", "the campaigns of an earlier run", "the exploration of an earlier run"]
+    {
+        assert!(second.contains(reused), "{second}");
+    }
+    let tail = |s: &str| s[s.find("| robot |").unwrap()..].to_owned();
+    assert_eq!(tail(&second), tail(&stdout), "a resumed run prints the same table");
+    let skills = std::fs::read(draw.join("skills.json")).unwrap();
+    assert_ne!(
+        skills,
+        std::fs::read(env!("CARGO_MANIFEST_DIR").to_owned() + "/../sim-agents/skills/default.json").unwrap()
+    );
+}
