@@ -227,7 +227,7 @@ impl CampaignResult {
             self.best.validate()?;
             self.copy_and_scale.validate()?;
             let inconsistent = |field, why| ProtoError::Inconsistent { what: "campaign", field, why };
-            if self.campaign.as_str() != Self::name_of(&self.best.robot, &self.best.condition) {
+            if !self.campaign.is_of(&self.best.robot, &self.best.condition) {
                 return Err(inconsistent("campaign", "is not best.robot/best.condition"));
             }
             if self.copy_and_scale.robot != self.best.robot || self.copy_and_scale.condition != self.best.condition {

@@ -158,6 +158,12 @@ impl CampaignId {
         &self.text
     }
 
+    /// Whether this is the campaign of `robot` at `condition` (as a message names them,
+    /// unchecked).
+    pub fn is_of(&self, robot: &str, condition: &Condition) -> bool {
+        self.text == campaign_text(robot, condition)
+    }
+
     /// The id of step `step` of this campaign.
     pub fn step(&self, step: Step) -> StepId {
         StepId { campaign: self.clone(), step }

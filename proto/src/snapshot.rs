@@ -15,15 +15,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::Message as _;
 use crate::{
-    COST_WEIGHTS, CampaignId, CampaignResult, Condition, ProtoError, RobotSummary, RolloutOutcome, StopReason,
-    TrialCounters, TrialId,
+    COST_WEIGHTS, CampaignId, Condition, ProtoError, RobotSummary, RolloutOutcome, StopReason, TrialCounters, TrialId,
 };
 
 /// Version of [`StateSnapshot`].
 pub const STATE_SNAPSHOT_SCHEMA_VERSION: u32 = 1;
 
-/// Design points per normalised parameter, at most, of a campaign whose stopping rules do not say
-/// (a snapshot of before the design step).
+/// Design points per normalised parameter, at most: after the copy-and-scale rollout a campaign
+/// evaluates the first `min(DESIGN_POINTS_PER_DIM x n, max_evaluations / 5)` Halton points (one
+/// step, the same points for every seed: [`Stopping::design_points`]), and its CMA-ES runs start
+/// from the best of them in turn. A snapshot of before the design step, whose stopping rules do
+/// not say, gets this too.
 pub const DESIGN_POINTS_PER_DIM: usize = 24;
 
 /// The server's state: every campaign of the run plan in its order, with its counters and its
@@ -58,7 +60,7 @@ pub struct CampaignState {
     /// The campaign's seed ([`crate::campaign_seed`] of the run seed and the case).
     pub seed: u64,
     /// Its stopping rules and budget.
-    pub stopping: StoppingState,
+    pub stopping: Stopping,
     /// What it searches and minimises (the paper's when absent).
     #[serde(default)]
     pub space: SpaceState,
@@ -90,26 +92,50 @@ pub struct CampaignState {
     pub reasons: Vec<StopReason>,
 }
 
-/// A campaign's stopping rules.
+/// A campaign's stopping rules and budget (the default: [`Stopping::default`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct StoppingState {
+pub struct Stopping {
     /// Evaluation budget, all runs together.
     pub max_evaluations: u64,
     /// Smallest improvement of a run's best over `stall_generations` that keeps it going.
     pub tol_cost: f64,
     /// Generations over which `tol_cost` is measured.
     pub stall_generations: usize,
-    /// Smallest largest standard deviation in u that keeps a run going.
+    /// Smallest largest standard deviation in normalised parameters that keeps a run going.
     pub tol_u: f64,
     /// Restarts after the first run, at most.
     pub max_restarts: u32,
-    /// Design points per normalised parameter, at most (0: no design).
+    /// Design points per normalised parameter, at most ([`DESIGN_POINTS_PER_DIM`]; 0: none, the
+    /// first run starts at copy-and-scale, restarts at seeded points).
     #[serde(default = "design_points_per_dim")]
     pub design_per_dim: usize,
 }
 
 fn design_points_per_dim() -> usize {
     DESIGN_POINTS_PER_DIM
+}
+
+impl Default for Stopping {
+    /// 240 evaluations, `tol_cost` 0.5 over 6 generations, `tol_u` 1e-3, 6 restarts,
+    /// [`DESIGN_POINTS_PER_DIM`] design points per parameter.
+    fn default() -> Self {
+        Stopping {
+            max_evaluations: 240,
+            tol_cost: 0.5,
+            stall_generations: 6,
+            tol_u: 1e-3,
+            max_restarts: 6,
+            design_per_dim: DESIGN_POINTS_PER_DIM,
+        }
+    }
+}
+
+impl Stopping {
+    /// How many design points a campaign over `n` parameters evaluates:
+    /// `min(design_per_dim x n, max_evaluations / 5)`.
+    pub fn design_points(&self, n: usize) -> usize {
+        (self.design_per_dim * n).min((self.max_evaluations / 5) as usize)
+    }
 }
 
 /// A campaign's parameter space: the objective's weights and the time exponent's range.
@@ -267,7 +293,7 @@ impl CampaignState {
     /// Its name is its robot and condition; its outcomes are valid; its optimiser is whole.
     pub fn validate(&self) -> Result<(), ProtoError> {
         let bad = |field, why| ProtoError::Inconsistent { what: "campaign state", field, why };
-        if self.name.as_str() != CampaignResult::name_of(&self.robot.name, &self.condition) {
+        if !self.name.is_of(&self.robot.name, &self.condition) {
             return Err(bad("name", "is not robot.name/condition"));
         }
         let outcomes: Vec<&RolloutOutcome> = match &self.phase {

@@ -9,7 +9,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{in_range, positive};
-use crate::{CampaignResult, Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters, TrialId};
+use crate::{Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters, TrialId};
 
 /// Version of every message of this module.
 pub const TRIAL_SCHEMA_VERSION: u32 = 1;
@@ -113,7 +113,7 @@ impl crate::Message for LeaseReply {
     fn validate(&self) -> Result<(), ProtoError> {
         let LeaseReply::Trials { trials, .. } = self else { return Ok(()) };
         for t in trials {
-            if t.id.campaign_id().as_str() != CampaignResult::name_of(&t.robot, &t.condition) {
+            if !t.id.campaign_id().is_of(&t.robot, &t.condition) {
                 return Err(ProtoError::Inconsistent {
                     what: "lease reply",
                     field: "trials",
@@ -149,7 +149,7 @@ impl crate::Message for TrialOutcome {
     fn validate(&self) -> Result<(), ProtoError> {
         crate::keys::validate_agent_id(&self.agent)?;
         self.outcome.validate()?;
-        if self.trial.campaign_id().as_str() != CampaignResult::name_of(&self.outcome.robot, &self.outcome.condition) {
+        if !self.trial.campaign_id().is_of(&self.outcome.robot, &self.outcome.condition) {
             return Err(ProtoError::Inconsistent {
                 what: "trial outcome",
                 field: "trial",

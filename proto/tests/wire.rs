@@ -110,7 +110,7 @@ fn state_snapshot(summary: &RobotSummary) -> snapshot::StateSnapshot {
         evaluations: 1,
         best: Some((vec![-0.25, 0.5], 57.25)),
     };
-    let stopping = StoppingState {
+    let stopping = Stopping {
         max_evaluations: 240,
         tol_cost: 0.5,
         stall_generations: 6,

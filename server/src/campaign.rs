@@ -19,7 +19,7 @@
 //! result depends on the outcomes only, never on their arrival order. The whole state is
 //! serialisable: a checkpoint after every tell resumes exactly.
 
-use pushoff_proto::snapshot::{CampaignState, PhaseState, SpaceState, StoppingState};
+use pushoff_proto::snapshot::{CampaignState, PhaseState, SpaceState};
 use pushoff_proto::{
     COST_WEIGHTS, CampaignId, CampaignResult, Condition, ConditionSkill, ProtoError, RobotSummary, RolloutOutcome,
     Step, StepId, StopReason, TIME_EXPONENT_MAX, TrialId,
@@ -207,80 +207,40 @@ pub trait Evaluator {
     ) -> Result<Vec<RolloutOutcome>, CampaignError>;
 }
 
-/// Stopping rules.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Stopping {
-    /// Evaluation budget.
-    pub max_evaluations: u64,
-    /// Smallest improvement of the best cost over `stall_generations` that keeps it going.
-    pub tol_cost: f64,
-    /// Generations over which `tol_cost` is measured.
-    pub stall_generations: usize,
-    /// Smallest largest standard deviation in normalised parameters.
-    pub tol_u: f64,
-    /// Restarts after the first run.
-    pub max_restarts: u32,
-    /// Design points per normalised parameter, at most ([`pushoff_proto::snapshot::DESIGN_POINTS_PER_DIM`]; 0: none, the
-    /// first run starts at copy-and-scale, restarts at seeded points).
-    #[serde(default = "default_design_per_dim")]
-    pub design_per_dim: usize,
-}
+/// Stopping rules: the snapshot's type, one for the campaign and the file
+/// ([`pushoff_proto::snapshot::Stopping`]).
+pub use pushoff_proto::snapshot::Stopping;
 
-fn default_design_per_dim() -> usize {
-    DESIGN_POINTS_PER_DIM
-}
-
-impl Default for Stopping {
-    fn default() -> Self {
-        Stopping {
-            max_evaluations: 240,
-            tol_cost: 0.5,
-            stall_generations: 6,
-            tol_u: 1e-3,
-            max_restarts: 6,
-            design_per_dim: DESIGN_POINTS_PER_DIM,
-        }
-    }
-}
-
-impl Stopping {
-    /// How many design points a campaign over `n` parameters evaluates:
-    /// `min(design_per_dim x n, max_evaluations / 5)`.
-    pub fn design_points(&self, n: usize) -> usize {
-        (self.design_per_dim * n).min((self.max_evaluations / 5) as usize)
-    }
-
-    /// After a generation of a run that has used `used` evaluations of the campaign (restarts
-    /// included), whose best per generation is `run_history` and best `run_best`, with largest
-    /// standard deviation `max_std` in u, the smallest population a restart runs with `lambda`,
-    /// after `restarts` restarts: `None` to go on, else why the run stopped and whether the
-    /// campaign restarts.
-    pub(crate) fn verdict(
-        &self,
-        used: u64,
-        run_history: &[f64],
-        run_best: f64,
-        max_std: f64,
-        lambda: usize,
-        restarts: u32,
-    ) -> Option<(StopReason, bool)> {
-        let reason = if used >= self.max_evaluations {
-            StopReason::MaxEvaluations
-        } else if run_history.len() > self.stall_generations
-            && run_history[run_history.len() - 1 - self.stall_generations] - run_best < self.tol_cost
-        {
-            StopReason::TolCost
-        } else if max_std < self.tol_u {
-            StopReason::TolU
-        } else {
-            return None;
-        };
-        // A restart needs room for a few generations.
-        let restart = reason != StopReason::MaxEvaluations
-            && restarts < self.max_restarts
-            && used + 3 * lambda as u64 <= self.max_evaluations;
-        Some((reason, restart))
-    }
+/// After a generation of a run that has used `used` evaluations of the campaign (restarts
+/// included), whose best per generation is `run_history` and best `run_best`, with largest
+/// standard deviation `max_std` in u, the smallest population a restart runs with `lambda`,
+/// after `restarts` restarts, under `rules`: `None` to go on, else why the run stopped and
+/// whether the campaign restarts.
+pub(crate) fn verdict(
+    rules: &Stopping,
+    used: u64,
+    run_history: &[f64],
+    run_best: f64,
+    max_std: f64,
+    lambda: usize,
+    restarts: u32,
+) -> Option<(StopReason, bool)> {
+    let reason = if used >= rules.max_evaluations {
+        StopReason::MaxEvaluations
+    } else if run_history.len() > rules.stall_generations
+        && run_history[run_history.len() - 1 - rules.stall_generations] - run_best < rules.tol_cost
+    {
+        StopReason::TolCost
+    } else if max_std < rules.tol_u {
+        StopReason::TolU
+    } else {
+        return None;
+    };
+    // A restart needs room for a few generations.
+    let restart = reason != StopReason::MaxEvaluations
+        && restarts < rules.max_restarts
+        && used + 3 * lambda as u64 <= rules.max_evaluations;
+    Some((reason, restart))
 }
 
 /// theta = (phi in [-90, 90] deg, 1/k in [0, `inv_k_max`]) of the first two normalised
@@ -347,11 +307,6 @@ pub(crate) fn restart_point(seed: u64, k: u32, n: usize) -> Vec<f64> {
     (0..n).map(|_| 1.8 * next() - 0.9).collect()
 }
 
-/// Design points per normalised parameter, at most: after the copy-and-scale rollout a campaign
-/// evaluates the first `min(DESIGN_POINTS_PER_DIM x n, max_evaluations / 5)` points of
-/// [`design_points`] (one step, the same points for every seed: [`Stopping::design_points`]),
-/// and its CMA-ES runs start from the best of them in turn.
-pub const DESIGN_POINTS_PER_DIM: usize = pushoff_proto::snapshot::DESIGN_POINTS_PER_DIM;
 /// Step size in u of a run that starts at a design point (48 points of a plane lie about 0.26
 /// apart: a run looks around its point, the next run starts at another).
 pub const DESIGN_SIGMA0: f64 = 0.2;
@@ -499,20 +454,12 @@ impl Campaign {
             },
             Phase::Done => PhaseState::Done,
         };
-        let s = &self.stopping;
         CampaignState {
             name: self.name.clone(),
             robot: self.robot.clone(),
             condition: self.condition,
             seed: self.seed,
-            stopping: StoppingState {
-                max_evaluations: s.max_evaluations,
-                tol_cost: s.tol_cost,
-                stall_generations: s.stall_generations,
-                tol_u: s.tol_u,
-                max_restarts: s.max_restarts,
-                design_per_dim: s.design_per_dim,
-            },
+            stopping: self.stopping,
             space: SpaceState { weights: self.space.weights, time_exponent: self.space.time_exponent },
             u0: self.u0.clone(),
             k0: self.k0,
@@ -541,20 +488,12 @@ impl Campaign {
             }
             PhaseState::Done => Phase::Done,
         };
-        let s = c.stopping;
         Ok(Campaign {
             name: c.name,
             robot: c.robot,
             condition: c.condition,
             seed: c.seed,
-            stopping: Stopping {
-                max_evaluations: s.max_evaluations,
-                tol_cost: s.tol_cost,
-                stall_generations: s.stall_generations,
-                tol_u: s.tol_u,
-                max_restarts: s.max_restarts,
-                design_per_dim: s.design_per_dim,
-            },
+            stopping: c.stopping,
             space: ParameterSpace { weights: c.space.weights, time_exponent: c.space.time_exponent },
             u0: c.u0,
             k0: c.k0,
@@ -772,7 +711,8 @@ impl Campaign {
 
     /// The stopping rules after a generation: go on, restart or stop.
     fn after_generation(&mut self, mut es: Box<Cmaes>, run_best: f64, run_history: Vec<f64>) -> Phase {
-        let verdict = self.stopping.verdict(
+        let verdict = verdict(
+            &self.stopping,
             self.used,
             &run_history,
             run_best,

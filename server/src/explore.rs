@@ -139,7 +139,7 @@ pub fn explore_markdown(cases: &[ExploredCase], paper: &[PaperRow]) -> String {
             ok.len(),
             all.len(),
             mean(ok.iter().map(|b| b.pos_error_or_nan())),
-            ok.iter().filter(|b| b.pos_error_or_nan() < 0.2).count(),
+            ok.iter().filter(|b| b.pos_error_or_nan() < crate::table3::NEAR_TARGET_M).count(),
             mean(ok.iter().map(|b| b.cost_total)),
         );
         let rows: Vec<[f64; 6]> = all.iter().filter_map(|c| find(c).map(|p| p.values)).collect();
@@ -150,7 +150,7 @@ pub fn explore_markdown(cases: &[ExploredCase], paper: &[PaperRow]) -> String {
                 md,
                 "; the paper: mean e_p {p_e:.3} m (half of it {:.3} m), {} under 0.2 m, mean c_t {:.1}, F+ {p_lo:.0}-{p_hi:.0} N",
                 0.5 * p_e,
-                rows.iter().filter(|v| v[2] < 0.2).count(),
+                rows.iter().filter(|v| v[2] < crate::table3::NEAR_TARGET_M).count(),
                 mean(rows.iter().map(|v| v[1])),
             );
         }

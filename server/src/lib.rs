@@ -89,5 +89,7 @@ pub use service::{
 pub use state::{FileJournal, StateDir, StateError, write_atomic};
 pub use store::{AnswerError, SkillStore, ThetaError, optimised_theta};
 #[cfg(feature = "sim")]
-pub use studies::{NEAR_TARGET_M, RobotStats, StudyRun, paper_stats, studies_markdown};
-pub use table3::{PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, WallBound, paper_table3, table3_csv, table3_markdown};
+pub use studies::{RobotStats, StudyRun, paper_stats, studies_markdown};
+pub use table3::{
+    NEAR_TARGET_M, PAPER_TABLE3_CSV, PaperRow, TABLE3_COLUMNS, WallBound, paper_table3, table3_csv, table3_markdown,
+};

@@ -110,7 +110,7 @@ pub fn seeds_markdown(runs: &[SeedRun]) -> String {
                 let n = mine.len().max(1) as f64;
                 let c_t = mine.iter().map(|c| c.best.cost_total).sum::<f64>() / n;
                 let e_p = mine.iter().map(|c| c.best.pos_error_or_nan()).sum::<f64>() / n;
-                (c_t, e_p, mine.iter().filter(|c| c.best.pos_error_or_nan() < 0.2).count())
+                (c_t, e_p, mine.iter().filter(|c| c.best.pos_error_or_nan() < crate::table3::NEAR_TARGET_M).count())
             })
             .collect();
         let n = stats.len().max(1) as f64;

@@ -154,10 +154,15 @@ impl StateDir {
             Ok(bytes) => {
                 let mut value: serde_json::Value =
                     serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
-                if let Some(object) = value.as_object_mut() {
-                    object.entry("schema_version").or_insert(serde_json::Value::from(1));
-                }
-                let bytes = serde_json::to_vec(&value).map_err(|e| corrupt(e.to_string()))?;
+                // Only an unversioned snapshot is written again with its version; a versioned one
+                // is decoded as it is.
+                let bytes = match value.as_object_mut() {
+                    Some(object) if !object.contains_key("schema_version") => {
+                        object.insert("schema_version".to_owned(), serde_json::Value::from(1));
+                        serde_json::to_vec(&value).map_err(|e| corrupt(e.to_string()))?
+                    }
+                    _ => bytes,
+                };
                 StateSnapshot::from_json(&bytes).map(Some).map_err(|e| corrupt(e.to_string()))
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),

@@ -8,10 +8,7 @@ use std::fmt::Write as _;
 use pushoff_proto::{CampaignResult, RolloutOutcome};
 
 use crate::explore::ExploredCase;
-use crate::table3::PaperRow;
-
-/// A case counts as reaching its target when its e_p is below this, m (the paper's "under 0.2 m").
-pub const NEAR_TARGET_M: f64 = 0.2;
+use crate::table3::{NEAR_TARGET_M, PaperRow};
 
 /// One draw of the study and what its skills gave.
 #[derive(Debug, Clone, PartialEq)]

@@ -23,6 +23,9 @@ pub const TABLE3_COLUMNS: [&str; 10] = [
     "max_force_N",
 ];
 
+/// A case counts as reaching its target when its e_p is below this, m (the paper's "under 0.2 m").
+pub const NEAR_TARGET_M: f64 = 0.2;
+
 /// One row of the paper's table: robot, condition name, phi, 1/k, c_t, e_p, J, F+.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperRow {
@@ -168,7 +171,7 @@ pub fn table3_markdown(
             results.iter().filter(|r| r.best.robot == robot).map(|r| r.best.pos_error_or_nan()).collect();
         let theirs: Vec<f64> = paper.iter().filter(|p| p.robot == robot).map(|p| p.values[2]).collect();
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let below = |v: &[f64]| v.iter().filter(|e| **e < 0.2).count();
+        let below = |v: &[f64]| v.iter().filter(|e| **e < NEAR_TARGET_M).count();
         let range = |v: &[f64], prec: usize| {
             let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
             if v.is_empty() { "-".to_owned() } else { format!("{lo:.prec$}-{hi:.prec$}") }
@@ -285,7 +288,7 @@ fn wall_bounds(s: &mut String, results: &[CampaignResult], bounds: &[WallBound],
         let ours = |c: &str| results.iter().find(|r| r.best.robot == robot && r.best.condition.name() == c);
         let cases: Vec<String> = mine.iter().map(|b| format!("{} {:.2}", b.condition, b.e_p_min_m)).collect();
         let mean = mine.iter().map(|b| b.e_p_min_m).sum::<f64>() / mine.len() as f64;
-        let reachable = mine.iter().filter(|b| b.e_p_min_m < 0.2).count();
+        let reachable = mine.iter().filter(|b| b.e_p_min_m < NEAR_TARGET_M).count();
         let ours_mean = mine.iter().filter_map(|b| ours(&b.condition)).map(|r| r.best.pos_error_or_nan()).sum::<f64>()
             / mine.len() as f64;
         let below: Vec<String> = mine

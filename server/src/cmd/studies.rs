@@ -55,17 +55,18 @@ pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
     });
     prepare_out(&out)?;
     let inputs = Inputs { skills: None, robots, conditions };
+    // Once, and before any draw is made: a robot that cannot load stops the command at once.
+    let robots = inputs
+        .robots
+        .iter()
+        .map(|spec| shipped::robot(spec.trim()).with_context(|| format!("robot {spec}")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let mut runs = Vec::new();
     for &seed in &seeds {
         let dir = out.join(format!("study-{seed}"));
         let start = Instant::now();
         let library = study_library(&inputs, &dir, seed, keep_recordings)?;
-        let robots = inputs
-            .robots
-            .iter()
-            .map(|spec| shipped::robot(spec.trim()).with_context(|| format!("robot {spec}")))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let Loaded { robots, library, conditions } = load_with(&inputs, library, robots)?;
+        let Loaded { robots, library, conditions } = load_with(&inputs, library, robots.clone())?;
         let paper_method = paper_campaigns(&dir, &robots, &library, &conditions, seed, &stopping)?;
         let explored = match &explore {
             Some(settings) => explored_cases(&dir, &robots, &library, &conditions, seed, settings)?,
@@ -112,14 +113,9 @@ fn paper_campaigns(
     let path = dir.join("campaigns.json");
     if let Ok(bytes) = std::fs::read(&path) {
         let file = CampaignsFile::from_json(&bytes).with_context(|| format!("reading {}", path.display()))?;
-        let expected = robots.len() * conditions.len();
-        let covers = file.campaigns.len() == expected
-            && robots.iter().all(|r| {
-                conditions.iter().all(|c| {
-                    let name = pushoff_proto::CampaignResult::name_of(&r.config.name, c);
-                    file.campaigns.iter().any(|f| f.campaign.as_str() == name)
-                })
-            });
+        let covers = covers(robots, conditions, file.campaigns.len(), |robot, c| {
+            file.campaigns.iter().any(|f| f.campaign.is_of(robot, c))
+        });
         if file.seed == seed && file.max_evaluations == stopping.max_evaluations && covers {
             outln!("studies: study seed {seed}: the campaigns of an earlier run, {}", path.display());
             return Ok(file.campaigns);
@@ -152,12 +148,9 @@ fn explored_cases(
 ) -> anyhow::Result<Vec<ExploredCase>> {
     let path = dir.join("explore.json");
     if let Some(file) = std::fs::read(&path).ok().and_then(|b| serde_json::from_slice::<ExploreFile>(&b).ok()) {
-        let covers = file.cases.len() == robots.len() * conditions.len()
-            && robots.iter().all(|r| {
-                conditions
-                    .iter()
-                    .all(|c| file.cases.iter().any(|f| f.robot == r.config.name && f.condition == c.name()))
-            });
+        let covers = covers(robots, conditions, file.cases.len(), |robot, c| {
+            file.cases.iter().any(|f| f.robot == robot && f.condition == c.name())
+        });
         if file.seed == seed && file.settings == *settings && covers {
             outln!("studies: study seed {seed}: the exploration of an earlier run, {}", path.display());
             return Ok(file.cases);
@@ -175,4 +168,15 @@ fn explored_cases(
         path.display()
     );
     Ok(file.cases)
+}
+
+/// Whether the `n` cases of an earlier run's file are exactly one per robot and condition
+/// (`has(robot, condition)`: the file holds that case).
+fn covers(
+    robots: &[pushoff_sim::Robot],
+    conditions: &[pushoff_proto::Condition],
+    n: usize,
+    has: impl Fn(&str, &pushoff_proto::Condition) -> bool,
+) -> bool {
+    n == robots.len() * conditions.len() && robots.iter().all(|r| conditions.iter().all(|c| has(&r.config.name, c)))
 }
