@@ -327,3 +327,21 @@ fn studies_fits_a_draw_runs_both_methods_and_resumes() {
         std::fs::read(env!("CARGO_MANIFEST_DIR").to_owned() + "/../sim-agents/skills/default.json").unwrap()
     );
 }
+
+/// `studies` refuses what cannot run before it makes any draw, naming the option.
+#[test]
+fn studies_refuses_careless_options_before_any_draw() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let e = failing(&["studies", "--out", out, "--robots", "nobot"]);
+    assert!(e.contains("robot nobot"), "{e}");
+    let e = failing(&["studies", "--out", out, "--max-evals", "0"]);
+    assert!(e.contains("--max-evals must be at least 1"), "{e}");
+    let e = failing(&["studies", "--out", out, "--explore-weights", "1,2"]);
+    assert!(e.contains("--explore-weights") && e.contains("takes three numbers"), "{e}");
+    let e = failing(&["studies", "--out", out, "--explore-time-exponent", "1.5,0.5"]);
+    assert!(e.contains("--explore-time-exponent") && e.contains("time exponent range"), "{e}");
+    let e = failing(&["studies", "--out", out, "--seeds", "x"]);
+    assert!(e.contains("--seeds"), "{e}");
+    assert!(!dir.path().join("study-1").exists(), "no draw was made");
+}

@@ -43,7 +43,10 @@ pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let explore = match &explore {
-        Some(s) => Some(ExploreSettings { space: s.space()?, stopping }),
+        Some(s) => {
+            let space = s.space().context("the exploration's --explore-weights and --explore-time-exponent")?;
+            Some(ExploreSettings { space, stopping })
+        }
         None => None,
     };
     let label = explore.as_ref().map_or(String::new(), |e| {
