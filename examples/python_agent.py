@@ -24,7 +24,7 @@ import time
 
 import zenoh
 
-SCHEMA_VERSION = 1  # TRIAL_SCHEMA_VERSION of pushoff_proto
+SCHEMA_VERSION = 2  # of lease requests, lease replies and outcomes (README, "The agent contract")
 
 
 def condition_name(c):
@@ -103,8 +103,9 @@ def main():
                 try:
                     reply = ask(session, f"{args.prefix}/lease/*", payload=request)
                 except RuntimeError as e:
+                    # For example: our liveliness token has not reached the server yet.
                     print(f"lease refused: {e}", file=sys.stderr)
-                    time.sleep(1.0)
+                    time.sleep(0.2)
                     continue
                 if reply is None:  # no server yet, or it restarts: wait
                     time.sleep(1.0)
@@ -119,8 +120,9 @@ def main():
                     if skill is None:  # a newer library: leave the trial, its lease runs out
                         continue
                     outcome = run_trial(args.rollout_binary, trial, skill)
+                    # The lease's secret proves the outcome is ours: nobody else can answer for it.
                     message = {"schema_version": SCHEMA_VERSION, "trial": trial["id"], "lease": trial["lease"],
-                               "agent": args.id, "outcome": outcome}
+                               "agent": args.id, "secret": trial["secret"], "outcome": outcome}
                     chunk = f"{trial['id']['campaign'].rsplit('/', 1)[1]}~{trial['id']['generation']}~{trial['id']['index']}"
                     key = f"{args.prefix}/outcome/{trial['robot']}/{condition_name(trial['condition'])}/{chunk}"
                     session.put(key, json.dumps(message))

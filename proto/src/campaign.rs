@@ -41,7 +41,7 @@ impl StopReason {
 pub struct RejectCounts {
     /// For a trial the server does not know (never issued, or its campaign closed).
     pub unknown_trial: u64,
-    /// From an agent that does not hold the trial's current lease.
+    /// From an agent that does not hold the trial's current lease, or without its secret.
     pub not_lease_holder: u64,
     /// A payload that is not a trial outcome (bad JSON, wrong schema version, wrong key).
     pub malformed: u64,

@@ -59,6 +59,7 @@ pub mod keys;
 pub mod net;
 mod outcome;
 mod robot;
+pub mod secret;
 mod skill;
 pub mod snapshot;
 mod trajectory;

@@ -11,8 +11,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::{in_range, positive};
 use crate::{Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters, TrialId};
 
-/// Version of every message of this module.
-pub const TRIAL_SCHEMA_VERSION: u32 = 1;
+/// Version of every message of this module. Version 2 gave each leased trial a `secret` that
+/// its outcome must carry back ([`crate::secret`]); the files (`run.json`, `run-summary.json`)
+/// and the robot files and status read version 1 too, the lease request, lease reply and outcome
+/// only version 2.
+pub const TRIAL_SCHEMA_VERSION: u32 = 2;
 
 /// Most trials one lease request may ask for.
 pub const MAX_TRIALS_PER_LEASE: u32 = 64;
@@ -76,6 +79,9 @@ pub struct Trial {
     /// echo it in its `time_exponent` (an outcome without it is refused).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_exponent: Option<f64>,
+    /// The lease's secret, 32 lowercase hex digits: the outcome of this trial carries it back
+    /// (an outcome without it, or with another lease's, is refused). Keep it to yourself.
+    pub secret: String,
 }
 
 /// The reply of the lease queryable.
@@ -125,7 +131,7 @@ impl crate::Message for LeaseReply {
     }
 }
 
-/// What an agent puts on `{prefix}/outcome/{robot}/{condition}/{trial}`.
+/// What an agent puts on `{prefix}/outcome/{robot}/{condition}/{step}~{generation}~{index}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TrialOutcome {
     /// [`TRIAL_SCHEMA_VERSION`].
@@ -134,8 +140,12 @@ pub struct TrialOutcome {
     pub trial: TrialId,
     /// The lease it ran under.
     pub lease: u64,
-    /// The agent that ran it.
+    /// The agent that ran it (the lease's).
     pub agent: String,
+    /// The lease's `secret`, as the lease reply gave it (required on the wire; a journal
+    /// written before version 2 has none).
+    #[serde(default)]
+    pub secret: String,
     /// What the rollout achieved (a failed rollout carries its documented finite cost and flags).
     pub outcome: RolloutOutcome,
 }
@@ -148,6 +158,14 @@ impl crate::Message for TrialOutcome {
     }
     fn validate(&self) -> Result<(), ProtoError> {
         crate::keys::validate_agent_id(&self.agent)?;
+        let hex = self.secret.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
+        if self.secret.len() != crate::secret::LEASE_SECRET_HEX_CHARS || !hex {
+            return Err(ProtoError::Inconsistent {
+                what: "trial outcome",
+                field: "secret",
+                why: "is not the 32 lowercase hex digits of the trial's lease reply",
+            });
+        }
         self.outcome.validate()?;
         if !self.trial.campaign_id().is_of(&self.outcome.robot, &self.outcome.condition) {
             return Err(ProtoError::Inconsistent {
@@ -200,6 +218,7 @@ impl RobotFiles {
 impl crate::Message for RobotFiles {
     const WHAT: &'static str = "robot files";
     const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
     fn schema_version(&self) -> u32 {
         self.schema_version
     }
@@ -238,11 +257,15 @@ pub struct ServerStatus {
     pub leased_by_agent: std::collections::BTreeMap<String, u64>,
     /// Counters over all campaigns (and refusals that name no campaign).
     pub trials: TrialCounters,
+    /// Lease requests refused since this start (an unknown robot, no liveliness token).
+    #[serde(default)]
+    pub leases_refused: u64,
 }
 
 impl crate::Message for ServerStatus {
     const WHAT: &'static str = "server status";
     const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
     fn schema_version(&self) -> u32 {
         self.schema_version
     }
@@ -270,6 +293,7 @@ pub struct RunSummary {
 impl crate::Message for RunSummary {
     const WHAT: &'static str = "run summary";
     const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
     fn schema_version(&self) -> u32 {
         self.schema_version
     }
@@ -303,6 +327,7 @@ pub struct RunPlan {
 impl crate::Message for RunPlan {
     const WHAT: &'static str = "run plan";
     const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
     fn schema_version(&self) -> u32 {
         self.schema_version
     }
@@ -375,5 +400,8 @@ mod tests {
         assert!(e.contains("hash does not match"), "{e}");
         // The same texts split differently hash differently.
         assert_ne!(RobotFiles::hash_of("ab", "c"), RobotFiles::hash_of("a", "bc"));
+        // The README's example, from Python's hashlib:
+        // sha256((2).to_bytes(8, "little") + b"ab" + b"c").hexdigest().
+        assert_eq!(RobotFiles::hash_of("ab", "c"), "6d38234db36d6dcc6ff6702b434e13bcdad84fa7a0aed399b15b83a5fe49d721");
     }
 }

@@ -358,12 +358,14 @@ fn samples() -> Vec<Sample> {
         inv_k: 0.005,
         lease_ms: 60000,
         time_exponent: None,
+        secret: "5b1f0c9e2a7d4836b0e1f2a3c4d5e6f7".into(),
     };
     let trial_outcome = TrialOutcome {
         schema_version: TRIAL_SCHEMA_VERSION,
         trial: trial_id,
         lease: trial.lease,
         agent: "lab-pc-4211".into(),
+        secret: trial.secret.clone(),
         outcome: outcome(),
     };
     let server_status = ServerStatus {
@@ -376,6 +378,7 @@ fn samples() -> Vec<Sample> {
         leased: 2,
         leased_by_agent: [("lab-pc-4211".to_owned(), 1), ("vm-2027-local0".to_owned(), 1)].into(),
         trials: TrialCounters { issued: 2892, completed: 2890, ..TrialCounters::default() },
+        leases_refused: 1,
     };
     let summary_msg = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,
@@ -720,17 +723,19 @@ mod round_trip {
             let id = TrialId::new(CampaignId::new(o.robot.parse().unwrap(), o.condition).unwrap().step(step), g, i as usize);
             prop_assert_eq!(id.to_string().parse::<TrialId>().unwrap(), id.clone());
             let trial = Trial { id: id.clone(), lease, robot: o.robot.clone(), robot_hash: text.0.clone(), condition: o.condition,
-                skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2, time_exponent: None };
+                skill_revision: g, phi_deg: th.0, inv_k: th.1, lease_ms: lease / 2, time_exponent: None,
+                secret: format!("{lease:016x}{g:016x}") };
             serde_round_trip(&LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials: vec![trial] });
             serde_round_trip(&LeaseReply::NoWork { schema_version: TRIAL_SCHEMA_VERSION, retry_after_ms: retry, finished: done });
-            let t = TrialOutcome { schema_version: TRIAL_SCHEMA_VERSION, trial: id, lease, agent: agent.clone(), outcome: o.clone() };
+            let t = TrialOutcome { schema_version: TRIAL_SCHEMA_VERSION, trial: id, lease, agent: agent.clone(),
+                secret: format!("{lease:016x}{g:016x}"), outcome: o.clone() };
             serde_round_trip(&t);
             serde_round_trip(&JournalEntry::Outcome { outcome: Box::new(t) });
             serde_round_trip(&JournalEntry::Close { campaign: text.1.clone() });
             let files = RobotFiles::new(&o.robot, &text.0, &text.1);
             prop_assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);
             serde_round_trip(&ServerStatus { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, campaigns_done: g / 2, evaluations: lease,
-                agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters });
+                agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters, leases_refused: g });
             serde_round_trip(&RunSummary { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, evaluations: lease, trials: counters,
                 starts: seed, agents_seen: robots.clone(), wall_s: th.0 });
             serde_round_trip(&RunPlan { schema_version: TRIAL_SCHEMA_VERSION, robots, conditions: vec![o.condition], seed,
@@ -884,4 +889,29 @@ fn trial_ids_are_checked_where_messages_enter() {
     for bad in ["pushoff/outcome/pushbot/walking-0-45/run0~3", "pushoff/outcome/pushbot/walking-0-45/run0~3~02"] {
         assert!(keys::parse_outcome_key("pushoff", bad).is_err(), "{bad}");
     }
+}
+
+/// Trial messages are version 2 (the lease's secret): the files of a state folder written at
+/// version 1 (`run.json`, `run-summary.json`) still read, a version-1 lease request or outcome
+/// (an agent that does not echo secrets) is refused by its version.
+#[test]
+fn version_one_files_still_read_and_version_one_agents_are_refused() {
+    let v1 = |name: &str| {
+        std::fs::read_to_string(golden_dir().join(format!("{name}.json"))).unwrap().replacen(
+            "\"schema_version\": 2",
+            "\"schema_version\": 1",
+            1,
+        )
+    };
+    assert_eq!(RunPlan::from_json(v1("run_plan").as_bytes()).unwrap().schema_version, 1);
+    assert_eq!(RunSummary::from_json(v1("run_summary").as_bytes()).unwrap().schema_version, 1);
+    let e = LeaseRequest::from_json(v1("lease_request").as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("lease request") && e.contains('1') && e.contains('2'), "{e}");
+    let e = TrialOutcome::from_json(v1("trial_outcome").as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("trial outcome"), "{e}");
+    // A version-2 outcome whose secret is not 32 lowercase hex digits is refused by name.
+    let golden = std::fs::read_to_string(golden_dir().join("trial_outcome.json")).unwrap();
+    let upper = golden.replace("5b1f0c9e2a7d4836b0e1f2a3c4d5e6f7", "5B1F0C9E2A7D4836B0E1F2A3C4D5E6F7");
+    let e = TrialOutcome::from_json(upper.as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("secret"), "{e}");
 }

@@ -20,6 +20,7 @@
 
 use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
 
+use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::snapshot::{STATE_SNAPSHOT_SCHEMA_VERSION, StateSnapshot};
 use pushoff_proto::{
     CampaignId, CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
@@ -74,8 +75,10 @@ pub enum Refusal {
         /// The trial.
         trial: String,
     },
-    /// From an agent that does not hold the trial's lease.
-    #[error("outcome for {trial} from {agent} under lease {lease}, which it does not hold")]
+    /// From an agent that does not hold the trial's lease, or without the lease's secret.
+    #[error(
+        "outcome for {trial} from {agent} under lease {lease}, which it does not hold (or not with the lease's secret)"
+    )]
     NotLeaseHolder {
         /// The trial.
         trial: String,
@@ -96,6 +99,37 @@ pub enum Refusal {
     /// re-issued when its lease ends).
     #[error("journal: {0}")]
     Journal(String),
+}
+
+/// Why a lease request was refused (answered with an error; counted in
+/// [`ServerStatus::leases_refused`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LeaseRefusal {
+    /// The lease key names a robot the run does not have.
+    #[error("no robot {robot} in this run (its robots: {known})")]
+    UnknownRobot {
+        /// The robot asked for.
+        robot: String,
+        /// The run's robots, comma-separated.
+        known: String,
+    },
+    /// The request's `robots` name none of the run's.
+    #[error("the agent runs {asked}, none of this run's robots ({known})")]
+    NoRobotOfTheRun {
+        /// The request's robots, comma-separated.
+        asked: String,
+        /// The run's robots, comma-separated.
+        known: String,
+    },
+    /// The agent named holds no liveliness token the server sees.
+    #[error(
+        "agent {agent} holds no liveliness token: declare {{prefix}}/agent/{agent} before leasing (a just-declared token may take a moment to reach the server: ask again)"
+    )]
+    NoToken {
+        /// The agent id of the request.
+        agent: String,
+    },
 }
 
 /// What an accepted outcome did.
@@ -164,6 +198,8 @@ pub struct Broker {
     agents_seen: BTreeSet<String>,
     journal: Box<dyn Journal>,
     journal_entries: u64,
+    lease_key: LeaseKey,
+    leases_refused: u64,
 }
 
 impl std::fmt::Debug for Broker {
@@ -238,9 +274,18 @@ impl Broker {
             agents_seen: BTreeSet::new(),
             journal,
             journal_entries: 0,
+            lease_key: LeaseKey::random()?,
+            leases_refused: 0,
         };
         b.refill();
         Ok(b)
+    }
+
+    /// Makes lease secrets with `key` from now on (a server keeps its key in its state folder,
+    /// so that it still knows the secrets of an earlier start's leases). A new broker has a
+    /// random key.
+    pub fn set_lease_key(&mut self, key: LeaseKey) {
+        self.lease_key = key;
     }
 
     /// The run's plan.
@@ -362,8 +407,29 @@ impl Broker {
     }
 
     /// Hands out up to `request.max_trials` queued trials of the robots the request and the key
-    /// allow (`key_robot`: the robot of the lease key, `None` for `*`).
-    pub fn lease(&mut self, request: &LeaseRequest, key_robot: Option<&str>, now_ms: u64) -> LeaseReply {
+    /// allow (`key_robot`: the robot of the lease key, `None` for `*`), each with its lease's
+    /// secret. Refused (and counted) for a robot not in the run, a request that names none of
+    /// its robots, or an agent whose liveliness token the server does not see.
+    pub fn lease(
+        &mut self,
+        request: &LeaseRequest,
+        key_robot: Option<&str>,
+        now_ms: u64,
+    ) -> Result<LeaseReply, LeaseRefusal> {
+        let known = || self.plan.robots.join(", ");
+        let refusal = if let Some(r) = key_robot.filter(|r| !self.plan.robots.iter().any(|p| p == r)) {
+            Some(LeaseRefusal::UnknownRobot { robot: r.to_owned(), known: known() })
+        } else if !request.robots.is_empty() && !request.robots.iter().any(|r| self.plan.robots.contains(r)) {
+            Some(LeaseRefusal::NoRobotOfTheRun { asked: request.robots.join(", "), known: known() })
+        } else if !self.agents.contains(&request.agent) {
+            Some(LeaseRefusal::NoToken { agent: request.agent.clone() })
+        } else {
+            None
+        };
+        if let Some(r) = refusal {
+            self.leases_refused += 1;
+            return Err(r);
+        }
         self.agent_seen(&request.agent);
         let wanted = |robot: &str| {
             key_robot.is_none_or(|k| k == robot)
@@ -402,10 +468,11 @@ impl Broker {
                 inv_k: spec.inv_k,
                 lease_ms: self.settings.lease_ms,
                 time_exponent: spec.time_exponent,
+                secret: self.lease_key.secret(lease, &id, &request.agent),
             });
         }
         self.queue = kept;
-        if trials.is_empty() {
+        Ok(if trials.is_empty() {
             LeaseReply::NoWork {
                 schema_version: TRIAL_SCHEMA_VERSION,
                 retry_after_ms: self.settings.retry_after_ms,
@@ -413,7 +480,7 @@ impl Broker {
             }
         } else {
             LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials }
-        }
+        })
     }
 
     /// Counts a refusal on its campaign (or as unattributed).
@@ -470,10 +537,13 @@ impl Broker {
             self.slots[k].counters.rejected.unknown_trial += 1;
             return Err(Refusal::UnknownTrial { trial: id.to_string() });
         }
+        // The lease's holder proves itself with the lease's secret; an orphan (a lease of an
+        // earlier start, nobody holds the trial now) too: the key is the state folder's.
         let held = self.leases.get(&id);
+        let signed = self.lease_key.verify(&t.secret, t.lease, &id, &t.agent);
         let holder = held.is_some_and(|l| l.lease == t.lease && l.agent == t.agent);
         let orphan = held.is_none() && (t.lease >> 32) < self.epoch;
-        if !(holder || orphan) {
+        if !(signed && (holder || orphan)) {
             self.slots[k].counters.rejected.not_lease_holder += 1;
             return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
         }
@@ -667,6 +737,7 @@ impl Broker {
                 m
             }),
             trials: self.counters(),
+            leases_refused: self.leases_refused,
         }
     }
 

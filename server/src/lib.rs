@@ -67,7 +67,7 @@ mod store;
 mod studies;
 mod table3;
 
-pub use broker::{Accepted, Broker, BrokerSettings, Journal, NoJournal, Refusal};
+pub use broker::{Accepted, Broker, BrokerSettings, Journal, LeaseRefusal, NoJournal, Refusal};
 pub use campaign::{
     Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, run_campaign,
     run_campaign_in,

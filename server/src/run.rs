@@ -192,7 +192,13 @@ fn declare_lease(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, Ne
                 Err(e) => return reply_error(&query, &asked, e.to_string()),
             };
             let now = s.now_ms();
-            let reply = s.broker().lease(&request, robot.as_ref().map(pushoff_proto::RobotName::as_str), now);
+            let reply = match s.broker().lease(&request, robot.as_ref().map(pushoff_proto::RobotName::as_str), now) {
+                Ok(r) => r,
+                Err(e) => {
+                    tracing::info!(agent = %request.agent, "lease refused: {e}");
+                    return reply_error(&query, &asked, e.to_string());
+                }
+            };
             let reply_key = match (&reply, &robot) {
                 (_, Some(r)) => keys::lease_key(&s.prefix, r.as_str()),
                 (LeaseReply::Trials { trials, .. }, None) => {
@@ -336,6 +342,7 @@ fn resumed_broker(
     let journal = state.journal()?;
     let pairs: Vec<_> = robots.iter().map(|(f, r)| (r.summary(), f.hash.clone())).collect();
     let mut broker = Broker::new(plan, library, &pairs, settings, Box::new(journal), epoch)?;
+    broker.set_lease_key(state.lease_key()?);
     let mut skip = 0;
     if let Some(snapshot) = state.snapshot()? {
         skip = (snapshot.journal_entries as usize).min(entries.len());

@@ -3,7 +3,8 @@
 //!
 //! - `run.json`: the run ([`RunPlan`]); `skills.json`: the skill library served;
 //!   `robots/NAME.toml` and `robots/NAME.urdf`: each robot's files as loaded; `starts`: how many
-//!   times a server started on the folder.
+//!   times a server started on the folder; `lease.key`: the key of the lease secrets (64 hex
+//!   digits, readable by its owner only), so that a restarted server knows its earlier leases.
 //! - `journal.jsonl`: one [`JournalEntry`] per line, appended and synced before it takes effect
 //!   (an accepted outcome, an early close). A line torn by a kill is cut off on the next start.
 //! - `snapshot.json`: every campaign's state and the counters, with the number of journal entries
@@ -143,6 +144,33 @@ impl StateDir {
         };
         write_atomic(&path, format!("{}\n", n + 1).as_bytes())?;
         Ok(n + 1)
+    }
+
+    /// The key the server makes lease secrets with: the folder's `lease.key`, made (random,
+    /// mode 0600) on the first start.
+    pub fn lease_key(&self) -> Result<pushoff_proto::secret::LeaseKey, StateError> {
+        use pushoff_proto::secret::LeaseKey;
+        let path = self.file("lease.key");
+        match std::fs::read_to_string(&path) {
+            Ok(t) => LeaseKey::from_hex(&t).map_err(|e| StateError::Corrupt { path, why: e.to_string() }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let key =
+                    LeaseKey::random().map_err(|e| StateError::Corrupt { path: path.clone(), why: e.to_string() })?;
+                let tmp = path.with_extension("tmp");
+                {
+                    let mut options = std::fs::OpenOptions::new();
+                    options.write(true).create(true).truncate(true);
+                    #[cfg(unix)]
+                    std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+                    let mut f = options.open(&tmp).map_err(io(&tmp))?;
+                    f.write_all(format!("{}\n", key.to_hex()).as_bytes()).map_err(io(&tmp))?;
+                    f.sync_all().map_err(io(&tmp))?;
+                }
+                std::fs::rename(&tmp, &path).map_err(io(&path))?;
+                Ok(key)
+            }
+            Err(cause) => Err(StateError::Io { path, cause }),
+        }
     }
 
     /// The snapshot, if one was written (checked; one of before the snapshot's version, which

@@ -6,11 +6,12 @@
 
 use std::sync::{Arc, Mutex};
 
+use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::{
     JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, Step,
     TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
 };
-use pushoff_server::{Broker, BrokerSettings, Journal, Refusal, Stopping};
+use pushoff_server::{Broker, BrokerSettings, Journal, LeaseRefusal, Refusal, Stopping};
 use pushoff_sim::shipped;
 
 /// A journal that keeps its entries in memory.
@@ -57,15 +58,21 @@ fn broker(plan: &RunPlan, journal: VecJournal, epoch: u64) -> Broker {
     let robot = shipped::robot("pushbot").unwrap();
     let hash = RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
     let settings = BrokerSettings { lease_ms: plan.lease_ms, ..BrokerSettings::default() };
-    Broker::new(plan, &lib, &[(robot.summary(), hash)], settings, Box::new(journal), epoch).unwrap()
+    let mut b = Broker::new(plan, &lib, &[(robot.summary(), hash)], settings, Box::new(journal), epoch).unwrap();
+    // One key across starts, as a state folder keeps it.
+    b.set_lease_key(LeaseKey::from_bytes([7; 32]));
+    for agent in ["a1", "a2", "slow", "quick", "other"] {
+        b.agent_up(agent);
+    }
+    b
 }
 
 fn request(agent: &str, n: u32) -> LeaseRequest {
     LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.into(), robots: vec![], max_trials: n }
 }
 
-fn trials(reply: LeaseReply) -> Vec<Trial> {
-    match reply {
+fn trials(reply: Result<LeaseReply, LeaseRefusal>) -> Vec<Trial> {
+    match reply.unwrap() {
         LeaseReply::Trials { trials, .. } => trials,
         LeaseReply::NoWork { .. } => Vec::new(),
     }
@@ -77,6 +84,7 @@ fn payload(t: &Trial, agent: &str, outcome: RolloutOutcome) -> (String, Vec<u8>)
         trial: t.id.clone(),
         lease: t.lease,
         agent: agent.into(),
+        secret: t.secret.clone(),
         outcome,
     };
     (keys::outcome_key("p", &t.id), m.to_json())
@@ -102,7 +110,7 @@ fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
     // Both copy-and-scale trials are out at once: the campaigns run side by side.
     let first = trials(b.lease(&request("a1", 64), None, 0));
     assert_eq!(first.len(), 2);
-    assert!(matches!(b.lease(&request("a2", 8), None, 0), LeaseReply::NoWork { finished: false, .. }));
+    assert!(matches!(b.lease(&request("a2", 8), None, 0).unwrap(), LeaseReply::NoWork { finished: false, .. }));
     for t in &first {
         let (key, bytes) = payload(t, "a1", bowl(t));
         b.outcome("p", &key, &bytes).unwrap();
@@ -135,6 +143,7 @@ fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
                         inv_k: t.inv_k,
                         lease_ms: 0,
                         time_exponent: t.time_exponent,
+                        secret: String::new(),
                     })
                 })
                 .collect())
@@ -153,7 +162,7 @@ fn both_campaigns_run_at_once_and_end_as_the_offline_optimisation() {
     assert_eq!((s.campaigns, s.campaigns_done), (2, 2));
     assert_eq!(s.trials.completed, s.evaluations);
     assert_eq!((s.trials.reissued, s.trials.duplicates, s.trials.lost, s.trials.rejected.total()), (0, 0, 0, 0));
-    assert!(matches!(b.lease(&request("a1", 1), None, now), LeaseReply::NoWork { finished: true, .. }));
+    assert!(matches!(b.lease(&request("a1", 1), None, now).unwrap(), LeaseReply::NoWork { finished: true, .. }));
 }
 
 #[test]
@@ -185,6 +194,13 @@ fn refused_outcomes_are_counted_by_kind_and_change_nothing() {
     assert!(matches!(b.outcome("p", &key, &payload(&t, "a2", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
     let stale = Trial { lease: t.lease + 7, ..t.clone() };
     assert!(matches!(b.outcome("p", &key, &payload(&stale, "a1", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
+    // A forger that knows the holder's id and lease number (both are in every reply) but not
+    // the lease's secret: refused as not the holder; without any secret: not an outcome at all.
+    let forged = Trial { secret: "0123456789abcdef0123456789abcdef".into(), ..t.clone() };
+    assert!(matches!(b.outcome("p", &key, &payload(&forged, "a1", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
+    let bare = Trial { secret: String::new(), ..t.clone() };
+    let e = b.outcome("p", &key, &payload(&bare, "a1", bowl(&t)).1).unwrap_err();
+    assert!(e.to_string().contains("secret"), "{e}");
     // Unknown trial: a generation that does not exist.
     let mut ghost = t.clone();
     ghost.id.generation = 9;
@@ -204,9 +220,30 @@ fn refused_outcomes_are_counted_by_kind_and_change_nothing() {
             c.rejected.not_lease_holder,
             c.rejected.unknown_trial
         ),
-        (1, 1, 3, 4, 2, 1)
+        (1, 1, 3, 5, 3, 1)
     );
     assert_eq!(b.counters().rejected.malformed, 4, "the key that names no campaign counts apart");
+}
+
+#[test]
+fn leases_are_refused_for_unknown_robots_and_agents_without_a_token() {
+    let mut b = broker(&plan(40), VecJournal::default(), 1);
+    let e = b.lease(&request("a1", 4), Some("ballbot"), 0).unwrap_err();
+    assert_eq!(e, LeaseRefusal::UnknownRobot { robot: "ballbot".into(), known: "pushbot".into() });
+    assert!(e.to_string().contains("no robot ballbot in this run (its robots: pushbot)"), "{e}");
+    let only_ballbot = LeaseRequest { robots: vec!["ballbot".into()], ..request("a1", 4) };
+    assert!(matches!(b.lease(&only_ballbot, None, 0), Err(LeaseRefusal::NoRobotOfTheRun { .. })));
+    let e = b.lease(&request("stranger", 4), None, 0).unwrap_err();
+    assert!(e.to_string().contains("stranger holds no liveliness token"), "{e}");
+    assert_eq!(b.server_status().leases_refused, 3);
+    assert_eq!(b.server_status().leased, 0, "no refusal leased anything");
+    // Its token up, the same agent gets trials, each with its own secret; once it is gone, no more.
+    b.agent_up("stranger");
+    let out = trials(b.lease(&request("stranger", 4), Some("pushbot"), 0));
+    assert_eq!(out.len(), 2);
+    assert_ne!(out[0].secret, out[1].secret);
+    assert_eq!(b.agent_gone("stranger"), 2);
+    assert!(matches!(b.lease(&request("stranger", 4), None, 0), Err(LeaseRefusal::NoToken { .. })));
 }
 
 #[test]

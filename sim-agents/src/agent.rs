@@ -225,6 +225,7 @@ impl Shared {
             trial: trial.id.clone(),
             lease: trial.lease,
             agent: self.options.id.clone(),
+            secret: trial.secret.clone(),
             outcome,
         };
         let rolled = started.elapsed();
@@ -283,8 +284,11 @@ impl Shared {
                     continue;
                 }
                 Some(Err(e)) => {
+                    // A token declared a moment ago may not have reached the server yet: the
+                    // first refusals are asked again soon, then every 2 s.
                     tracing::warn!("the server refused a lease request: {e}");
-                    self.pause(Duration::from_secs(1));
+                    self.pause(backoff);
+                    backoff = (backoff * 2).min(Duration::from_secs(2));
                     continue;
                 }
                 Some(Ok(bytes)) => LeaseReply::from_json(&bytes),

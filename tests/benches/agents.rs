@@ -104,6 +104,9 @@ fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done:
     let request =
         LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: id.to_owned(), robots: vec![], max_trials: 1 };
     let lease_key = keys::lease_key("pushoff", "*");
+    // A lease needs the agent's liveliness token.
+    let _token =
+        session.liveliness().declare_token(keys::agent_key("pushoff", id)).wait().map_err(|e| e.to_string())?;
     while !stop.load(Ordering::Relaxed) {
         let replies = session
             .get(&lease_key)
@@ -132,6 +135,7 @@ fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done:
                 trial: t.id.clone(),
                 lease: t.lease,
                 agent: id.to_owned(),
+                secret: t.secret.clone(),
                 outcome,
             };
             session.put(keys::outcome_key("pushoff", &t.id), m.to_json()).wait().map_err(|e| e.to_string())?;

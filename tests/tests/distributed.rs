@@ -271,11 +271,13 @@ fn a_sigstopped_agent_past_its_lease_is_re_issued_and_its_late_outcome_is_a_dupl
     drop((server, a, b));
 }
 
-/// A trial leased by the test itself (acting as agent `tester`).
-fn lease_one(probe: &Probe) -> pushoff_proto::Trial {
+/// A trial leased by the test itself (acting as agent `tester`, with its liveliness token, which
+/// the caller keeps while it answers for the trial).
+fn lease_one(probe: &Probe) -> (pushoff_proto::Trial, zenoh::liveliness::LivelinessToken) {
     let request =
         LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "tester".into(), robots: vec![], max_trials: 1 };
-    wait_for(LONG, "a lease", &[], || {
+    let token = probe.session.liveliness().declare_token(keys::agent_key(&probe.prefix, "tester")).wait().unwrap();
+    let trial = wait_for(LONG, "a lease", &[], || {
         let replies = probe
             .session
             .get(keys::lease_key(&probe.prefix, "*"))
@@ -288,7 +290,17 @@ fn lease_one(probe: &Probe) -> pushoff_proto::Trial {
             LeaseReply::Trials { mut trials, .. } => trials.pop(),
             LeaseReply::NoWork { .. } => None,
         }
-    })
+    });
+    (trial, token)
+}
+
+/// The error text of the first reply to a lease request on `key`, if it is an error.
+fn lease_error(probe: &Probe, key: &str, agent: &str) -> Option<String> {
+    let request =
+        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.into(), robots: vec![], max_trials: 1 };
+    let replies = probe.session.get(key).payload(request.to_json()).timeout(Duration::from_secs(2)).wait().ok()?;
+    let err = replies.recv().ok()?.result().err()?.payload().to_bytes().into_owned();
+    Some(pushoff_proto::ErrorAnswer::from_json(&err).map_or_else(|e| e.to_string(), |a| a.error))
 }
 
 #[test]
@@ -297,7 +309,14 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     let lab = Lab::new();
     let server = lab.server("server", &[]);
     let probe = Probe::connect(&lab.endpoint, "pushoff");
-    let t = lease_one(&probe);
+    // No lease for a robot the run does not have, or for an agent without a liveliness token.
+    let e = wait_for(LONG, "the server's refusal of a lease of another robot", &[&server], || {
+        lease_error(&probe, &keys::lease_key("pushoff", "iiwabot"), "tester")
+    });
+    assert!(e.contains("no robot iiwabot in this run"), "{e}");
+    let e = lease_error(&probe, &keys::lease_key("pushoff", "*"), "tokenless").expect("an error reply");
+    assert!(e.contains("tokenless holds no liveliness token"), "{e}");
+    let (t, _token) = lease_one(&probe);
     let put = |key: &str, bytes: Vec<u8>| probe.session.put(key, bytes).wait().unwrap();
     let key = keys::outcome_key("pushoff", &t.id);
     let good = |agent: &str, outcome: RolloutOutcome| TrialOutcome {
@@ -305,6 +324,7 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
         trial: t.id.clone(),
         lease: t.lease,
         agent: agent.into(),
+        secret: t.secret.clone(),
         outcome,
     };
     // A failed rollout (no contact) carries its documented finite cost and flags: not refused.
@@ -315,14 +335,19 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     ghost.trial.generation = 99;
     put(&keys::outcome_key("pushoff", &ghost.trial), ghost.to_json());
     put(&key, good("intruder", failed.clone()).to_json());
+    // Another agent answering with the holder's id and lease number (in every reply) but not
+    // the lease's secret.
+    let forged = TrialOutcome { secret: "00112233445566778899aabbccddeeff".into(), ..good("tester", failed.clone()) };
+    put(&key, forged.to_json());
     put(&key, b"{\"schema_version\": 1, \"trial\": 7".to_vec());
     put(&key, good("tester", nan).to_json());
     put(&key, good("tester", failed.clone()).to_json());
-    let s = wait_for(LONG, "five outcomes handled", &[&server], || {
-        probe.status().filter(|s| s.trials.rejected.total() + s.trials.completed >= 5)
+    let s = wait_for(LONG, "six outcomes handled", &[&server], || {
+        probe.status().filter(|s| s.trials.rejected.total() + s.trials.completed >= 6)
     });
     let r = s.trials.rejected;
-    assert_eq!((r.unknown_trial, r.not_lease_holder, r.malformed, r.invalid), (1, 1, 1, 1), "{s:?}");
+    assert_eq!((r.unknown_trial, r.not_lease_holder, r.malformed, r.invalid), (1, 2, 1, 1), "{s:?}");
+    assert_eq!(s.leases_refused, 2, "{s:?}");
     assert_eq!((s.trials.completed, s.evaluations), (1, 1), "only the holder's valid outcome counted");
     drop(server);
 }

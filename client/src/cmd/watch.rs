@@ -133,7 +133,12 @@ pub fn status(net: &CommonArgs, json: bool, timeout: Duration) -> anyhow::Result
         server.agents.len(),
         server.agents.join(", ")
     );
-    outln!("trials: {} queued, {} leased; {t}", server.queued, server.leased);
+    outln!(
+        "trials: {} queued, {} leased; {t}; {} lease requests refused",
+        server.queued,
+        server.leased,
+        server.leases_refused
+    );
     for c in &campaigns {
         outln!("  {}", campaign_line(c));
     }
