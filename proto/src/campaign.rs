@@ -9,7 +9,9 @@ use crate::error::in_range;
 use crate::{Condition, Message as _, ProtoError, RolloutOutcome};
 
 /// Version of [`CampaignStatus`].
-pub const CAMPAIGN_STATUS_SCHEMA_VERSION: u32 = 1;
+/// Version 2 (2026-12-18) added the audit's counters (`audited`, `audit_failed`, `retracted`,
+/// `rejected.refused_agent`); version 1 is still read (the counters then 0).
+pub const CAMPAIGN_STATUS_SCHEMA_VERSION: u32 = 2;
 /// Version of [`CampaignsFile`].
 pub const CAMPAIGNS_FILE_SCHEMA_VERSION: u32 = 1;
 
@@ -47,12 +49,15 @@ pub struct RejectCounts {
     pub malformed: u64,
     /// A decoded outcome with impossible values (a NaN or infinite cost, out-of-range theta).
     pub invalid: u64,
+    /// From an agent the server refuses since an audit caught it.
+    #[serde(default)]
+    pub refused_agent: u64,
 }
 
 impl RejectCounts {
     /// All refusals.
     pub fn total(&self) -> u64 {
-        self.unknown_trial + self.not_lease_holder + self.malformed + self.invalid
+        self.unknown_trial + self.not_lease_holder + self.malformed + self.invalid + self.refused_agent
     }
 }
 
@@ -71,6 +76,16 @@ pub struct TrialCounters {
     pub rejected: RejectCounts,
     /// Trials whose campaign closed without their outcome (must stay 0).
     pub lost: u64,
+    /// Accepted outcomes the server ran again itself (the audit) and found as the agent said.
+    #[serde(default)]
+    pub audited: u64,
+    /// Audits whose rerun differed from what the agent said (its agent is refused from then on).
+    #[serde(default)]
+    pub audit_failed: u64,
+    /// Accepted outcomes taken back: those of a refused agent, and those of steps a campaign
+    /// ran again after their outcomes were taken back (their trials are issued again).
+    #[serde(default)]
+    pub retracted: u64,
 }
 
 impl TrialCounters {
@@ -84,6 +99,10 @@ impl TrialCounters {
         self.rejected.not_lease_holder += other.rejected.not_lease_holder;
         self.rejected.malformed += other.rejected.malformed;
         self.rejected.invalid += other.rejected.invalid;
+        self.rejected.refused_agent += other.rejected.refused_agent;
+        self.audited += other.audited;
+        self.audit_failed += other.audit_failed;
+        self.retracted += other.retracted;
         self.lost += other.lost;
     }
 }
@@ -95,7 +114,7 @@ impl std::fmt::Display for TrialCounters {
         let r = &self.rejected;
         write!(
             f,
-            "issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}), lost {}",
+            "issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}, refused agent {}), lost {}, audited {} ({} failed), taken back {}",
             self.issued,
             self.completed,
             self.reissued,
@@ -105,7 +124,11 @@ impl std::fmt::Display for TrialCounters {
             r.not_lease_holder,
             r.malformed,
             r.invalid,
-            self.lost
+            r.refused_agent,
+            self.lost,
+            self.audited,
+            self.audit_failed,
+            self.retracted
         )
     }
 }
@@ -152,6 +175,7 @@ pub struct CampaignStatus {
 impl crate::Message for CampaignStatus {
     const WHAT: &'static str = "campaign status";
     const SCHEMA_VERSION: u32 = CAMPAIGN_STATUS_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
 
     fn schema_version(&self) -> u32 {
         self.schema_version

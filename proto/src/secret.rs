@@ -76,6 +76,15 @@ impl LeaseKey {
         hex(&tag.as_ref()[..LEASE_SECRET_HEX_CHARS / 2])
     }
 
+    /// A number in [0, 1) drawn from `label` under the key: the same for the same key and label,
+    /// unknown to anyone without the key (which outcomes the server audits).
+    pub fn draw(&self, label: &str) -> f64 {
+        let tag = hmac::sign(&self.key, format!("pushoff-draw-v1\n{label}").as_bytes());
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&tag.as_ref()[..8]);
+        (u64::from_le_bytes(b) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
     /// Whether `secret` is the secret of lease `lease` of `trial` to `agent` (compared in time
     /// that does not depend on where it differs).
     pub fn verify(&self, secret: &str, lease: u64, trial: &TrialId, agent: &str) -> bool {
@@ -113,6 +122,12 @@ mod tests {
         assert_eq!(LeaseKey::from_hex(&key.to_hex()).unwrap().secret(5, &trial, "lab-pc"), s);
         assert!(LeaseKey::from_hex("00").is_err());
         assert!(LeaseKey::from_hex(&"zz".repeat(32)).is_err());
+        // Draws: the same for the same label, in [0, 1), about uniform.
+        assert_eq!(key.draw("x").to_bits(), key.draw("x").to_bits());
+        let draws: Vec<f64> = (0..2000).map(|i| key.draw(&i.to_string())).collect();
+        assert!(draws.iter().all(|d| (0.0..1.0).contains(d)));
+        let below = draws.iter().filter(|d| **d < 0.25).count();
+        assert!((400..600).contains(&below), "{below} of 2000 below 0.25");
         let a = LeaseKey::random().unwrap();
         let b = LeaseKey::random().unwrap();
         assert_ne!(a.to_hex(), b.to_hex());

@@ -19,7 +19,9 @@ use crate::{
 };
 
 /// Version of [`StateSnapshot`].
-pub const STATE_SNAPSHOT_SCHEMA_VERSION: u32 = 1;
+/// Version 2 (2026-12-18) added the audit's counters to each campaign's; version 1 is still
+/// read (the counters then 0).
+pub const STATE_SNAPSHOT_SCHEMA_VERSION: u32 = 2;
 
 /// Design points per normalised parameter, at most: after the copy-and-scale rollout a campaign
 /// evaluates the first `min(DESIGN_POINTS_PER_DIM x n, max_evaluations / 5)` Halton points (one
@@ -257,6 +259,7 @@ pub struct RngState {
 impl crate::Message for StateSnapshot {
     const WHAT: &'static str = "state snapshot";
     const SCHEMA_VERSION: u32 = STATE_SNAPSHOT_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = 1;
 
     fn schema_version(&self) -> u32 {
         self.schema_version

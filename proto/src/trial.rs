@@ -257,9 +257,13 @@ pub struct ServerStatus {
     pub leased_by_agent: std::collections::BTreeMap<String, u64>,
     /// Counters over all campaigns (and refusals that name no campaign).
     pub trials: TrialCounters,
-    /// Lease requests refused since this start (an unknown robot, no liveliness token).
+    /// Lease requests refused since this start (an unknown robot, no liveliness token, a
+    /// refused agent).
     #[serde(default)]
     pub leases_refused: u64,
+    /// Agents refused since an audit caught them (in the run, earlier starts included).
+    #[serde(default)]
+    pub refused_agents: Vec<String>,
 }
 
 impl crate::Message for ServerStatus {
@@ -286,6 +290,9 @@ pub struct RunSummary {
     pub starts: u64,
     /// Agents seen during the run.
     pub agents_seen: Vec<String>,
+    /// Agents refused since an audit caught them.
+    #[serde(default)]
+    pub refused_agents: Vec<String>,
     /// Wall time of the last start until every campaign was done, s.
     pub wall_s: f64,
 }
@@ -373,6 +380,14 @@ pub enum JournalEntry {
     Close {
         /// The campaign (`robot/condition`).
         campaign: String,
+    },
+    /// An agent refused from here on (an audit caught it): every outcome it gave in the run is
+    /// taken back, the campaigns run from the journal without them.
+    RefuseAgent {
+        /// The agent id.
+        agent: String,
+        /// Why (what the audit found).
+        reason: String,
     },
 }
 

@@ -299,8 +299,17 @@ fn samples() -> Vec<Sample> {
             completed: 73,
             reissued: 2,
             duplicates: 1,
-            rejected: RejectCounts { unknown_trial: 1, not_lease_holder: 0, malformed: 2, invalid: 1 },
+            rejected: RejectCounts {
+                unknown_trial: 1,
+                not_lease_holder: 0,
+                malformed: 2,
+                invalid: 1,
+                refused_agent: 1,
+            },
             lost: 0,
+            audited: 2,
+            audit_failed: 1,
+            retracted: 4,
         },
     };
     let result = CampaignResult {
@@ -379,14 +388,24 @@ fn samples() -> Vec<Sample> {
         leased_by_agent: [("lab-pc-4211".to_owned(), 1), ("vm-2027-local0".to_owned(), 1)].into(),
         trials: TrialCounters { issued: 2892, completed: 2890, ..TrialCounters::default() },
         leases_refused: 1,
+        refused_agents: vec!["vm-2027-local0".into()],
     };
     let summary_msg = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,
         campaigns: 36,
         evaluations: 8604,
-        trials: TrialCounters { issued: 8610, completed: 8604, reissued: 6, ..TrialCounters::default() },
+        trials: TrialCounters {
+            issued: 8610,
+            completed: 8604,
+            reissued: 6,
+            audited: 170,
+            audit_failed: 1,
+            retracted: 12,
+            ..TrialCounters::default()
+        },
         starts: 2,
-        agents_seen: vec!["lab-pc-4211".into()],
+        agents_seen: vec!["lab-pc-4211".into(), "vm-2027-local0".into()],
+        refused_agents: vec!["vm-2027-local0".into()],
         wall_s: 275.5,
     };
     let run_plan = RunPlan {
@@ -437,6 +456,14 @@ fn samples() -> Vec<Sample> {
         entry(
             "journal_entry_close",
             JournalEntry::Close { campaign: "pushbot/walking-0-45".into() },
+            serde::<JournalEntry>,
+        ),
+        entry(
+            "journal_entry_refuse_agent",
+            JournalEntry::RefuseAgent {
+                agent: "vm-2027-local0".into(),
+                reason: "the audit of pushbot/walking-0-45/run0/3/2: the agent said cost_total Some(12.5), the server's rerun gives Some(48.25)".into(),
+            },
             serde::<JournalEntry>,
         ),
         entry("skill_library", library, msg::<SkillLibrary>),
@@ -631,7 +658,7 @@ mod round_trip {
         }
 
     fn counters() -> impl Strategy<Value = TrialCounters> {
-        (any::<[u32; 9]>()).prop_map(|c| TrialCounters {
+        (any::<[u32; 13]>()).prop_map(|c| TrialCounters {
             issued: c[0].into(),
             completed: c[1].into(),
             reissued: c[2].into(),
@@ -641,8 +668,12 @@ mod round_trip {
                 not_lease_holder: c[5].into(),
                 malformed: c[6].into(),
                 invalid: c[7].into(),
+                refused_agent: c[9].into(),
             },
             lost: c[8].into(),
+            audited: c[10].into(),
+            audit_failed: c[11].into(),
+            retracted: c[12].into(),
         })
     }
 
@@ -735,9 +766,10 @@ mod round_trip {
             let files = RobotFiles::new(&o.robot, &text.0, &text.1);
             prop_assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);
             serde_round_trip(&ServerStatus { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, campaigns_done: g / 2, evaluations: lease,
-                agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters, leases_refused: g });
+                agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters, leases_refused: g,
+                refused_agents: robots.clone() });
             serde_round_trip(&RunSummary { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, evaluations: lease, trials: counters,
-                starts: seed, agents_seen: robots.clone(), wall_s: th.0 });
+                starts: seed, agents_seen: robots.clone(), refused_agents: robots.clone(), wall_s: th.0 });
             serde_round_trip(&RunPlan { schema_version: TRIAL_SCHEMA_VERSION, robots, conditions: vec![o.condition], seed,
                 max_evaluations: g, lease_ms: lease, weights: Some([th.0.abs() + 1.0, 0.01, 1.0]), time_exponent: Some([0.0, 2.0]) });
         }

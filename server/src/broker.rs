@@ -24,8 +24,8 @@ use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::snapshot::{STATE_SNAPSHOT_SCHEMA_VERSION, StateSnapshot};
 use pushoff_proto::{
     CampaignId, CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
-    ProtoError, RejectCounts, RobotSummary, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, Trial,
-    TrialCounters, TrialId, TrialOutcome, keys,
+    ProtoError, RejectCounts, RobotSummary, RolloutOutcome, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION,
+    Trial, TrialCounters, TrialId, TrialOutcome, keys,
 };
 
 use crate::campaign::{Campaign, CampaignError, ParameterSpace, Stopping, Told, TrialSpec};
@@ -41,13 +41,30 @@ pub struct BrokerSettings {
     pub early_close_fraction: f64,
     /// What a lease request without work is told to wait, ms.
     pub retry_after_ms: u64,
+    /// Share of accepted outcomes the server runs again itself to check the agent's word (0: no
+    /// audit). Which ones is drawn under the lease key, so no agent can tell.
+    pub audit_fraction: f64,
 }
 
 impl Default for BrokerSettings {
     fn default() -> Self {
-        BrokerSettings { lease_ms: 60_000, max_reissues: 3, early_close_fraction: 0.85, retry_after_ms: 250 }
+        BrokerSettings {
+            lease_ms: 60_000,
+            max_reissues: 3,
+            early_close_fraction: 0.85,
+            retry_after_ms: 250,
+            audit_fraction: 0.0,
+        }
     }
 }
+
+/// Relative tolerance of an audit: the agent's costs and the server's rerun's must agree to this
+/// share of the larger (and 1e-9 absolute), their flags exactly. Rollouts of one build are
+/// deterministic, so an honest agent of the same build agrees to the last bit.
+pub const AUDIT_TOLERANCE: f64 = 1e-6;
+
+/// The share of accepted outcomes `pushoff-server run` audits unless told otherwise (`--audit`).
+pub const DEFAULT_AUDIT: f64 = 0.02;
 
 /// Why an outcome was refused (each kind has its counter in [`RejectCounts`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -95,6 +112,14 @@ pub enum Refusal {
         /// The agent.
         agent: String,
     },
+    /// From an agent the server refuses since an audit caught it.
+    #[error("outcome for {trial} from {agent}, which is refused since an audit caught it")]
+    RefusedAgent {
+        /// The trial.
+        trial: String,
+        /// The agent.
+        agent: String,
+    },
     /// The journal could not be written: the outcome is not accepted (the agent's trial will be
     /// re-issued when its lease ends).
     #[error("journal: {0}")]
@@ -122,6 +147,14 @@ pub enum LeaseRefusal {
         /// The run's robots, comma-separated.
         known: String,
     },
+    /// The agent was caught by an audit and is refused from then on.
+    #[error("agent {agent} is refused: {reason}")]
+    RefusedAgent {
+        /// The agent id.
+        agent: String,
+        /// What the audit found.
+        reason: String,
+    },
     /// The agent named holds no liveliness token the server sees.
     #[error(
         "agent {agent} holds no liveliness token: declare {{prefix}}/agent/{agent} before leasing (a just-declared token may take a moment to reach the server: ask again)"
@@ -143,6 +176,65 @@ pub struct Accepted {
     pub improved: bool,
     /// Whether the campaign is now done.
     pub done: bool,
+    /// The outcome drawn for an audit: run it again and give the result to [`Broker::audited`].
+    pub audit: Option<AuditJob>,
+}
+
+/// An accepted outcome to check: the server runs its trial again and compares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AuditJob {
+    /// The campaign's index.
+    pub campaign: usize,
+    /// The outcome as the agent gave it.
+    pub outcome: TrialOutcome,
+}
+
+/// What an audit found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AuditVerdict {
+    /// The agent's outcome agrees with the rerun.
+    Agrees,
+    /// It does not: the agent is refused from now on and its outcomes taken back.
+    Caught {
+        /// The agent.
+        agent: String,
+        /// What differed.
+        reason: String,
+        /// Accepted outcomes taken back (its own, and those of steps run again).
+        retracted: u64,
+    },
+    /// Its agent was refused already (by an earlier audit).
+    AlreadyRefused,
+}
+
+/// Whether an agent's outcome and the server's rerun of its trial agree: flags exactly, costs to
+/// [`AUDIT_TOLERANCE`]. `None` when they do, else what differs.
+pub fn audit_difference(said: &RolloutOutcome, rerun: &RolloutOutcome) -> Option<String> {
+    let close = |a: f64, b: f64| (a - b).abs() <= AUDIT_TOLERANCE * a.abs().max(b.abs()) + 1e-9;
+    let close_opt = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) => close(a, b),
+        (None, None) => true,
+        _ => false,
+    };
+    let flags = |o: &RolloutOutcome| (o.contact, o.blew_up, o.fell);
+    if flags(said) != flags(rerun) {
+        return Some(format!(
+            "the agent said contact/blew_up/fell {:?}, the server's rerun gives {:?}",
+            flags(said),
+            flags(rerun)
+        ));
+    }
+    let pairs = [
+        ("cost_total", Some(said.cost_total), Some(rerun.cost_total)),
+        ("cost_position", said.cost_position, rerun.cost_position),
+        ("cost_angle", said.cost_angle, rerun.cost_angle),
+        ("cost_heading", said.cost_heading, rerun.cost_heading),
+        ("impulse_n_s", Some(said.impulse_n_s), Some(rerun.impulse_n_s)),
+    ];
+    pairs
+        .iter()
+        .find(|(_, a, b)| !close_opt(*a, *b))
+        .map(|(name, a, b)| format!("the agent said {name} {a:?}, the server's rerun gives {b:?}"))
 }
 
 /// Where accepted outcomes and early closes are written before they take effect.
@@ -200,6 +292,15 @@ pub struct Broker {
     journal_entries: u64,
     lease_key: LeaseKey,
     leases_refused: u64,
+    /// Every campaign as it started, to run again from the journal without a refused agent.
+    initial: Vec<Campaign>,
+    /// Accepted outcomes, early closes and refusals of agents of the run, in journal order
+    /// (earlier starts included).
+    history: Vec<JournalEntry>,
+    /// Agents refused since an audit caught them, with why.
+    refused: std::collections::BTreeMap<String, String>,
+    /// Audit jobs handed out and not yet answered (this start's).
+    audits_outstanding: u64,
 }
 
 impl std::fmt::Debug for Broker {
@@ -257,6 +358,7 @@ impl Broker {
             }
         }
         let by_name = slots.iter().enumerate().map(|(i, s)| (s.campaign.id().clone(), i)).collect();
+        let initial = slots.iter().map(|s| s.campaign.clone()).collect();
         let mut b = Broker {
             settings,
             plan: plan.clone(),
@@ -276,6 +378,10 @@ impl Broker {
             journal_entries: 0,
             lease_key: LeaseKey::random()?,
             leases_refused: 0,
+            initial,
+            history: Vec::new(),
+            refused: std::collections::BTreeMap::new(),
+            audits_outstanding: 0,
         };
         b.refill();
         Ok(b)
@@ -338,34 +444,173 @@ impl Broker {
     pub fn replay(&mut self, entries: impl IntoIterator<Item = JournalEntry>) {
         for entry in entries {
             self.journal_entries += 1;
+            self.history.push(entry.clone());
             match entry {
                 JournalEntry::Outcome { outcome } => {
-                    let id = outcome.trial.clone();
-                    let Some(&k) = self.by_name.get(id.campaign_id()) else {
-                        tracing::warn!(trial = %id, "journal entry for a campaign not in the plan, skipped");
+                    if self.refused.contains_key(&outcome.agent) {
                         continue;
-                    };
-                    let slot = &mut self.slots[k];
-                    match slot.campaign.tell(&id, outcome.outcome) {
-                        Ok(_) => {
-                            slot.completed.insert(id);
-                            slot.counters.completed += 1;
-                        }
-                        Err(e) => tracing::warn!("journal entry no longer applies, skipped: {e}"),
+                    }
+                    if let Some(k) = self.retell(&outcome) {
+                        self.slots[k].counters.completed += 1;
                     }
                 }
-                JournalEntry::Close { campaign } => {
-                    if let Some(&k) = self.by_name.get(campaign.as_str())
-                        && let Err(e) = self.slots[k].campaign.close_step(0.0)
-                    {
-                        tracing::warn!("journaled close no longer applies, skipped: {e}");
-                    }
+                JournalEntry::Close { campaign } => self.reclose(&campaign),
+                JournalEntry::RefuseAgent { agent, reason } => {
+                    self.refused.insert(agent, reason);
+                    self.rewind();
                 }
             }
         }
         self.queue.clear();
         self.specs.clear();
         self.refill();
+    }
+
+    /// Remembers journal entries a snapshot already holds (written before it): the campaigns are
+    /// not told again, but a later rewind runs them, and their refused agents stay refused.
+    pub fn remember(&mut self, entries: impl IntoIterator<Item = JournalEntry>) {
+        for entry in entries {
+            if let JournalEntry::RefuseAgent { agent, reason } = &entry {
+                self.refused.insert(agent.clone(), reason.clone());
+            }
+            self.history.push(entry);
+        }
+    }
+
+    /// Tells a journaled outcome to its campaign again (a replay, a rewind) when it still
+    /// applies: its trial pending with the outcome's theta. Returns the campaign's index.
+    fn retell(&mut self, outcome: &TrialOutcome) -> Option<usize> {
+        let id = &outcome.trial;
+        let Some(&k) = self.by_name.get(id.campaign_id()) else {
+            tracing::warn!(trial = %id, "journal entry for a campaign not in the plan, skipped");
+            return None;
+        };
+        let slot = &mut self.slots[k];
+        let o = &outcome.outcome;
+        let same = |s: &TrialSpec| {
+            // The bits of theta, as the broker checks an outcome against its trial.
+            s.id == *id
+                && s.phi_deg.to_bits() == o.phi_deg.to_bits()
+                && s.inv_k.to_bits() == o.inv_k.to_bits()
+                && s.time_exponent.map(f64::to_bits) == o.time_exponent.map(f64::to_bits)
+        };
+        if !slot.campaign.pending().iter().any(same) {
+            tracing::debug!(trial = %id, "journal entry no longer applies, skipped");
+            return None;
+        }
+        match slot.campaign.tell(id, o.clone()) {
+            Ok(_) => {
+                slot.completed.insert(id.clone());
+                Some(k)
+            }
+            Err(e) => {
+                tracing::warn!("journal entry no longer applies, skipped: {e}");
+                None
+            }
+        }
+    }
+
+    fn reclose(&mut self, campaign: &str) {
+        if let Some(&k) = self.by_name.get(campaign)
+            && let Err(e) = self.slots[k].campaign.close_step(0.0)
+        {
+            tracing::warn!("journaled close no longer applies, skipped: {e}");
+        }
+    }
+
+    /// Runs every campaign again from its start over the history without the refused agents'
+    /// outcomes: what an honest run would have told them so far. Outcomes no longer told are
+    /// counted as taken back; leases of trials no longer pending, and the refused agents'
+    /// leases, end (not counted as lost: their trials are issued again, or are no longer
+    /// wanted); the queue is made again.
+    fn rewind(&mut self) {
+        let before: Vec<usize> = self.slots.iter().map(|s| s.completed.len()).collect();
+        for (slot, start) in self.slots.iter_mut().zip(&self.initial) {
+            slot.campaign = start.clone();
+            slot.completed.clear();
+        }
+        let history = std::mem::take(&mut self.history);
+        for entry in &history {
+            match entry {
+                JournalEntry::Outcome { outcome } if !self.refused.contains_key(&outcome.agent) => {
+                    self.retell(outcome);
+                }
+                JournalEntry::Close { campaign } => self.reclose(campaign),
+                _ => {}
+            }
+        }
+        self.history = history;
+        for (slot, n) in self.slots.iter_mut().zip(before) {
+            let taken = (n as u64).saturating_sub(slot.completed.len() as u64);
+            slot.counters.retracted += taken;
+            slot.counters.completed = slot.counters.completed.saturating_sub(taken);
+        }
+        let pending: HashMap<TrialId, TrialSpec> =
+            self.slots.iter_mut().flat_map(|s| s.campaign.pending()).map(|p| (p.id.clone(), p)).collect();
+        let refused = &self.refused;
+        let specs = &self.specs;
+        self.leases.retain(|id, l| {
+            !refused.contains_key(&l.agent) && specs.get(id).is_some_and(|s| pending.get(id) == Some(s))
+        });
+        let leases = &self.leases;
+        self.specs.retain(|id, _| leases.contains_key(id));
+        self.handouts.retain(|id, _| leases.contains_key(id));
+        self.queue.clear();
+        self.refill();
+    }
+
+    /// Whether the accepted outcome of `trial` is drawn for an audit.
+    fn drawn_for_audit(&self, trial: &TrialId) -> bool {
+        let f = self.settings.audit_fraction;
+        f > 0.0 && self.lease_key.draw(&format!("audit\n{trial}")) < f
+    }
+
+    /// Takes the server's rerun of an audited outcome: when it agrees, counted; when it does not,
+    /// the agent is refused from now on (journaled), every outcome it gave in the run is taken
+    /// back and the campaigns run again from the journal without them.
+    pub fn audited(&mut self, job: &AuditJob, rerun: &RolloutOutcome) -> Result<AuditVerdict, Refusal> {
+        self.audits_outstanding = self.audits_outstanding.saturating_sub(1);
+        let agent = &job.outcome.agent;
+        if self.refused.contains_key(agent) {
+            return Ok(AuditVerdict::AlreadyRefused);
+        }
+        let Some(why) = audit_difference(&job.outcome.outcome, rerun) else {
+            self.slots[job.campaign].counters.audited += 1;
+            return Ok(AuditVerdict::Agrees);
+        };
+        self.slots[job.campaign].counters.audit_failed += 1;
+        let reason = format!("the audit of {}: {why}", job.outcome.trial);
+        let retracted = self.refuse_agent(agent, &reason)?;
+        Ok(AuditVerdict::Caught { agent: agent.clone(), reason, retracted })
+    }
+
+    /// Refuses `agent` from now on (journaled first) and takes back its outcomes; returns how
+    /// many accepted outcomes were taken back.
+    pub fn refuse_agent(&mut self, agent: &str, reason: &str) -> Result<u64, Refusal> {
+        let entry = JournalEntry::RefuseAgent { agent: agent.to_owned(), reason: reason.to_owned() };
+        self.journal.append(&entry).map_err(|e| Refusal::Journal(e.to_string()))?;
+        self.journal_entries += 1;
+        self.history.push(entry);
+        self.refused.insert(agent.to_owned(), reason.to_owned());
+        let before = self.counters().retracted;
+        self.rewind();
+        Ok(self.counters().retracted - before)
+    }
+
+    /// An audit job that will not be answered (the auditor is gone).
+    pub fn audit_abandoned(&mut self, job: &AuditJob) {
+        tracing::warn!(trial = %job.outcome.trial, "an audit was not run");
+        self.audits_outstanding = self.audits_outstanding.saturating_sub(1);
+    }
+
+    /// Audit jobs handed out (with accepted outcomes) and not yet answered.
+    pub fn audits_outstanding(&self) -> u64 {
+        self.audits_outstanding
+    }
+
+    /// Agents refused since an audit caught them.
+    pub fn refused_agents(&self) -> Vec<String> {
+        self.refused.keys().cloned().collect()
     }
 
     /// What a snapshot keeps now.
@@ -421,6 +666,8 @@ impl Broker {
             Some(LeaseRefusal::UnknownRobot { robot: r.to_owned(), known: known() })
         } else if !request.robots.is_empty() && !request.robots.iter().any(|r| self.plan.robots.contains(r)) {
             Some(LeaseRefusal::NoRobotOfTheRun { asked: request.robots.join(", "), known: known() })
+        } else if let Some(reason) = self.refused.get(&request.agent) {
+            Some(LeaseRefusal::RefusedAgent { agent: request.agent.clone(), reason: reason.clone() })
         } else if !self.agents.contains(&request.agent) {
             Some(LeaseRefusal::NoToken { agent: request.agent.clone() })
         } else {
@@ -476,7 +723,7 @@ impl Broker {
             LeaseReply::NoWork {
                 schema_version: TRIAL_SCHEMA_VERSION,
                 retry_after_ms: self.settings.retry_after_ms,
-                finished: self.all_done(),
+                finished: self.all_done() && self.audits_outstanding == 0,
             }
         } else {
             LeaseReply::Trials { schema_version: TRIAL_SCHEMA_VERSION, trials }
@@ -529,6 +776,10 @@ impl Broker {
             return Err(Refusal::UnknownTrial { trial: id.to_string() });
         };
         self.agent_seen(&t.agent);
+        if self.refused.contains_key(&t.agent) {
+            self.slots[k].counters.rejected.refused_agent += 1;
+            return Err(Refusal::RefusedAgent { trial: id.to_string(), agent: t.agent });
+        }
         if self.slots[k].completed.contains(&id) {
             self.slots[k].counters.duplicates += 1;
             return Err(Refusal::Duplicate { trial: id.to_string(), agent: t.agent });
@@ -563,10 +814,12 @@ impl Broker {
     fn accept(&mut self, k: usize, t: TrialOutcome) -> Result<Accepted, Refusal> {
         let id = t.trial.clone();
         let outcome = t.outcome.clone();
-        self.journal
-            .append(&JournalEntry::Outcome { outcome: Box::new(t) })
-            .map_err(|e| Refusal::Journal(e.to_string()))?;
+        let audit = self.drawn_for_audit(&id).then(|| AuditJob { campaign: k, outcome: t.clone() });
+        self.audits_outstanding += u64::from(audit.is_some());
+        let entry = JournalEntry::Outcome { outcome: Box::new(t) };
+        self.journal.append(&entry).map_err(|e| Refusal::Journal(e.to_string()))?;
         self.journal_entries += 1;
+        self.history.push(entry);
         let slot = &mut self.slots[k];
         let told = slot.campaign.tell(&id, outcome).map_err(|e: CampaignError| {
             // Checked above: a pending trial of this campaign, of its robot and condition.
@@ -585,7 +838,7 @@ impl Broker {
             self.drop_stale();
             self.refill();
         }
-        Ok(Accepted { campaign: k, step_closed, improved, done: self.slots[k].campaign.is_done() })
+        Ok(Accepted { campaign: k, step_closed, improved, done: self.slots[k].campaign.is_done(), audit })
     }
 
     /// Forgets queued and leased trials whose step closed without them (counted as lost).
@@ -643,11 +896,13 @@ impl Broker {
             if !matches!(probe.close_step(self.settings.early_close_fraction), Ok(true)) {
                 continue;
             }
-            if let Err(e) = self.journal.append(&JournalEntry::Close { campaign: name.clone() }) {
+            let entry = JournalEntry::Close { campaign: name.clone() };
+            if let Err(e) = self.journal.append(&entry) {
                 tracing::error!(campaign = %name, "cannot journal an early close: {e}");
                 continue;
             }
             self.journal_entries += 1;
+            self.history.push(entry);
             self.slots[k].campaign = probe;
             tracing::warn!(campaign = %name, "closed a generation early: a trial failed {max} times");
             self.drop_stale();
@@ -738,6 +993,7 @@ impl Broker {
             }),
             trials: self.counters(),
             leases_refused: self.leases_refused,
+            refused_agents: self.refused_agents(),
         }
     }
 

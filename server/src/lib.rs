@@ -67,7 +67,10 @@ mod store;
 mod studies;
 mod table3;
 
-pub use broker::{Accepted, Broker, BrokerSettings, Journal, LeaseRefusal, NoJournal, Refusal};
+pub use broker::{
+    AUDIT_TOLERANCE, Accepted, AuditJob, AuditVerdict, Broker, BrokerSettings, DEFAULT_AUDIT, Journal, LeaseRefusal,
+    NoJournal, Refusal, audit_difference,
+};
 pub use campaign::{
     Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, run_campaign,
     run_campaign_in,

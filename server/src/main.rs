@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_server::Stopping;
+use pushoff_server::{DEFAULT_AUDIT, Stopping};
 
 mod cmd;
 
@@ -60,6 +60,10 @@ enum Command {
         /// How long a trial's lease lasts, s (then it goes to another agent).
         #[arg(long, default_value_t = 60.0)]
         lease_s: f64,
+        /// Share of accepted outcomes the server runs again itself to check the agent's word, 0
+        /// to 1 (0: no audit); an agent caught once is refused and its outcomes taken back.
+        #[arg(long, default_value_t = DEFAULT_AUDIT)]
+        audit: f64,
         /// Exit once every campaign is done and the results are written.
         #[arg(long)]
         exit_when_done: bool,
@@ -210,6 +214,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             space,
             lease_s,
+            audit,
             exit_when_done,
             foxglove,
         } => {
@@ -225,6 +230,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 seed,
                 space,
                 lease_s,
+                audit,
                 exit_when_done,
                 foxglove,
             })

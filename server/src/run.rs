@@ -26,7 +26,7 @@ use pushoff_sim::agent::{AgentError, AgentOptions, RunningAgent, start_agent};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
-use crate::broker::{Broker, BrokerSettings, Refusal};
+use crate::broker::{AuditJob, AuditVerdict, Broker, BrokerSettings, Refusal};
 use crate::service::{publish_json, serve_improvement, serve_skills};
 use crate::state::{StateDir, StateError, write_atomic};
 use crate::store::SkillStore;
@@ -107,6 +107,8 @@ struct Shared {
     robots: Vec<(RobotFiles, Robot)>,
     clock: Instant,
     live: Option<Arc<pushoff_sim::LiveView>>,
+    /// Outcomes drawn for an audit, to the auditor's thread.
+    audits: Mutex<std::sync::mpsc::Sender<AuditJob>>,
 }
 
 impl Shared {
@@ -116,6 +118,69 @@ impl Shared {
 
     fn broker(&self) -> std::sync::MutexGuard<'_, Broker> {
         self.broker.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Sends an accepted outcome drawn for an audit to the auditor.
+    fn audit(&self, job: AuditJob) {
+        let sent = self.audits.lock().unwrap_or_else(std::sync::PoisonError::into_inner).send(job);
+        if let Err(unsent) = sent {
+            self.broker().audit_abandoned(&unsent.0);
+        }
+    }
+
+    /// The server's own rerun of an audited outcome, and what the broker makes of it. After an
+    /// agent is caught, every campaign's served theta and status are those of the campaigns as
+    /// they run again without it.
+    fn run_audit(&self, job: &AuditJob) {
+        let o = &job.outcome.outcome;
+        let Some((_, robot)) = self.robots.iter().find(|(f, _)| f.name == o.robot) else {
+            return self.broker().audit_abandoned(job);
+        };
+        let skill = self.broker().skill(job.campaign).clone();
+        let params = pushoff_sim::SkillParams { phi_deg: o.phi_deg, inv_k: o.inv_k, time_exponent: o.time_exponent };
+        let rerun = pushoff_sim::evaluate(robot, &skill, params, pushoff_sim::EvaluateOptions::default());
+        let verdict = self.broker().audited(job, &rerun);
+        match verdict {
+            Ok(AuditVerdict::Caught { agent, reason, retracted }) => {
+                tracing::warn!(%agent, "agent refused from now on: {reason}; {retracted} accepted outcomes taken back");
+                outln!(
+                    "run: agent {agent} refused ({reason}); {retracted} accepted outcomes taken back, their trials issued again"
+                );
+                self.republish_all();
+            }
+            Ok(AuditVerdict::Agrees | AuditVerdict::AlreadyRefused) => {}
+            Err(e) => tracing::error!("an audit could not be journaled: {e}"),
+        }
+    }
+
+    /// Serves every campaign's best as it stands now (after a rewind) and publishes the
+    /// statuses.
+    fn republish_all(&self) {
+        let rows: Vec<_> = {
+            let b = self.broker();
+            (0..b.len())
+                .map(|k| {
+                    let c = b.campaign(k);
+                    let best = c.best().filter(|o| o.succeeded()).cloned();
+                    (b.status(k), best, c.evaluations(), c.space().weights)
+                })
+                .collect()
+        };
+        for (status, best, evaluations, weights) in rows {
+            let theta = best.as_ref().map(|b| (crate::store::optimised_theta(b, evaluations), b.objective(&weights)));
+            let answer = {
+                let mut guard = self.store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if guard.replace_theta(&status.robot, &status.condition, theta) {
+                    guard.answer(&status.robot, &status.condition).ok()
+                } else {
+                    None
+                }
+            };
+            if let Some(answer) = answer {
+                publish_json(&self.session, &keys::skill_key(&self.prefix, &status.robot, &status.condition), &answer);
+            }
+            publish_json(&self.session, &keys::campaign_key(&self.prefix, &status.robot, &status.condition), &status);
+        }
     }
 
     /// After an accepted outcome: serve and publish an improvement, publish the status.
@@ -226,6 +291,9 @@ fn declare_outcomes(shared: &Arc<Shared>) -> Result<zenoh::pubsub::Subscriber<()
                 Ok(a) => {
                     if a.step_closed {
                         s.published_outcome(a.campaign, a.improved, a.done);
+                    }
+                    if let Some(job) = a.audit {
+                        s.audit(job);
                     }
                 }
                 Err(Refusal::Duplicate { trial, agent }) => {
@@ -349,7 +417,9 @@ fn resumed_broker(
         broker.restore(snapshot)?;
     }
     let replayed = entries.len() - skip;
-    broker.replay(entries.into_iter().skip(skip));
+    let mut entries = entries.into_iter();
+    broker.remember(entries.by_ref().take(skip));
+    broker.replay(entries);
     if epoch > 1 {
         let s = broker.server_status();
         outln!(
@@ -477,6 +547,7 @@ pub fn run(
     let config = options.net.zenoh_config()?;
     let session = options.net.open()?;
     let store = Arc::new(RwLock::new(store));
+    let (audit_tx, audit_rx) = std::sync::mpsc::channel::<AuditJob>();
     let service = serve_skills(&session, store.clone(), &options.net.prefix)?;
     let shared = Arc::new(Shared {
         session: session.clone(),
@@ -486,7 +557,24 @@ pub fn run(
         robots: files,
         clock: Instant::now(),
         live: options.live.clone(),
+        audits: Mutex::new(audit_tx),
     });
+    let auditor_stop = Arc::new(AtomicBool::new(false));
+    let auditor = {
+        let (s, stop) = (shared.clone(), auditor_stop.clone());
+        std::thread::Builder::new()
+            .name("auditor".into())
+            .spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    match audit_rx.recv_timeout(Duration::from_millis(200)) {
+                        Ok(job) => s.run_audit(&job),
+                        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                    }
+                }
+            })
+            .map_err(|e| NetError::Open { message: format!("cannot start the auditor thread: {e}") })?
+    };
     let declared = Declared {
         _lease: declare_lease(&shared)?,
         _outcomes: declare_outcomes(&shared)?,
@@ -518,6 +606,10 @@ pub fn run(
     agent_stop.store(true, Ordering::SeqCst);
     for a in agents {
         a.join();
+    }
+    auditor_stop.store(true, Ordering::SeqCst);
+    if auditor.join().is_err() {
+        tracing::error!("the auditor thread panicked");
     }
     state.save_snapshot(&shared.broker().snapshot())?;
     drop(declared);
@@ -556,7 +648,9 @@ fn supervise(
             if n > 0 {
                 tracing::info!("{n} leases ended without an outcome: their trials go to other agents");
             }
-            (b.server_status(), b.all_done())
+            // The results wait for the audits of outcomes already accepted: one of them may
+            // take a campaign back.
+            (b.server_status(), b.all_done() && b.audits_outstanding() == 0)
         };
         // Once a second the view shows the server's status and every campaign's, so a viewer
         // that connects mid-run sees the whole run at once, not only the campaigns that move.
@@ -618,6 +712,7 @@ fn finish(
         trials: status.trials,
         starts: epoch,
         agents_seen,
+        refused_agents: status.refused_agents.clone(),
         wall_s,
     };
     write_atomic(&options.out.join("run-summary.json"), summary.to_json_pretty().as_bytes())?;

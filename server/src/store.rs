@@ -203,6 +203,33 @@ impl SkillStore {
         better
     }
 
+    /// Serves `best` (a theta and its rank) for `robot` on `condition` whatever it held, or the
+    /// copy-and-scale theta for `None` (a campaign rewound to before its first success); true
+    /// when it changed (the robot's revision then increases).
+    pub fn replace_theta(&mut self, robot: &str, condition: &Condition, best: Option<(Theta, f64)>) -> bool {
+        let Some(summary) = self.robots.get(robot) else { return false };
+        let Some(skill) = self.library.get(condition) else { return false };
+        let copy = retarget::copy_and_scale(summary, skill);
+        let key = (robot.to_owned(), condition.name());
+        let Some(held) = self.thetas.get_mut(robot).and_then(|per| per.get_mut(&condition.name())) else {
+            return false;
+        };
+        let (theta, rank) = match best {
+            Some((theta, rank)) => (theta, Some(rank)),
+            None => (copy, None),
+        };
+        if *held == theta && self.ranks.get(&key).copied().map(f64::to_bits) == rank.map(f64::to_bits) {
+            return false;
+        }
+        *held = theta;
+        match rank {
+            Some(r) => self.ranks.insert(key, r),
+            None => self.ranks.remove(&key),
+        };
+        *self.revisions.entry(robot.to_owned()).or_default() += 1;
+        true
+    }
+
     fn blend_cached(&self, parts: &[(&ConditionSkill, f64)], condition: &Condition) -> Option<ConditionSkill> {
         let speed = u64::from(condition.speed == Speed::Jogging);
         self.blend_cached_as((speed, condition.entry_deg.to_bits(), condition.exit_deg.to_bits()), parts, condition)

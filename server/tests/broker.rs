@@ -11,7 +11,7 @@ use pushoff_proto::{
     JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, Step,
     TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
 };
-use pushoff_server::{Broker, BrokerSettings, Journal, LeaseRefusal, Refusal, Stopping};
+use pushoff_server::{AuditVerdict, Broker, BrokerSettings, Journal, LeaseRefusal, Refusal, Stopping};
 use pushoff_sim::shipped;
 
 /// A journal that keeps its entries in memory.
@@ -420,13 +420,17 @@ fn the_state_folder_keeps_a_versioned_snapshot_and_refuses_a_broken_one() {
     assert_eq!(state.snapshot().unwrap().as_ref(), Some(&snapshot));
     let path = dir.path().join("snapshot.json");
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.starts_with("{\"schema_version\":1,"), "{}", &text[..40]);
-    std::fs::write(&path, text.replacen("\"schema_version\":1,", "", 1)).unwrap();
-    assert_eq!(state.snapshot().unwrap().as_ref(), Some(&snapshot), "an unversioned snapshot reads as version 1");
+    assert!(text.starts_with("{\"schema_version\":2,"), "{}", &text[..40]);
+    // Version 1 (before the audit's counters) still reads, and so does one without a version.
+    let v1 = pushoff_proto::snapshot::StateSnapshot { schema_version: 1, ..snapshot.clone() };
+    std::fs::write(&path, text.replacen("\"schema_version\":2,", "\"schema_version\":1,", 1)).unwrap();
+    assert_eq!(state.snapshot().unwrap().as_ref(), Some(&v1));
+    std::fs::write(&path, text.replacen("\"schema_version\":2,", "", 1)).unwrap();
+    assert_eq!(state.snapshot().unwrap().as_ref(), Some(&v1), "an unversioned snapshot reads as version 1");
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();
     let torn = state.snapshot().unwrap_err().to_string();
     assert!(torn.contains("snapshot.json"), "{torn}");
-    std::fs::write(&path, text.replacen("\"schema_version\":1,", "\"schema_version\":9,", 1)).unwrap();
+    std::fs::write(&path, text.replacen("\"schema_version\":2,", "\"schema_version\":9,", 1)).unwrap();
     let newer = state.snapshot().unwrap_err().to_string();
     assert!(newer.contains("schema_version 9"), "{newer}");
     let mut wrong = snapshot.clone();
@@ -441,4 +445,115 @@ fn the_state_folder_keeps_a_versioned_snapshot_and_refuses_a_broken_one() {
     let e = b.restore(swapped).unwrap_err().to_string();
     assert!(e.contains("another order"), "{e}");
     assert_eq!(b.snapshot(), before, "a refused snapshot changes nothing");
+}
+
+/// The audit: a forging agent whose made-up costs were told to the campaigns (and moved them on)
+/// is caught when one of its outcomes is checked, refused from then on, every outcome it gave is
+/// taken back and the campaigns run again from the journal without them; the run then ends as
+/// an honest run ends, and a restart from the journal ends there too.
+#[test]
+fn a_forger_caught_by_an_audit_is_refused_and_the_run_ends_as_an_honest_one() {
+    let plan = plan(40);
+    let audited = BrokerSettings { lease_ms: plan.lease_ms, audit_fraction: 1.0, ..BrokerSettings::default() };
+    let lib = shipped::library().unwrap();
+    let robot = shipped::robot("pushbot").unwrap();
+    let hash = RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
+    let journal = VecJournal::default();
+    let mut b =
+        Broker::new(&plan, &lib, &[(robot.summary(), hash.clone())], audited, Box::new(journal.clone()), 1).unwrap();
+    b.set_lease_key(LeaseKey::from_bytes([7; 32]));
+    b.agent_up("honest");
+    b.agent_up("forger");
+    // What a rollout really gives, as the server's own rerun sees it.
+    let rerun = |o: &RolloutOutcome| {
+        bowl(&Trial {
+            id: "pushbot/walking-0-45/run0/0/0".parse().unwrap(),
+            lease: 0,
+            robot: o.robot.clone(),
+            robot_hash: String::new(),
+            condition: o.condition,
+            skill_revision: 0,
+            phi_deg: o.phi_deg,
+            inv_k: o.inv_k,
+            lease_ms: 0,
+            time_exponent: o.time_exponent,
+            secret: String::new(),
+        })
+    };
+    // The forger and the honest agent share the work for a while; the audits are answered late,
+    // after the forger's costs have moved the campaigns on.
+    let mut jobs = Vec::new();
+    let mut now = 0;
+    for round in 0..8 {
+        for (agent, n) in [("forger", 3), ("honest", 64)] {
+            for t in trials(b.lease(&request(agent, n), None, now)) {
+                let mut o = bowl(&t);
+                if agent == "forger" {
+                    o.cost_total = (o.cost_total * 0.5 + f64::from(round)).min(9999.0);
+                }
+                let (key, bytes) = payload(&t, agent, o);
+                if let Some(job) = b.outcome("p", &key, &bytes).unwrap().audit {
+                    jobs.push(job);
+                }
+            }
+        }
+        now += 10;
+    }
+    assert!(jobs.iter().filter(|j| j.outcome.agent == "forger").count() >= 3, "the forger gave outcomes");
+    assert_eq!(b.audits_outstanding(), jobs.len() as u64);
+    let forged_told = b.counters().completed;
+    let mut caught = 0;
+    for job in &jobs {
+        match b.audited(job, &rerun(&job.outcome.outcome)).unwrap() {
+            AuditVerdict::Caught { agent, retracted, .. } => {
+                assert_eq!(agent, "forger");
+                assert!(retracted >= 3, "its outcomes, and those of the steps they led to, are taken back");
+                caught += 1;
+            }
+            AuditVerdict::Agrees => assert_eq!(job.outcome.agent, "honest"),
+            AuditVerdict::AlreadyRefused => assert_eq!(job.outcome.agent, "forger"),
+        }
+    }
+    assert_eq!(caught, 1, "caught once, then refused");
+    assert_eq!(b.audits_outstanding(), 0);
+    let s = b.server_status();
+    assert_eq!(s.refused_agents, vec!["forger".to_owned()]);
+    assert_eq!(s.trials.audit_failed, 1);
+    assert_eq!(s.trials.completed + s.trials.retracted, forged_told);
+    // Refused from now on: no lease, no outcome.
+    assert!(matches!(b.lease(&request("forger", 4), None, now), Err(LeaseRefusal::RefusedAgent { .. })));
+    let t = trials(b.lease(&request("honest", 1), None, now)).remove(0);
+    let forged = TrialOutcome {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        trial: t.id.clone(),
+        lease: t.lease,
+        agent: "forger".into(),
+        secret: t.secret.clone(),
+        outcome: bowl(&t),
+    };
+    let e = b.outcome("p", &keys::outcome_key("p", &t.id), &forged.to_json()).unwrap_err();
+    assert!(matches!(e, Refusal::RefusedAgent { .. } | Refusal::NotLeaseHolder { .. }), "{e}");
+    let (key, bytes) = payload(&t, "honest", bowl(&t));
+    b.outcome("p", &key, &bytes).unwrap();
+    // The honest agent finishes the run (its audits answered as they come): the results are an
+    // honest run's.
+    while !b.all_done() {
+        for t in trials(b.lease(&request("honest", 64), None, now)) {
+            let (key, bytes) = payload(&t, "honest", bowl(&t));
+            if let Some(job) = b.outcome("p", &key, &bytes).unwrap().audit {
+                assert_eq!(b.audited(&job, &rerun(&job.outcome.outcome)).unwrap(), AuditVerdict::Agrees);
+            }
+        }
+        now += 10;
+    }
+    let mut honest = broker(&plan, VecJournal::default(), 1);
+    drain(&mut honest, "a1", &mut 0);
+    assert_eq!(format!("{:?}", b.results()), format!("{:?}", honest.results()), "the run ends as an honest run");
+    assert_eq!(b.counters().lost, 0);
+    // A restart from the journal (the forger's outcomes, then its refusal, in it) ends there too.
+    let mut again = broker(&plan, VecJournal::default(), 2);
+    again.replay(journal.0.lock().unwrap().clone());
+    assert!(again.all_done());
+    assert_eq!(format!("{:?}", again.results()), format!("{:?}", honest.results()));
+    assert_eq!(again.refused_agents(), vec!["forger".to_owned()]);
 }

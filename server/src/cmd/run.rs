@@ -23,6 +23,7 @@ pub(crate) struct RunArgs {
     pub(crate) seed: u64,
     pub(crate) space: SpaceArgs,
     pub(crate) lease_s: f64,
+    pub(crate) audit: f64,
     pub(crate) exit_when_done: bool,
     pub(crate) foxglove: Option<String>,
 }
@@ -161,6 +162,11 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     let local_agents = args.local_agents.unwrap_or(cores);
     anyhow::ensure!(local_agents <= 4 * cores, "--local-agents {local_agents}: expected 0 to {}", 4 * cores);
     anyhow::ensure!(args.max_evals >= 1, "--max-evals must be at least 1");
+    anyhow::ensure!(
+        args.audit.is_finite() && (0.0..=1.0).contains(&args.audit),
+        "--audit {}: expected a share from 0 (no audit) to 1 (every outcome)",
+        args.audit
+    );
     prepare_out(&args.out)?;
     let stop = pushoff_proto::cli::stop_on_signals();
     let state = pushoff_server::StateDir::open(&args.state)?;
@@ -178,7 +184,11 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
         out: args.out.clone(),
         local_agents,
         exit_when_done: args.exit_when_done,
-        settings: pushoff_server::BrokerSettings { lease_ms: plan.lease_ms, ..Default::default() },
+        settings: pushoff_server::BrokerSettings {
+            lease_ms: plan.lease_ms,
+            audit_fraction: args.audit,
+            ..Default::default()
+        },
         snapshot_every: Duration::from_secs(2),
         live,
     };
