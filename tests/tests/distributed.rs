@@ -144,6 +144,101 @@ fn two_agents_complete_the_run_and_equal_the_offline_optimisation() {
     drop((a, b));
 }
 
+/// A forging agent (well-formed outcomes, each with its lease's secret, and costs made up
+/// without running anything) is caught by the audit, refused, its outcomes taken back and
+/// their trials issued again; an honest agent then finishes a run that equals the offline
+/// optimisation byte for byte.
+#[test]
+fn a_forging_agent_is_caught_by_the_audit_and_the_run_still_equals_the_offline_optimisation() {
+    let _one = serial();
+    let lab = Lab::new();
+    let mut server = lab.server("server", &["--exit-when-done", "--audit", "0.3"]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let forger = {
+        let endpoint = lab.endpoint.clone();
+        std::thread::spawn(move || forge(&endpoint))
+    };
+    let s =
+        wait_for(LONG, "the forger refused", &[&server], || probe.status().filter(|s| s.refused_agents == ["forger"]));
+    assert_eq!(s.trials.audit_failed, 1, "{s:?}");
+    assert!(s.trials.retracted >= 1, "its outcomes are taken back: {s:?}");
+    let (forged, refusal) = forger.join().unwrap();
+    assert!(forged >= 1, "the forger put outcomes");
+    assert!(refusal.contains("forger is refused"), "{refusal}");
+    let agent = lab.agent("agent-a");
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    let s = lab.summary().unwrap();
+    assert_eq!(s.refused_agents, ["forger"]);
+    assert!(s.trials.audited >= 1, "honest outcomes were audited too: {s:?}");
+    assert_eq!((s.trials.audit_failed, s.trials.lost), (1, 0));
+    assert!(server.output().contains("agent forger refused"), "{}", server.output());
+    assert_eq!(lab.table3(), offline_table3(), "the forger's costs reached the results");
+    drop(agent);
+}
+
+/// The forger of the test above: leases as agent `forger` (with its token) and puts made-up
+/// costs until its lease requests are refused. Returns the outcomes it put and the refusal.
+fn forge(endpoint: &str) -> (u64, String) {
+    let probe = Probe::connect(endpoint, "pushoff");
+    let _token = probe.session.liveliness().declare_token(keys::agent_key("pushoff", "forger")).wait().unwrap();
+    let request =
+        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "forger".into(), robots: vec![], max_trials: 4 };
+    let mut put = 0;
+    let deadline = std::time::Instant::now() + LONG;
+    while std::time::Instant::now() < deadline {
+        let Ok(replies) = probe
+            .session
+            .get(keys::lease_key("pushoff", "*"))
+            .payload(request.to_json())
+            .timeout(Duration::from_secs(2))
+            .wait()
+        else {
+            continue;
+        };
+        let Ok(reply) = replies.recv() else { continue };
+        let sample = match reply.result() {
+            Ok(sample) => sample,
+            Err(err) => {
+                let text = String::from_utf8_lossy(&err.payload().to_bytes()).into_owned();
+                if text.contains("is refused") {
+                    return (put, text);
+                }
+                std::thread::sleep(Duration::from_millis(50));
+                continue;
+            }
+        };
+        let Ok(LeaseReply::Trials { trials, .. }) = LeaseReply::from_json(&sample.payload().to_bytes()) else {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        };
+        for t in trials {
+            let outcome = RolloutOutcome {
+                cost_total: 1.0 + put as f64 * 1e-3,
+                pos_error_m: Some(0.01),
+                cost_position: Some(0.01),
+                cost_angle: Some(0.0),
+                cost_heading: Some(0.0),
+                contact: true,
+                first_contact_s: Some(0.5),
+                steps: 2500,
+                ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k)
+            };
+            let m = TrialOutcome {
+                schema_version: TRIAL_SCHEMA_VERSION,
+                trial: t.id.clone(),
+                lease: t.lease,
+                agent: "forger".into(),
+                secret: t.secret.clone(),
+                outcome,
+            };
+            probe.session.put(keys::outcome_key("pushoff", &t.id), m.to_json()).wait().unwrap();
+            put += 1;
+        }
+    }
+    (put, "never refused".into())
+}
+
 /// The three-parameter run (the time exponent tuned, the objective's weights of one's own),
 /// through two agents, equals the offline `optimize` of the same options byte for byte: the
 /// exponent travels in every trial and outcome, and the served skill carries it.

@@ -139,6 +139,9 @@ pub fn status(net: &CommonArgs, json: bool, timeout: Duration) -> anyhow::Result
         server.leased,
         server.leases_refused
     );
+    if !server.refused_agents.is_empty() {
+        outln!("refused agents (caught by the audit): {}", server.refused_agents.join(", "));
+    }
     for c in &campaigns {
         outln!("  {}", campaign_line(c));
     }
