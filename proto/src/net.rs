@@ -6,7 +6,7 @@
 //! router listens where it is told (default [`DEFAULT_ENDPOINT`], loopback), clients connect
 //! to it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use zenoh::Wait;
 
@@ -131,6 +131,20 @@ pub struct CommonArgs {
     /// Key prefix of the service.
     #[arg(long, default_value = crate::keys::DEFAULT_PREFIX)]
     pub prefix: String,
+    /// A folder made by `pushoff-server certs`: the configuration's TLS certificates, keys and
+    /// password dictionary named without a folder are its files, and what the configuration
+    /// does not name is filled from it (the CA; a router's `server` certificate; anyone else's
+    /// `--identity` certificate).
+    #[arg(long, value_name = "DIR")]
+    pub certs: Option<PathBuf>,
+    /// Which certificate of `--certs DIR` a client presents (default: agent-1 for an agent,
+    /// client-1 for a client).
+    #[arg(long, value_name = "NAME")]
+    pub identity: Option<String>,
+    /// Present user NAME (`agent` or `client`) with its password of `--certs DIR`'s users.txt,
+    /// to a server that checks passwords (config/server-acl.json5, server-tls-usrpwd.json5).
+    #[arg(long, value_name = "NAME", requires = "certs")]
+    pub user: Option<String>,
 }
 
 impl Default for CommonArgs {
@@ -142,6 +156,9 @@ impl Default for CommonArgs {
             listen: Vec::new(),
             mode: None,
             prefix: crate::keys::DEFAULT_PREFIX.to_owned(),
+            certs: None,
+            identity: None,
+            user: None,
         }
     }
 }
@@ -194,7 +211,114 @@ impl CommonArgs {
         if !self.connect.is_empty() {
             set(&mut config, "connect/endpoints", list(&self.connect))?;
         }
+        if let Some(dir) = &self.certs {
+            self.fill_from_certs(&mut config, dir)?;
+        }
         Ok(config)
+    }
+
+    /// The identity a client presents from `--certs DIR`: `--identity`, else `default`.
+    pub fn with_identity(mut self, default: &str) -> CommonArgs {
+        if self.identity.is_none() {
+            self.identity = Some(default.to_owned());
+        }
+        self
+    }
+
+    /// Fills `config` from the folder `dir` made by `pushoff-server certs` ([`certs`]).
+    fn fill_from_certs(&self, config: &mut zenoh::Config, dir: &Path) -> Result<(), NetError> {
+        let missing = |path: PathBuf| NetError::ConfigFile {
+            message: "not found (make the folder with `pushoff-server certs --out DIR`)".into(),
+            path,
+        };
+        let file = |name: &str| -> Result<String, NetError> {
+            let path = dir.join(name);
+            if path.is_file() { Ok(path.display().to_string()) } else { Err(missing(path)) }
+        };
+        let get = |config: &zenoh::Config, key: &str| -> Option<String> {
+            config.get_json(key).ok().and_then(|j| serde_json::from_str::<Option<String>>(&j).ok()).flatten()
+        };
+        let set = |config: &mut zenoh::Config, key: &'static str, value: &str| {
+            let json = serde_json::to_string(value).unwrap_or_default();
+            config.insert_json5(key, &json).map_err(|e| NetError::BadOption {
+                key,
+                value: value.to_owned(),
+                message: zenoh_message(&e),
+            })
+        };
+        const TLS: [&str; 5] = [
+            "transport/link/tls/root_ca_certificate",
+            "transport/link/tls/listen_certificate",
+            "transport/link/tls/listen_private_key",
+            "transport/link/tls/connect_certificate",
+            "transport/link/tls/connect_private_key",
+        ];
+        const DICTIONARY: &str = "transport/auth/usrpwd/dictionary_file";
+        // Files the configuration names without a folder are the folder's.
+        for key in TLS.into_iter().chain([DICTIONARY]) {
+            if let Some(name) = get(config, key).filter(|v| !v.contains('/')) {
+                let path = file(&name)?;
+                set(config, key, &path)?;
+            }
+        }
+        // What it does not name: the CA, and the certificate of who this is.
+        let router = get(config, "mode").as_deref() == Some("router");
+        let identity = if router {
+            certs::SERVER.to_owned()
+        } else {
+            self.identity.clone().unwrap_or_else(|| certs::client_name(1))
+        };
+        let own = [
+            (TLS[0], certs::CA_FILE.to_owned()),
+            (if router { TLS[1] } else { TLS[3] }, certs::cert_file(&identity)),
+            (if router { TLS[2] } else { TLS[4] }, certs::key_file(&identity)),
+        ];
+        for (key, name) in own {
+            if get(config, key).is_none() {
+                let path = file(&name)?;
+                set(config, key, &path)?;
+            }
+        }
+        // A client presents its certificate only with mTLS on its side too (a server that does
+        // not ask for one is not troubled by it).
+        if !router && config.get_json("transport/link/tls/enable_mtls").is_ok_and(|j| j == "null") {
+            config.insert_json5("transport/link/tls/enable_mtls", "true").map_err(|e| NetError::BadOption {
+                key: "transport/link/tls/enable_mtls",
+                value: "true".into(),
+                message: zenoh_message(&e),
+            })?;
+        }
+        // `--user`: that user with its password of the folder's dictionary.
+        if let Some(user) = &self.user {
+            let password = certs::password_of(&dir.join(certs::USERS_FILE), user)?;
+            set(config, "transport/auth/usrpwd/user", user)?;
+            set(config, "transport/auth/usrpwd/password", &password)?;
+        }
+        // A router's access rules name the folder's agents and clients by certificate.
+        if router && let Ok(json) = config.get_json("access_control/subjects") {
+            let mut subjects: Vec<serde_json::Value> = serde_json::from_str(&json).unwrap_or_default();
+            let mut changed = false;
+            for s in &mut subjects {
+                let role = match s.get("id").and_then(serde_json::Value::as_str) {
+                    Some("agents") => certs::AGENT,
+                    Some("clients") => certs::CLIENT,
+                    _ => continue,
+                };
+                if s.get("cert_common_names").is_some_and(|v| !v.is_null()) {
+                    s["cert_common_names"] = serde_json::Value::from(certs::names_in(dir, role));
+                    changed = true;
+                }
+            }
+            if changed {
+                let json = serde_json::to_string(&subjects).unwrap_or_default();
+                config.insert_json5("access_control/subjects", &json).map_err(|e| NetError::BadOption {
+                    key: "access_control/subjects",
+                    value: json.clone(),
+                    message: zenoh_message(&e),
+                })?;
+            }
+        }
+        Ok(())
     }
 
     /// Opens the session.
@@ -215,6 +339,70 @@ impl CommonArgs {
             })?;
         }
         zenoh::open(config).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
+    }
+}
+
+/// The files of a folder made by `pushoff-server certs`: `ca.pem` (the certificate authority),
+/// `{name}.pem` and `{name}-key.pem` of `server`, `agent-1`, `agent-2`, ... and `client-1`, ...
+/// (each certificate's common name is its name; the server's names its hosts as subject
+/// alternative names), and `users.txt` (`agent:PASSWORD` and `client:PASSWORD`).
+pub mod certs {
+    use std::path::Path;
+
+    use super::NetError;
+
+    /// The CA's certificate.
+    pub const CA_FILE: &str = "ca.pem";
+    /// The password dictionary (`user:password` lines).
+    pub const USERS_FILE: &str = "users.txt";
+    /// The server's name.
+    pub const SERVER: &str = "server";
+    /// The agents' role (certificates `agent-K`, user `agent`).
+    pub const AGENT: &str = "agent";
+    /// The clients' role (certificates `client-K`, user `client`).
+    pub const CLIENT: &str = "client";
+
+    /// The certificate file of `name`.
+    pub fn cert_file(name: &str) -> String {
+        format!("{name}.pem")
+    }
+
+    /// The private key file of `name`.
+    pub fn key_file(name: &str) -> String {
+        format!("{name}-key.pem")
+    }
+
+    /// The `k`-th agent's name.
+    pub fn agent_name(k: usize) -> String {
+        format!("{AGENT}-{k}")
+    }
+
+    /// The `k`-th client's name.
+    pub fn client_name(k: usize) -> String {
+        format!("{CLIENT}-{k}")
+    }
+
+    /// The names of the certificates of `role` in `dir`, sorted.
+    pub fn names_in(dir: &Path, role: &str) -> Vec<String> {
+        let prefix = format!("{role}-");
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter_map(|f| f.strip_suffix(".pem").map(str::to_owned))
+            .filter(|n| n.strip_prefix(&prefix).is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit())))
+            .collect();
+        names.sort_by_key(|n| n[prefix.len()..].parse::<u64>().unwrap_or(u64::MAX));
+        names
+    }
+
+    /// The password of `user` in the dictionary at `path`.
+    pub fn password_of(path: &Path, user: &str) -> Result<String, NetError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| NetError::ConfigFile { path: path.to_owned(), message: e.to_string() })?;
+        text.lines()
+            .find_map(|l| l.split_once(':').filter(|(u, _)| *u == user).map(|(_, p)| p.trim().to_owned()))
+            .ok_or_else(|| NetError::ConfigFile { path: path.to_owned(), message: format!("no user {user}") })
     }
 }
 

@@ -11,6 +11,7 @@ use pushoff_server::{DEFAULT_AUDIT, Stopping};
 
 mod cmd;
 
+use cmd::certs::{CertsArgs, certs};
 use cmd::optimize::{OptimizeArgs, explore, optimize, seeds_command};
 use cmd::run::{RunArgs, run_command};
 use cmd::serve::{ServeArgs, serve, write_schemas};
@@ -71,6 +72,25 @@ enum Command {
         /// agents' rollouts live on a Foxglove WebSocket server at HOST:PORT; off by default.
         #[arg(long)]
         foxglove: Option<String>,
+    },
+    /// Makes a throw-away certificate authority and, signed by it, the server's certificate (its
+    /// hosts as subject alternative names), agent-1..N and client-1..N certificates (their
+    /// names as common names, for access rules), and users.txt (a random password each for
+    /// users agent and client), into OUT: what `--certs OUT` fills a configuration from.
+    Certs {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The server's host names and addresses, comma-separated (those agents and clients
+        /// connect to, e.g. tls/192.168.1.10:7447).
+        #[arg(long, value_delimiter = ',', default_value = "localhost,127.0.0.1")]
+        hosts: Vec<String>,
+        /// Agent certificates to make.
+        #[arg(long, default_value_t = 2)]
+        agents: usize,
+        /// Client certificates to make.
+        #[arg(long, default_value_t = 1)]
+        clients: usize,
     },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
@@ -235,6 +255,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 foxglove,
             })
         }
+        Command::Certs { out, hosts, agents, clients } => certs(&CertsArgs { out, hosts, agents, clients }),
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
         Command::Optimize { inputs, out, seed, jobs, max_evals, space, profile, force_model } => {

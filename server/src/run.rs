@@ -86,6 +86,13 @@ pub struct RunReport {
     pub summary: Option<RunSummary>,
 }
 
+/// The user the server's own agents present when its configuration checks passwords: `agent`
+/// (its password of the `--certs` folder).
+fn local_user(net: &CommonArgs, config: &zenoh::Config) -> Option<String> {
+    let checks = config.get_json("transport/auth/usrpwd/dictionary_file").is_ok_and(|j| j != "null");
+    (net.certs.is_some() && checks).then(|| pushoff_proto::net::certs::AGENT.to_owned())
+}
+
 /// The endpoint local agents connect to: the first listen endpoint, with an any-address
 /// (`0.0.0.0`, `[::]`) turned into loopback.
 pub fn local_endpoint(net: &CommonArgs, config: &zenoh::Config) -> Option<String> {
@@ -492,6 +499,7 @@ pub fn write_results(
 /// Starts `n` local agents on their own sessions to `endpoint`.
 fn local_agents(
     net: &CommonArgs,
+    user: Option<&str>,
     endpoint: &str,
     robots: &[Robot],
     n: usize,
@@ -501,12 +509,17 @@ fn local_agents(
     let id = pushoff_sim::agent::default_agent_id();
     (0..n)
         .map(|k| {
+            // A server with certificates: its agents present the first agent's (and, when the
+            // server checks passwords, the agent user's).
             let net = CommonArgs {
                 config: None,
                 connect: vec![endpoint.to_owned()],
                 listen: Vec::new(),
                 mode: Some("client".into()),
                 prefix: net.prefix.clone(),
+                certs: net.certs.clone(),
+                identity: net.certs.as_ref().map(|_| pushoff_proto::net::certs::agent_name(1)),
+                user: user.map(str::to_owned),
             };
             let options = AgentOptions {
                 net,
@@ -596,7 +609,10 @@ pub fn run(
     let robots_only: Vec<Robot> = shared.robots.iter().map(|(_, r)| r.clone()).collect();
     let agents = match (&endpoint, options.local_agents) {
         (_, 0) => Vec::new(),
-        (Some(e), n) => local_agents(&options.net, e, &robots_only, n, &agent_stop, options.live.as_ref())?,
+        (Some(e), n) => {
+            let user = local_user(&options.net, &config);
+            local_agents(&options.net, user.as_deref(), e, &robots_only, n, &agent_stop, options.live.as_ref())?
+        }
         (None, _) => {
             tracing::warn!("no listen endpoint to connect local agents to: none started");
             Vec::new()

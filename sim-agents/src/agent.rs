@@ -367,7 +367,7 @@ pub fn start_agent(options: AgentOptions, stop: Arc<AtomicBool>) -> Result<Runni
     for r in &options.robots {
         keys::validate_robot_name(r)?;
     }
-    let net = options.net.clone().with_defaults("client");
+    let net = options.net.clone().with_defaults("client").with_identity(&pushoff_proto::net::certs::agent_name(1));
     let session = net.open_waiting()?;
     let prefix = net.prefix.clone();
     let token_key = keys::agent_key(&prefix, &options.id);

@@ -505,7 +505,7 @@ fn an_agent_with_only_its_binary_runs_a_robot_only_the_server_has() {
     assert!(text.contains("1 robots fetched"), "{text}\n{}", String::from_utf8_lossy(&output.stderr));
 }
 
-/// A Zenoh client configuration with the credentials of `user` (of `config/users.example.txt`).
+/// A Zenoh client configuration with the credentials `user` and `password`.
 fn credentials(dir: &Path, user: &str, password: &str) -> PathBuf {
     let file = dir.join(format!("{user}.json5"));
     let text = format!("{{ transport: {{ auth: {{ usrpwd: {{ user: \"{user}\", password: \"{password}\" }} }} }} }}");
@@ -517,18 +517,24 @@ fn credentials(dir: &Path, user: &str, password: &str) -> PathBuf {
 fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
     let _one = serial();
     let lab = Lab::new();
-    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
-    let users = config.join("users.example.txt").canonicalize().unwrap();
-    let acl = std::fs::read_to_string(config.join("server-acl.json5"))
-        .unwrap()
-        .replace("\"config/users.example.txt\"", &format!("{:?}", users.to_str().unwrap()));
-    let acl_file = lab.path().join("acl.json5");
-    std::fs::write(&acl_file, acl).unwrap();
+    let acl_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/server-acl.json5");
+    // No password ships: `certs` makes the dictionary, `--certs` points the config at it.
+    let certs = lab.path().join("certs");
+    let made = std::process::Command::new(binary("pushoff-server"))
+        .args(["certs", "--out", certs.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let users = std::fs::read_to_string(certs.join("users.txt")).unwrap();
+    let password =
+        |user: &str| users.lines().find_map(|l| l.strip_prefix(&format!("{user}:"))).unwrap().trim().to_owned();
     let out = lab.out();
     let args = [
         "run",
         "--config",
         acl_file.to_str().unwrap(),
+        "--certs",
+        certs.to_str().unwrap(),
         "--listen",
         &lab.endpoint,
         "--local-agents",
@@ -553,8 +559,14 @@ fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
     };
     std::thread::sleep(Duration::from_secs(1));
     assert!(anonymous.open().is_err(), "a session without credentials was let in");
+    let wrong = pushoff_proto::net::CommonArgs {
+        config: Some(credentials(lab.path(), "agent", "not-the-password")),
+        ..anonymous.clone()
+    };
+    assert!(wrong.open().is_err(), "a session with a wrong password was let in");
     // A client may ask for skills and the status, but cannot lease trials or put outcomes.
-    let client = Probe::connect_with(&lab.endpoint, "pushoff", Some(&credentials(lab.path(), "client", "change-me")));
+    let client =
+        Probe::connect_with(&lab.endpoint, "pushoff", Some(&credentials(lab.path(), "client", &password("client"))));
     wait_for(LONG, "the server's status, for a client", &[&server], || client.status());
     let skill =
         client.session.get("pushoff/skill/pushbot/walking/0/45").timeout(Duration::from_secs(2)).wait().unwrap();
@@ -566,7 +578,7 @@ fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
     assert!(lease.wait().unwrap().recv().is_err(), "a client got an answer to a lease request");
     client.session.put("pushoff/outcome/pushbot/walking-0-45/run-1~0~0", b"{}".to_vec()).wait().unwrap();
     // An agent with its credentials runs the campaign.
-    let agent_config = credentials(lab.path(), "agent", "change-me-too");
+    let agent_config = credentials(lab.path(), "agent", &password("agent"));
     let agent = Proc::spawn(
         &binary("pushoff-agent"),
         &["run", "--config", agent_config.to_str().unwrap(), "--connect", &lab.endpoint, "--id", "lab-agent"],

@@ -2,6 +2,7 @@
 //! and robots come from ([`Inputs`]), what campaigns search ([`SpaceArgs`]), the checked
 //! inputs ([`Loaded`]).
 
+pub(crate) mod certs;
 pub(crate) mod optimize;
 pub(crate) mod run;
 pub(crate) mod serve;

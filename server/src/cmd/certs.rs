@@ -1,0 +1,98 @@
+//! `certs`: a throw-away certificate authority for a lab network, and the certificates and
+//! passwords its server, agents and clients present (`--certs DIR` on every binary reads them).
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use pushoff_proto::net::certs as files;
+use pushoff_proto::outln;
+use rcgen::{
+    BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair, KeyUsagePurpose,
+};
+
+/// What `certs` was asked to make.
+pub(crate) struct CertsArgs {
+    pub(crate) out: std::path::PathBuf,
+    pub(crate) hosts: Vec<String>,
+    pub(crate) agents: usize,
+    pub(crate) clients: usize,
+}
+
+/// Writes `text` to `path`, readable by its owner only when `secret`.
+fn write(path: &Path, text: &str, secret: bool) -> anyhow::Result<()> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create(true).truncate(true);
+    #[cfg(unix)]
+    if secret {
+        std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+    }
+    let mut f = options.open(path).with_context(|| format!("{}", path.display()))?;
+    std::io::Write::write_all(&mut f, text.as_bytes()).with_context(|| format!("{}", path.display()))?;
+    Ok(())
+}
+
+/// A random password: 24 characters of `a-z A-Z 0-9`.
+fn password() -> anyhow::Result<String> {
+    use ring::rand::SecureRandom as _;
+    const ALPHABET: &[u8] = b"abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    let mut bytes = [0u8; 24];
+    ring::rand::SystemRandom::new().fill(&mut bytes).map_err(|_| anyhow::anyhow!("no random bytes from the system"))?;
+    Ok(bytes.iter().map(|b| ALPHABET[usize::from(*b) % ALPHABET.len()] as char).collect())
+}
+
+/// A certificate of `name` (its common name) for `usage`, with `hosts` as subject alternative
+/// names, signed by `issuer`; written as `DIR/{name}.pem` and `DIR/{name}-key.pem`.
+fn issue(
+    dir: &Path,
+    name: &str,
+    hosts: &[String],
+    usage: ExtendedKeyUsagePurpose,
+    issuer: &Issuer<'_, KeyPair>,
+) -> anyhow::Result<()> {
+    let key = KeyPair::generate()?;
+    let mut params = CertificateParams::new(hosts.to_vec()).with_context(|| format!("--hosts {}", hosts.join(",")))?;
+    params.distinguished_name.push(DnType::CommonName, name);
+    params.extended_key_usages = vec![usage];
+    params.key_usages = vec![KeyUsagePurpose::DigitalSignature];
+    let cert = params.signed_by(&key, issuer)?;
+    write(&dir.join(files::cert_file(name)), &cert.pem(), false)?;
+    write(&dir.join(files::key_file(name)), &key.serialize_pem(), true)
+}
+
+pub(crate) fn certs(args: &CertsArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(!args.hosts.is_empty(), "--hosts: give at least one host name or address of the server");
+    anyhow::ensure!((1..=1000).contains(&args.agents), "--agents {}: expected 1 to 1000", args.agents);
+    anyhow::ensure!((1..=1000).contains(&args.clients), "--clients {}: expected 1 to 1000", args.clients);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
+    let ca_key = KeyPair::generate()?;
+    let mut ca = CertificateParams::new(Vec::<String>::new())?;
+    ca.is_ca = IsCa::Ca(BasicConstraints::Constrained(0));
+    ca.distinguished_name.push(DnType::CommonName, "pushoff throw-away CA");
+    ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign, KeyUsagePurpose::DigitalSignature];
+    let ca_cert = ca.self_signed(&ca_key)?;
+    write(&args.out.join(files::CA_FILE), &ca_cert.pem(), false)?;
+    let issuer = Issuer::new(ca, ca_key);
+    issue(&args.out, files::SERVER, &args.hosts, ExtendedKeyUsagePurpose::ServerAuth, &issuer)?;
+    let mut names = Vec::new();
+    for (role, n) in [(files::AGENT, args.agents), (files::CLIENT, args.clients)] {
+        for k in 1..=n {
+            let name = format!("{role}-{k}");
+            issue(&args.out, &name, &[], ExtendedKeyUsagePurpose::ClientAuth, &issuer)?;
+            names.push(name);
+        }
+    }
+    let users = format!("{}:{}\n{}:{}\n", files::AGENT, password()?, files::CLIENT, password()?);
+    write(&args.out.join(files::USERS_FILE), &users, true)?;
+    outln!(
+        "certs: {} (the CA's certificate; its key is not kept), {} for {}, {} and {} for agents and clients, {} (a password each for users {} and {})",
+        args.out.join(files::CA_FILE).display(),
+        files::cert_file(files::SERVER),
+        args.hosts.join(", "),
+        names.len(),
+        files::key_file("NAME"),
+        files::USERS_FILE,
+        files::AGENT,
+        files::CLIENT
+    );
+    Ok(())
+}
