@@ -53,6 +53,8 @@ mod cmaes;
 #[cfg(feature = "sim")]
 mod explore;
 #[cfg(feature = "sim")]
+pub mod fuzz;
+#[cfg(feature = "sim")]
 mod local;
 #[cfg(feature = "sim")]
 mod report;

@@ -12,6 +12,7 @@ use pushoff_server::{DEFAULT_AUDIT, Stopping};
 mod cmd;
 
 use cmd::certs::{CertsArgs, certs};
+use cmd::fuzz::{FuzzArgs, fuzz_command};
 use cmd::optimize::{OptimizeArgs, explore, optimize, seeds_command};
 use cmd::run::{RunArgs, run_command};
 use cmd::serve::{ServeArgs, serve, write_schemas};
@@ -91,6 +92,31 @@ enum Command {
         /// Client certificates to make.
         #[arg(long, default_value_t = 1)]
         clients: usize,
+    },
+    /// Hostile input: seeded random and mutated bytes against every decoder an untrusted party
+    /// reaches (key parsers, every JSON message, robot TOML and URDF, MCAP recordings, C3D),
+    /// for --seconds each; prints inputs per second per target and saves any input that
+    /// panicked or took longer than --slow-ms (and then exits with an error).
+    Fuzz {
+        /// Seconds per target.
+        #[arg(long, default_value_t = 60.0)]
+        seconds: f64,
+        /// Targets, comma-separated (default: all of keys, messages, robot, mcap, c3d).
+        #[arg(long, value_delimiter = ',')]
+        targets: Vec<String>,
+        /// Seed of the mutations.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// A folder of extra seeds by extension (.json, .c3d, .mcap, .toml, .urdf, .key), such
+        /// as a lab's own C3D files.
+        #[arg(long)]
+        corpus: Option<PathBuf>,
+        /// Where inputs that panicked or were slow are saved.
+        #[arg(long, default_value = "fuzz-findings")]
+        out: PathBuf,
+        /// An input taking longer than this is saved as slow, ms.
+        #[arg(long, default_value_t = 1000.0)]
+        slow_ms: f64,
     },
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
@@ -256,6 +282,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             })
         }
         Command::Certs { out, hosts, agents, clients } => certs(&CertsArgs { out, hosts, agents, clients }),
+        Command::Fuzz { seconds, targets, seed, corpus, out, slow_ms } => {
+            fuzz_command(&FuzzArgs { seconds, targets, seed, corpus, out, slow_ms })
+        }
         Command::Schemas { out } => write_schemas(&out),
         Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
         Command::Optimize { inputs, out, seed, jobs, max_evals, space, profile, force_model } => {

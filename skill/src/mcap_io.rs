@@ -149,6 +149,60 @@ pub fn write_recording(path: &Path, rec: &Recording, truth: Option<&GroundTruth>
     std::fs::write(path, bytes).map_err(|e| FileError::io(path, e))
 }
 
+/// Most uncompressed bytes one chunk of a recording may declare (64 MiB; a written recording's
+/// chunks hold under 1 MiB).
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
+/// One message of a recording.
+struct Message {
+    topic: String,
+    sequence: u32,
+    data: Vec<u8>,
+}
+
+/// Every message of the MCAP bytes `buf`, in file order, read with every record's length bounded
+/// by [`MAX_CHUNK_BYTES`]: the mcap crate's `MessageStream` reserves the length a record inside a
+/// compressed chunk declares before checking it, so a hostile file could ask for any amount.
+fn messages(buf: &[u8]) -> Result<Vec<Message>, String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let limit = usize::try_from(MAX_CHUNK_BYTES).unwrap_or(usize::MAX);
+    let mut reader = LinearReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(limit));
+    let mut rest = buf;
+    let mut topics = std::collections::HashMap::new();
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| e.to_string())? {
+            LinearReadEvent::ReadRequest(n) => {
+                let n = n.min(rest.len());
+                if n == 0 {
+                    return Err("the file ends inside a record".into());
+                }
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                match mcap::parse_record(opcode, data).map_err(|e| e.to_string())? {
+                    mcap::records::Record::Channel(c) => {
+                        topics.insert(c.id, c.topic);
+                    }
+                    mcap::records::Record::Message { header, data } => {
+                        let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                            format!(
+                                "message {} on channel {}, which no record declares",
+                                header.sequence, header.channel_id
+                            )
+                        })?;
+                        out.push(Message { topic: topic.clone(), sequence: header.sequence, data: data.into_owned() });
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Decodes a recording and, if present, its ground truth from MCAP bytes. `path` only names the
 /// file in errors.
 pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option<GroundTruth>), FileError> {
@@ -156,7 +210,18 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
     let mut header: Option<RecordingHeader> = None;
     let mut truth_header: Option<TruthHeader> = None;
     for rec in mcap::read::LinearReader::new(buf).map_err(|e| bad(e.to_string()))? {
-        if let mcap::records::Record::Metadata(m) = rec.map_err(|e| bad(e.to_string()))? {
+        let rec = rec.map_err(|e| bad(e.to_string()))?;
+        // The mcap reader reserves a chunk's declared uncompressed size before decompressing it:
+        // a corrupt or hostile size would take the process down, so it is checked here first.
+        if let mcap::records::Record::Chunk { header, .. } = &rec
+            && header.uncompressed_size > MAX_CHUNK_BYTES
+        {
+            return Err(bad(format!(
+                "a chunk declares {} uncompressed bytes, more than the {MAX_CHUNK_BYTES} a recording's chunk may hold",
+                header.uncompressed_size
+            )));
+        }
+        if let mcap::records::Record::Metadata(m) = rec {
             let text = m.metadata.get("json").cloned().unwrap_or_default();
             match m.name.as_str() {
                 "pushoff.recording" => {
@@ -182,9 +247,8 @@ pub fn recording_from_mcap(path: &Path, buf: &[u8]) -> Result<(Recording, Option
     let mut wall = Vec::new();
     let mut com = Vec::new();
     let mut foot = Vec::new();
-    for msg in mcap::MessageStream::new(buf).map_err(|e| bad(e.to_string()))? {
-        let msg = msg.map_err(|e| bad(e.to_string()))?;
-        let topic = msg.channel.topic.as_str();
+    for msg in messages(buf).map_err(bad)? {
+        let topic = msg.topic.as_str();
         let decode_err = |e: serde_json::Error| bad(format!("{topic} message {}: {e}", msg.sequence));
         match topic {
             TOPIC_JOINTS => {

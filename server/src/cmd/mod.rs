@@ -3,6 +3,7 @@
 //! inputs ([`Loaded`]).
 
 pub(crate) mod certs;
+pub(crate) mod fuzz;
 pub(crate) mod optimize;
 pub(crate) mod run;
 pub(crate) mod serve;
