@@ -155,6 +155,16 @@ pub enum ProtoError {
         /// How it contradicts the rest.
         why: &'static str,
     },
+    /// A payload over its size limit (refused before it is decoded).
+    #[error("{what} of {bytes} bytes, more than the {limit} accepted")]
+    TooLarge {
+        /// What it is.
+        what: &'static str,
+        /// Its size.
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// A value inside a named part of a message is wrong.
     #[error("{part}: {cause}")]
     In {

@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 
 use zenoh::Wait;
 
+/// Largest Zenoh message a session without a configuration file reassembles, bytes (16 MiB).
+pub const MAX_MESSAGE_BYTES: usize = 16 << 20;
+
 /// Where the server listens and clients connect by default (loopback only).
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
@@ -195,6 +198,9 @@ impl CommonArgs {
             None => {
                 let mut c = zenoh::Config::default();
                 set(&mut c, "scouting/multicast/enabled", "false".into())?;
+                // Zenoh reassembles messages of up to 1 GiB by default; nothing of pushoff is
+                // near 16 MiB, so a larger one is dropped before it is held in memory.
+                set(&mut c, "transport/link/rx/max_message_size", MAX_MESSAGE_BYTES.to_string())?;
                 c
             }
         };

@@ -20,6 +20,14 @@ pub const TRIAL_SCHEMA_VERSION: u32 = 2;
 /// Most trials one lease request may ask for.
 pub const MAX_TRIALS_PER_LEASE: u32 = 64;
 
+/// Largest lease request or trial outcome payload the server decodes, bytes (a real outcome is
+/// about 1 kB); a larger one is refused unread.
+pub const MAX_TRIAL_PAYLOAD_BYTES: usize = 64 * 1024;
+
+/// Most trials one agent may hold leased at once (a lease request beyond it gets no work until
+/// some come back).
+pub const MAX_LEASED_PER_AGENT: usize = 256;
+
 /// What an agent asks the lease queryable for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LeaseRequest {

@@ -387,6 +387,11 @@ impl Broker {
         Ok(b)
     }
 
+    /// Counts a lease request refused before the broker saw it (too large, not decodable).
+    pub fn lease_refused_unread(&mut self) {
+        self.leases_refused += 1;
+    }
+
     /// Makes lease secrets with `key` from now on (a server keeps its key in its state folder,
     /// so that it still knows the secrets of an earlier start's leases). A new broker has a
     /// random key.
@@ -678,6 +683,10 @@ impl Broker {
             return Err(r);
         }
         self.agent_seen(&request.agent);
+        // No agent hoards the queue: it holds at most MAX_LEASED_PER_AGENT trials at once.
+        let held = self.leases.values().filter(|l| l.agent == request.agent).count();
+        let room = pushoff_proto::MAX_LEASED_PER_AGENT.saturating_sub(held);
+        let max_trials = (request.max_trials as usize).min(room);
         let wanted = |robot: &str| {
             key_robot.is_none_or(|k| k == robot)
                 && (request.robots.is_empty() || request.robots.iter().any(|r| r == robot))
@@ -685,7 +694,7 @@ impl Broker {
         let mut trials = Vec::new();
         let mut kept = VecDeque::with_capacity(self.queue.len());
         while let Some(id) = self.queue.pop_front() {
-            if trials.len() >= request.max_trials as usize || !wanted(id.robot().as_str()) {
+            if trials.len() >= max_trials || !wanted(id.robot().as_str()) {
                 kept.push_back(id);
                 continue;
             }
@@ -740,6 +749,12 @@ impl Broker {
 
     /// Takes an outcome put on `key`: accepted (journaled, then told), or refused and counted.
     pub fn outcome(&mut self, prefix: &str, key: &str, payload: &[u8]) -> Result<Accepted, Refusal> {
+        let limit = pushoff_proto::MAX_TRIAL_PAYLOAD_BYTES;
+        if payload.len() > limit {
+            self.count(None, |c| c.rejected.malformed += 1);
+            let cause = ProtoError::TooLarge { what: "trial outcome", bytes: payload.len(), limit };
+            return Err(Refusal::Malformed { key: cut(key), cause });
+        }
         let key_trial = match keys::parse_outcome_key(prefix, key) {
             Ok(trial) => trial,
             Err(cause) => {

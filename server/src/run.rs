@@ -259,9 +259,18 @@ fn declare_lease(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, Ne
                 Err(e) => return reply_error(&query, &asked, e.to_string()),
             };
             let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+            let limit = pushoff_proto::MAX_TRIAL_PAYLOAD_BYTES;
+            if bytes.len() > limit {
+                let e = ProtoError::TooLarge { what: "lease request", bytes: bytes.len(), limit };
+                s.broker().lease_refused_unread();
+                return reply_error(&query, &asked, e.to_string());
+            }
             let request = match LeaseRequest::from_json(&bytes) {
                 Ok(r) => r,
-                Err(e) => return reply_error(&query, &asked, e.to_string()),
+                Err(e) => {
+                    s.broker().lease_refused_unread();
+                    return reply_error(&query, &asked, e.to_string());
+                }
             };
             let now = s.now_ms();
             let reply = match s.broker().lease(&request, robot.as_ref().map(pushoff_proto::RobotName::as_str), now) {

@@ -557,3 +557,33 @@ fn a_forger_caught_by_an_audit_is_refused_and_the_run_ends_as_an_honest_one() {
     assert_eq!(format!("{:?}", again.results()), format!("{:?}", honest.results()));
     assert_eq!(again.refused_agents(), vec!["forger".to_owned()]);
 }
+
+/// Bounds: an outcome payload over 64 KiB is refused unread; one agent holds at most 256 trials
+/// at once however many it asks for, and others still get work.
+#[test]
+fn payloads_and_leases_per_agent_are_bounded() {
+    let lib = shipped::library().unwrap();
+    let plan = RunPlan { conditions: lib.skills.iter().map(|s| s.condition).collect(), ..plan(240) };
+    let mut b = broker(&plan, VecJournal::default(), 1);
+    let mut held = Vec::new();
+    for _ in 0..6 {
+        held.extend(trials(b.lease(&request("a1", 64), None, 0)));
+    }
+    // Copy-and-scale first: each campaign's one trial; then their designs, as they close.
+    for t in held.drain(..) {
+        let (key, bytes) = payload(&t, "a1", bowl(&t));
+        b.outcome("p", &key, &bytes).unwrap();
+    }
+    for _ in 0..8 {
+        held.extend(trials(b.lease(&request("a1", 64), None, 0)));
+    }
+    assert_eq!(held.len(), pushoff_proto::MAX_LEASED_PER_AGENT, "one agent holds at most the cap");
+    assert!(!trials(b.lease(&request("a2", 64), None, 0)).is_empty(), "another agent still gets work");
+    let t = &held[0];
+    let (key, mut bytes) = payload(t, "a1", bowl(t));
+    bytes.resize(pushoff_proto::MAX_TRIAL_PAYLOAD_BYTES + 1, b' ');
+    let e = b.outcome("p", &key, &bytes).unwrap_err().to_string();
+    assert!(e.contains("65537 bytes, more than the 65536 accepted"), "{e}");
+    let (key, bytes) = payload(t, "a1", bowl(t));
+    b.outcome("p", &key, &bytes).unwrap();
+}
