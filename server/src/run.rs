@@ -704,6 +704,9 @@ fn supervise(
             state.save_snapshot(&shared.broker().snapshot())?;
             summary = Some(finish(shared, plan, options, (epoch, started), library, robots)?);
             if options.exit_when_done {
+                // Agents that ask in the next moments learn that the run is finished (an agent
+                // told "no work" while the last audits ran asks again after retry_after_ms).
+                std::thread::sleep(Duration::from_millis((4 * options.settings.retry_after_ms).max(1000)));
                 break;
             }
             outln!("run: serving on until Ctrl-C");

@@ -70,6 +70,16 @@ fn server(dir: &Path, config: &str, endpoint: &str, certs: &Path) -> Proc {
     Proc::spawn(&binary("pushoff-server"), &args, dir, "server")
 }
 
+/// `pushoff-agent run` as `lab-agent` with `config/client-tls.json5`, the certificates of
+/// `certs` and `extra` options.
+fn agent(dir: &Path, endpoint: &str, certs: &Path, extra: &[&str]) -> Proc {
+    let config = shipped_config("client-tls.json5");
+    let mut args = vec!["run", "--config", config.to_str().unwrap(), "--connect", endpoint];
+    args.extend_from_slice(&["--certs", certs.to_str().unwrap(), "--id", "lab-agent"]);
+    args.extend_from_slice(extra);
+    Proc::spawn(&binary("pushoff-agent"), &args, dir, "agent")
+}
+
 /// Client options for `endpoint` with a configuration file written from `json5`.
 fn client(dir: &Path, name: &str, endpoint: &str, json5: &str) -> CommonArgs {
     let file = dir.join(format!("{name}.json5"));
@@ -138,25 +148,7 @@ fn mutual_tls_lets_agents_with_certificates_run_trials_and_clients_only_ask() {
     );
     assert!(foreign.open().is_err(), "a session with a certificate of another CA was opened");
     // An agent with its certificate runs the campaign.
-    let config = shipped_config("client-tls.json5");
-    let agent = Proc::spawn(
-        &binary("pushoff-agent"),
-        &[
-            "run",
-            "--config",
-            config.to_str().unwrap(),
-            "--connect",
-            &endpoint,
-            "--certs",
-            ours.to_str().unwrap(),
-            "--identity",
-            "agent-2",
-            "--id",
-            "lab-agent",
-        ],
-        dir.path(),
-        "agent",
-    );
+    let agent = agent(dir.path(), &endpoint, &ours, &["--identity", "agent-2"]);
     let s = wait_for(LONG, "the campaign done", &[&server, &agent], || {
         asker.status().filter(|s| s.campaigns_done == s.campaigns)
     });
@@ -194,25 +186,7 @@ fn passwords_over_tls_let_the_agent_in_and_keep_a_wrong_password_out() {
         ),
     );
     assert!(wrong.open().is_err(), "a session with a wrong password was opened");
-    let config = shipped_config("client-tls.json5");
-    let agent = Proc::spawn(
-        &binary("pushoff-agent"),
-        &[
-            "run",
-            "--config",
-            config.to_str().unwrap(),
-            "--connect",
-            &endpoint,
-            "--certs",
-            ours.to_str().unwrap(),
-            "--user",
-            "agent",
-            "--id",
-            "lab-agent",
-        ],
-        dir.path(),
-        "agent",
-    );
+    let agent = agent(dir.path(), &endpoint, &ours, &["--user", "agent"]);
     let s = wait_for(LONG, "the campaign done", &[&server, &agent], || {
         asker.status().filter(|s| s.campaigns_done == s.campaigns)
     });
