@@ -185,13 +185,7 @@ impl CommonArgs {
 
     /// The Zenoh configuration these options describe.
     pub fn zenoh_config(&self) -> Result<zenoh::Config, NetError> {
-        let set = |config: &mut zenoh::Config, key: &'static str, value: String| {
-            config.insert_json5(key, &value).map_err(|e| NetError::BadOption {
-                key,
-                value: value.clone(),
-                message: zenoh_message(&e),
-            })
-        };
+        let set = |config: &mut zenoh::Config, key: &'static str, value: String| insert(config, key, &value);
         let mut config = match &self.config {
             Some(path) => zenoh::Config::from_file(path)
                 .map_err(|e| NetError::ConfigFile { path: path.clone(), message: zenoh_message(&e) })?,
@@ -245,12 +239,7 @@ impl CommonArgs {
             config.get_json(key).ok().and_then(|j| serde_json::from_str::<Option<String>>(&j).ok()).flatten()
         };
         let set = |config: &mut zenoh::Config, key: &'static str, value: &str| {
-            let json = serde_json::to_string(value).unwrap_or_default();
-            config.insert_json5(key, &json).map_err(|e| NetError::BadOption {
-                key,
-                value: value.to_owned(),
-                message: zenoh_message(&e),
-            })
+            insert(config, key, &serde_json::to_string(value).unwrap_or_default())
         };
         const TLS: [&str; 5] = [
             "transport/link/tls/root_ca_certificate",
@@ -288,11 +277,7 @@ impl CommonArgs {
         // A client presents its certificate only with mTLS on its side too (a server that does
         // not ask for one is not troubled by it).
         if !router && config.get_json("transport/link/tls/enable_mtls").is_ok_and(|j| j == "null") {
-            config.insert_json5("transport/link/tls/enable_mtls", "true").map_err(|e| NetError::BadOption {
-                key: "transport/link/tls/enable_mtls",
-                value: "true".into(),
-                message: zenoh_message(&e),
-            })?;
+            insert(config, "transport/link/tls/enable_mtls", "true")?;
         }
         // `--user`: that user with its password of the folder's dictionary.
         if let Some(user) = &self.user {
@@ -316,12 +301,7 @@ impl CommonArgs {
                 }
             }
             if changed {
-                let json = serde_json::to_string(&subjects).unwrap_or_default();
-                config.insert_json5("access_control/subjects", &json).map_err(|e| NetError::BadOption {
-                    key: "access_control/subjects",
-                    value: json.clone(),
-                    message: zenoh_message(&e),
-                })?;
+                insert(config, "access_control/subjects", &serde_json::to_string(&subjects).unwrap_or_default())?;
             }
         }
         Ok(())
@@ -410,6 +390,15 @@ pub mod certs {
             .find_map(|l| l.split_once(':').filter(|(u, _)| *u == user).map(|(_, p)| p.trim().to_owned()))
             .ok_or_else(|| NetError::ConfigFile { path: path.to_owned(), message: format!("no user {user}") })
     }
+}
+
+/// Sets `key` of `config` to the JSON5 text `value`; Zenoh's refusal names both.
+fn insert(config: &mut zenoh::Config, key: &'static str, value: &str) -> Result<(), NetError> {
+    config.insert_json5(key, value).map_err(|e| NetError::BadOption {
+        key,
+        value: value.to_owned(),
+        message: zenoh_message(&e),
+    })
 }
 
 /// A free TCP port on loopback (for tests and the embedded default): bound, read, released.

@@ -15,6 +15,11 @@ use crate::{ProtoError, TrialId};
 /// Hex digits of a lease secret.
 pub const LEASE_SECRET_HEX_CHARS: usize = 32;
 
+/// Whether `text` is spelled as a lease secret: [`LEASE_SECRET_HEX_CHARS`] lowercase hex digits.
+pub fn is_secret_text(text: &str) -> bool {
+    text.len() == LEASE_SECRET_HEX_CHARS && text.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+}
+
 /// The key a server makes lease secrets with.
 #[derive(Clone)]
 pub struct LeaseKey {
@@ -104,6 +109,7 @@ mod tests {
         let s = key.secret(5, &trial, "lab-pc");
         assert_eq!(s.len(), LEASE_SECRET_HEX_CHARS);
         assert!(s.bytes().all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase()));
+        assert!(is_secret_text(&s) && !is_secret_text(&s.to_uppercase()) && !is_secret_text(&s[1..]));
         assert!(key.verify(&s, 5, &trial, "lab-pc"));
         // Another lease number, agent, trial or key: another secret.
         assert!(!key.verify(&s, 6, &trial, "lab-pc"));

@@ -166,8 +166,7 @@ impl crate::Message for TrialOutcome {
     }
     fn validate(&self) -> Result<(), ProtoError> {
         crate::keys::validate_agent_id(&self.agent)?;
-        let hex = self.secret.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
-        if self.secret.len() != crate::secret::LEASE_SECRET_HEX_CHARS || !hex {
+        if !crate::secret::is_secret_text(&self.secret) {
             return Err(ProtoError::Inconsistent {
                 what: "trial outcome",
                 field: "secret",

@@ -492,14 +492,7 @@ impl Broker {
         };
         let slot = &mut self.slots[k];
         let o = &outcome.outcome;
-        let same = |s: &TrialSpec| {
-            // The bits of theta, as the broker checks an outcome against its trial.
-            s.id == *id
-                && s.phi_deg.to_bits() == o.phi_deg.to_bits()
-                && s.inv_k.to_bits() == o.inv_k.to_bits()
-                && s.time_exponent.map(f64::to_bits) == o.time_exponent.map(f64::to_bits)
-        };
-        if !slot.campaign.pending().iter().any(same) {
+        if !slot.campaign.pending().iter().any(|s| s.id == *id && not_its_trial(s, o).is_none()) {
             tracing::debug!(trial = %id, "journal entry no longer applies, skipped");
             return None;
         }
@@ -813,15 +806,9 @@ impl Broker {
             self.slots[k].counters.rejected.not_lease_holder += 1;
             return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
         }
-        if let Some(spec) = self.specs.get(&id) {
-            let o = &t.outcome;
-            let same_theta = spec.phi_deg.to_bits() == o.phi_deg.to_bits() && spec.inv_k.to_bits() == o.inv_k.to_bits();
-            let same_e = spec.time_exponent.map(f64::to_bits) == o.time_exponent.map(f64::to_bits);
-            if !(same_theta && same_e) {
-                self.slots[k].counters.rejected.invalid += 1;
-                let why = if same_e { "its theta is not the trial's" } else { "its time_exponent is not the trial's" };
-                return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
-            }
+        if let Some(why) = self.specs.get(&id).and_then(|spec| not_its_trial(spec, &t.outcome)) {
+            self.slots[k].counters.rejected.invalid += 1;
+            return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
         }
         self.accept(k, t)
     }
@@ -1030,6 +1017,18 @@ impl Broker {
     /// Refusals counted so far, over all campaigns.
     pub fn rejected(&self) -> RejectCounts {
         self.counters().rejected
+    }
+}
+
+/// Why `o` is not the outcome of the trial `spec` (another theta or time exponent, to the bit),
+/// or `None` when it is.
+fn not_its_trial(spec: &TrialSpec, o: &RolloutOutcome) -> Option<&'static str> {
+    if spec.time_exponent.map(f64::to_bits) != o.time_exponent.map(f64::to_bits) {
+        Some("its time_exponent is not the trial's")
+    } else if spec.phi_deg.to_bits() != o.phi_deg.to_bits() || spec.inv_k.to_bits() != o.inv_k.to_bits() {
+        Some("its theta is not the trial's")
+    } else {
+        None
     }
 }
 

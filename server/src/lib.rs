@@ -91,7 +91,7 @@ pub use service::{
     MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
     serve_improvement, serve_skills, trajectory_of_key, trajectory_query,
 };
-pub use state::{FileJournal, StateDir, StateError, write_atomic};
+pub use state::{FileJournal, StateDir, StateError, write_atomic, write_private};
 pub use store::{AnswerError, SkillStore, ThetaError, optimised_theta};
 #[cfg(feature = "sim")]
 pub use studies::{RobotStats, StudyRun, paper_stats, studies_markdown};

@@ -168,13 +168,14 @@ impl Shared {
             (0..b.len())
                 .map(|k| {
                     let c = b.campaign(k);
-                    let best = c.best().filter(|o| o.succeeded()).cloned();
-                    (b.status(k), best, c.evaluations(), c.space().weights)
+                    let best = c.best().filter(|o| o.succeeded());
+                    let theta =
+                        best.map(|o| (crate::store::optimised_theta(o, c.evaluations()), c.space().objective(o)));
+                    (b.status(k), theta)
                 })
                 .collect()
         };
-        for (status, best, evaluations, weights) in rows {
-            let theta = best.as_ref().map(|b| (crate::store::optimised_theta(b, evaluations), b.objective(&weights)));
+        for (status, theta) in rows {
             let answer = {
                 let mut guard = self.store.write().unwrap_or_else(std::sync::PoisonError::into_inner);
                 if guard.replace_theta(&status.robot, &status.condition, theta) {

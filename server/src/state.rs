@@ -55,9 +55,26 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> StateError + '_ {
 /// Writes `bytes` to `path` atomically: a temporary file beside it, synced, renamed over it, the
 /// folder synced.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StateError> {
+    write_atomic_as(path, bytes, false)
+}
+
+/// [`write_atomic`] of a file readable by its owner only (mode 0600 on Unix): keys, passwords.
+pub fn write_private(path: &Path, bytes: &[u8]) -> Result<(), StateError> {
+    write_atomic_as(path, bytes, true)
+}
+
+fn write_atomic_as(path: &Path, bytes: &[u8], private: bool) -> Result<(), StateError> {
     let tmp = path.with_extension("tmp");
     {
-        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create(true).truncate(true);
+        #[cfg(unix)]
+        if private {
+            std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+        }
+        #[cfg(not(unix))]
+        let _ = private;
+        let mut f = options.open(&tmp).map_err(io(&tmp))?;
         f.write_all(bytes).map_err(io(&tmp))?;
         f.sync_all().map_err(io(&tmp))?;
     }
@@ -156,17 +173,7 @@ impl StateDir {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 let key =
                     LeaseKey::random().map_err(|e| StateError::Corrupt { path: path.clone(), why: e.to_string() })?;
-                let tmp = path.with_extension("tmp");
-                {
-                    let mut options = std::fs::OpenOptions::new();
-                    options.write(true).create(true).truncate(true);
-                    #[cfg(unix)]
-                    std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
-                    let mut f = options.open(&tmp).map_err(io(&tmp))?;
-                    f.write_all(format!("{}\n", key.to_hex()).as_bytes()).map_err(io(&tmp))?;
-                    f.sync_all().map_err(io(&tmp))?;
-                }
-                std::fs::rename(&tmp, &path).map_err(io(&path))?;
+                write_private(&path, format!("{}\n", key.to_hex()).as_bytes())?;
                 Ok(key)
             }
             Err(cause) => Err(StateError::Io { path, cause }),

@@ -18,17 +18,10 @@ pub(crate) struct CertsArgs {
     pub(crate) clients: usize,
 }
 
-/// Writes `text` to `path`, readable by its owner only when `secret`.
+/// Writes `text` to `path` (atomically), readable by its owner only when `secret`.
 fn write(path: &Path, text: &str, secret: bool) -> anyhow::Result<()> {
-    let mut options = std::fs::OpenOptions::new();
-    options.write(true).create(true).truncate(true);
-    #[cfg(unix)]
-    if secret {
-        std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
-    }
-    let mut f = options.open(path).with_context(|| format!("{}", path.display()))?;
-    std::io::Write::write_all(&mut f, text.as_bytes()).with_context(|| format!("{}", path.display()))?;
-    Ok(())
+    let write = if secret { pushoff_server::write_private } else { pushoff_server::write_atomic };
+    Ok(write(path, text.as_bytes())?)
 }
 
 /// A random password: 24 characters of `a-z A-Z 0-9`.
