@@ -345,3 +345,25 @@ fn studies_refuses_careless_options_before_any_draw() {
     assert!(e.contains("--seeds"), "{e}");
     assert!(!dir.path().join("study-1").exists(), "no draw was made");
 }
+
+/// The options of `run --audit`, `certs` and `fuzz` are refused by what is wrong, before
+/// anything is made.
+#[test]
+fn audit_certs_and_fuzz_refuse_careless_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let e = failing(&["run", "--out", out, "--audit", "2"]);
+    assert!(e.contains("--audit 2") && e.contains("from 0 (no audit) to 1"), "{e}");
+    let e = failing(&["run", "--out", out, "--audit", "NaN"]);
+    assert!(e.contains("--audit NaN"), "{e}");
+    let e = failing(&["certs", "--out", out, "--agents", "0"]);
+    assert!(e.contains("--agents 0: expected 1 to 1000"), "{e}");
+    let e = failing(&["certs", "--out", out, "--hosts", "bad host name!"]);
+    assert!(e.contains("--hosts"), "{e}");
+    let e = failing(&["fuzz", "--out", out, "--targets", "nope"]);
+    assert!(e.contains("no target nope") && e.contains("keys, messages, robot, mcap, c3d"), "{e}");
+    let e = failing(&["fuzz", "--out", out, "--seconds", "0"]);
+    assert!(e.contains("--seconds 0"), "{e}");
+    assert!(!dir.path().join("out").join("ca.pem").exists(), "no certificate was made");
+}

@@ -54,6 +54,20 @@ fn issue(
 
 pub(crate) fn certs(args: &CertsArgs) -> anyhow::Result<()> {
     anyhow::ensure!(!args.hosts.is_empty(), "--hosts: give at least one host name or address of the server");
+    for h in &args.hosts {
+        let name = h.len() <= 253
+            && !h.is_empty()
+            && h.split('.').all(|l| {
+                !l.is_empty()
+                    && !l.starts_with('-')
+                    && !l.ends_with('-')
+                    && l.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
+            });
+        anyhow::ensure!(
+            name || h.parse::<std::net::IpAddr>().is_ok(),
+            "--hosts: {h:?} is neither an IP address nor a host name (letters, digits and '-' between dots)"
+        );
+    }
     anyhow::ensure!((1..=1000).contains(&args.agents), "--agents {}: expected 1 to 1000", args.agents);
     anyhow::ensure!((1..=1000).contains(&args.clients), "--clients {}: expected 1 to 1000", args.clients);
     std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
