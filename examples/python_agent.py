@@ -24,7 +24,8 @@ import time
 
 import zenoh
 
-SCHEMA_VERSION = 2  # of lease requests, lease replies and outcomes (README, "The agent contract")
+SCHEMA_VERSION = 2  # of lease replies and outcomes (README, "The agent contract")
+LEASE_REQUEST_SCHEMA_VERSION = 3  # a lease request says the build that runs the rollouts
 
 
 def condition_name(c):
@@ -91,8 +92,12 @@ def main():
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
     conf.insert_json5("connect/timeout_ms", "-1")  # wait for a server that is not up yet
-    request = json.dumps({"schema_version": SCHEMA_VERSION, "agent": args.id,
-                          "robots": args.robots.split(","), "max_trials": 1})
+    # The rollouts are the binary's: its build ({"version", "target"}) goes in every request, so
+    # the server audits this agent at its own rate, not at the rate of another build.
+    build = json.loads(subprocess.run([args.rollout_binary, "build"], capture_output=True, text=True,
+                                      check=True).stdout)
+    request = json.dumps({"schema_version": LEASE_REQUEST_SCHEMA_VERSION, "agent": args.id,
+                          "robots": args.robots.split(","), "max_trials": 1, "build": build})
     done = 0
     with zenoh.open(conf) as session:
         # The server watches this token: if this process dies, its trials go to other agents.

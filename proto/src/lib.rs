@@ -86,7 +86,8 @@ pub use trajectory::{
     TrajectoryPoint,
 };
 pub use trial::{
-    JournalEntry, LeaseReply, LeaseRequest, MAX_LEASED_PER_AGENT, MAX_TRIAL_PAYLOAD_BYTES, MAX_TRIALS_PER_LEASE,
-    RobotFiles, RunPlan, RunSummary, ServerStatus, TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, skill_matches,
+    AgentBuild, JournalEntry, LEASE_REQUEST_SCHEMA_VERSION, LeaseReply, LeaseRequest, MAX_BUILD_TEXT,
+    MAX_LEASED_PER_AGENT, MAX_TRIAL_PAYLOAD_BYTES, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, ServerStatus,
+    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, skill_matches,
 };
 pub use wire::Message;

@@ -17,6 +17,10 @@ use crate::{Condition, ConditionSkill, ProtoError, RolloutOutcome, TrialCounters
 /// only version 2.
 pub const TRIAL_SCHEMA_VERSION: u32 = 2;
 
+/// Version of a [`LeaseRequest`]: 3 says the agent's build ([`AgentBuild`]); version 2 (no
+/// build: treated as another build than the server's) is still read.
+pub const LEASE_REQUEST_SCHEMA_VERSION: u32 = 3;
+
 /// Most trials one lease request may ask for.
 pub const MAX_TRIALS_PER_LEASE: u32 = 64;
 
@@ -28,10 +32,57 @@ pub const MAX_TRIAL_PAYLOAD_BYTES: usize = 64 * 1024;
 /// some come back).
 pub const MAX_LEASED_PER_AGENT: usize = 256;
 
+/// The build of a program that runs rollouts: the pushoff version and the target triple it was
+/// compiled for. Rollouts are deterministic for a build, so the server's audit of an agent of
+/// another build (or of one that does not say) may find honest differences: such outcomes are
+/// audited at a higher rate, or refused, as the server is told (`run --other-builds`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct AgentBuild {
+    /// The pushoff version (`0.1.0`).
+    pub version: String,
+    /// The target triple (`x86_64-unknown-linux-gnu`).
+    pub target: String,
+}
+
+/// Longest `version` or `target` of an [`AgentBuild`], characters.
+pub const MAX_BUILD_TEXT: usize = 64;
+
+impl AgentBuild {
+    /// This program's build.
+    #[must_use]
+    pub fn this() -> Self {
+        AgentBuild { version: env!("CARGO_PKG_VERSION").to_owned(), target: env!("PUSHOFF_TARGET").to_owned() }
+    }
+
+    /// Checks both texts: 1 to [`MAX_BUILD_TEXT`] printable ASCII characters, no space.
+    ///
+    /// # Errors
+    ///
+    /// [`ProtoError::Inconsistent`] naming the field.
+    pub fn validate(&self) -> Result<(), ProtoError> {
+        for (field, text) in [("build.version", &self.version), ("build.target", &self.target)] {
+            if text.is_empty() || text.len() > MAX_BUILD_TEXT || !text.bytes().all(|b| b.is_ascii_graphic()) {
+                return Err(ProtoError::Inconsistent {
+                    what: "lease request",
+                    field,
+                    why: "must be 1 to 64 printable ASCII characters without spaces",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for AgentBuild {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.version, self.target)
+    }
+}
+
 /// What an agent asks the lease queryable for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LeaseRequest {
-    /// [`TRIAL_SCHEMA_VERSION`].
+    /// [`LEASE_REQUEST_SCHEMA_VERSION`] (2 still read).
     pub schema_version: u32,
     /// The agent's id (its liveliness token is `{prefix}/agent/{agent}`).
     pub agent: String,
@@ -39,11 +90,30 @@ pub struct LeaseRequest {
     pub robots: Vec<String>,
     /// How many trials it wants (1 to [`MAX_TRIALS_PER_LEASE`]).
     pub max_trials: u32,
+    /// The agent's build (absent in version 2, or when an agent does not say: another build
+    /// than the server's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub build: Option<AgentBuild>,
+}
+
+impl LeaseRequest {
+    /// A request of this build for up to `max_trials` trials of `robots` (empty: any).
+    #[must_use]
+    pub fn new(agent: impl Into<String>, robots: Vec<String>, max_trials: u32) -> Self {
+        LeaseRequest {
+            schema_version: LEASE_REQUEST_SCHEMA_VERSION,
+            agent: agent.into(),
+            robots,
+            max_trials,
+            build: Some(AgentBuild::this()),
+        }
+    }
 }
 
 impl crate::Message for LeaseRequest {
     const WHAT: &'static str = "lease request";
-    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const SCHEMA_VERSION: u32 = LEASE_REQUEST_SCHEMA_VERSION;
+    const OLDEST_SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
     fn schema_version(&self) -> u32 {
         self.schema_version
     }
@@ -53,6 +123,9 @@ impl crate::Message for LeaseRequest {
             crate::keys::validate_robot_name(r)?;
         }
         in_range("max_trials", f64::from(self.max_trials), 1.0, f64::from(MAX_TRIALS_PER_LEASE))?;
+        if let Some(build) = &self.build {
+            build.validate()?;
+        }
         Ok(())
     }
 }

@@ -422,10 +422,11 @@ fn samples() -> Vec<Sample> {
         entry(
             "lease_request",
             LeaseRequest {
-                schema_version: TRIAL_SCHEMA_VERSION,
+                schema_version: LEASE_REQUEST_SCHEMA_VERSION,
                 agent: "lab-pc-4211".into(),
                 robots: vec!["pushbot".into()],
                 max_trials: 1,
+                build: Some(AgentBuild { version: "0.1.0".into(), target: "x86_64-unknown-linux-gnu".into() }),
             },
             msg::<LeaseRequest>,
         ),
@@ -749,7 +750,8 @@ mod round_trip {
                                    run in any::<u32>(), g in any::<u64>(), i in any::<u32>(), lease in any::<u64>(),
                                    th in (num(), num()), o in outcome_s(), retry in any::<u64>(), done in any::<bool>(),
                                    text in (".{0,40}", ".{0,40}"), counters in counters(), seed in any::<u64>()) {
-            serde_round_trip(&LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.clone(), robots: robots.clone(), max_trials: n });
+            serde_round_trip(&LeaseRequest { max_trials: n, ..LeaseRequest::new(agent.clone(), robots.clone(), 1) });
+            serde_round_trip(&LeaseRequest { build: None, ..LeaseRequest::new(agent.clone(), robots.clone(), n) });
             let step = [Step::CopyAndScale, Step::Design, Step::Run(run)][(run % 3) as usize];
             let id = TrialId::new(CampaignId::new(o.robot.parse().unwrap(), o.condition).unwrap().step(step), g, i as usize);
             prop_assert_eq!(id.to_string().parse::<TrialId>().unwrap(), id.clone());
@@ -923,9 +925,10 @@ fn trial_ids_are_checked_where_messages_enter() {
     }
 }
 
-/// Trial messages are version 2 (the lease's secret): the files of a state folder written at
-/// version 1 (`run.json`, `run-summary.json`) still read, a version-1 lease request or outcome
-/// (an agent that does not echo secrets) is refused by its version.
+/// Trial messages are version 2 (the lease's secret), lease requests 3 (the agent's build): the
+/// files of a state folder written at version 1 (`run.json`, `run-summary.json`) still read, a
+/// version-1 lease request or outcome (an agent that does not echo secrets) is refused by its
+/// version, a version-2 lease request reads without a build.
 #[test]
 fn version_one_files_still_read_and_version_one_agents_are_refused() {
     let v1 = |name: &str| {
@@ -937,8 +940,21 @@ fn version_one_files_still_read_and_version_one_agents_are_refused() {
     };
     assert_eq!(RunPlan::from_json(v1("run_plan").as_bytes()).unwrap().schema_version, 1);
     assert_eq!(RunSummary::from_json(v1("run_summary").as_bytes()).unwrap().schema_version, 1);
-    let e = LeaseRequest::from_json(v1("lease_request").as_bytes()).unwrap_err().to_string();
-    assert!(e.contains("lease request") && e.contains('1') && e.contains('2'), "{e}");
+    let request = std::fs::read_to_string(golden_dir().join("lease_request.json")).unwrap();
+    let at = |v: u32| request.replacen("\"schema_version\": 3", &format!("\"schema_version\": {v}"), 1);
+    let e = LeaseRequest::from_json(at(1).as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("lease request") && e.contains('1') && e.contains('3'), "{e}");
+    // A lease request of version 2 (no build) still reads: another build than the server's.
+    let v2: serde_json::Value = serde_json::from_str(&at(2)).unwrap();
+    let mut v2 = v2.as_object().unwrap().clone();
+    v2.remove("build");
+    let r = LeaseRequest::from_json(&serde_json::to_vec(&v2).unwrap()).unwrap();
+    assert_eq!((r.schema_version, r.build), (2, None));
+    // A build's texts are checked by name.
+    let e = LeaseRequest::from_json(request.replace("x86_64-unknown-linux-gnu", "x86 64").as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("build.target"), "{e}");
     let e = TrialOutcome::from_json(v1("trial_outcome").as_bytes()).unwrap_err().to_string();
     assert!(e.contains("trial outcome"), "{e}");
     // A version-2 outcome whose secret is not 32 lowercase hex digits is refused by name.

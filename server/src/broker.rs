@@ -23,9 +23,9 @@ use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
 use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::snapshot::{STATE_SNAPSHOT_SCHEMA_VERSION, StateSnapshot};
 use pushoff_proto::{
-    CampaignId, CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest, Message as _,
-    ProtoError, RejectCounts, RobotSummary, RolloutOutcome, RunPlan, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION,
-    Trial, TrialCounters, TrialId, TrialOutcome, keys,
+    AgentBuild, CampaignId, CampaignResult, CampaignStatus, ConditionSkill, JournalEntry, LeaseReply, LeaseRequest,
+    Message as _, ProtoError, RejectCounts, RobotSummary, RolloutOutcome, RunPlan, ServerStatus, SkillLibrary,
+    TRIAL_SCHEMA_VERSION, Trial, TrialCounters, TrialId, TrialOutcome, keys,
 };
 
 use crate::campaign::{Campaign, CampaignError, ParameterSpace, Stopping, Told, TrialSpec};
@@ -44,6 +44,47 @@ pub struct BrokerSettings {
     /// Share of accepted outcomes the server runs again itself to check the agent's word (0: no
     /// audit). Which ones is drawn under the lease key, so no agent can tell.
     pub audit_fraction: f64,
+    /// What the broker does with an agent whose lease request names another build than the
+    /// server's, or none.
+    pub other_builds: OtherBuilds,
+}
+
+/// What the broker does with agents of another build than the server's (their rollouts may
+/// differ honestly in the last bits, so an audit may find them out of tolerance).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OtherBuilds {
+    /// Lease to them, and audit this share of their accepted outcomes (the larger of it and
+    /// the run's audit fraction).
+    Audit(f64),
+    /// Refuse their lease requests.
+    Refuse,
+}
+
+/// The share of an agent of another build's outcomes `pushoff-server run` audits unless told
+/// otherwise (`--other-builds`).
+pub const DEFAULT_OTHER_BUILD_AUDIT: f64 = 0.25;
+
+impl std::str::FromStr for OtherBuilds {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "refuse" {
+            return Ok(OtherBuilds::Refuse);
+        }
+        match s.parse::<f64>() {
+            Ok(f) if (0.0..=1.0).contains(&f) => Ok(OtherBuilds::Audit(f)),
+            _ => Err(format!("{s:?} is neither `refuse` nor a share of outcomes to audit from 0 to 1")),
+        }
+    }
+}
+
+impl std::fmt::Display for OtherBuilds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OtherBuilds::Audit(share) => write!(f, "{share}"),
+            OtherBuilds::Refuse => f.write_str("refuse"),
+        }
+    }
 }
 
 impl Default for BrokerSettings {
@@ -54,6 +95,7 @@ impl Default for BrokerSettings {
             early_close_fraction: 0.85,
             retry_after_ms: 250,
             audit_fraction: 0.0,
+            other_builds: OtherBuilds::Audit(DEFAULT_OTHER_BUILD_AUDIT),
         }
     }
 }
@@ -154,6 +196,18 @@ pub enum LeaseRefusal {
         agent: String,
         /// What the audit found.
         reason: String,
+    },
+    /// The agent runs another build than the server's, and the server refuses other builds.
+    #[error(
+        "agent {agent} runs build {build}, not this server's {ours}, and this server refuses other builds (run --other-builds refuse)"
+    )]
+    OtherBuild {
+        /// The agent id.
+        agent: String,
+        /// The build it named (`unstated` when it named none).
+        build: String,
+        /// The server's build.
+        ours: String,
     },
     /// The agent named holds no liveliness token the server sees.
     #[error(
@@ -258,6 +312,8 @@ struct LeaseInfo {
     lease: u64,
     agent: String,
     deadline_ms: u64,
+    /// Whether the agent said it runs the server's build.
+    same_build: bool,
 }
 
 /// One campaign of the run.
@@ -557,9 +613,14 @@ impl Broker {
         self.refill();
     }
 
-    /// Whether the accepted outcome of `trial` is drawn for an audit.
-    fn drawn_for_audit(&self, trial: &TrialId) -> bool {
-        let f = self.settings.audit_fraction;
+    /// Whether the accepted outcome of `trial` is drawn for an audit (`same_build`: from an
+    /// agent that said it runs the server's build). One draw per trial, so an outcome drawn at
+    /// the run's fraction is drawn at any larger one.
+    fn drawn_for_audit(&self, trial: &TrialId, same_build: bool) -> bool {
+        let f = match self.settings.other_builds {
+            OtherBuilds::Audit(other) if !same_build => other.max(self.settings.audit_fraction),
+            _ => self.settings.audit_fraction,
+        };
         f > 0.0 && self.lease_key.draw(&format!("audit\n{trial}")) < f
     }
 
@@ -668,6 +729,12 @@ impl Broker {
             Some(LeaseRefusal::RefusedAgent { agent: request.agent.clone(), reason: reason.clone() })
         } else if !self.agents.contains(&request.agent) {
             Some(LeaseRefusal::NoToken { agent: request.agent.clone() })
+        } else if self.settings.other_builds == OtherBuilds::Refuse && !same_build(request) {
+            Some(LeaseRefusal::OtherBuild {
+                agent: request.agent.clone(),
+                build: request.build.as_ref().map_or_else(|| "unstated".to_owned(), ToString::to_string),
+                ours: AgentBuild::this().to_string(),
+            })
         } else {
             None
         };
@@ -704,7 +771,12 @@ impl Broker {
             }
             self.leases.insert(
                 id.clone(),
-                LeaseInfo { lease, agent: request.agent.clone(), deadline_ms: now_ms + self.settings.lease_ms },
+                LeaseInfo {
+                    lease,
+                    agent: request.agent.clone(),
+                    deadline_ms: now_ms + self.settings.lease_ms,
+                    same_build: same_build(request),
+                },
             );
             trials.push(Trial {
                 id: id.clone(),
@@ -799,6 +871,8 @@ impl Broker {
         // The lease's holder proves itself with the lease's secret; an orphan (a lease of an
         // earlier start, nobody holds the trial now) too: the key is the state folder's.
         let held = self.leases.get(&id);
+        // An orphan's build is not known: audited as another build's.
+        let from_same_build = held.is_some_and(|l| l.same_build);
         let signed = self.lease_key.verify(&t.secret, t.lease, &id, &t.agent);
         let holder = held.is_some_and(|l| l.lease == t.lease && l.agent == t.agent);
         let orphan = held.is_none() && (t.lease >> 32) < self.epoch;
@@ -810,13 +884,13 @@ impl Broker {
             self.slots[k].counters.rejected.invalid += 1;
             return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });
         }
-        self.accept(k, t)
+        self.accept(k, t, from_same_build)
     }
 
-    fn accept(&mut self, k: usize, t: TrialOutcome) -> Result<Accepted, Refusal> {
+    fn accept(&mut self, k: usize, t: TrialOutcome, same_build: bool) -> Result<Accepted, Refusal> {
         let id = t.trial.clone();
         let outcome = t.outcome.clone();
-        let audit = self.drawn_for_audit(&id).then(|| AuditJob { campaign: k, outcome: t.clone() });
+        let audit = self.drawn_for_audit(&id, same_build).then(|| AuditJob { campaign: k, outcome: t.clone() });
         self.audits_outstanding += u64::from(audit.is_some());
         let entry = JournalEntry::Outcome { outcome: Box::new(t) };
         self.journal.append(&entry).map_err(|e| Refusal::Journal(e.to_string()))?;
@@ -1063,4 +1137,9 @@ fn non_finite_number(payload: &[u8]) -> bool {
     }
     serde_json::from_slice::<serde_json::Value>(payload)
         .is_ok_and(|v| v.pointer("/outcome/cost_total").is_some_and(serde_json::Value::is_null))
+}
+
+/// Whether a lease request says it comes from the server's own build.
+fn same_build(request: &LeaseRequest) -> bool {
+    request.build.as_ref().is_some_and(|b| *b == AgentBuild::this())
 }

@@ -114,12 +114,7 @@ fn message_seeds() -> Vec<Vec<u8>> {
         seeds.push(t.to_json());
         seeds.push(serde_json::to_vec(&JournalEntry::Outcome { outcome: Box::new(t) }).unwrap_or_default());
     }
-    let request = LeaseRequest {
-        schema_version: pushoff_proto::TRIAL_SCHEMA_VERSION,
-        agent: "lab-pc".into(),
-        robots: vec!["pushbot".into()],
-        max_trials: 4,
-    };
+    let request = LeaseRequest::new("lab-pc", vec!["pushbot".into()], 4);
     seeds.push(request.to_json());
     seeds.push(ErrorAnswer::new("pushoff/skill/x", "no such robot").to_json());
     if let Some((toml, urdf)) = pushoff_sim::shipped::robot_files("pushbot") {

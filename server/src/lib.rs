@@ -70,8 +70,8 @@ mod studies;
 mod table3;
 
 pub use broker::{
-    AUDIT_TOLERANCE, Accepted, AuditJob, AuditVerdict, Broker, BrokerSettings, DEFAULT_AUDIT, Journal, LeaseRefusal,
-    NoJournal, Refusal, audit_difference,
+    AUDIT_TOLERANCE, Accepted, AuditJob, AuditVerdict, Broker, BrokerSettings, DEFAULT_AUDIT,
+    DEFAULT_OTHER_BUILD_AUDIT, Journal, LeaseRefusal, NoJournal, OtherBuilds, Refusal, audit_difference,
 };
 pub use campaign::{
     Campaign, CampaignError, Evaluator, ParameterSpace, SpaceError, Stopping, Told, TrialSpec, run_campaign,

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
-use pushoff_server::{DEFAULT_AUDIT, Stopping};
+use pushoff_server::{DEFAULT_AUDIT, DEFAULT_OTHER_BUILD_AUDIT, OtherBuilds, Stopping};
 
 mod cmd;
 
@@ -66,6 +66,11 @@ enum Command {
         /// to 1 (0: no audit); an agent caught once is refused and its outcomes taken back.
         #[arg(long, default_value_t = DEFAULT_AUDIT)]
         audit: f64,
+        /// Agents whose lease requests name another build (pushoff version and target triple)
+        /// than the server's, or none: a share 0 to 1 of their accepted outcomes to audit (at
+        /// least --audit), or `refuse` to lease them nothing.
+        #[arg(long, default_value_t = OtherBuilds::Audit(DEFAULT_OTHER_BUILD_AUDIT))]
+        other_builds: OtherBuilds,
         /// Exit once every campaign is done and the results are written.
         #[arg(long)]
         exit_when_done: bool,
@@ -261,6 +266,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             space,
             lease_s,
             audit,
+            other_builds,
             exit_when_done,
             foxglove,
         } => {
@@ -277,6 +283,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 space,
                 lease_s,
                 audit,
+                other_builds,
                 exit_when_done,
                 foxglove,
             })

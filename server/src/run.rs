@@ -615,6 +615,17 @@ pub fn run(
         options.net.prefix,
         state.path().display()
     );
+    let other = match options.settings.other_builds {
+        crate::OtherBuilds::Audit(f) => {
+            format!("{}% of other builds' (or unstated)", 100.0 * f.max(options.settings.audit_fraction))
+        }
+        crate::OtherBuilds::Refuse => "other builds refused".to_owned(),
+    };
+    outln!(
+        "run: build {}; audit {}% of accepted outcomes, {other}",
+        pushoff_proto::AgentBuild::this(),
+        100.0 * options.settings.audit_fraction
+    );
     let agent_stop = Arc::new(AtomicBool::new(false));
     let robots_only: Vec<Robot> = shared.robots.iter().map(|(_, r)| r.clone()).collect();
     let agents = match (&endpoint, options.local_agents) {

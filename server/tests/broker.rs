@@ -8,10 +8,10 @@ use std::sync::{Arc, Mutex};
 
 use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::{
-    JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, Step,
+    AgentBuild, JournalEntry, LeaseReply, LeaseRequest, Message as _, RobotFiles, RolloutOutcome, RunPlan, Step,
     TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
 };
-use pushoff_server::{AuditVerdict, Broker, BrokerSettings, Journal, LeaseRefusal, Refusal, Stopping};
+use pushoff_server::{AuditVerdict, Broker, BrokerSettings, Journal, LeaseRefusal, OtherBuilds, Refusal, Stopping};
 use pushoff_sim::shipped;
 
 /// A journal that keeps its entries in memory.
@@ -68,7 +68,7 @@ fn broker(plan: &RunPlan, journal: VecJournal, epoch: u64) -> Broker {
 }
 
 fn request(agent: &str, n: u32) -> LeaseRequest {
-    LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.into(), robots: vec![], max_trials: n }
+    LeaseRequest::new(agent, vec![], n)
 }
 
 fn trials(reply: Result<LeaseReply, LeaseRefusal>) -> Vec<Trial> {
@@ -586,4 +586,65 @@ fn payloads_and_leases_per_agent_are_bounded() {
     assert!(e.contains("65537 bytes, more than the 65536 accepted"), "{e}");
     let (key, bytes) = payload(t, "a1", bowl(t));
     b.outcome("p", &key, &bytes).unwrap();
+}
+
+#[test]
+fn agents_of_another_build_are_audited_more_or_refused_by_option() {
+    let plan = plan(40);
+    let lib = shipped::library().unwrap();
+    let robot = shipped::robot("pushbot").unwrap();
+    let hash = RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
+    let make = |other_builds| {
+        let settings =
+            BrokerSettings { lease_ms: plan.lease_ms, audit_fraction: 0.0, other_builds, ..BrokerSettings::default() };
+        let mut b =
+            Broker::new(&plan, &lib, &[(robot.summary(), hash.clone())], settings, Box::new(VecJournal::default()), 1)
+                .unwrap();
+        b.set_lease_key(LeaseKey::from_bytes([7; 32]));
+        for agent in ["same", "newer", "silent"] {
+            b.agent_up(agent);
+        }
+        b
+    };
+    let newer = |n| LeaseRequest {
+        build: Some(AgentBuild { version: "9.9.9".into(), target: AgentBuild::this().target }),
+        ..request("newer", n)
+    };
+    let silent = |n| LeaseRequest { schema_version: 2, build: None, ..request("silent", n) };
+    // Audit every outcome of another build (or of none), none of this build's.
+    let mut b = make(OtherBuilds::Audit(1.0));
+    let mut drawn = std::collections::BTreeMap::<&str, (usize, usize)>::new();
+    let mut now = 0;
+    while !b.all_done() {
+        for (agent, req) in [("same", request("same", 2)), ("newer", newer(2)), ("silent", silent(2))] {
+            for t in trials(b.lease(&req, None, now)) {
+                let (key, bytes) = payload(&t, agent, bowl(&t));
+                let a = b.outcome("p", &key, &bytes).unwrap();
+                let e = drawn.entry(agent).or_default();
+                e.0 += 1;
+                e.1 += usize::from(a.audit.is_some());
+            }
+        }
+        now += 10;
+    }
+    let (same, newer_n, silent_n) = (drawn["same"], drawn["newer"], drawn["silent"]);
+    assert!(same.0 > 0 && newer_n.0 > 0 && silent_n.0 > 0, "{drawn:?}");
+    assert_eq!(same.1, 0, "this build's outcomes are audited at the run's rate (0 here): {drawn:?}");
+    assert_eq!(newer_n.1, newer_n.0, "another build's at the other-build rate (1 here): {drawn:?}");
+    assert_eq!(silent_n.1, silent_n.0, "a request without a build counts as another build: {drawn:?}");
+    // Refused by option: an error naming both builds; this build still leases.
+    let mut b = make(OtherBuilds::Refuse);
+    let e = b.lease(&newer(1), None, 0).unwrap_err().to_string();
+    let ours = AgentBuild::this().to_string();
+    assert!(e.contains("runs build 9.9.9 ") && e.contains(&ours) && e.contains("refuses other builds"), "{e}");
+    let e = b.lease(&silent(1), None, 0).unwrap_err().to_string();
+    assert!(e.contains("runs build unstated"), "{e}");
+    assert_eq!(b.server_status().leases_refused, 2);
+    assert_eq!(trials(b.lease(&request("same", 2), None, 0)).len(), 2);
+    // The option's spellings.
+    assert_eq!("refuse".parse::<OtherBuilds>(), Ok(OtherBuilds::Refuse));
+    assert_eq!("0.5".parse::<OtherBuilds>(), Ok(OtherBuilds::Audit(0.5)));
+    for bad in ["1.5", "NaN", "-0.1", "audit"] {
+        assert!(bad.parse::<OtherBuilds>().is_err(), "{bad}");
+    }
 }

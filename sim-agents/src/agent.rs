@@ -256,12 +256,7 @@ impl Shared {
     /// round trip to the server overlaps the rollout. When told to stop, a worker finishes the
     /// trial it runs; a trial that arrived for later is given back with the agent's token.
     fn work(&self) {
-        let request = LeaseRequest {
-            schema_version: TRIAL_SCHEMA_VERSION,
-            agent: self.options.id.clone(),
-            robots: self.options.robots.clone(),
-            max_trials: 1,
-        };
+        let request = LeaseRequest::new(self.options.id.clone(), self.options.robots.clone(), 1);
         let lease_key = keys::lease_key(&self.prefix, "*");
         let mut backoff = Duration::from_millis(100);
         let mut next: Option<Replies> = None;

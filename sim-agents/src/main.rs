@@ -73,6 +73,10 @@ enum Command {
         #[arg(long)]
         time_exponent: Option<f64>,
     },
+    /// Print this binary's build as the JSON `build` of a lease request (`{"version": ...,
+    /// "target": ...}`): an agent in another language that runs its rollouts with this binary
+    /// says it in its lease requests, so the server audits it at the run's own rate.
+    Build,
     /// Copy-and-scale rollouts (phi = 0, 1/k by dynamic similarity, the start of every
     /// campaign) for every condition and robot.
     CopyScale {
@@ -117,6 +121,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run { net, robots, workers, id, foxglove } => agent(net, &robots, workers, id, foxglove.as_deref()),
         Command::Rollout { robot, condition, phi, inv_k, skills, json, mcap, time_exponent } => {
             rollout_command(&robot, &condition, (phi, inv_k, time_exponent), skills.as_deref(), json, mcap.as_deref())
+        }
+        Command::Build => {
+            println!("{}", serde_json::to_string(&pushoff_proto::AgentBuild::this())?);
+            Ok(())
         }
         Command::CopyScale { robots, skills, json } => copy_scale(&robots, skills.as_deref(), json),
         Command::Scan { robot, conditions, phi_step, inv_k_steps, skills, json } => scan_command(

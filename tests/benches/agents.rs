@@ -101,8 +101,7 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
 /// every outcome any fake agent puts (`done`), so no campaign stalls and stops.
 fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done: &AtomicU64) -> Result<(), Error> {
     let session = client(endpoint).open_waiting()?;
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: id.to_owned(), robots: vec![], max_trials: 1 };
+    let request = LeaseRequest::new(id, vec![], 1);
     let lease_key = keys::lease_key("pushoff", "*");
     // A lease needs the agent's liveliness token.
     let _token =

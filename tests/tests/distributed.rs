@@ -182,8 +182,7 @@ fn a_forging_agent_is_caught_by_the_audit_and_the_run_still_equals_the_offline_o
 fn forge(endpoint: &str) -> (u64, String) {
     let probe = Probe::connect(endpoint, "pushoff");
     let _token = probe.session.liveliness().declare_token(keys::agent_key("pushoff", "forger")).wait().unwrap();
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "forger".into(), robots: vec![], max_trials: 4 };
+    let request = LeaseRequest::new("forger", vec![], 4);
     let mut put = 0;
     let deadline = std::time::Instant::now() + LONG;
     while std::time::Instant::now() < deadline {
@@ -369,8 +368,7 @@ fn a_sigstopped_agent_past_its_lease_is_re_issued_and_its_late_outcome_is_a_dupl
 /// A trial leased by the test itself (acting as agent `tester`, with its liveliness token, which
 /// the caller keeps while it answers for the trial).
 fn lease_one(probe: &Probe) -> (pushoff_proto::Trial, zenoh::liveliness::LivelinessToken) {
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "tester".into(), robots: vec![], max_trials: 1 };
+    let request = LeaseRequest::new("tester", vec![], 1);
     let token = probe.session.liveliness().declare_token(keys::agent_key(&probe.prefix, "tester")).wait().unwrap();
     let trial = wait_for(LONG, "a lease", &[], || {
         let replies = probe
@@ -391,8 +389,7 @@ fn lease_one(probe: &Probe) -> (pushoff_proto::Trial, zenoh::liveliness::Livelin
 
 /// The error text of the first reply to a lease request on `key`, if it is an error.
 fn lease_error(probe: &Probe, key: &str, agent: &str) -> Option<String> {
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: agent.into(), robots: vec![], max_trials: 1 };
+    let request = LeaseRequest::new(agent, vec![], 1);
     let replies = probe.session.get(key).payload(request.to_json()).timeout(Duration::from_secs(2)).wait().ok()?;
     let err = replies.recv().ok()?.result().err()?.payload().to_bytes().into_owned();
     Some(pushoff_proto::ErrorAnswer::from_json(&err).map_or_else(|e| e.to_string(), |a| a.error))
@@ -571,8 +568,7 @@ fn the_access_control_example_lets_agents_run_trials_and_clients_only_ask() {
     let skill =
         client.session.get("pushoff/skill/pushbot/walking/0/45").timeout(Duration::from_secs(2)).wait().unwrap();
     assert!(skill.recv().unwrap().result().is_ok(), "a client may ask for a skill");
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "sneaky".into(), robots: vec![], max_trials: 1 };
+    let request = LeaseRequest::new("sneaky", vec![], 1);
     let lease =
         client.session.get(keys::lease_key("pushoff", "*")).payload(request.to_json()).timeout(Duration::from_secs(2));
     assert!(lease.wait().unwrap().recv().is_err(), "a client got an answer to a lease request");

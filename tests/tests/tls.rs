@@ -119,8 +119,7 @@ fn mutual_tls_lets_agents_with_certificates_run_trials_and_clients_only_ask() {
     let skill = asker.session.get("pushoff/skill/pushbot/walking/0/45").timeout(Duration::from_secs(2)).wait().unwrap();
     assert!(skill.recv().unwrap().result().is_ok(), "a client may ask for a skill");
     // ... but not lease (no answer reaches it) or put (dropped before the server sees it).
-    let request =
-        LeaseRequest { schema_version: TRIAL_SCHEMA_VERSION, agent: "client-1".into(), robots: vec![], max_trials: 1 };
+    let request = LeaseRequest::new("client-1", vec![], 1);
     let _token = asker.session.liveliness().declare_token(keys::agent_key("pushoff", "client-1")).wait().unwrap();
     let lease =
         asker.session.get(keys::lease_key("pushoff", "*")).payload(request.to_json()).timeout(Duration::from_secs(2));

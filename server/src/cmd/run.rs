@@ -24,6 +24,7 @@ pub(crate) struct RunArgs {
     pub(crate) space: SpaceArgs,
     pub(crate) lease_s: f64,
     pub(crate) audit: f64,
+    pub(crate) other_builds: pushoff_server::OtherBuilds,
     pub(crate) exit_when_done: bool,
     pub(crate) foxglove: Option<String>,
 }
@@ -187,6 +188,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
         settings: pushoff_server::BrokerSettings {
             lease_ms: plan.lease_ms,
             audit_fraction: args.audit,
+            other_builds: args.other_builds,
             ..Default::default()
         },
         snapshot_every: Duration::from_secs(2),
