@@ -86,8 +86,9 @@ pub use trajectory::{
     TrajectoryPoint,
 };
 pub use trial::{
-    AgentBuild, JournalEntry, LEASE_REQUEST_SCHEMA_VERSION, LeaseReply, LeaseRequest, MAX_BUILD_TEXT,
-    MAX_LEASED_PER_AGENT, MAX_TRIAL_PAYLOAD_BYTES, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, ServerStatus,
-    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, skill_matches,
+    AgentBuild, DEFAULT_MAX_OUTCOMES_PER_S, DEFAULT_MAX_QUERIES_PER_S, JournalEntry, LEASE_REQUEST_SCHEMA_VERSION,
+    LeaseReply, LeaseRequest, MAX_BUILD_TEXT, MAX_LEASE_REQUESTS_PER_AGENT_PER_S, MAX_LEASED_PER_AGENT,
+    MAX_TRIAL_PAYLOAD_BYTES, MAX_TRIALS_PER_LEASE, RobotFiles, RunPlan, RunSummary, SERVER_STATUS_SCHEMA_VERSION,
+    ServerStatus, ShedCounts, TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, skill_matches,
 };
 pub use wire::Message;

@@ -21,6 +21,24 @@ pub const TRIAL_SCHEMA_VERSION: u32 = 2;
 /// build: treated as another build than the server's) is still read.
 pub const LEASE_REQUEST_SCHEMA_VERSION: u32 = 3;
 
+/// Version of a [`ServerStatus`]: 3 added what floods were shed ([`ShedCounts`]); 1 and 2 are
+/// still read.
+pub const SERVER_STATUS_SCHEMA_VERSION: u32 = 3;
+
+/// Queries (skills, trajectories, robots, campaigns, the status) a server answers per second
+/// unless told otherwise (`--max-queries-per-s`); beyond it a query gets an error reply, counted
+/// in [`ShedCounts::queries`].
+pub const DEFAULT_MAX_QUERIES_PER_S: u32 = 20_000;
+
+/// Trial outcomes a server reads per second unless told otherwise (`--max-outcomes-per-s`);
+/// beyond it a put is dropped unread, counted in [`ShedCounts::outcomes`] (an honest outcome
+/// dropped so is not lost: its lease runs out and the trial is issued again).
+pub const DEFAULT_MAX_OUTCOMES_PER_S: u32 = 20_000;
+
+/// Lease requests one agent id may make per second (and at once, after a quiet second); beyond
+/// it a request gets an error reply, counted in [`ShedCounts::lease_requests`].
+pub const MAX_LEASE_REQUESTS_PER_AGENT_PER_S: u32 = 1_000;
+
 /// Most trials one lease request may ask for.
 pub const MAX_TRIALS_PER_LEASE: u32 = 64;
 
@@ -316,10 +334,25 @@ impl crate::Message for RobotFiles {
     }
 }
 
+/// What a server shed under a flood since it started: messages beyond its rates, answered with
+/// an error or dropped, never queued.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct ShedCounts {
+    /// Queries answered `server busy` (beyond [`DEFAULT_MAX_QUERIES_PER_S`] or the server's
+    /// `--max-queries-per-s`).
+    pub queries: u64,
+    /// Lease requests answered with an error because their agent asked faster than
+    /// [`MAX_LEASE_REQUESTS_PER_AGENT_PER_S`] (also in `leases_refused`).
+    pub lease_requests: u64,
+    /// Outcome puts dropped unread (beyond [`DEFAULT_MAX_OUTCOMES_PER_S`] or the server's
+    /// `--max-outcomes-per-s`).
+    pub outcomes: u64,
+}
+
 /// What `{prefix}/status` answers: the run as a whole.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ServerStatus {
-    /// [`TRIAL_SCHEMA_VERSION`].
+    /// [`SERVER_STATUS_SCHEMA_VERSION`] (1 and 2 still read).
     pub schema_version: u32,
     /// Campaigns of the run.
     pub campaigns: u64,
@@ -344,11 +377,14 @@ pub struct ServerStatus {
     /// Agents refused since an audit caught them (in the run, earlier starts included).
     #[serde(default)]
     pub refused_agents: Vec<String>,
+    /// What floods were shed since this start (absent before version 3: none).
+    #[serde(default)]
+    pub shed: ShedCounts,
 }
 
 impl crate::Message for ServerStatus {
     const WHAT: &'static str = "server status";
-    const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;
+    const SCHEMA_VERSION: u32 = SERVER_STATUS_SCHEMA_VERSION;
     const OLDEST_SCHEMA_VERSION: u32 = 1;
     fn schema_version(&self) -> u32 {
         self.schema_version

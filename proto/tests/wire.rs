@@ -378,7 +378,7 @@ fn samples() -> Vec<Sample> {
         outcome: outcome(),
     };
     let server_status = ServerStatus {
-        schema_version: TRIAL_SCHEMA_VERSION,
+        schema_version: SERVER_STATUS_SCHEMA_VERSION,
         campaigns: 36,
         campaigns_done: 12,
         evaluations: 2890,
@@ -389,6 +389,7 @@ fn samples() -> Vec<Sample> {
         trials: TrialCounters { issued: 2892, completed: 2890, ..TrialCounters::default() },
         leases_refused: 1,
         refused_agents: vec!["vm-2027-local0".into()],
+        shed: ShedCounts { queries: 120, lease_requests: 0, outcomes: 3 },
     };
     let summary_msg = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,
@@ -767,9 +768,9 @@ mod round_trip {
             serde_round_trip(&JournalEntry::Close { campaign: text.1.clone() });
             let files = RobotFiles::new(&o.robot, &text.0, &text.1);
             prop_assert_eq!(RobotFiles::from_json(&files.to_json()).unwrap(), files);
-            serde_round_trip(&ServerStatus { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, campaigns_done: g / 2, evaluations: lease,
+            serde_round_trip(&ServerStatus { schema_version: SERVER_STATUS_SCHEMA_VERSION, campaigns: g, campaigns_done: g / 2, evaluations: lease,
                 agents: robots.clone(), queued: retry, leased: 1, leased_by_agent: [(agent, 1)].into(), trials: counters, leases_refused: g,
-                refused_agents: robots.clone() });
+                refused_agents: robots.clone(), shed: ShedCounts { queries: g, lease_requests: seed, outcomes: lease } });
             serde_round_trip(&RunSummary { schema_version: TRIAL_SCHEMA_VERSION, campaigns: g, evaluations: lease, trials: counters,
                 starts: seed, agents_seen: robots.clone(), refused_agents: robots.clone(), wall_s: th.0 });
             serde_round_trip(&RunPlan { schema_version: TRIAL_SCHEMA_VERSION, robots, conditions: vec![o.condition], seed,

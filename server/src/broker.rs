@@ -197,6 +197,14 @@ pub enum LeaseRefusal {
         /// What the audit found.
         reason: String,
     },
+    /// The agent asks for leases faster than one agent may.
+    #[error("agent {agent} asks for leases faster than {rate} per second: ask again after a pause")]
+    TooFast {
+        /// The agent id.
+        agent: String,
+        /// The most lease requests per second one agent may make.
+        rate: u32,
+    },
     /// The agent runs another build than the server's, and the server refuses other builds.
     #[error(
         "agent {agent} runs build {build}, not this server's {ours}, and this server refuses other builds (run --other-builds refuse)"
@@ -348,6 +356,10 @@ pub struct Broker {
     journal_entries: u64,
     lease_key: LeaseKey,
     leases_refused: u64,
+    /// Each agent's lease requests ([`pushoff_proto::MAX_LEASE_REQUESTS_PER_AGENT_PER_S`]),
+    /// for agents with a token (so the map is as large as the agents up).
+    lease_rates: std::collections::BTreeMap<String, crate::limits::TokenBucket>,
+    lease_requests_shed: u64,
     /// Every campaign as it started, to run again from the journal without a refused agent.
     initial: Vec<Campaign>,
     /// Accepted outcomes, early closes and refusals of agents of the run, in journal order
@@ -434,6 +446,8 @@ impl Broker {
             journal_entries: 0,
             lease_key: LeaseKey::random()?,
             leases_refused: 0,
+            lease_rates: std::collections::BTreeMap::new(),
+            lease_requests_shed: 0,
             initial,
             history: Vec::new(),
             refused: std::collections::BTreeMap::new(),
@@ -729,6 +743,19 @@ impl Broker {
             Some(LeaseRefusal::RefusedAgent { agent: request.agent.clone(), reason: reason.clone() })
         } else if !self.agents.contains(&request.agent) {
             Some(LeaseRefusal::NoToken { agent: request.agent.clone() })
+        } else if !self
+            .lease_rates
+            .entry(request.agent.clone())
+            .or_insert_with(|| {
+                crate::limits::TokenBucket::new(pushoff_proto::MAX_LEASE_REQUESTS_PER_AGENT_PER_S, now_ms)
+            })
+            .take(now_ms)
+        {
+            self.lease_requests_shed += 1;
+            Some(LeaseRefusal::TooFast {
+                agent: request.agent.clone(),
+                rate: pushoff_proto::MAX_LEASE_REQUESTS_PER_AGENT_PER_S,
+            })
         } else if self.settings.other_builds == OtherBuilds::Refuse && !same_build(request) {
             Some(LeaseRefusal::OtherBuild {
                 agent: request.agent.clone(),
@@ -1002,6 +1029,7 @@ impl Broker {
     /// queue at once. Returns how many.
     pub fn agent_gone(&mut self, agent: &str) -> usize {
         self.agents.remove(agent);
+        self.lease_rates.remove(agent);
         self.give_back(|l| l.agent == agent)
     }
 
@@ -1056,7 +1084,7 @@ impl Broker {
     /// The run as a whole.
     pub fn server_status(&self) -> ServerStatus {
         ServerStatus {
-            schema_version: TRIAL_SCHEMA_VERSION,
+            schema_version: pushoff_proto::SERVER_STATUS_SCHEMA_VERSION,
             campaigns: self.slots.len() as u64,
             campaigns_done: self.slots.iter().filter(|s| s.campaign.is_done()).count() as u64,
             evaluations: self.slots.iter().map(|s| s.campaign.evaluations()).sum(),
@@ -1070,6 +1098,7 @@ impl Broker {
             trials: self.counters(),
             leases_refused: self.leases_refused,
             refused_agents: self.refused_agents(),
+            shed: pushoff_proto::ShedCounts { lease_requests: self.lease_requests_shed, ..Default::default() },
         }
     }
 

@@ -54,6 +54,7 @@ mod cmaes;
 mod explore;
 #[cfg(feature = "sim")]
 pub mod fuzz;
+pub mod limits;
 #[cfg(feature = "sim")]
 mod local;
 #[cfg(feature = "sim")]

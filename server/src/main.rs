@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use pushoff_proto::net::CommonArgs;
+use pushoff_proto::{DEFAULT_MAX_OUTCOMES_PER_S, DEFAULT_MAX_QUERIES_PER_S};
 use pushoff_server::{DEFAULT_AUDIT, DEFAULT_OTHER_BUILD_AUDIT, OtherBuilds, Stopping};
 
 mod cmd;
@@ -71,6 +72,14 @@ enum Command {
         /// least --audit), or `refuse` to lease them nothing.
         #[arg(long, default_value_t = OtherBuilds::Audit(DEFAULT_OTHER_BUILD_AUDIT))]
         other_builds: OtherBuilds,
+        /// Queries (skills, trajectories, robots, campaigns, status, leases) answered per second
+        /// at most, over all clients; beyond it a query is answered `server busy` (counted).
+        #[arg(long, default_value_t = DEFAULT_MAX_QUERIES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
+        max_queries_per_s: u32,
+        /// Outcome puts read per second at most; beyond it a put is dropped unread (counted; its
+        /// trial is issued again when its lease runs out).
+        #[arg(long, default_value_t = DEFAULT_MAX_OUTCOMES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
+        max_outcomes_per_s: u32,
         /// Exit once every campaign is done and the results are written.
         #[arg(long)]
         exit_when_done: bool,
@@ -145,6 +154,10 @@ enum Command {
         /// Stop after this many seconds (default: serve until killed).
         #[arg(long)]
         for_s: Option<f64>,
+        /// Queries answered per second at most, over all clients; beyond it a query is answered
+        /// `server busy` (counted).
+        #[arg(long, default_value_t = DEFAULT_MAX_QUERIES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
+        max_queries_per_s: u32,
     },
     /// One campaign per (robot, condition); writes OUT/table3.csv, OUT/table3.md, OUT/campaigns.json,
     /// OUT/plots/*.svg and OUT/mcap/<robot>.mcap (the best rollout of each case, one after another).
@@ -267,6 +280,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             lease_s,
             audit,
             other_builds,
+            max_queries_per_s,
+            max_outcomes_per_s,
             exit_when_done,
             foxglove,
         } => {
@@ -284,6 +299,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 lease_s,
                 audit,
                 other_builds,
+                max_queries_per_s,
+                max_outcomes_per_s,
                 exit_when_done,
                 foxglove,
             })
@@ -293,7 +310,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             fuzz_command(&FuzzArgs { seconds, targets, seed, corpus, out, slow_ms })
         }
         Command::Schemas { out } => write_schemas(&out),
-        Command::Serve { net, inputs, campaigns, for_s } => serve(ServeArgs { net, inputs, campaigns, for_s }),
+        Command::Serve { net, inputs, campaigns, for_s, max_queries_per_s } => {
+            serve(ServeArgs { net, inputs, campaigns, for_s, max_queries_per_s })
+        }
         Command::Optimize { inputs, out, seed, jobs, max_evals, space, profile, force_model } => {
             optimize(OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model })
         }

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
 use pushoff_proto::{
     CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError,
-    RobotFiles, RunPlan, RunSummary, SkillLibrary, TRIAL_SCHEMA_VERSION, keys, outln,
+    RobotFiles, RunPlan, RunSummary, ServerStatus, SkillLibrary, TRIAL_SCHEMA_VERSION, keys, outln,
 };
 use pushoff_sim::Robot;
 use pushoff_sim::agent::{AgentError, AgentOptions, RunningAgent, start_agent};
@@ -27,7 +27,8 @@ use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
 use crate::broker::{AuditJob, AuditVerdict, Broker, BrokerSettings, Refusal};
-use crate::service::{publish_json, serve_improvement, serve_skills};
+use crate::limits::Limiter;
+use crate::service::{admitted, publish_json, serve_improvement, serve_skills};
 use crate::state::{StateDir, StateError, write_atomic};
 use crate::store::SkillStore;
 
@@ -77,6 +78,11 @@ pub struct RunOptions {
     pub snapshot_every: Duration,
     /// A live view the campaigns (and the local agents' rollouts) are shown on (`--foxglove`).
     pub live: Option<Arc<pushoff_sim::LiveView>>,
+    /// Queries (skills, trajectories, robots, campaigns, status) answered per second at most;
+    /// beyond, `server busy`.
+    pub max_queries_per_s: u32,
+    /// Outcome puts read per second at most; beyond, dropped unread.
+    pub max_outcomes_per_s: u32,
 }
 
 /// What a run ended with.
@@ -116,11 +122,28 @@ struct Shared {
     live: Option<Arc<pushoff_sim::LiveView>>,
     /// Outcomes drawn for an audit, to the auditor's thread.
     audits: Mutex<std::sync::mpsc::Sender<AuditJob>>,
+    /// Every query's rate (the skill service's too).
+    queries: Arc<Limiter>,
+    /// The outcome puts' rate.
+    outcomes: Limiter,
 }
 
 impl Shared {
     fn now_ms(&self) -> u64 {
         self.clock.elapsed().as_millis() as u64
+    }
+
+    /// The server status, with what the limiters shed.
+    fn status(&self) -> ServerStatus {
+        let status = self.broker().server_status();
+        self.with_shed(status)
+    }
+
+    /// `status` (the broker's) with what the limiters shed.
+    fn with_shed(&self, mut status: ServerStatus) -> ServerStatus {
+        status.shed.queries = self.queries.shed();
+        status.shed.outcomes = self.outcomes.shed();
+        status
     }
 
     fn broker(&self) -> std::sync::MutexGuard<'_, Broker> {
@@ -254,6 +277,9 @@ fn declare_lease(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, Ne
         .session
         .declare_queryable(&key)
         .callback(move |query| {
+            if !admitted(&query, &s.queries) {
+                return;
+            }
             let asked = query.key_expr().as_str().to_owned();
             let robot = match keys::parse_lease_key(&s.prefix, &asked) {
                 Ok(r) => r,
@@ -301,6 +327,9 @@ fn declare_outcomes(shared: &Arc<Shared>) -> Result<zenoh::pubsub::Subscriber<()
         .session
         .declare_subscriber(&key)
         .callback(move |sample| {
+            if !s.outcomes.allow() {
+                return;
+            }
             let key = sample.key_expr().as_str().to_owned();
             let bytes = sample.payload().to_bytes();
             let result = s.broker().outcome(&s.prefix, &key, &bytes);
@@ -356,6 +385,9 @@ fn declare_robots(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, N
         .session
         .declare_queryable(&key)
         .callback(move |query| {
+            if !admitted(&query, &s.queries) {
+                return;
+            }
             let asked = query.key_expr().as_str().to_owned();
             let mut any = false;
             for (files, _) in &s.robots {
@@ -381,6 +413,9 @@ fn declare_campaigns(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>
         .session
         .declare_queryable(&key)
         .callback(move |query| {
+            if !admitted(&query, &s.queries) {
+                return;
+            }
             let statuses = s.broker().statuses();
             let mut any = false;
             for st in statuses {
@@ -406,7 +441,10 @@ fn declare_status(shared: &Arc<Shared>) -> Result<zenoh::query::Queryable<()>, N
         .session
         .declare_queryable(&key)
         .callback(move |query| {
-            let status = s.broker().server_status();
+            if !admitted(&query, &s.queries) {
+                return;
+            }
+            let status = s.status();
             reply_json(&query, &k, &status);
         })
         .wait()
@@ -571,7 +609,8 @@ pub fn run(
     let session = options.net.open()?;
     let store = Arc::new(RwLock::new(store));
     let (audit_tx, audit_rx) = std::sync::mpsc::channel::<AuditJob>();
-    let service = serve_skills(&session, store.clone(), &options.net.prefix)?;
+    let queries = Arc::new(Limiter::new(options.max_queries_per_s));
+    let service = serve_skills(&session, store.clone(), &options.net.prefix, queries.clone())?;
     let shared = Arc::new(Shared {
         session: session.clone(),
         prefix: options.net.prefix.clone(),
@@ -581,6 +620,8 @@ pub fn run(
         clock: Instant::now(),
         live: options.live.clone(),
         audits: Mutex::new(audit_tx),
+        queries,
+        outcomes: Limiter::new(options.max_outcomes_per_s),
     });
     let auditor_stop = Arc::new(AtomicBool::new(false));
     let auditor = {
@@ -689,6 +730,7 @@ fn supervise(
             // take a campaign back.
             (b.server_status(), b.all_done() && b.audits_outstanding() == 0)
         };
+        let status = shared.with_shed(status);
         // Once a second the view shows the server's status and every campaign's, so a viewer
         // that connects mid-run sees the whole run at once, not only the campaigns that move.
         if let Some(live) = shared.live.as_ref().filter(|_| last_live.elapsed() >= Duration::from_secs(1)) {
@@ -740,6 +782,7 @@ fn finish(
         let b = shared.broker();
         (b.results(), b.server_status(), b.agents_seen())
     };
+    let status = shared.with_shed(status);
     let wall_s = started.elapsed().as_secs_f64();
     let space = crate::ParameterSpace::of_plan(plan.weights, plan.time_exponent);
     let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
@@ -764,5 +807,14 @@ fn finish(
         files.len()
     );
     outln!("run: trials {t}");
+    let shed = &status.shed;
+    if shed.queries + shed.lease_requests + shed.outcomes > 0 {
+        outln!(
+            "run: shed under floods: {} queries answered busy, {} lease requests refused as too fast, {} outcome puts dropped",
+            shed.queries,
+            shed.lease_requests,
+            shed.outcomes
+        );
+    }
     Ok(summary)
 }

@@ -20,6 +20,7 @@ use pushoff_proto::{
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
+use crate::limits::Limiter;
 use crate::store::SkillStore;
 
 /// Counters of a running service.
@@ -33,6 +34,20 @@ pub struct ServiceStats {
     pub trajectories: AtomicU64,
 }
 
+/// Answers `server busy` to `query` when `limit` has no token for it now (counted by the
+/// limiter); whether the query may be answered.
+pub fn admitted(query: &zenoh::query::Query, limit: &Limiter) -> bool {
+    if limit.allow() {
+        return true;
+    }
+    let key = query.key_expr().as_str();
+    let e = ErrorAnswer::new(key, limit.busy("queries"));
+    if let Err(err) = query.reply_err(e.to_json()).encoding(Encoding::APPLICATION_JSON).wait() {
+        tracing::warn!(key = %pushoff_proto::quote_key(key), "could not reply: {}", zenoh_message(&err));
+    }
+    false
+}
+
 /// The running skill and trajectory queryables. Dropping it undeclares them.
 #[derive(Debug)]
 pub struct SkillService {
@@ -42,6 +57,8 @@ pub struct SkillService {
     pub store: Arc<RwLock<SkillStore>>,
     /// Counters.
     pub stats: Arc<ServiceStats>,
+    /// The rate its queries are answered at (shared with a run's other queryables).
+    pub queries: Arc<Limiter>,
 }
 
 /// The reply to one skill key: the answer, or an error reply naming what was wrong.
@@ -175,13 +192,17 @@ pub fn serve_skills(
     session: &zenoh::Session,
     store: Arc<RwLock<SkillStore>>,
     prefix: &str,
+    queries: Arc<Limiter>,
 ) -> Result<SkillService, NetError> {
     let stats = Arc::new(ServiceStats::default());
-    let (st, sts, pre) = (store.clone(), stats.clone(), prefix.to_owned());
+    let (st, sts, pre, limit) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone());
     let key_expr = keys::skill_key_expr(prefix);
     let queryable = session
         .declare_queryable(&key_expr)
         .callback(move |query| {
+            if !admitted(&query, &limit) {
+                return;
+            }
             let key = query.key_expr().as_str().to_owned();
             // A poisoned lock still holds a consistent store (writers replace whole thetas).
             let replies = {
@@ -192,11 +213,14 @@ pub fn serve_skills(
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "skill queryable", key: key_expr, message: zenoh_message(&e) })?;
-    let (st, sts, pre) = (store.clone(), stats.clone(), prefix.to_owned());
+    let (st, sts, pre, limit) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone());
     let key_expr = ConditionKey::Trajectory.key_expr(prefix);
     let trajectories = session
         .declare_queryable(&key_expr)
         .callback(move |query| {
+            if !admitted(&query, &limit) {
+                return;
+            }
             let key = query.key_expr().as_str().to_owned();
             let parameters = query.parameters().as_str().to_owned();
             let replies = {
@@ -207,7 +231,7 @@ pub fn serve_skills(
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "trajectory queryable", key: key_expr, message: zenoh_message(&e) })?;
-    Ok(SkillService { _queryable: queryable, _trajectories: trajectories, store, stats })
+    Ok(SkillService { _queryable: queryable, _trajectories: trajectories, store, stats, queries })
 }
 
 /// Publishes `value` as JSON on `key` (a failure is logged: a publication is best effort).

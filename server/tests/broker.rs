@@ -648,3 +648,27 @@ fn agents_of_another_build_are_audited_more_or_refused_by_option() {
         assert!(bad.parse::<OtherBuilds>().is_err(), "{bad}");
     }
 }
+
+#[test]
+fn an_agent_that_floods_lease_requests_is_told_to_slow_down_and_others_are_not() {
+    let plan = plan(40);
+    let mut b = broker(&plan, VecJournal::default(), 1);
+    let rate = pushoff_proto::MAX_LEASE_REQUESTS_PER_AGENT_PER_S;
+    // A second's worth at once is answered (work or no work), then an error naming the rate.
+    let answered = (0..rate + 500).filter(|_| b.lease(&request("a1", 1), None, 5).is_ok()).count();
+    assert_eq!(answered, rate as usize);
+    let e = b.lease(&request("a1", 1), None, 5).unwrap_err().to_string();
+    assert!(e.contains("agent a1 asks for leases faster than 1000 per second"), "{e}");
+    // Another agent is not slowed; the flooder gets its rate back as time passes.
+    assert!(b.lease(&request("a2", 1), None, 5).is_ok());
+    assert!(b.lease(&request("a1", 1), None, 6).is_ok());
+    assert!(b.lease(&request("a1", 1), None, 6).is_err());
+    let status = b.server_status();
+    assert_eq!(status.shed.lease_requests, 502);
+    assert_eq!(status.leases_refused, 502);
+    // Ids without a token are refused before they cost a bucket.
+    for i in 0..100 {
+        assert!(b.lease(&request(&format!("nobody{i}"), 1), None, 7).is_err());
+    }
+    assert_eq!(b.server_status().shed.lease_requests, 502);
+}

@@ -65,6 +65,8 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
         settings: BrokerSettings::default(),
         snapshot_every: Duration::from_secs(2),
         live: None,
+        max_queries_per_s: pushoff_proto::DEFAULT_MAX_QUERIES_PER_S,
+        max_outcomes_per_s: pushoff_proto::DEFAULT_MAX_OUTCOMES_PER_S,
     };
     let state = StateDir::open(&dir.path().join("state"))?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -162,6 +164,8 @@ fn ceiling(sessions: usize, work: Duration, measure: Duration) -> Result<f64, Er
         settings: BrokerSettings::default(),
         snapshot_every: Duration::from_secs(5),
         live: None,
+        max_queries_per_s: pushoff_proto::DEFAULT_MAX_QUERIES_PER_S,
+        max_outcomes_per_s: pushoff_proto::DEFAULT_MAX_OUTCOMES_PER_S,
     };
     let options = RunOptions { exit_when_done: false, ..options };
     let state = StateDir::open(&dir.path().join("state"))?;

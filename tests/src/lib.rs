@@ -63,7 +63,8 @@ impl TestServer {
         let session = args.open().unwrap_or_else(|e| panic!("server session: {e}"));
         let robots: Vec<_> = ["pushbot", "ballbot"].iter().map(|n| shipped_robot(n).summary()).collect();
         let store = Arc::new(RwLock::new(SkillStore::new(shipped_library(), &robots)));
-        let service = serve_skills(&session, store, prefix).unwrap_or_else(|e| panic!("serve: {e}"));
+        let limit = Arc::new(pushoff_server::limits::Limiter::new(pushoff_proto::DEFAULT_MAX_QUERIES_PER_S));
+        let service = serve_skills(&session, store, prefix, limit).unwrap_or_else(|e| panic!("serve: {e}"));
         TestServer { endpoint, service, session }
     }
 

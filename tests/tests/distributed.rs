@@ -177,6 +177,66 @@ fn a_forging_agent_is_caught_by_the_audit_and_the_run_still_equals_the_offline_o
     drop(agent);
 }
 
+/// A flood from one session (skill queries and outcome puts as fast as the session sends them,
+/// never waiting for an answer) is shed: queries beyond the server's rate are answered `server
+/// busy`, puts beyond it dropped unread, both counted in the status; meanwhile an honest agent
+/// completes the run, which loses nothing and equals the offline optimisation byte for byte.
+#[test]
+fn a_flood_from_one_session_is_shed_and_counted_and_the_run_still_equals_the_offline_optimisation() {
+    let _one = serial();
+    let lab = Lab::new();
+    let limits = ["--max-queries-per-s", "300", "--max-outcomes-per-s", "300", "--lease-s", "3"];
+    let mut server = lab.server("server", &[&["--exit-when-done"][..], &limits].concat());
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    wait_for(LONG, "the server's status", &[&server], || probe.status());
+    let agent = lab.agent("agent-a");
+    wait_evaluations(&probe, 4, &[&server, &agent]);
+    let flood = Probe::connect(&lab.endpoint, "pushoff");
+    let busy = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let (mut queries, mut puts) = (0u64, 0u64);
+    let until = std::time::Instant::now() + Duration::from_secs(3);
+    while std::time::Instant::now() < until {
+        for _ in 0..50 {
+            let b = busy.clone();
+            flood
+                .session
+                .get("pushoff/skill/pushbot/walking/0/45")
+                .callback(move |reply| {
+                    if let Err(e) = reply.result()
+                        && String::from_utf8_lossy(&e.payload().to_bytes()).contains("server busy")
+                    {
+                        b.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                })
+                .timeout(Duration::from_secs(2))
+                .wait()
+                .unwrap();
+            let junk = format!("{{\"schema_version\": 2, \"flood\": {puts}}}");
+            flood.session.put("pushoff/outcome/pushbot/walking-0-45/run0~0~0", junk).wait().unwrap();
+            queries += 1;
+            puts += 1;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let s = wait_for(LONG, "the flood counted", &[&server], || {
+        probe.status().filter(|s| s.shed.queries > 0 && s.shed.outcomes > 0)
+    });
+    std::thread::sleep(Duration::from_secs(2));
+    let busy = busy.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(busy > 0 && busy <= queries, "{busy} of {queries} flood queries answered busy");
+    assert!(s.shed.queries >= busy, "every busy answer is counted: {s:?}");
+    assert!(s.shed.outcomes + s.trials.rejected.malformed <= puts + 10, "{s:?} of {puts} puts");
+    assert_eq!(s.shed.lease_requests, 0, "one honest agent is not too fast: {s:?}");
+    let status = server.wait_exit(LONG);
+    assert!(status.success(), "{}", server.output());
+    assert!(server.output().contains("run: shed under floods:"), "{}", server.output());
+    let summary = lab.summary().unwrap();
+    assert_eq!(summary.trials.lost, 0);
+    assert_eq!(summary.trials.completed, summary.evaluations);
+    assert_eq!(lab.table3(), offline_table3(), "a flood changed the results");
+    drop(agent);
+}
+
 /// The forger of the test above: leases as agent `forger` (with its token) and puts made-up
 /// costs until its lease requests are refused. Returns the outcomes it put and the refusal.
 fn forge(endpoint: &str) -> (u64, String) {

@@ -13,7 +13,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use pushoff_proto::net::CommonArgs;
-use pushoff_proto::{LeaseRequest, Message as _, TRIAL_SCHEMA_VERSION, keys};
+use pushoff_proto::{LeaseRequest, Message as _, keys};
 use pushoff_tests::{Probe, Proc, binary, wait_for, workspace_root};
 use zenoh::Wait;
 

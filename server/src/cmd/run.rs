@@ -25,6 +25,8 @@ pub(crate) struct RunArgs {
     pub(crate) lease_s: f64,
     pub(crate) audit: f64,
     pub(crate) other_builds: pushoff_server::OtherBuilds,
+    pub(crate) max_queries_per_s: u32,
+    pub(crate) max_outcomes_per_s: u32,
     pub(crate) exit_when_done: bool,
     pub(crate) foxglove: Option<String>,
 }
@@ -193,6 +195,8 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
         },
         snapshot_every: Duration::from_secs(2),
         live,
+        max_queries_per_s: args.max_queries_per_s,
+        max_outcomes_per_s: args.max_outcomes_per_s,
     };
     let report = pushoff_server::run::run(&plan, &library, robots, &state, &options, &stop)?;
     if report.summary.is_none() {

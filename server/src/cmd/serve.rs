@@ -18,6 +18,7 @@ pub(crate) struct ServeArgs {
     pub(crate) inputs: Inputs,
     pub(crate) campaigns: Option<PathBuf>,
     pub(crate) for_s: Option<f64>,
+    pub(crate) max_queries_per_s: u32,
 }
 
 /// `--for-s`: a finite, non-negative number of seconds, at most a year.
@@ -36,7 +37,7 @@ pub(crate) fn read_campaigns(path: &Path) -> anyhow::Result<CampaignsFile> {
 }
 
 pub(crate) fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let ServeArgs { net, inputs, campaigns, for_s } = args;
+    let ServeArgs { net, inputs, campaigns, for_s, max_queries_per_s } = args;
     let duration = serve_duration(for_s)?;
     let Loaded { robots, library, .. } = load(&inputs)?;
     let summaries: Vec<_> = robots.iter().map(Robot::summary).collect();
@@ -50,7 +51,8 @@ pub(crate) fn serve(args: ServeArgs) -> anyhow::Result<()> {
     let session = net.open()?;
     let names = store.robots().join(", ");
     let store = std::sync::Arc::new(std::sync::RwLock::new(store));
-    let service = serve_skills(&session, store.clone(), &net.prefix)?;
+    let limit = std::sync::Arc::new(pushoff_server::limits::Limiter::new(max_queries_per_s));
+    let service = serve_skills(&session, store.clone(), &net.prefix, limit)?;
     outln!(
         "serve: skills of {names} on {}/skill/ROBOT/SPEED/ENTRY/EXIT, listening on {}",
         net.prefix,
@@ -69,6 +71,13 @@ pub(crate) fn serve(args: ServeArgs) -> anyhow::Result<()> {
         service.stats.refused.load(Ordering::Relaxed)
     );
     outln!("serve: answered {} trajectory queries", service.stats.trajectories.load(Ordering::Relaxed));
+    if service.queries.shed() > 0 {
+        outln!(
+            "serve: {} queries answered busy (more than {} per second)",
+            service.queries.shed(),
+            service.queries.rate_per_s()
+        );
+    }
     Ok(())
 }
 
