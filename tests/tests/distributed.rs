@@ -221,7 +221,11 @@ fn a_flood_from_one_session_is_shed_and_counted_and_the_run_still_equals_the_off
     let s = wait_for(LONG, "the flood counted", &[&server], || {
         probe.status().filter(|s| s.shed.queries > 0 && s.shed.outcomes > 0)
     });
-    std::thread::sleep(Duration::from_secs(2));
+    // Every flood query answered (or timed out) by now: the counts of a later status hold them all.
+    std::thread::sleep(Duration::from_secs(3));
+    let s = wait_for(LONG, "the status after the flood", &[&server], || {
+        probe.status().filter(|t| t.shed.queries >= s.shed.queries)
+    });
     let busy = busy.load(std::sync::atomic::Ordering::Relaxed);
     assert!(busy > 0 && busy <= queries, "{busy} of {queries} flood queries answered busy");
     assert!(s.shed.queries >= busy, "every busy answer is counted: {s:?}");
