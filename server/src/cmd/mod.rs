@@ -7,6 +7,7 @@ pub(crate) mod fuzz;
 pub(crate) mod optimize;
 pub(crate) mod run;
 pub(crate) mod serve;
+pub(crate) mod soak;
 pub(crate) mod studies;
 
 use optimize::explore_cases;
