@@ -126,6 +126,8 @@ struct Shared {
     queries: Arc<Limiter>,
     /// The outcome puts' rate.
     outcomes: Limiter,
+    /// Time the auditor spent re-running rollouts, ns (what the audit costs the server).
+    audit_ns: std::sync::atomic::AtomicU64,
 }
 
 impl Shared {
@@ -622,6 +624,7 @@ pub fn run(
         audits: Mutex::new(audit_tx),
         queries,
         outcomes: Limiter::new(options.max_outcomes_per_s),
+        audit_ns: std::sync::atomic::AtomicU64::new(0),
     });
     let auditor_stop = Arc::new(AtomicBool::new(false));
     let auditor = {
@@ -631,7 +634,12 @@ pub fn run(
             .spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
                     match audit_rx.recv_timeout(Duration::from_millis(200)) {
-                        Ok(job) => s.run_audit(&job),
+                        Ok(job) => {
+                            let t = Instant::now();
+                            s.run_audit(&job);
+                            let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                            s.audit_ns.fetch_add(ns, Ordering::Relaxed);
+                        }
                         Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
                         Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
                     }
@@ -807,6 +815,16 @@ fn finish(
         files.len()
     );
     outln!("run: trials {t}");
+    if t.audited + t.audit_failed > 0 {
+        let audit_s = shared.audit_ns.load(Ordering::Relaxed) as f64 * 1e-9;
+        outln!(
+            "run: the audit re-ran {} of {} accepted outcomes ({:.1} %) in {audit_s:.1} s of the server's time, {:.1} % of the run's {wall_s:.0} s",
+            t.audited + t.audit_failed,
+            t.completed,
+            100.0 * (t.audited + t.audit_failed) as f64 / t.completed.max(1) as f64,
+            100.0 * audit_s / wall_s.max(1e-9)
+        );
+    }
     let shed = &status.shed;
     if shed.queries + shed.lease_requests + shed.outcomes > 0 {
         outln!(

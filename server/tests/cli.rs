@@ -346,8 +346,8 @@ fn studies_refuses_careless_options_before_any_draw() {
     assert!(!dir.path().join("study-1").exists(), "no draw was made");
 }
 
-/// The options of `run --audit`, `certs` and `fuzz` are refused by what is wrong, before
-/// anything is made.
+/// The options of `run --audit`, `--other-builds`, `--max-queries-per-s`, `certs`, `fuzz` and
+/// `soak` are refused by what is wrong, before anything is made or started.
 #[test]
 fn audit_certs_and_fuzz_refuse_careless_options() {
     let dir = tempfile::tempdir().unwrap();
@@ -365,5 +365,15 @@ fn audit_certs_and_fuzz_refuse_careless_options() {
     assert!(e.contains("no target nope") && e.contains("keys, messages, robot, mcap, c3d"), "{e}");
     let e = failing(&["fuzz", "--out", out, "--seconds", "0"]);
     assert!(e.contains("--seconds 0"), "{e}");
+    let e = failing(&["run", "--out", out, "--other-builds", "sometimes"]);
+    assert!(e.contains("--other-builds") && e.contains("neither `refuse` nor a share"), "{e}");
+    let e = failing(&["run", "--out", out, "--max-queries-per-s", "0"]);
+    assert!(e.contains("--max-queries-per-s"), "{e}");
+    let e = failing(&["soak", "--out", out, "--minutes", "0"]);
+    assert!(e.contains("--minutes 0"), "{e}");
+    let e = failing(&["soak", "--out", out, "--agents", "0"]);
+    assert!(e.contains("--agents 0: expected 1 to 64"), "{e}");
+    let e = failing(&["soak", "--out", out, "--lease-s", "0.5"]);
+    assert!(e.contains("--lease-s 0.5"), "{e}");
     assert!(!dir.path().join("out").join("ca.pem").exists(), "no certificate was made");
 }

@@ -241,6 +241,34 @@ fn a_flood_from_one_session_is_shed_and_counted_and_the_run_still_equals_the_off
     drop(agent);
 }
 
+/// A short `pushoff-server soak`: agents of the built binary join, leave, get kill -9,
+/// SIGSTOP/SIGCONT and lose their network while a run goes on; the command says nothing was
+/// lost and the run equals offline `optimize` (it checks both and fails otherwise).
+#[test]
+fn a_short_soak_loses_nothing_and_equals_the_offline_optimisation() {
+    let _one = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("soak");
+    let done = std::process::Command::new(binary("pushoff-server"))
+        .args(["soak", "--minutes", "0.4", "--agents", "2", "--seed", "2", "--robots", "pushbot"])
+        .args(["--conditions", "walking-0-45,jogging-45-60,walking-45-90", "--max-evals", "60", "--lease-s", "3"])
+        .arg("--agent-binary")
+        .arg(binary("pushoff-agent"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&done.stdout).into_owned() + &String::from_utf8_lossy(&done.stderr);
+    assert!(done.status.success(), "{text}");
+    assert!(text.contains("joins,") && text.contains("kill -9,") && text.contains("network losses"), "{text}");
+    let counts = text.lines().find(|l| l.starts_with("soak: trials issued")).expect("the trial counts");
+    assert!(counts.ends_with("lost 0"), "{counts}");
+    assert!(text.contains("soak: table3.csv equals offline optimize"), "{text}");
+    let summary = RunSummary::from_json(&std::fs::read(out.join("run/run-summary.json")).unwrap()).unwrap();
+    assert!(summary.agents_seen.len() >= 3, "agents came and went: {:?}", summary.agents_seen);
+    assert_eq!(summary.trials.lost, 0);
+}
+
 /// The forger of the test above: leases as agent `forger` (with its token) and puts made-up
 /// costs until its lease requests are refused. Returns the outcomes it put and the refusal.
 fn forge(endpoint: &str) -> (u64, String) {
