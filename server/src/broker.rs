@@ -18,7 +18,7 @@
 //!
 //! Time is passed in (milliseconds on the caller's monotonic clock), so tests drive it.
 
-use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
+use std::collections::{BTreeSet, HashMap, VecDeque};
 
 use pushoff_proto::secret::LeaseKey;
 use pushoff_proto::snapshot::{STATE_SNAPSHOT_SCHEMA_VERSION, StateSnapshot};
@@ -303,6 +303,14 @@ pub fn audit_difference(said: &RolloutOutcome, rerun: &RolloutOutcome) -> Option
 pub trait Journal: Send {
     /// Appends and syncs an entry.
     fn append(&mut self, entry: &JournalEntry) -> std::io::Result<()>;
+
+    /// Every entry appended so far, earlier starts' included, read back from where the journal
+    /// keeps them (a rewind needs them); `None` when it keeps none, and the broker then keeps
+    /// its own copy in memory. A file journal reads its file, so a run's memory does not grow
+    /// with its outcomes.
+    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
+        None
+    }
 }
 
 /// A journal that keeps nothing (a run without a state folder).
@@ -324,6 +332,60 @@ struct LeaseInfo {
     same_build: bool,
 }
 
+/// The accepted trials of one campaign: a bit per index for each step and generation, so a
+/// run's memory grows with its generations, not with its outcomes.
+#[derive(Debug, Default)]
+struct Completed {
+    bits: HashMap<(pushoff_proto::Step, u64), Vec<u64>>,
+    len: usize,
+}
+
+impl Completed {
+    fn insert(&mut self, id: &TrialId) {
+        let words = self.bits.entry((id.step(), id.generation)).or_default();
+        let (word, bit) = (id.index / 64, 1u64 << (id.index % 64));
+        if words.len() <= word {
+            words.resize(word + 1, 0);
+        }
+        if words[word] & bit == 0 {
+            words[word] |= bit;
+            self.len += 1;
+        }
+    }
+
+    fn contains(&self, id: &TrialId) -> bool {
+        self.bits
+            .get(&(id.step(), id.generation))
+            .and_then(|words| words.get(id.index / 64))
+            .is_some_and(|w| w & (1u64 << (id.index % 64)) != 0)
+    }
+
+    fn clear(&mut self) {
+        self.bits.clear();
+        self.len = 0;
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Every accepted trial, in order, of `campaign` (the slot's).
+    fn trials(&self, campaign: &CampaignId) -> Vec<TrialId> {
+        let mut v: Vec<TrialId> = self
+            .bits
+            .iter()
+            .flat_map(|(&(step, generation), words)| {
+                words.iter().enumerate().flat_map(move |(w, &word)| {
+                    (0..64).filter(move |b| word & (1u64 << b) != 0).map(move |b| (step, generation, w * 64 + b))
+                })
+            })
+            .map(|(step, generation, index)| TrialId::new(campaign.step(step), generation, index))
+            .collect();
+        v.sort();
+        v
+    }
+}
+
 /// One campaign of the run.
 #[derive(Debug)]
 struct Slot {
@@ -331,7 +393,8 @@ struct Slot {
     skill: ConditionSkill,
     robot_hash: String,
     counters: TrialCounters,
-    completed: HashSet<TrialId>,
+    /// Accepted trials (the campaign is the slot's: no string per trial).
+    completed: Completed,
 }
 
 /// The broker.
@@ -363,8 +426,12 @@ pub struct Broker {
     /// Every campaign as it started, to run again from the journal without a refused agent.
     initial: Vec<Campaign>,
     /// Accepted outcomes, early closes and refusals of agents of the run, in journal order
-    /// (earlier starts included).
+    /// (earlier starts included), when the journal cannot read them back.
     history: Vec<JournalEntry>,
+    /// Whether the journal reads its entries back (then `history` stays empty).
+    reads_back: bool,
+    /// Entries of the journal so far that a rewind goes over (the first `history_len`).
+    history_len: usize,
     /// Agents refused since an audit caught them, with why.
     refused: std::collections::BTreeMap<String, String>,
     /// Audit jobs handed out and not yet answered (this start's).
@@ -399,6 +466,9 @@ impl Broker {
         journal: Box<dyn Journal>,
         epoch: u64,
     ) -> Result<Broker, ProtoError> {
+        // A journal that reads its entries back keeps the history (a file); otherwise the
+        // broker keeps a copy.
+        let reads_back = journal.read_back().is_some();
         let mut slots = Vec::new();
         let stopping = Stopping { max_evaluations: plan.max_evaluations, ..Stopping::default() };
         let space = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
@@ -421,7 +491,7 @@ impl Broker {
                     skill: skill.clone(),
                     robot_hash: hash.clone(),
                     counters: TrialCounters::default(),
-                    completed: HashSet::new(),
+                    completed: Completed::default(),
                 });
             }
         }
@@ -450,6 +520,8 @@ impl Broker {
             lease_requests_shed: 0,
             initial,
             history: Vec::new(),
+            reads_back,
+            history_len: 0,
             refused: std::collections::BTreeMap::new(),
             audits_outstanding: 0,
         };
@@ -502,7 +574,10 @@ impl Broker {
         for (slot, ((campaign, counters), completed)) in self.slots.iter_mut().zip(parts) {
             slot.campaign = campaign;
             slot.counters = counters;
-            slot.completed = completed.into_iter().collect();
+            slot.completed = Completed::default();
+            for id in &completed {
+                slot.completed.insert(id);
+            }
         }
         self.unattributed = snapshot.unattributed;
         self.agents_seen = snapshot.agents_seen.into_iter().collect();
@@ -519,7 +594,7 @@ impl Broker {
     pub fn replay(&mut self, entries: impl IntoIterator<Item = JournalEntry>) {
         for entry in entries {
             self.journal_entries += 1;
-            self.history.push(entry.clone());
+            self.keep(entry.clone());
             match entry {
                 JournalEntry::Outcome { outcome } => {
                     if self.refused.contains_key(&outcome.agent) {
@@ -532,7 +607,9 @@ impl Broker {
                 JournalEntry::Close { campaign } => self.reclose(&campaign),
                 JournalEntry::RefuseAgent { agent, reason } => {
                     self.refused.insert(agent, reason);
-                    self.rewind();
+                    if let Err(e) = self.rewind() {
+                        tracing::error!("a refused agent's outcomes could not be taken back: reading the journal: {e}");
+                    }
                 }
             }
         }
@@ -548,7 +625,7 @@ impl Broker {
             if let JournalEntry::RefuseAgent { agent, reason } = &entry {
                 self.refused.insert(agent.clone(), reason.clone());
             }
-            self.history.push(entry);
+            self.keep(entry);
         }
     }
 
@@ -568,7 +645,7 @@ impl Broker {
         }
         match slot.campaign.tell(id, o.clone()) {
             Ok(_) => {
-                slot.completed.insert(id.clone());
+                slot.completed.insert(id);
                 Some(k)
             }
             Err(e) => {
@@ -591,13 +668,19 @@ impl Broker {
     /// counted as taken back; leases of trials no longer pending, and the refused agents'
     /// leases, end (not counted as lost: their trials are issued again, or are no longer
     /// wanted); the queue is made again.
-    fn rewind(&mut self) {
+    fn rewind(&mut self) -> std::io::Result<()> {
+        let history = if self.reads_back {
+            let mut entries = self.journal.read_back().unwrap_or_else(|| Ok(Vec::new()))?;
+            entries.truncate(self.history_len);
+            entries
+        } else {
+            std::mem::take(&mut self.history)
+        };
         let before: Vec<usize> = self.slots.iter().map(|s| s.completed.len()).collect();
         for (slot, start) in self.slots.iter_mut().zip(&self.initial) {
             slot.campaign = start.clone();
             slot.completed.clear();
         }
-        let history = std::mem::take(&mut self.history);
         for entry in &history {
             match entry {
                 JournalEntry::Outcome { outcome } if !self.refused.contains_key(&outcome.agent) => {
@@ -607,7 +690,9 @@ impl Broker {
                 _ => {}
             }
         }
-        self.history = history;
+        if !self.reads_back {
+            self.history = history;
+        }
         for (slot, n) in self.slots.iter_mut().zip(before) {
             let taken = (n as u64).saturating_sub(slot.completed.len() as u64);
             slot.counters.retracted += taken;
@@ -625,6 +710,16 @@ impl Broker {
         self.handouts.retain(|id, _| leases.contains_key(id));
         self.queue.clear();
         self.refill();
+        Ok(())
+    }
+
+    /// Counts a journal entry a rewind goes over, and keeps it when the journal cannot read it
+    /// back.
+    fn keep(&mut self, entry: JournalEntry) {
+        self.history_len += 1;
+        if !self.reads_back {
+            self.history.push(entry);
+        }
     }
 
     /// Whether the accepted outcome of `trial` is drawn for an audit (`same_build`: from an
@@ -663,10 +758,10 @@ impl Broker {
         let entry = JournalEntry::RefuseAgent { agent: agent.to_owned(), reason: reason.to_owned() };
         self.journal.append(&entry).map_err(|e| Refusal::Journal(e.to_string()))?;
         self.journal_entries += 1;
-        self.history.push(entry);
+        self.keep(entry);
         self.refused.insert(agent.to_owned(), reason.to_owned());
         let before = self.counters().retracted;
-        self.rewind();
+        self.rewind().map_err(|e| Refusal::Journal(format!("reading the journal back for a rewind: {e}")))?;
         Ok(self.counters().retracted - before)
     }
 
@@ -693,15 +788,7 @@ impl Broker {
             journal_entries: self.journal_entries,
             campaigns: self.slots.iter().map(|s| s.campaign.to_state()).collect(),
             counters: self.slots.iter().map(|s| s.counters).collect(),
-            completed: self
-                .slots
-                .iter()
-                .map(|s| {
-                    let mut v: Vec<TrialId> = s.completed.iter().cloned().collect();
-                    v.sort();
-                    v
-                })
-                .collect(),
+            completed: self.slots.iter().map(|s| s.completed.trials(s.campaign.id())).collect(),
             unattributed: self.unattributed,
             agents_seen: self.agents_seen.iter().cloned().collect(),
         }
@@ -922,13 +1009,13 @@ impl Broker {
         let entry = JournalEntry::Outcome { outcome: Box::new(t) };
         self.journal.append(&entry).map_err(|e| Refusal::Journal(e.to_string()))?;
         self.journal_entries += 1;
-        self.history.push(entry);
+        self.keep(entry);
         let slot = &mut self.slots[k];
         let told = slot.campaign.tell(&id, outcome).map_err(|e: CampaignError| {
             // Checked above: a pending trial of this campaign, of its robot and condition.
             Refusal::Invalid { trial: id.to_string(), why: e.to_string() }
         })?;
-        slot.completed.insert(id.clone());
+        slot.completed.insert(&id);
         slot.counters.completed += 1;
         self.leases.remove(&id);
         self.specs.remove(&id);
@@ -1005,7 +1092,7 @@ impl Broker {
                 continue;
             }
             self.journal_entries += 1;
-            self.history.push(entry);
+            self.keep(entry);
             self.slots[k].campaign = probe;
             tracing::warn!(campaign = %name, "closed a generation early: a trial failed {max} times");
             self.drop_stale();

@@ -57,6 +57,7 @@ pub mod fuzz;
 pub mod limits;
 #[cfg(feature = "sim")]
 mod local;
+pub mod memory;
 #[cfg(feature = "sim")]
 mod report;
 #[cfg(feature = "sim")]

@@ -408,6 +408,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    pushoff_server::memory::keep_large_allocations_mapped();
     pushoff_proto::cli::run_main(|| run(Cli::parse()))
 }
 

@@ -725,6 +725,7 @@ fn supervise(
     }
     let mut last_snapshot = Instant::now();
     let mut last_live = Instant::now();
+    let mut last_trim = Instant::now();
     let mut summary = None;
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
@@ -761,6 +762,10 @@ fn supervise(
             state.save_snapshot(&shared.broker().snapshot())?;
             last_snapshot = Instant::now();
         }
+        if last_trim.elapsed() >= Duration::from_secs(60) {
+            crate::memory::give_back_freed();
+            last_trim = Instant::now();
+        }
         if done && summary.is_none() {
             bar.finish_and_clear();
             state.save_snapshot(&shared.broker().snapshot())?;
@@ -796,6 +801,9 @@ fn finish(
     let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
     let settings = settings_line(results.len(), plan.seed, plan.max_evaluations, &space, &how);
     let files = write_results(&options.out, results, robots, library, (plan.seed, plan.max_evaluations), &settings)?;
+    // The report's replays and plots are done with: what they freed goes back before the
+    // summary says the run is complete.
+    crate::memory::give_back_freed();
     let summary = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,
         campaigns: status.campaigns,

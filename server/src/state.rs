@@ -219,25 +219,7 @@ impl StateDir {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
             Err(cause) => return Err(StateError::Io { path, cause }),
         };
-        let mut entries = Vec::new();
-        let mut good = 0;
-        for line in bytes.split_inclusive(|b| *b == b'\n') {
-            let complete = line.ends_with(b"\n");
-            match serde_json::from_slice::<JournalEntry>(line.strip_suffix(b"\n").unwrap_or(line)) {
-                Ok(e) if complete => {
-                    entries.push(e);
-                    good += line.len();
-                }
-                _ if good + line.len() == bytes.len() => break,
-                Err(e) => {
-                    return Err(StateError::Corrupt {
-                        path,
-                        why: format!("entry {} is not a journal entry: {e}", entries.len() + 1),
-                    });
-                }
-                Ok(_) => break,
-            }
-        }
+        let (entries, good) = parse_journal(&bytes).map_err(|why| StateError::Corrupt { path: path.clone(), why })?;
         if good < bytes.len() {
             tracing::warn!(file = %path.display(), "cut a torn last journal line ({} bytes)", bytes.len() - good);
             let f = std::fs::OpenOptions::new().write(true).open(&path).map_err(io(&path))?;
@@ -251,8 +233,29 @@ impl StateDir {
     pub fn journal(&self) -> Result<FileJournal, StateError> {
         let path = self.file("journal.jsonl");
         let file = std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(io(&path))?;
-        Ok(FileJournal { file })
+        Ok(FileJournal { file, path })
     }
+}
+
+/// The complete entries of a journal's bytes, in order, and how many bytes they take; a torn
+/// last line (no newline, or not an entry) ends them. A line before the last that is not an
+/// entry is an error naming it.
+fn parse_journal(bytes: &[u8]) -> Result<(Vec<JournalEntry>, usize), String> {
+    let mut entries = Vec::new();
+    let mut good = 0;
+    for line in bytes.split_inclusive(|b| *b == b'\n') {
+        let complete = line.ends_with(b"\n");
+        match serde_json::from_slice::<JournalEntry>(line.strip_suffix(b"\n").unwrap_or(line)) {
+            Ok(e) if complete => {
+                entries.push(e);
+                good += line.len();
+            }
+            _ if good + line.len() == bytes.len() => break,
+            Err(e) => return Err(format!("entry {} is not a journal entry: {e}", entries.len() + 1)),
+            Ok(_) => break,
+        }
+    }
+    Ok((entries, good))
 }
 
 /// The journal file: each entry one line of JSON, written and synced (`fdatasync`) before
@@ -260,6 +263,7 @@ impl StateDir {
 #[derive(Debug)]
 pub struct FileJournal {
     file: std::fs::File,
+    path: PathBuf,
 }
 
 impl Journal for FileJournal {
@@ -268,5 +272,14 @@ impl Journal for FileJournal {
         line.push(b'\n');
         self.file.write_all(&line)?;
         self.file.sync_data()
+    }
+
+    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
+        let read = std::fs::read(&self.path).and_then(|bytes| {
+            parse_journal(&bytes).map(|(entries, _)| entries).map_err(|why| {
+                std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {why}", self.path.display()))
+            })
+        });
+        Some(read)
     }
 }

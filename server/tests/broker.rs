@@ -14,14 +14,19 @@ use pushoff_proto::{
 use pushoff_server::{AuditVerdict, Broker, BrokerSettings, Journal, LeaseRefusal, OtherBuilds, Refusal, Stopping};
 use pushoff_sim::shipped;
 
-/// A journal that keeps its entries in memory.
+/// A journal that keeps its entries in memory, and reads them back as a file journal does
+/// (unless `.1`: a journal that keeps nothing to read, so the broker keeps its own copy).
 #[derive(Clone, Default)]
-struct VecJournal(Arc<Mutex<Vec<JournalEntry>>>);
+struct VecJournal(Arc<Mutex<Vec<JournalEntry>>>, bool);
 
 impl Journal for VecJournal {
     fn append(&mut self, entry: &JournalEntry) -> std::io::Result<()> {
         self.0.lock().unwrap().push(entry.clone());
         Ok(())
+    }
+
+    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
+        (!self.1).then(|| Ok(self.0.lock().unwrap().clone()))
     }
 }
 
@@ -453,12 +458,17 @@ fn the_state_folder_keeps_a_versioned_snapshot_and_refuses_a_broken_one() {
 /// an honest run ends, and a restart from the journal ends there too.
 #[test]
 fn a_forger_caught_by_an_audit_is_refused_and_the_run_ends_as_an_honest_one() {
+    // The rewind reads the journal back (a file journal), or goes over the broker's own copy.
+    forger_caught(VecJournal::default());
+    forger_caught(VecJournal(Arc::default(), true));
+}
+
+fn forger_caught(journal: VecJournal) {
     let plan = plan(40);
     let audited = BrokerSettings { lease_ms: plan.lease_ms, audit_fraction: 1.0, ..BrokerSettings::default() };
     let lib = shipped::library().unwrap();
     let robot = shipped::robot("pushbot").unwrap();
     let hash = RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
-    let journal = VecJournal::default();
     let mut b =
         Broker::new(&plan, &lib, &[(robot.summary(), hash.clone())], audited, Box::new(journal.clone()), 1).unwrap();
     b.set_lease_key(LeaseKey::from_bytes([7; 32]));
@@ -550,9 +560,11 @@ fn a_forger_caught_by_an_audit_is_refused_and_the_run_ends_as_an_honest_one() {
     drain(&mut honest, "a1", &mut 0);
     assert_eq!(format!("{:?}", b.results()), format!("{:?}", honest.results()), "the run ends as an honest run");
     assert_eq!(b.counters().lost, 0);
-    // A restart from the journal (the forger's outcomes, then its refusal, in it) ends there too.
-    let mut again = broker(&plan, VecJournal::default(), 2);
-    again.replay(journal.0.lock().unwrap().clone());
+    // A restart from the journal (the forger's outcomes, then its refusal, in it) ends there too:
+    // the restarted broker appends to the same journal, as a server to its state folder's file.
+    let entries = journal.0.lock().unwrap().clone();
+    let mut again = broker(&plan, journal.clone(), 2);
+    again.replay(entries);
     assert!(again.all_done());
     assert_eq!(format!("{:?}", again.results()), format!("{:?}", honest.results()));
     assert_eq!(again.refused_agents(), vec!["forger".to_owned()]);

@@ -125,16 +125,34 @@ fn signal(pid: u32, sig: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
-/// The resident memory of process `pid`, bytes (Linux: `/proc/PID/status`).
-fn resident_bytes(pid: u32) -> Option<u64> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let line = text.lines().find(|l| l.starts_with("VmRSS:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+/// A process's resident memory, bytes: all of it, its anonymous part (the heap, stacks) and its
+/// file-backed part (the binary's code and data as it is read in, mapped files).
+#[derive(Debug, Clone, Copy)]
+struct Resident {
+    total: u64,
+    anonymous: u64,
+    file: u64,
 }
 
-fn mib(bytes: Option<u64>) -> String {
-    bytes.map_or_else(|| "unknown".to_owned(), |b| format!("{:.1} MiB", b as f64 / (1024.0 * 1024.0)))
+/// The resident memory of process `pid` (Linux: `/proc/PID/status`).
+fn resident(pid: u32) -> Option<Resident> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kb = |key: &str| -> Option<u64> {
+        let line = text.lines().find(|l| l.starts_with(key))?;
+        line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|k| k * 1024)
+    };
+    Some(Resident { total: kb("VmRSS:")?, anonymous: kb("RssAnon:").unwrap_or(0), file: kb("RssFile:").unwrap_or(0) })
+}
+
+fn mib(bytes: u64) -> String {
+    format!("{:.1} MiB", bytes as f64 / (1024.0 * 1024.0))
+}
+
+fn memory(r: Option<Resident>) -> String {
+    r.map_or_else(
+        || "unknown".to_owned(),
+        |r| format!("{} (anonymous {}, file-backed {})", mib(r.total), mib(r.anonymous), mib(r.file)),
+    )
 }
 
 /// The `pushoff-agent` beside this binary, else the one on the PATH.
@@ -263,8 +281,8 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
             anyhow::bail!("the server exited ({exit}) during the soak: see {}", args.out.join("server.log").display());
         }
         if rss_first_minute.is_none() && started.elapsed() >= Duration::from_secs(60) {
-            rss_first_minute = resident_bytes(server.id());
-            outln!("soak: server resident memory after the first minute: {}", mib(rss_first_minute));
+            rss_first_minute = resident(server.id());
+            outln!("soak: server resident memory after the first minute: {}", memory(rss_first_minute));
         }
         let now = Instant::now();
         let (due, kept): (Vec<_>, Vec<_>) = later.drain(..).partition(|(at, _, _)| *at <= now);
@@ -327,14 +345,15 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
             && let Some(s) = status(&session)
         {
             outln!(
-                "soak: {:.1} min: {}/{} campaigns done, {} rollouts, {} agents up, {} queued, {} leased",
+                "soak: {:.1} min: {}/{} campaigns done, {} rollouts, {} agents up, {} queued, {} leased; server resident {}",
                 started.elapsed().as_secs_f64() / 60.0,
                 s.campaigns_done,
                 s.campaigns,
                 s.evaluations,
                 s.agents.len(),
                 s.queued,
-                s.leased
+                s.leased,
+                memory(resident(server.id()))
             );
             last_line = Instant::now();
         }
@@ -370,7 +389,7 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         anyhow::ensure!(Instant::now() < wait_until, "the run did not complete within an hour of the chaos");
         std::thread::sleep(Duration::from_millis(500));
     };
-    let rss_end = resident_bytes(server.id());
+    let rss_end = resident(server.id());
     let end = status(&session);
     for slot in &mut slots {
         if let Some((_, mut child)) = slot.agent.take() {
@@ -412,13 +431,13 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         t.lost
     );
     let growth = match (rss_first_minute, rss_end) {
-        (Some(a), Some(b)) if a > 0 => Some(b as f64 / a as f64 - 1.0),
+        (Some(a), Some(b)) if a.total > 0 => Some(b.total as f64 / a.total as f64 - 1.0),
         _ => None,
     };
     outln!(
         "soak: server resident memory {} after the first minute, {} at the end{}",
-        mib(rss_first_minute),
-        mib(rss_end),
+        memory(rss_first_minute),
+        memory(rss_end),
         growth.map_or_else(String::new, |g| format!(" ({:+.1} %)", 100.0 * g))
     );
     outln!(
