@@ -1259,3 +1259,44 @@ fn non_finite_number(payload: &[u8]) -> bool {
 fn same_build(request: &LeaseRequest) -> bool {
     request.build.as_ref().is_some_and(|b| *b == AgentBuild::this())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Completed;
+    use pushoff_proto::{CampaignId, Step, TrialId};
+
+    #[test]
+    fn accepted_trials_are_kept_a_bit_each_and_listed_in_order() {
+        let campaign: CampaignId = "pushbot/walking-0-45".parse().unwrap_or_else(|e| panic!("{e}"));
+        let id = |step, generation, index| TrialId::new(campaign.step(step), generation, index);
+        let mut c = Completed::default();
+        let ids = [
+            id(Step::Run(1), 0, 130),
+            id(Step::Design, 0, 3),
+            id(Step::Run(0), 2, 0),
+            id(Step::Run(0), 2, 63),
+            id(Step::Run(0), 2, 64),
+        ];
+        for t in &ids {
+            c.insert(t);
+        }
+        c.insert(&ids[0]);
+        assert_eq!(c.len(), 5, "an insert of a trial already there counts once");
+        assert!(ids.iter().all(|t| c.contains(t)));
+        for t in [
+            id(Step::Run(1), 0, 2),
+            id(Step::Run(0), 1, 0),
+            id(Step::Run(0), 2, 65),
+            id(Step::Run(2), 0, 130),
+            id(Step::Design, 1, 3),
+        ] {
+            assert!(!c.contains(&t), "{t} was never accepted");
+        }
+        let mut sorted = ids.to_vec();
+        sorted.sort();
+        assert_eq!(c.trials(&campaign), sorted);
+        c.clear();
+        assert_eq!(c.len(), 0);
+        assert!(c.trials(&campaign).is_empty() && !c.contains(&ids[1]));
+    }
+}

@@ -459,11 +459,11 @@ fn the_state_folder_keeps_a_versioned_snapshot_and_refuses_a_broken_one() {
 #[test]
 fn a_forger_caught_by_an_audit_is_refused_and_the_run_ends_as_an_honest_one() {
     // The rewind reads the journal back (a file journal), or goes over the broker's own copy.
-    forger_caught(VecJournal::default());
-    forger_caught(VecJournal(Arc::default(), true));
+    forger_caught(&VecJournal::default());
+    forger_caught(&VecJournal(Arc::default(), true));
 }
 
-fn forger_caught(journal: VecJournal) {
+fn forger_caught(journal: &VecJournal) {
     let plan = plan(40);
     let audited = BrokerSettings { lease_ms: plan.lease_ms, audit_fraction: 1.0, ..BrokerSettings::default() };
     let lib = shipped::library().unwrap();
