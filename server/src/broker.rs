@@ -304,12 +304,17 @@ pub trait Journal: Send {
     /// Appends and syncs an entry.
     fn append(&mut self, entry: &JournalEntry) -> std::io::Result<()>;
 
+    /// Whether [`Journal::read_back`] gives the entries back (a rewind needs them); when not,
+    /// the broker keeps its own copy in memory. A file journal reads its file, so a run's
+    /// memory does not grow with its outcomes.
+    fn reads_back(&self) -> bool {
+        false
+    }
+
     /// Every entry appended so far, earlier starts' included, read back from where the journal
-    /// keeps them (a rewind needs them); `None` when it keeps none, and the broker then keeps
-    /// its own copy in memory. A file journal reads its file, so a run's memory does not grow
-    /// with its outcomes.
-    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
-        None
+    /// keeps them.
+    fn read_back(&self) -> std::io::Result<Vec<JournalEntry>> {
+        Err(std::io::Error::new(std::io::ErrorKind::Unsupported, "this journal keeps no entries to read back"))
     }
 }
 
@@ -430,8 +435,6 @@ pub struct Broker {
     history: Vec<JournalEntry>,
     /// Whether the journal reads its entries back (then `history` stays empty).
     reads_back: bool,
-    /// Entries of the journal so far that a rewind goes over (the first `history_len`).
-    history_len: usize,
     /// Agents refused since an audit caught them, with why.
     refused: std::collections::BTreeMap<String, String>,
     /// Audit jobs handed out and not yet answered (this start's).
@@ -468,7 +471,7 @@ impl Broker {
     ) -> Result<Broker, ProtoError> {
         // A journal that reads its entries back keeps the history (a file); otherwise the
         // broker keeps a copy.
-        let reads_back = journal.read_back().is_some();
+        let reads_back = journal.reads_back();
         let mut slots = Vec::new();
         let stopping = Stopping { max_evaluations: plan.max_evaluations, ..Stopping::default() };
         let space = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
@@ -521,7 +524,6 @@ impl Broker {
             initial,
             history: Vec::new(),
             reads_back,
-            history_len: 0,
             refused: std::collections::BTreeMap::new(),
             audits_outstanding: 0,
         };
@@ -670,8 +672,9 @@ impl Broker {
     /// wanted); the queue is made again.
     fn rewind(&mut self) -> std::io::Result<()> {
         let history = if self.reads_back {
-            let mut entries = self.journal.read_back().unwrap_or_else(|| Ok(Vec::new()))?;
-            entries.truncate(self.history_len);
+            // The journal's entries so far (a torn last line is no entry).
+            let mut entries = self.journal.read_back()?;
+            entries.truncate(usize::try_from(self.journal_entries).unwrap_or(usize::MAX));
             entries
         } else {
             std::mem::take(&mut self.history)
@@ -713,10 +716,8 @@ impl Broker {
         Ok(())
     }
 
-    /// Counts a journal entry a rewind goes over, and keeps it when the journal cannot read it
-    /// back.
+    /// Keeps a journal entry for a rewind when the journal cannot read it back.
     fn keep(&mut self, entry: JournalEntry) {
-        self.history_len += 1;
         if !self.reads_back {
             self.history.push(entry);
         }

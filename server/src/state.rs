@@ -274,12 +274,14 @@ impl Journal for FileJournal {
         self.file.sync_data()
     }
 
-    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
-        let read = std::fs::read(&self.path).and_then(|bytes| {
-            parse_journal(&bytes).map(|(entries, _)| entries).map_err(|why| {
-                std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {why}", self.path.display()))
-            })
-        });
-        Some(read)
+    fn reads_back(&self) -> bool {
+        true
+    }
+
+    fn read_back(&self) -> std::io::Result<Vec<JournalEntry>> {
+        let bytes = std::fs::read(&self.path)?;
+        parse_journal(&bytes).map(|(entries, _)| entries).map_err(|why| {
+            std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {why}", self.path.display()))
+        })
     }
 }

@@ -25,8 +25,12 @@ impl Journal for VecJournal {
         Ok(())
     }
 
-    fn read_back(&self) -> Option<std::io::Result<Vec<JournalEntry>>> {
-        (!self.1).then(|| Ok(self.0.lock().unwrap().clone()))
+    fn reads_back(&self) -> bool {
+        !self.1
+    }
+
+    fn read_back(&self) -> std::io::Result<Vec<JournalEntry>> {
+        Ok(self.0.lock().unwrap().clone())
     }
 }
 
