@@ -140,39 +140,7 @@ enum Command {
     /// lost, the server's resident memory after the first minute and at the end, and whether
     /// table3.csv equals offline `optimize` of the same plan; an error if a trial was lost, the
     /// tables differ or the memory grew more than --max-rss-growth.
-    Soak {
-        /// Minutes of churn.
-        #[arg(long, default_value_t = 10.0)]
-        minutes: f64,
-        /// Agent places (an agent killed or gone is replaced after 1-5 s).
-        #[arg(long, default_value_t = 4)]
-        agents: usize,
-        /// Seed of the chaos and of the run.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Output folder (the run's results in OUT/run, the offline ones in OUT/offline, logs).
-        #[arg(long, default_value = "soak-out")]
-        out: PathBuf,
-        /// The agent binary (default: pushoff-agent beside this binary, else on the PATH).
-        #[arg(long)]
-        agent_binary: Option<PathBuf>,
-        /// Robots of the run, comma-separated.
-        #[arg(long, default_value = "pushbot,ballbot")]
-        robots: String,
-        /// Conditions of the run, comma-separated (default: every condition of the library).
-        #[arg(long)]
-        conditions: Option<String>,
-        /// Evaluation budget per campaign.
-        #[arg(long, default_value_t = Stopping::default().max_evaluations)]
-        max_evals: u64,
-        /// The run's lease, seconds (a SIGSTOP lasts up to twice as long).
-        #[arg(long, default_value_t = 15.0)]
-        lease_s: f64,
-        /// Largest growth of the server's resident memory from the first minute to the end
-        /// allowed, as a share.
-        #[arg(long, default_value_t = 0.10)]
-        max_rss_growth: f64,
-    },
+    Soak(SoakArgs),
     /// Writes the JSON Schemas of what the server sends and reads (skill answers, error replies,
     /// campaign status, outcomes, skill libraries, campaigns files, lease requests and replies,
     /// trial outcomes, robot files, server status, run summary, the state folder's snapshot) into
@@ -351,29 +319,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             fuzz_command(&FuzzArgs { seconds, targets, seed, corpus, out, slow_ms })
         }
         Command::Schemas { out } => write_schemas(&out),
-        Command::Soak {
-            minutes,
-            agents,
-            seed,
-            out,
-            agent_binary,
-            robots,
-            conditions,
-            max_evals,
-            lease_s,
-            max_rss_growth,
-        } => soak(&SoakArgs {
-            minutes,
-            agents,
-            seed,
-            out,
-            agent_binary,
-            robots,
-            conditions,
-            max_evals,
-            lease_s,
-            max_rss_growth,
-        }),
+        Command::Soak(args) => soak(&args),
         Command::Serve { net, inputs, campaigns, for_s, max_queries_per_s } => {
             serve(ServeArgs { net, inputs, campaigns, for_s, max_queries_per_s })
         }

@@ -19,20 +19,43 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use pushoff_proto::net::CommonArgs;
 use pushoff_proto::{Message as _, RunSummary, ServerStatus, keys, outln};
+use pushoff_server::Stopping;
 use pushoff_skill::Rng;
 use zenoh::Wait as _;
 
 /// What `soak` is told.
+#[derive(Debug, clap::Args)]
 pub(crate) struct SoakArgs {
+    /// Minutes of churn.
+    #[arg(long, default_value_t = 10.0)]
     pub(crate) minutes: f64,
+    /// Agent places (an agent killed or gone is replaced after 1-5 s).
+    #[arg(long, default_value_t = 4)]
     pub(crate) agents: usize,
+    /// Seed of the chaos and of the run.
+    #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
+    /// Output folder (the run's results in OUT/run, the offline ones in OUT/offline, logs).
+    #[arg(long, default_value = "soak-out")]
     pub(crate) out: PathBuf,
+    /// The agent binary (default: pushoff-agent beside this binary, else on the PATH).
+    #[arg(long)]
     pub(crate) agent_binary: Option<PathBuf>,
+    /// Robots of the run, comma-separated.
+    #[arg(long, default_value = "pushbot,ballbot")]
     pub(crate) robots: String,
+    /// Conditions of the run, comma-separated (default: every condition of the library).
+    #[arg(long)]
     pub(crate) conditions: Option<String>,
+    /// Evaluation budget per campaign.
+    #[arg(long, default_value_t = Stopping::default().max_evaluations)]
     pub(crate) max_evals: u64,
+    /// The run's lease, seconds (a SIGSTOP lasts up to twice as long).
+    #[arg(long, default_value_t = 15.0)]
     pub(crate) lease_s: f64,
+    /// Largest growth of the server's resident memory from the first minute to the end
+    /// allowed, as a share.
+    #[arg(long, default_value_t = 0.10)]
     pub(crate) max_rss_growth: f64,
 }
 
