@@ -243,15 +243,16 @@ fn a_flood_from_one_session_is_shed_and_counted_and_the_run_still_equals_the_off
 
 /// A short `pushoff-server soak`: agents of the built binary join, leave, get kill -9,
 /// SIGSTOP/SIGCONT and lose their network while a run goes on; the command says nothing was
-/// lost and the run equals offline `optimize` (it checks both and fails otherwise).
+/// lost and the run equals offline `optimize` (it checks both and fails otherwise). The run has
+/// more work than 30 s of chaos, so the agents that replace those gone lease trials too.
 #[test]
 fn a_short_soak_loses_nothing_and_equals_the_offline_optimisation() {
     let _one = serial();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("soak");
     let done = std::process::Command::new(binary("pushoff-server"))
-        .args(["soak", "--minutes", "0.4", "--agents", "2", "--seed", "2", "--robots", "pushbot"])
-        .args(["--conditions", "walking-0-45,jogging-45-60,walking-45-90", "--max-evals", "60", "--lease-s", "3"])
+        .args(["soak", "--minutes", "0.5", "--agents", "2", "--seed", "2", "--robots", "pushbot"])
+        .args(["--conditions", "walking-0-45,jogging-45-60,walking-45-90", "--max-evals", "200", "--lease-s", "3"])
         .arg("--agent-binary")
         .arg(binary("pushoff-agent"))
         .arg("--out")
