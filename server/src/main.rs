@@ -15,7 +15,7 @@ mod cmd;
 use cmd::certs::{CertsArgs, certs};
 use cmd::fuzz::{FuzzArgs, fuzz_command};
 use cmd::optimize::{OptimizeArgs, explore, optimize, seeds_command};
-use cmd::run::{RunArgs, run_command};
+use cmd::run::{RunArgs, report_command, run_command};
 use cmd::serve::{ServeArgs, serve, write_schemas};
 use cmd::soak::{SoakArgs, soak};
 use cmd::studies::{StudiesArgs, studies};
@@ -88,6 +88,19 @@ enum Command {
         /// agents' rollouts live on a Foxglove WebSocket server at HOST:PORT; off by default.
         #[arg(long)]
         foxglove: Option<String>,
+    },
+    /// Draws a finished run's report again: the plots (OUT/plots) and MCAP logs (OUT/mcap) of
+    /// the best rollout of every case, replayed from the run's state folder (its robots and
+    /// skill library) and OUT/campaigns.json. `run` writes its report this way, in a child
+    /// process, so that a server serving on holds none of the report's memory. Prints the files
+    /// written, one per line.
+    Report {
+        /// The run's output folder (it holds campaigns.json; the report goes there too).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// The run's state folder (default: OUT/state).
+        #[arg(long)]
+        state: Option<PathBuf>,
     },
     /// Makes a throw-away certificate authority and, signed by it, the server's certificate (its
     /// hosts as subject alternative names), agent-1..N and client-1..N certificates (their
@@ -314,6 +327,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 foxglove,
             })
         }
+        Command::Report { out, state } => report_command(&state.unwrap_or_else(|| out.join("state")), &out),
         Command::Certs { out, hosts, agents, clients } => certs(&CertsArgs { out, hosts, agents, clients }),
         Command::Fuzz { seconds, targets, seed, corpus, out, slow_ms } => {
             fuzz_command(&FuzzArgs { seconds, targets, seed, corpus, out, slow_ms })

@@ -51,6 +51,14 @@ pub enum RunError {
     /// The results could not be written.
     #[error(transparent)]
     Report(#[from] crate::ReportError),
+    /// The child process that writes the report failed.
+    #[error("writing the report with {program}: {message}")]
+    ReportChild {
+        /// The program run.
+        program: PathBuf,
+        /// What went wrong (its exit status and last lines of its error output).
+        message: String,
+    },
     /// An output file.
     #[error("{path}: {cause}")]
     Io {
@@ -83,6 +91,35 @@ pub struct RunOptions {
     pub max_queries_per_s: u32,
     /// Outcome puts read per second at most; beyond, dropped unread.
     pub max_outcomes_per_s: u32,
+    /// Where the report (the best rollouts replayed into plots and MCAP logs) is written.
+    pub report: ReportIn,
+}
+
+/// Where a finished run writes its report: the plots and MCAP logs, for which every case's best
+/// rollout is replayed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReportIn {
+    /// In the server's own process.
+    ThisProcess,
+    /// In a child process of this program: `PROGRAM report --state STATE --out OUT`, which
+    /// reads the run from its state folder and `OUT/campaigns.json` and prints the files it
+    /// wrote, one per line. A server that serves on after its run then holds none of the
+    /// report's memory: its replays, plots and MCAP writers, and the code they page in, live
+    /// and die with the child.
+    Child(PathBuf),
+}
+
+impl ReportIn {
+    /// A child process of the running program: `/proc/self/exe` on Linux (the same program
+    /// even if its file was replaced since it started), else [`std::env::current_exe`]; the
+    /// server's own process when neither is known.
+    pub fn this_program() -> ReportIn {
+        let proc_exe = Path::new("/proc/self/exe");
+        if proc_exe.exists() {
+            return ReportIn::Child(proc_exe.to_owned());
+        }
+        std::env::current_exe().map_or(ReportIn::ThisProcess, ReportIn::Child)
+    }
 }
 
 /// What a run ended with.
@@ -519,6 +556,20 @@ pub fn write_results(
     (seed, max_evaluations): (u64, u64),
     settings: &str,
 ) -> Result<Vec<PathBuf>, RunError> {
+    let file = write_tables(out, results, robots, library, (seed, max_evaluations), settings)?;
+    Ok(crate::write_report(&file.campaigns, robots, library, out)?)
+}
+
+/// Writes Table III (`table3.csv`, `table3.md`) and `campaigns.json` of `results` into `out`;
+/// returns what `campaigns.json` holds.
+pub fn write_tables(
+    out: &Path,
+    results: Vec<pushoff_proto::CampaignResult>,
+    robots: &[Robot],
+    library: &SkillLibrary,
+    (seed, max_evaluations): (u64, u64),
+    settings: &str,
+) -> Result<CampaignsFile, RunError> {
     let write = |name: &str, bytes: &[u8]| {
         let p = out.join(name);
         std::fs::write(&p, bytes).map_err(|cause| RunError::Io { path: p, cause })
@@ -543,7 +594,30 @@ pub fn write_results(
     let file =
         CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations, campaigns: results };
     write("campaigns.json", file.to_json_pretty().as_bytes())?;
-    Ok(crate::write_report(&file.campaigns, robots, library, out)?)
+    Ok(file)
+}
+
+/// Writes the report of the run whose state folder is `state` and whose `campaigns.json` is in
+/// `out` by running `program report --state STATE --out OUT` (see [`ReportIn::Child`]); returns
+/// the files it wrote.
+fn report_in_child(program: &Path, state: &Path, out: &Path) -> Result<Vec<PathBuf>, RunError> {
+    let failed = |message: String| RunError::ReportChild { program: program.to_owned(), message };
+    let output = std::process::Command::new(program)
+        .arg("report")
+        .arg("--state")
+        .arg(state)
+        .arg("--out")
+        .arg(out)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| failed(format!("cannot start it: {e}")))?;
+    if !output.status.success() {
+        let err = String::from_utf8_lossy(&output.stderr);
+        let tail: Vec<&str> = err.lines().rev().take(5).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        return Err(failed(format!("{}: {}", output.status, tail.join(" / "))));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).lines().filter(|l| !l.is_empty()).map(PathBuf::from).collect())
 }
 
 /// Starts `n` local agents on their own sessions to `endpoint`.
@@ -769,7 +843,7 @@ fn supervise(
         if done && summary.is_none() {
             bar.finish_and_clear();
             state.save_snapshot(&shared.broker().snapshot())?;
-            summary = Some(finish(shared, plan, options, (epoch, started), library, robots)?);
+            summary = Some(finish(shared, plan, (state, options), (epoch, started), library, robots)?);
             if options.exit_when_done {
                 // Agents that ask in the next moments learn that the run is finished (an agent
                 // told "no work" while the last audits ran asks again after retry_after_ms).
@@ -786,7 +860,7 @@ fn supervise(
 fn finish(
     shared: &Arc<Shared>,
     plan: &RunPlan,
-    options: &RunOptions,
+    (state, options): (&StateDir, &RunOptions),
     (epoch, started): (u64, Instant),
     library: &SkillLibrary,
     robots: &[Robot],
@@ -800,9 +874,16 @@ fn finish(
     let space = crate::ParameterSpace::of_plan(plan.weights, plan.time_exponent);
     let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
     let settings = settings_line(results.len(), plan.seed, plan.max_evaluations, &space, &how);
-    let files = write_results(&options.out, results, robots, library, (plan.seed, plan.max_evaluations), &settings)?;
-    // The report's replays and plots are done with: what they freed goes back before the
-    // summary says the run is complete.
+    let seeds = (plan.seed, plan.max_evaluations);
+    let files = match &options.report {
+        ReportIn::ThisProcess => write_results(&options.out, results, robots, library, seeds, &settings)?,
+        ReportIn::Child(program) => {
+            write_tables(&options.out, results, robots, library, seeds, &settings)?;
+            report_in_child(program, state.path(), &options.out)?
+        }
+    };
+    // What the tables (and a report in this process) freed goes back before the summary says
+    // the run is complete.
     crate::memory::give_back_freed();
     let summary = RunSummary {
         schema_version: TRIAL_SCHEMA_VERSION,

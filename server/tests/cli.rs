@@ -376,4 +376,8 @@ fn audit_certs_and_fuzz_refuse_careless_options() {
     let e = failing(&["soak", "--out", out, "--lease-s", "0.5"]);
     assert!(e.contains("--lease-s 0.5"), "{e}");
     assert!(!dir.path().join("out").join("ca.pem").exists(), "no certificate was made");
+    // `report` of a folder that holds no run.
+    let e = failing(&["report", "--out", out]);
+    assert!(e.contains("not the state folder of a run (no run.json)"), "{e}");
+    assert!(!dir.path().join("out").join("state").exists(), "report made no state folder");
 }

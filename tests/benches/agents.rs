@@ -67,6 +67,7 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
         live: None,
         max_queries_per_s: pushoff_proto::DEFAULT_MAX_QUERIES_PER_S,
         max_outcomes_per_s: pushoff_proto::DEFAULT_MAX_OUTCOMES_PER_S,
+        report: pushoff_server::run::ReportIn::ThisProcess,
     };
     let state = StateDir::open(&dir.path().join("state"))?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -166,6 +167,7 @@ fn ceiling(sessions: usize, work: Duration, measure: Duration) -> Result<f64, Er
         live: None,
         max_queries_per_s: pushoff_proto::DEFAULT_MAX_QUERIES_PER_S,
         max_outcomes_per_s: pushoff_proto::DEFAULT_MAX_OUTCOMES_PER_S,
+        report: pushoff_server::run::ReportIn::ThisProcess,
     };
     let options = RunOptions { exit_when_done: false, ..options };
     let state = StateDir::open(&dir.path().join("state"))?;

@@ -75,6 +75,17 @@ pub(crate) fn run_library(
     Ok(library)
 }
 
+/// The robots of the run `plan` as the state folder holds them.
+fn stored_robots(state: &pushoff_server::StateDir, plan: &RunPlan) -> anyhow::Result<Vec<Robot>> {
+    let mut stored = Vec::new();
+    for name in &plan.robots {
+        let (toml, urdf) = state.robot(name)?;
+        let path = state.path().join("robots").join(format!("{name}.toml"));
+        stored.push(Robot::from_texts(&path, &toml, &urdf)?);
+    }
+    Ok(stored)
+}
+
 /// The plan, library and robots of the run: those of the state folder when it holds a run
 /// (the options must then agree with it), else new ones (written into the state folder).
 pub(crate) fn run_inputs(
@@ -94,12 +105,7 @@ pub(crate) fn run_inputs(
     }
     if let Some(plan) = state.plan()? {
         let library = state.library()?;
-        let mut stored = Vec::new();
-        for name in &plan.robots {
-            let (toml, urdf) = state.robot(name)?;
-            let path = state.path().join("robots").join(format!("{name}.toml"));
-            stored.push(Robot::from_texts(&path, &toml, &urdf)?);
-        }
+        let stored = stored_robots(state, &plan)?;
         let names: Vec<String> = robots.iter().map(|r| r.config.name.clone()).collect();
         let conditions =
             if args.inputs.conditions.is_empty() { plan.conditions.clone() } else { args.inputs.conditions.clone() };
@@ -197,10 +203,34 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
         live,
         max_queries_per_s: args.max_queries_per_s,
         max_outcomes_per_s: args.max_outcomes_per_s,
+        report: pushoff_server::run::ReportIn::this_program(),
     };
     let report = pushoff_server::run::run(&plan, &library, robots, &state, &options, &stop)?;
     if report.summary.is_none() {
         outln!("run: stopped before every campaign was done; start it again with the same options to resume");
+    }
+    Ok(())
+}
+
+/// `report`: the plots and MCAP logs of the run in `state` whose `campaigns.json` is in `out`
+/// (what `run` has its child process write); prints the files written, one per line.
+pub(crate) fn report_command(state: &Path, out: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        state.join("run.json").is_file(),
+        "{}: not the state folder of a run (no run.json); give the --state a run used",
+        state.display()
+    );
+    let dir = pushoff_server::StateDir::open(state)?;
+    let plan = dir.plan()?.with_context(|| format!("{}: no run", state.display()))?;
+    let library = dir.library()?;
+    let robots = stored_robots(&dir, &plan)?;
+    let path = out.join("campaigns.json");
+    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    let file = <pushoff_proto::CampaignsFile as pushoff_proto::Message>::from_json(&bytes)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let files = pushoff_server::write_report(&file.campaigns, &robots, &library, out)?;
+    for f in files {
+        outln!("{}", f.display());
     }
     Ok(())
 }
