@@ -16,10 +16,11 @@ use pushoff_proto::{
 use pushoff_tests::{Probe, Proc, binary, wait_for};
 use zenoh::Wait;
 
-/// The reduced run of these tests: both robots, two conditions, 60 rollouts a campaign.
+/// The reduced run of these tests: both robots, two conditions, 36 rollouts a campaign (7 design
+/// points and four or five CMA-ES generations: enough for every rule these tests check).
 const ROBOTS: &str = "pushbot,ballbot";
 const CONDITIONS: &str = "walking-0-45,jogging-45-60";
-const MAX_EVALS: &str = "60";
+const MAX_EVALS: &str = "36";
 const LONG: Duration = Duration::from_secs(240);
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
