@@ -546,22 +546,8 @@ pub fn settings_line(n: usize, seed: u64, max_evals: u64, space: &crate::Paramet
     line
 }
 
-/// Writes Table III (`table3.csv`, `table3.md`), `campaigns.json`, the plots and the MCAP logs
-/// of `results` into `out`; returns the files of the report.
-pub fn write_results(
-    out: &Path,
-    results: Vec<pushoff_proto::CampaignResult>,
-    robots: &[Robot],
-    library: &SkillLibrary,
-    (seed, max_evaluations): (u64, u64),
-    settings: &str,
-) -> Result<Vec<PathBuf>, RunError> {
-    let file = write_tables(out, results, robots, library, (seed, max_evaluations), settings)?;
-    Ok(crate::write_report(&file.campaigns, robots, library, out)?)
-}
-
 /// Writes Table III (`table3.csv`, `table3.md`) and `campaigns.json` of `results` into `out`;
-/// returns what `campaigns.json` holds.
+/// returns what `campaigns.json` holds, for [`crate::write_report`] (the plots and MCAP logs).
 pub fn write_tables(
     out: &Path,
     results: Vec<pushoff_proto::CampaignResult>,
@@ -616,6 +602,10 @@ fn report_in_child(program: &Path, state: &Path, out: &Path) -> Result<Vec<PathB
         let tail: Vec<&str> = err.lines().rev().take(5).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
         return Err(failed(format!("{}: {}", output.status, tail.join(" / "))));
+    }
+    // Its warnings (a campaign left out of the pictures) belong in the server's log.
+    if !output.stderr.is_empty() {
+        eprint!("{}", String::from_utf8_lossy(&output.stderr));
     }
     Ok(String::from_utf8_lossy(&output.stdout).lines().filter(|l| !l.is_empty()).map(PathBuf::from).collect())
 }
@@ -875,12 +865,10 @@ fn finish(
     let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
     let settings = settings_line(results.len(), plan.seed, plan.max_evaluations, &space, &how);
     let seeds = (plan.seed, plan.max_evaluations);
+    let file = write_tables(&options.out, results, robots, library, seeds, &settings)?;
     let files = match &options.report {
-        ReportIn::ThisProcess => write_results(&options.out, results, robots, library, seeds, &settings)?,
-        ReportIn::Child(program) => {
-            write_tables(&options.out, results, robots, library, seeds, &settings)?;
-            report_in_child(program, state.path(), &options.out)?
-        }
+        ReportIn::ThisProcess => crate::write_report(&file.campaigns, robots, library, &options.out)?,
+        ReportIn::Child(program) => report_in_child(program, state.path(), &options.out)?,
     };
     // What the tables (and a report in this process) freed goes back before the summary says
     // the run is complete.

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use pushoff_proto::{CAMPAIGNS_FILE_SCHEMA_VERSION, CampaignsFile, Message, outln};
-use pushoff_server::run::{settings_line, write_results};
+use pushoff_server::run::{settings_line, write_tables};
 use pushoff_server::{
     ExploreSettings, ExploredCase, LocalEvaluator, SeedRun, Stopping, explore_case, explore_markdown, optimize_cases,
     seeds_markdown,
@@ -84,7 +84,8 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
             out.display()
         );
     }
-    let files = write_results(&out, results, evaluator.robots(), &library, (seed, max_evals), &settings)?;
+    let file = write_tables(&out, results, evaluator.robots(), &library, (seed, max_evals), &settings)?;
+    let files = pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &out)?;
     outln!(
         "optimize: {n} campaigns in {secs:.1} s -> {}/table3.csv, table3.md, campaigns.json and {} plots and MCAP files",
         out.display(),
@@ -172,7 +173,8 @@ pub(crate) fn seeds_command(
         let (campaigns, secs, settings) =
             one_seed(&evaluator, &library, &conditions, (seed, &stopping, space), &format!("seed {seed}"))?;
         let dir = out.join(format!("seed-{seed}"));
-        write_results(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
+        let file = write_tables(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
+        pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &dir)?;
         outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
         runs.push(SeedRun { seed, campaigns });
         // After each seed, so that a long run's table is there before it ends.

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use pushoff_proto::{CampaignsFile, Message, outln};
-use pushoff_server::run::{settings_line, write_results};
+use pushoff_server::run::{settings_line, write_tables};
 use pushoff_server::{
     ExploreSettings, ExploredCase, LocalEvaluator, Stopping, StudyRun, optimize_cases, studies_markdown,
 };
@@ -134,7 +134,8 @@ fn paper_campaigns(
     let secs = start.elapsed().as_secs_f64();
     let line = settings_line(results.len(), seed, stopping.max_evaluations, &space, "");
     let settings = format!("{line}, skills of study seed {seed}, {secs:.0} s wall");
-    write_results(dir, results.clone(), robots, library, (seed, stopping.max_evaluations), &settings)?;
+    let file = write_tables(dir, results.clone(), robots, library, (seed, stopping.max_evaluations), &settings)?;
+    pushoff_server::write_report(&file.campaigns, robots, library, dir)?;
     outln!("studies: study seed {seed}: {} campaigns in {secs:.0} s -> {}/table3.csv", results.len(), dir.display());
     Ok(results)
 }
