@@ -1,6 +1,7 @@
-//! `pushoff-server`: the main job over Zenoh (`run`), the skill server (`serve`), the offline
-//! optimisation (`optimize`, `seeds`, `studies`), the same beyond the paper's cost and skill
-//! (`explore`) and the JSON Schemas of what it sends (`schemas`).
+//! `pushoff-server`: the main job over Zenoh (`run`, whose report a child `report` writes), the
+//! skill server (`serve`), the offline optimisation (`optimize`, `seeds`, `studies`), the same
+//! beyond the paper's cost and skill (`explore`), the lab network's certificates (`certs`),
+//! hostile input (`fuzz`), churn (`soak`) and the JSON Schemas of what it sends (`schemas`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
