@@ -864,8 +864,8 @@ fn finish(
     let space = crate::ParameterSpace::of_plan(plan.weights, plan.time_exponent);
     let how = format!(" through Zenoh agents (start {epoch} of the state folder)");
     let settings = settings_line(results.len(), plan.seed, plan.max_evaluations, &space, &how);
-    let seeds = (plan.seed, plan.max_evaluations);
-    let file = write_tables(&options.out, results, robots, library, seeds, &settings)?;
+    let seed_and_budget = (plan.seed, plan.max_evaluations);
+    let file = write_tables(&options.out, results, robots, library, seed_and_budget, &settings)?;
     let files = match &options.report {
         ReportIn::ThisProcess => crate::write_report(&file.campaigns, robots, library, &options.out)?,
         ReportIn::Child(program) => report_in_child(program, state.path(), &options.out)?,
