@@ -224,10 +224,7 @@ pub(crate) fn report_command(state: &Path, out: &Path) -> anyhow::Result<()> {
     let plan = dir.plan()?.with_context(|| format!("{}: no run", state.display()))?;
     let library = dir.library()?;
     let robots = stored_robots(&dir, &plan)?;
-    let path = out.join("campaigns.json");
-    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
-    let file = <pushoff_proto::CampaignsFile as pushoff_proto::Message>::from_json(&bytes)
-        .with_context(|| format!("reading {}", path.display()))?;
+    let file = super::serve::read_campaigns(&out.join("campaigns.json"))?;
     let files = pushoff_server::write_report(&file.campaigns, &robots, &library, out)?;
     for f in files {
         outln!("{}", f.display());
