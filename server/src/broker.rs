@@ -342,7 +342,6 @@ struct LeaseInfo {
 #[derive(Debug, Default)]
 struct Completed {
     bits: HashMap<(pushoff_proto::Step, u64), Vec<u64>>,
-    len: usize,
 }
 
 impl Completed {
@@ -352,10 +351,7 @@ impl Completed {
         if words.len() <= word {
             words.resize(word + 1, 0);
         }
-        if words[word] & bit == 0 {
-            words[word] |= bit;
-            self.len += 1;
-        }
+        words[word] |= bit;
     }
 
     fn contains(&self, id: &TrialId) -> bool {
@@ -367,11 +363,11 @@ impl Completed {
 
     fn clear(&mut self) {
         self.bits.clear();
-        self.len = 0;
     }
 
+    /// How many trials were accepted (counted from the bits: only a rewind asks).
     fn len(&self) -> usize {
-        self.len
+        self.bits.values().flatten().map(|w| w.count_ones() as usize).sum()
     }
 
     /// Every accepted trial, in order, of `campaign` (the slot's).

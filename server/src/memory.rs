@@ -1,16 +1,17 @@
 //! Giving freed heap memory back to the system.
 //!
 //! glibc's allocator keeps memory a program frees for its next allocations, in one arena per
-//! thread that allocated (up to eight per core), so a server whose one-off work (the report's
-//! replays and plots, a burst of audits on the blocking threads) freed megabytes still holds them
+//! thread that allocated (up to eight per core), so a server whose one-off work (the tables of
+//! a run's results, a burst of audits on the blocking threads) freed megabytes still holds them
 //! resident. Worse, it raises the size above which an allocation gets pages of its own each time
-//! such a block is freed, so after the report's replays every large buffer lands in an arena
-//! and stays there: a 36-campaign run served on with 20 MiB of anonymous memory resident where
-//! 3.5 MB were in use (`malloc_stats` under gdb). [`keep_large_allocations_mapped`] fixes that
-//! size at glibc's default 128 KiB (the same run then holds 8 MiB, at the same speed), and
-//! [`give_back_freed`] asks for every free page back; `pushoff-server` does the first as it
-//! starts and the second after the report and once a minute while it runs. Elsewhere both do
-//! nothing.
+//! such a block is freed, so after a burst of large buffers every one lands in an arena and
+//! stays there: a 36-campaign run served on with 20 MiB of anonymous memory resident where 3.5
+//! MB were in use (`malloc_stats` under gdb, its report then written in-process).
+//! [`keep_large_allocations_mapped`] fixes that size at glibc's default 128 KiB (the same run
+//! then holds 8 MiB, at the same speed), and [`give_back_freed`] asks for every free page back;
+//! `pushoff-server` does the first as it starts and the second after a run's results and once a
+//! minute while it runs (the report itself is written by a child process, see
+//! `run::ReportIn`). Elsewhere both do nothing.
 
 /// Gives every allocation of 128 KiB or more pages of its own, returned to the system when it
 /// is freed (glibc `mallopt(M_MMAP_THRESHOLD, 128 KiB)`, which also stops the threshold from
