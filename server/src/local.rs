@@ -1,8 +1,10 @@
 //! Campaigns evaluated on this machine's cores: [`LocalEvaluator`] runs each trial through the
 //! simulator's one evaluation boundary ([`pushoff_sim::evaluate`]), the way a Zenoh agent does.
 
+use std::sync::Arc;
+
 use pushoff_proto::{ConditionSkill, RolloutOutcome};
-use pushoff_sim::{EvaluateOptions, Robot, SkillParams, evaluate};
+use pushoff_sim::{Approaches, EvaluateOptions, Robot, SkillParams, evaluate};
 
 use crate::campaign::{CampaignError, Evaluator, TrialSpec};
 
@@ -11,16 +13,18 @@ pub fn trial_params(trial: &TrialSpec) -> SkillParams {
     SkillParams { phi_deg: trial.phi_deg, inv_k: trial.inv_k, time_exponent: trial.time_exponent }
 }
 
-/// Evaluates on this machine's cores (rayon).
+/// Evaluates on this machine's cores (rayon), every further trial of a case resumed from its
+/// approach ([`Approaches`]; clones share them).
 #[derive(Debug, Clone, Default)]
 pub struct LocalEvaluator {
     robots: Vec<Robot>,
+    approaches: Arc<Approaches>,
 }
 
 impl LocalEvaluator {
     /// An evaluator for these robots.
     pub fn new(robots: Vec<Robot>) -> LocalEvaluator {
-        LocalEvaluator { robots }
+        LocalEvaluator { robots, approaches: Arc::default() }
     }
 
     /// The robots it evaluates.
@@ -42,6 +46,7 @@ impl Evaluator for LocalEvaluator {
             .iter()
             .find(|r| r.config.name == robot)
             .ok_or_else(|| CampaignError::UnknownRobot { robot: robot.to_owned() })?;
-        Ok(trials.par_iter().map(|t| evaluate(r, skill, trial_params(t), EvaluateOptions::default())).collect())
+        let options = || EvaluateOptions { approaches: Some(&self.approaches), ..Default::default() };
+        Ok(trials.par_iter().map(|t| evaluate(r, skill, trial_params(t), options())).collect())
     }
 }

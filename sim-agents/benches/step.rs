@@ -1,7 +1,9 @@
 //! Benchmark: controlled step cost (rapier at 1 kHz + reflex and Cartesian impedance control on
 //! the control model) and rollout cost, from copy-and-scale rollouts of all 18 conditions, the
 //! way campaigns evaluate them (`pushoff_sim::evaluate`: no trace) beside the same rollouts with
-//! their whole trace built (`rollout`, what every evaluation did before), in the same run.
+//! their whole trace built (`rollout`, what every evaluation did before), and resumed from the
+//! case's kept approach (`EvaluateOptions::approaches`, what campaigns' evaluators do), in the
+//! same run.
 //! Targets (DESIGN.md section 10): PushBot at most 6 us per step, Ballbot at most 20 us on the
 //! machine the design measured; as ratios to anchors measured in the same run (issue 19): the
 //! PushBot within 1.4x of MuJoCo's bare step of its URDF, the Ballbot at most 0.15x of PyBullet's
@@ -15,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use pushoff_sim::{DT_S, EvaluateOptions, SkillParams, evaluate, rollout, shipped};
+use pushoff_sim::{Approaches, DT_S, EvaluateOptions, SkillParams, evaluate, rollout, shipped};
 
 const PASSES: usize = 3;
 /// The anchors' packages, pinned.
@@ -113,9 +115,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("copy-and-scale rollouts of {} conditions, 1 thread, best of {PASSES} passes", lib.skills.len());
     let mut spreads = Vec::new();
     println!(
-        "| robot | rollouts | steps | us/step | ms/rollout | real-time factor | with trace us/step | trace / evaluate | target us/step |"
+        "| robot | rollouts | steps | us/step | ms/rollout | real-time factor | with trace us/step | trace / evaluate | resumed ms/rollout | resumed / evaluate | target us/step |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     for (name, target) in [("pushbot", 6.0), ("ballbot", 20.0)] {
         if !only.is_empty() && !only.iter().any(|o| o == name) {
@@ -125,10 +127,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let inv_k = robot.config.skill.inv_k_max / 2.0;
         // Passes alternate the two ways; the table shows the fastest of each (a shared VM's
         // noise only ever adds time), the spread is printed below it.
-        let (mut plain, mut traced) = (Vec::new(), Vec::new());
+        let (mut plain, mut traced, mut resumed) = (Vec::new(), Vec::new(), Vec::new());
         let (mut steps, mut runs) = (0u64, 0u32);
+        // What a campaign's evaluator keeps: each case's approach, resumed by its later trials
+        // (kept here by a rollout at another theta before the passes).
+        let approaches = Approaches::new();
+        let with_approaches = || EvaluateOptions { approaches: Some(&approaches), ..Default::default() };
+        for skill in &lib.skills {
+            evaluate(&robot, skill, SkillParams::theta(10.0, inv_k / 2.0), with_approaches());
+        }
         for _ in 0..PASSES {
-            let (mut pass_steps, mut secs, mut secs_traced, mut pass_runs) = (0u64, 0.0, 0.0, 0u32);
+            let (mut pass_steps, mut secs, mut secs_traced, mut secs_resumed, mut pass_runs) =
+                (0u64, 0.0, 0.0, 0.0, 0u32);
             for skill in &lib.skills {
                 let t = Instant::now();
                 let o = evaluate(&robot, skill, SkillParams::theta(0.0, inv_k), EvaluateOptions::default());
@@ -139,15 +149,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if with.as_ref().map(|(w, _)| w) != Ok(&o) {
                     return Err(format!("{name} {}: evaluate and rollout disagree", skill.condition).into());
                 }
+                let t = Instant::now();
+                let r = evaluate(&robot, skill, SkillParams::theta(0.0, inv_k), with_approaches());
+                secs_resumed += t.elapsed().as_secs_f64();
+                if r != o {
+                    return Err(format!("{name} {}: the resumed rollout and evaluate disagree", skill.condition).into());
+                }
                 pass_steps += o.steps;
                 pass_runs += 1;
             }
             plain.push(secs);
             traced.push(secs_traced);
+            resumed.push(secs_resumed);
             (steps, runs) = (pass_steps, pass_runs);
         }
         plain.sort_by(f64::total_cmp);
         traced.sort_by(f64::total_cmp);
+        resumed.sort_by(f64::total_cmp);
         let per_step = |s: f64| 1e6 * s / steps as f64;
         spreads.push(format!(
             "{name}: us/step per pass {} (with trace {})",
@@ -157,11 +175,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let us = per_step(plain[0]);
         ours.push((name, us));
         println!(
-            "| {name} | {runs} | {steps} | {us:.1} | {:.1} | {:.0}x | {:.1} | {:.3} | {target} ({}) |",
+            "| {name} | {runs} | {steps} | {us:.1} | {:.1} | {:.0}x | {:.1} | {:.3} | {:.1} | {:.3} | {target} ({}) |",
             1e3 * plain[0] / f64::from(runs),
             1e6 * DT_S / us,
             per_step(traced[0]),
             traced[0] / plain[0],
+            1e3 * resumed[0] / f64::from(runs),
+            resumed[0] / plain[0],
             if us <= target { "met" } else { "MISSED" }
         );
     }

@@ -99,6 +99,8 @@ struct Caches {
     local: HashMap<String, (String, Arc<Robot>)>,
     fetched: Mutex<HashMap<(String, String), Arc<Robot>>>,
     skills: Mutex<HashMap<(String, u64), Arc<ConditionSkill>>>,
+    /// The cases' approaches, resumed by every further trial of a case.
+    approaches: crate::Approaches,
 }
 
 /// What every worker of an agent shares.
@@ -218,7 +220,12 @@ impl Shared {
                 let label = format!("{} {} ({})", trial.robot, trial.condition, trial.id);
                 live.evaluate(&robot, &skill, params, &label)
             }
-            None => crate::evaluate(&robot, &skill, params, crate::EvaluateOptions::default()),
+            None => crate::evaluate(
+                &robot,
+                &skill,
+                params,
+                crate::EvaluateOptions { approaches: Some(&self.caches.approaches), ..Default::default() },
+            ),
         };
         let message = TrialOutcome {
             schema_version: TRIAL_SCHEMA_VERSION,
@@ -382,7 +389,12 @@ pub fn start_agent(options: AgentOptions, stop: Arc<AtomicBool>) -> Result<Runni
     let shared = Arc::new(Shared {
         session: session.clone(),
         prefix: prefix.clone(),
-        caches: Caches { local, fetched: Mutex::default(), skills: Mutex::default() },
+        caches: Caches {
+            local,
+            fetched: Mutex::default(),
+            skills: Mutex::default(),
+            approaches: crate::Approaches::new(),
+        },
         stats: Arc::new(AgentStats::default()),
         stop: stop.clone(),
         wake: (Mutex::new(0), Condvar::new()),

@@ -15,7 +15,7 @@ use crate::multibody::{SimRobot, add_colliders, add_robot_locked};
 use crate::robot::Robot;
 use crate::robot_config::HoldMode;
 use crate::urdf_model::urdf_pose;
-use crate::world::{DT_S, GRAVITY_MPS2, SimError, add_floor, from_pose, from_vec, new_world, to_vec};
+use crate::world::{DT_S, GRAVITY_MPS2, SimError, add_floor, clone_world, from_pose, from_vec, new_world, to_vec};
 
 /// LQR weights of `DESIGN.md` section 5.
 pub const LQR_Q: [f64; 4] = [1.0, 100.0, 1.0, 100.0];
@@ -48,6 +48,26 @@ pub struct BallbotSim {
     /// A second arm following the reflex controller, if any.
     pub second: Option<SecondArmDrive>,
     total_mass: f64,
+}
+
+impl Clone for BallbotSim {
+    /// The Ballbot in a copy of its world ([`clone_world`]): it steps exactly as this one.
+    fn clone(&self) -> BallbotSim {
+        BallbotSim {
+            world: clone_world(&self.world),
+            sim: self.sim.clone(),
+            ball: self.ball,
+            body: self.body,
+            balancer: self.balancer.clone(),
+            model: self.model,
+            arm: self.arm.clone(),
+            held: self.held.clone(),
+            controller: self.controller.clone(),
+            springs: self.springs.clone(),
+            second: self.second.clone(),
+            total_mass: self.total_mass,
+        }
+    }
 }
 
 impl BallbotSim {

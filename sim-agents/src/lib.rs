@@ -79,8 +79,8 @@ pub use robot_config::{
     ArmConfig, Hold, HoldMode, Locomotion, LocomotionModel, RobotConfig, ScenarioConfig, SecondArm, SkillBounds,
 };
 pub use rollout::{
-    CONTACT_MARGIN, EvaluateOptions, MAX_WAIT_S, RolloutError, RolloutObserver, SkillParams, WALL_CLEARANCE_M,
-    evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
+    Approaches, CONTACT_MARGIN, EvaluateOptions, MAX_APPROACHES, MAX_WAIT_S, RolloutError, RolloutObserver,
+    SkillParams, WALL_CLEARANCE_M, evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
 };
 pub use urdf_model::{ChainError, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf};
 pub use world::{

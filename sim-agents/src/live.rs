@@ -186,7 +186,12 @@ impl LiveView {
         }
         let mut trace = Vec::new();
         let mut keep = |s: &TraceSample| trace.push(s.clone());
-        let outcome = crate::evaluate(robot, skill, params, EvaluateOptions { observer: Some(&mut keep) });
+        let outcome = crate::evaluate(
+            robot,
+            skill,
+            params,
+            EvaluateOptions { observer: Some(&mut keep), ..EvaluateOptions::default() },
+        );
         let replay = Replay { robot: robot.clone(), label: label.to_owned(), outcome: outcome.clone(), trace };
         let sent = self.player.lock().is_ok_and(|p| p.try_send(replay).is_ok());
         if !sent {

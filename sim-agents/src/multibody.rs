@@ -51,7 +51,7 @@ pub struct SimJoint {
 /// orthogonal axes, such as a planar base written as prismatic x, prismatic y and yaw, becomes
 /// one rapier joint with several DoFs (each URDF joint keeps its name and coordinate); the
 /// virtual links' inertia goes to the link at the end of the run.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct SimRobot {
     /// Rigid body of every link, by link name; a merged link names its parent's body.
     pub links: BTreeMap<String, RigidBodyHandle>,

@@ -12,13 +12,16 @@ use crate::control::{CartesianCommand, CartesianImpedance};
 use crate::multibody::{SimRobot, add_colliders, add_robot_locked};
 use crate::robot::Robot;
 use crate::robot_config::{HoldMode, LocomotionModel};
-use crate::world::{DT_S, GRAVITY_MPS2, SimError, new_world};
+use crate::world::{DT_S, GRAVITY_MPS2, SimError, clone_world, new_world};
 
 /// Lean beyond which a Ballbot has fallen, rad.
 pub const FALL_LEAN_RAD: f64 = 0.7;
 
 /// A robot body in its world, as a rollout drives it: body control plus the pushing arm.
-pub trait Platform {
+pub trait Platform: Send {
+    /// A copy in a copy of its world ([`crate::world::clone_world`]) that steps exactly as this
+    /// one would (a rollout resumed after its approach, [`crate::Approaches`]).
+    fn boxed_clone(&self) -> Box<dyn Platform>;
     /// The physics world.
     fn world(&self) -> &PhysicsWorld;
     /// Mutable physics world.
@@ -70,8 +73,9 @@ pub fn build(robot: &Robot, start: &Start) -> Result<Box<dyn Platform>, SimError
 }
 
 /// The PushBot kind: planar base joints on a frictionless floor, passive yaw, no propulsion.
+#[derive(Clone)]
 struct Hovercraft {
-    world: PhysicsWorld,
+    world: World,
     sim: SimRobot,
     arm: Vec<usize>,
     hold: Vec<(usize, f64)>,
@@ -119,16 +123,19 @@ impl Hovercraft {
             sim.set_joint_positions(&mut world, &d.rest_pose().collect::<Vec<_>>())
                 .ok_or_else(|| SimError::NoJointState { joint: arm.chain.joints[0].name.clone() })?;
         }
-        Ok(Hovercraft { world, sim, arm, hold, controller, yaw, springs, second })
+        Ok(Hovercraft { world: World(world), sim, arm, hold, controller, yaw, springs, second })
     }
 }
 
 impl Platform for Hovercraft {
+    fn boxed_clone(&self) -> Box<dyn Platform> {
+        Box::new(self.clone())
+    }
     fn world(&self) -> &PhysicsWorld {
-        &self.world
+        &self.world.0
     }
     fn world_mut(&mut self) -> &mut PhysicsWorld {
-        &mut self.world
+        &mut self.world.0
     }
     fn sim(&self) -> &SimRobot {
         &self.sim
@@ -145,30 +152,30 @@ impl Platform for Hovercraft {
         after: bool,
     ) -> Result<(), SimError> {
         let base_pose =
-            self.sim.link_pose(&self.world, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
+            self.sim.link_pose(&self.world.0, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
         let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
-        clear_efforts(&mut self.world, &self.sim);
-        drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
+        clear_efforts(&mut self.world.0, &self.sim);
+        drive_arm(&mut self.world.0, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
             .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;
         if let Some(d) = &self.second {
-            d.drive(&mut self.world, &self.sim, robot, second, &gravity);
+            d.drive(&mut self.world.0, &self.sim, robot, second, &gravity);
         }
         if let Some(h) = &robot.config.hold {
             for &(i, q_ref) in &self.hold {
-                if let Some((q, qd)) = self.sim.joint_state(&self.world, i) {
-                    self.sim.apply_joint_effort(&mut self.world, i, h.kp * (q_ref - q) - h.kd * qd);
+                if let Some((q, qd)) = self.sim.joint_state(&self.world.0, i) {
+                    self.sim.apply_joint_effort(&mut self.world.0, i, h.kp * (q_ref - q) - h.kd * qd);
                 }
             }
         }
         if let (Some([kp, kd]), false, Some((i, yaw0))) = (robot.config.locomotion.approach_yaw_hold, after, self.yaw)
-            && let Some((q, qd)) = self.sim.joint_state(&self.world, i)
+            && let Some((q, qd)) = self.sim.joint_state(&self.world.0, i)
         {
-            self.sim.apply_joint_effort(&mut self.world, i, kp * (yaw0 - q) - kd * qd);
+            self.sim.apply_joint_effort(&mut self.world.0, i, kp * (yaw0 - q) - kd * qd);
         }
         for s in &self.springs {
-            s.apply(&mut self.world, &self.sim);
+            s.apply(&mut self.world.0, &self.sim);
         }
-        self.world.step();
+        self.world.0.step();
         Ok(())
     }
     fn fell(&self) -> bool {
@@ -176,9 +183,19 @@ impl Platform for Hovercraft {
     }
 }
 
+/// A physics world that clones by [`clone_world`].
+struct World(PhysicsWorld);
+
+impl Clone for World {
+    fn clone(&self) -> World {
+        World(clone_world(&self.0))
+    }
+}
+
 /// The Ballbot: the balancer tracks the approach velocity (heading held) until first contact,
 /// then only balances (no position hold, no velocity goal, passive damped yaw), so the push
 /// alone redirects it.
+#[derive(Clone)]
 struct BallbotRun {
     bb: BallbotSim,
     start_ball: Vector3<f64>,
@@ -188,6 +205,9 @@ struct BallbotRun {
 }
 
 impl Platform for BallbotRun {
+    fn boxed_clone(&self) -> Box<dyn Platform> {
+        Box::new(self.clone())
+    }
     fn world(&self) -> &PhysicsWorld {
         &self.bb.world
     }

@@ -7,7 +7,7 @@ use pushoff_proto::{ConditionSkill, RolloutOutcome};
 use rayon::prelude::*;
 
 use crate::robot::Robot;
-use crate::rollout::{RolloutError, SkillParams, position_error_bound_m, rollout_outcome};
+use crate::rollout::{Approaches, RolloutError, SkillParams, position_error_bound_m, rollout_outcome_resumed};
 
 /// The grid's resolution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,9 +80,10 @@ impl CaseScan {
 /// Runs every point of `grid` for `skill` on `robot` (in parallel, on rayon's pool).
 pub fn scan(robot: &Robot, skill: &ConditionSkill, grid: &ScanGrid) -> Result<CaseScan, ScanError> {
     let points = grid.points(robot.config.skill.inv_k_max)?;
+    let approaches = Approaches::new();
     let rollouts = points
         .par_iter()
-        .map(|&(phi, inv_k)| rollout_outcome(robot, skill, SkillParams::theta(phi, inv_k)))
+        .map(|&(phi, inv_k)| rollout_outcome_resumed(robot, skill, SkillParams::theta(phi, inv_k), &approaches))
         .collect::<Result<Vec<_>, _>>()?;
     // A grid has at least 2 points, so the 0 is never used.
     let least_cost =

@@ -135,6 +135,27 @@ pub fn new_world(dt_s: f64) -> PhysicsWorld {
     world
 }
 
+/// A copy of `world` that steps exactly as `world` would: every body, collider, joint, contact
+/// (with its warm-start impulses), island and the broad phase cloned; rapier's pipelines, which
+/// hold only workspace (they are what its serde snapshots leave out), made afresh.
+pub fn clone_world(world: &PhysicsWorld) -> PhysicsWorld {
+    PhysicsWorld {
+        gravity: world.gravity,
+        integration_parameters: world.integration_parameters,
+        physics_pipeline: PhysicsPipeline::new(),
+        collision_pipeline: CollisionPipeline::new(),
+        islands: world.islands.clone(),
+        broad_phase: world.broad_phase.clone(),
+        narrow_phase: world.narrow_phase.clone(),
+        bodies: world.bodies.clone(),
+        colliders: world.colliders.clone(),
+        impulse_joints: world.impulse_joints.clone(),
+        multibody_joints: world.multibody_joints.clone(),
+        soft_bodies: world.soft_bodies.clone(),
+        ccd_solver: world.ccd_solver.clone(),
+    }
+}
+
 /// Adds the wall: a fixed slab whose surface is the plane y = 0 of the wall frame W (the room is
 /// y > 0), placed at `world_from_wall`.
 pub fn add_wall(world: &mut PhysicsWorld, world_from_wall: &Isometry3<f64>, friction: f64) -> ColliderHandle {

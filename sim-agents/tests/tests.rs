@@ -1564,7 +1564,7 @@ mod digest {
         assert_eq!(pushoff_sim::evaluate(&robot, skill, theta, pushoff_sim::EvaluateOptions::default()), plain);
         let mut seen = Vec::new();
         let mut watch = |s: &costs::TraceSample| seen.push(s.clone());
-        let options = pushoff_sim::EvaluateOptions { observer: Some(&mut watch) };
+        let options = pushoff_sim::EvaluateOptions { observer: Some(&mut watch), ..Default::default() };
         assert_eq!(pushoff_sim::evaluate(&robot, skill, theta, options), plain);
         assert_eq!(seen, plain_trace);
         // A rollout that cannot run is a failed outcome naming the case.
@@ -1587,6 +1587,35 @@ mod digest {
         let given = pushoff_sim::SkillParams { time_exponent: Some(1.2), ..theta };
         assert_eq!(pushoff_sim::evaluate(&robot, skill, given, Default::default()), echoed(&want, 1.2));
         assert_ne!(want, plain);
+    }
+
+    /// A rollout resumed from its case's kept approach is the rollout to the last bit, for
+    /// every digest case (each kept by another theta's rollout first); a skill that differs is
+    /// another case, not served from the first one's approach.
+    #[test]
+    fn a_rollout_resumed_from_its_kept_approach_is_the_whole_rollout_to_the_last_bit() {
+        let lib = shipped::library().unwrap();
+        let approaches = pushoff_sim::Approaches::new();
+        let with = |a| pushoff_sim::EvaluateOptions { approaches: Some(a), ..Default::default() };
+        for (n, (name, condition, phi, inv_k)) in CASES.into_iter().enumerate() {
+            let robot = shipped::robot(name).unwrap();
+            let skill = lib.get(&condition.parse().unwrap()).unwrap();
+            let (plain, _) = rollout(&robot, skill, phi, inv_k).unwrap();
+            let first = pushoff_sim::evaluate(&robot, skill, SkillParams::theta(-phi, inv_k / 2.0), with(&approaches));
+            assert_eq!(approaches.len(), n + 1, "{name} {condition}: kept by its first rollout");
+            assert_eq!(first, rollout(&robot, skill, -phi, inv_k / 2.0).unwrap().0, "{name} {condition} (first)");
+            let resumed = pushoff_sim::evaluate(&robot, skill, SkillParams::theta(phi, inv_k), with(&approaches));
+            assert_eq!(resumed, plain, "{name} {condition}: resumed from the kept approach");
+            assert_eq!(approaches.len(), n + 1, "{name} {condition}: resumed, not kept again");
+        }
+        let robot = shipped::robot("pushbot").unwrap();
+        let mut other = lib.get(&"walking-0-45".parse().unwrap()).unwrap().clone();
+        other.freemotion_hand_in_com_m[0] += 0.05;
+        let theta = SkillParams::theta(0.0, 0.005);
+        let o = pushoff_sim::evaluate(&robot, &other, theta, with(&approaches));
+        assert_eq!(approaches.len(), CASES.len() + 1, "another skill of the same condition is another case");
+        assert_eq!(o, rollout(&robot, &other, 0.0, 0.005).unwrap().0);
+        assert_ne!(o, rollout(&robot, lib.get(&"walking-0-45".parse().unwrap()).unwrap(), 0.0, 0.005).unwrap().0);
     }
 
     #[test]
