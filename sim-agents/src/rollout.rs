@@ -350,7 +350,7 @@ impl Rollout {
             fell: false,
             steps: 0,
         };
-        let samples = Vec::with_capacity(((MAX_WAIT_S + crate::costs::HORIZON_S) / DT_S) as usize + 2);
+        let samples = Vec::with_capacity(SAMPLES_MAX);
         Ok(Rollout { platform, wall, hands, record, samples, hand_touching: false, ended: false })
     }
 
@@ -444,6 +444,9 @@ impl Rollout {
     }
 }
 
+/// Most cost samples a rollout takes (one a step).
+const SAMPLES_MAX: usize = ((MAX_WAIT_S + crate::costs::HORIZON_S) / DT_S) as usize + 2;
+
 /// Most approaches an [`Approaches`] keeps (the oldest goes first): a run's 36 cases, and room
 /// for a second library or robot.
 pub const MAX_APPROACHES: usize = 96;
@@ -493,8 +496,13 @@ impl Approaches {
     fn resume(&self, robot: &Robot, skill: &ConditionSkill, target: &RetargetedSkill) -> Result<Rollout, SimError> {
         let same =
             |k: &KeptApproach| k.skill == *skill && k.robot_toml == robot.toml_text && k.robot_urdf == robot.urdf_text;
+        let resumed = |k: &KeptApproach| {
+            let mut state = k.state.clone();
+            state.samples.reserve(SAMPLES_MAX - state.samples.len());
+            state
+        };
         if let Some(k) = self.kept.lock().unwrap_or_else(PoisonError::into_inner).iter().find(|k| same(k)) {
-            return Ok(k.state.clone());
+            return Ok(resumed(k));
         }
         // Run outside the lock: another thread may run the same approach meanwhile (the same
         // state); the first to finish keeps it.
@@ -505,11 +513,13 @@ impl Approaches {
             if kept.len() >= MAX_APPROACHES {
                 kept.remove(0);
             }
+            let mut keep = state.clone();
+            keep.samples.shrink_to_fit();
             kept.push(KeptApproach {
                 robot_toml: robot.toml_text.clone(),
                 robot_urdf: robot.urdf_text.clone(),
                 skill: skill.clone(),
-                state: state.clone(),
+                state: keep,
             });
         }
         Ok(state)
