@@ -621,6 +621,8 @@ fn local_agents(
     live: Option<&Arc<pushoff_sim::LiveView>>,
 ) -> Result<Vec<RunningAgent>, RunError> {
     let id = pushoff_sim::agent::default_agent_id();
+    // One process: the agents share the cases' approaches.
+    let approaches = Arc::new(pushoff_sim::Approaches::new());
     (0..n)
         .map(|k| {
             // A server with certificates: its agents present the first agent's (and, when the
@@ -642,6 +644,7 @@ fn local_agents(
                 workers: 1,
                 local: robots.to_vec(),
                 live: live.cloned(),
+                approaches: approaches.clone(),
             };
             Ok(start_agent(options, stop.clone())?)
         })

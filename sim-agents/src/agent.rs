@@ -55,6 +55,8 @@ pub struct AgentOptions {
     pub local: Vec<Robot>,
     /// A live view its rollouts are shown on as they run (`--foxglove`).
     pub live: Option<Arc<crate::live::LiveView>>,
+    /// The cases' approaches its trials resume from (agents in one process may share them).
+    pub approaches: Arc<crate::Approaches>,
 }
 
 /// What an agent did.
@@ -99,8 +101,6 @@ struct Caches {
     local: HashMap<String, (String, Arc<Robot>)>,
     fetched: Mutex<HashMap<(String, String), Arc<Robot>>>,
     skills: Mutex<HashMap<(String, u64), Arc<ConditionSkill>>>,
-    /// The cases' approaches, resumed by every further trial of a case.
-    approaches: crate::Approaches,
 }
 
 /// What every worker of an agent shares.
@@ -224,7 +224,7 @@ impl Shared {
                 &robot,
                 &skill,
                 params,
-                crate::EvaluateOptions { approaches: Some(&self.caches.approaches), ..Default::default() },
+                crate::EvaluateOptions { approaches: Some(&self.options.approaches), ..Default::default() },
             ),
         };
         let message = TrialOutcome {
@@ -389,12 +389,7 @@ pub fn start_agent(options: AgentOptions, stop: Arc<AtomicBool>) -> Result<Runni
     let shared = Arc::new(Shared {
         session: session.clone(),
         prefix: prefix.clone(),
-        caches: Caches {
-            local,
-            fetched: Mutex::default(),
-            skills: Mutex::default(),
-            approaches: crate::Approaches::new(),
-        },
+        caches: Caches { local, fetched: Mutex::default(), skills: Mutex::default() },
         stats: Arc::new(AgentStats::default()),
         stop: stop.clone(),
         wake: (Mutex::new(0), Condvar::new()),

@@ -84,6 +84,7 @@ fn distributed(n: usize, plan: &RunPlan, robot: &Robot) -> Result<(u64, f64, u64
                 workers: 1,
                 local: vec![robot.clone()],
                 live: None,
+                approaches: Default::default(),
             };
             start_agent(options, agents_stop.clone())
         })

@@ -34,7 +34,10 @@ pub(crate) fn agent(
         }
         None => None,
     };
-    let running = start_agent(AgentOptions { net, id: id.clone(), robots: names, workers, local, live }, stop.clone())?;
+    let running = start_agent(
+        AgentOptions { net, id: id.clone(), robots: names, workers, local, live, approaches: Default::default() },
+        stop.clone(),
+    )?;
     outln!("agent {id}: {workers} workers, server {endpoint}; Ctrl-C to stop");
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(std::time::Duration::from_millis(100));
