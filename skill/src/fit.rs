@@ -79,14 +79,15 @@ fn fourier_basis(w: f64, t: f64) -> SVector<f64, 7> {
 fn fourier_at(w: f64, t: &[f64], y: &[f64]) -> (SVector<f64, 7>, f64) {
     let mut g = SMatrix::<f64, 7, 7>::zeros();
     let mut b = SVector::<f64, 7>::zeros();
-    for (&ti, &yi) in t.iter().zip(y) {
-        let phi = fourier_basis(w, ti);
+    // Each sample's basis once, for the normal equations and the residuals.
+    let basis: Vec<SVector<f64, 7>> = t.iter().map(|&ti| fourier_basis(w, ti)).collect();
+    for (phi, &yi) in basis.iter().zip(y) {
         g += phi * phi.transpose();
         b += phi * yi;
     }
     let c = g.svd(true, true).solve(&b, 1e-12).unwrap_or_else(|_| SVector::zeros());
     // The residuals directly: y'y - 2 c'b + c'Gc cancels catastrophically near a perfect fit.
-    let sse = t.iter().zip(y).map(|(&ti, &yi)| (fourier_basis(w, ti).dot(&c) - yi).powi(2)).sum();
+    let sse = basis.iter().zip(y).map(|(phi, &yi)| (phi.dot(&c) - yi).powi(2)).sum();
     (c, sse)
 }
 
