@@ -11,10 +11,20 @@ use rcgen::{
 };
 
 /// What `certs` was asked to make.
+#[derive(Debug, clap::Args)]
 pub(crate) struct CertsArgs {
+    /// Output folder.
+    #[arg(long)]
     pub(crate) out: std::path::PathBuf,
+    /// The server's host names and addresses, comma-separated (those agents and clients
+    /// connect to, e.g. tls/192.168.1.10:7447).
+    #[arg(long, value_delimiter = ',', default_value = "localhost,127.0.0.1")]
     pub(crate) hosts: Vec<String>,
+    /// Agent certificates to make.
+    #[arg(long, default_value_t = 2)]
     pub(crate) agents: usize,
+    /// Client certificates to make.
+    #[arg(long, default_value_t = 1)]
     pub(crate) clients: usize,
 }
 

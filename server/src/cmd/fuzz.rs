@@ -8,12 +8,26 @@ use pushoff_proto::outln;
 use pushoff_server::fuzz;
 
 /// What `fuzz` was asked to do.
+#[derive(Debug, clap::Args)]
 pub(crate) struct FuzzArgs {
+    /// Seconds per target.
+    #[arg(long, default_value_t = 60.0)]
     pub(crate) seconds: f64,
+    /// Targets, comma-separated (default: all of keys, messages, robot, mcap, c3d).
+    #[arg(long, value_delimiter = ',')]
     pub(crate) targets: Vec<String>,
+    /// Seed of the mutations.
+    #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
+    /// A folder of extra seeds by extension (.json, .c3d, .mcap, .toml, .urdf, .key), such
+    /// as a lab's own C3D files.
+    #[arg(long)]
     pub(crate) corpus: Option<PathBuf>,
+    /// Where inputs that panicked or were slow are saved.
+    #[arg(long, default_value = "fuzz-findings")]
     pub(crate) out: PathBuf,
+    /// An input taking longer than this is saved as slow, ms.
+    #[arg(long, default_value_t = 1000.0)]
     pub(crate) slow_ms: f64,
 }
 

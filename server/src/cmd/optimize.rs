@@ -1,6 +1,6 @@
 //! `optimize`, `seeds` and `explore`: campaigns on this machine's cores.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context as _;
@@ -14,15 +14,69 @@ use pushoff_server::{
 use super::*;
 
 /// What `optimize` was asked to do.
+#[derive(Debug, clap::Args)]
 pub(crate) struct OptimizeArgs {
+    #[command(flatten)]
     pub(crate) inputs: Inputs,
+    /// Output folder.
+    #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
+    /// Worker threads (default: all cores; at most 4 per core).
+    #[arg(long)]
     pub(crate) jobs: Option<usize>,
+    /// Evaluation budget per campaign (all its restarts together).
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
     pub(crate) max_evals: u64,
+    #[command(flatten)]
     pub(crate) space: SpaceArgs,
+    /// Scenario profile of every robot, overriding its TOML: paper (the humans' approach
+    /// speeds and targets; the default of robot TOMLs) or dynamic-similarity.
+    #[arg(long)]
     pub(crate) profile: Option<pushoff_proto::ScenarioProfile>,
+    /// Force model of every robot, overriding its TOML: offset (the paper's: the force
+    /// displaces the impedance target) or feed-forward (its alternative: a separate force
+    /// term).
+    #[arg(long)]
     pub(crate) force_model: Option<pushoff_proto::ForceModel>,
+}
+
+/// What `seeds` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct SeedsArgs {
+    #[command(flatten)]
+    pub(crate) inputs: Inputs,
+    /// Output folder.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Run seeds, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
+    pub(crate) seeds: Vec<u64>,
+    #[command(flatten)]
+    pub(crate) space: SpaceArgs,
+    /// Evaluation budget per campaign (all its restarts together).
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
+    pub(crate) max_evals: u64,
+}
+
+/// What `explore` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ExploreArgs {
+    #[command(flatten)]
+    pub(crate) inputs: Inputs,
+    #[command(flatten)]
+    pub(crate) space: SpaceArgs,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Evaluation budget per campaign (all its restarts together).
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
+    pub(crate) max_evals: u64,
+    /// Print the results as JSON (an array: robot, condition, result) instead of tables.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 /// The campaigns of one run seed on this machine's cores behind a progress bar named `prefix`:
@@ -129,7 +183,9 @@ pub(crate) fn explore_cases(
     Ok(results)
 }
 
-pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: u64, json: bool) -> anyhow::Result<()> {
+pub(crate) fn explore(args: &ExploreArgs) -> anyhow::Result<()> {
+    let ExploreArgs { inputs, space, seed, max_evals, json } = args;
+    let (seed, max_evals, json) = (*seed, *max_evals, *json);
     let space = space.space()?;
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let settings = ExploreSettings { space, stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() } };
@@ -154,13 +210,9 @@ pub(crate) fn explore(inputs: &Inputs, space: &SpaceArgs, seed: u64, max_evals: 
     Ok(())
 }
 
-pub(crate) fn seeds_command(
-    inputs: &Inputs,
-    out: &Path,
-    seeds: &[u64],
-    space: &SpaceArgs,
-    max_evals: u64,
-) -> anyhow::Result<()> {
+pub(crate) fn seeds_command(args: &SeedsArgs) -> anyhow::Result<()> {
+    let SeedsArgs { inputs, out, seeds, space, max_evals } = args;
+    let max_evals = *max_evals;
     anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one seed");
     let space = space.space()?;
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");

@@ -12,23 +12,77 @@ use pushoff_sim::{Robot, shipped};
 use super::*;
 
 /// What `run` was asked to do.
+#[derive(Debug, clap::Args)]
 pub(crate) struct RunArgs {
+    #[command(flatten)]
     pub(crate) net: CommonArgs,
+    #[command(flatten)]
     pub(crate) inputs: Inputs,
+    /// Analyse and fit these recordings (a folder of *.mcap) instead of the synthetic study.
+    #[arg(long, conflicts_with = "skills")]
     pub(crate) recordings: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
     pub(crate) out: PathBuf,
-    pub(crate) state: PathBuf,
+    /// State folder (default: OUT/state); a run started again on it resumes.
+    #[arg(long)]
+    pub(crate) state: Option<PathBuf>,
+    /// Sim agents in this process, each its own Zenoh session (default: one per core).
+    #[arg(long)]
     pub(crate) local_agents: Option<usize>,
+    /// Evaluation budget per campaign (all its restarts together).
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
     pub(crate) max_evals: u64,
+    /// Seed of the synthetic study and of the campaigns.
+    #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
+    #[command(flatten)]
     pub(crate) space: SpaceArgs,
+    /// How long a trial's lease lasts, s (then it goes to another agent).
+    #[arg(long, default_value_t = 60.0)]
     pub(crate) lease_s: f64,
+    /// Share of accepted outcomes the server runs again itself to check the agent's word, 0
+    /// to 1 (0: no audit); an agent caught once is refused and its outcomes taken back.
+    #[arg(long, default_value_t = pushoff_server::DEFAULT_AUDIT)]
     pub(crate) audit: f64,
+    /// Agents whose lease requests name another build (pushoff version and target triple)
+    /// than the server's, or none: a share 0 to 1 of their accepted outcomes to audit (at
+    /// least --audit), or `refuse` to lease them nothing.
+    #[arg(long, default_value_t = pushoff_server::OtherBuilds::Audit(pushoff_server::DEFAULT_OTHER_BUILD_AUDIT))]
     pub(crate) other_builds: pushoff_server::OtherBuilds,
+    /// Queries (skills, trajectories, robots, campaigns, status, leases) answered per second
+    /// at most, over all clients; beyond it a query is answered `server busy` (counted).
+    #[arg(long, default_value_t = pushoff_proto::DEFAULT_MAX_QUERIES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
     pub(crate) max_queries_per_s: u32,
+    /// Outcome puts read per second at most; beyond it a put is dropped unread (counted; its
+    /// trial is issued again when its lease runs out).
+    #[arg(long, default_value_t = pushoff_proto::DEFAULT_MAX_OUTCOMES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
     pub(crate) max_outcomes_per_s: u32,
+    /// Exit once every campaign is done and the results are written.
+    #[arg(long)]
     pub(crate) exit_when_done: bool,
+    /// Show the campaigns (best-so-far, convergence, agents, trial counters) and the local
+    /// agents' rollouts live on a Foxglove WebSocket server at HOST:PORT; off by default.
+    #[arg(long)]
     pub(crate) foxglove: Option<String>,
+}
+
+impl RunArgs {
+    /// The state folder: --state, or OUT/state.
+    pub(crate) fn state_dir(&self) -> PathBuf {
+        self.state.clone().unwrap_or_else(|| self.out.join("state"))
+    }
+}
+
+/// What `report` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ReportArgs {
+    /// The run's output folder (it holds campaigns.json; the report goes there too).
+    #[arg(long, default_value = "out")]
+    pub(crate) out: PathBuf,
+    /// The run's state folder (default: OUT/state).
+    #[arg(long)]
+    pub(crate) state: Option<PathBuf>,
 }
 
 /// The skill library of a new run: the given file, the given recordings analysed and fitted,
@@ -178,7 +232,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     );
     prepare_out(&args.out)?;
     let stop = pushoff_proto::cli::stop_on_signals();
-    let state = pushoff_server::StateDir::open(&args.state)?;
+    let state = pushoff_server::StateDir::open(&args.state_dir())?;
     let live = match &args.foxglove {
         Some(address) => {
             let view = pushoff_sim::LiveView::start(address, "pushoff-server")?;
@@ -214,7 +268,8 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
 
 /// `report`: the plots and MCAP logs of the run in `state` whose `campaigns.json` is in `out`
 /// (what `run` has its child process write); prints the files written, one per line.
-pub(crate) fn report_command(state: &Path, out: &Path) -> anyhow::Result<()> {
+pub(crate) fn report_command(args: &ReportArgs) -> anyhow::Result<()> {
+    let (state, out) = (&args.state.clone().unwrap_or_else(|| args.out.join("state")), &args.out);
     anyhow::ensure!(
         state.join("run.json").is_file(),
         "{}: not the state folder of a run (no run.json); give the --state a run used",

@@ -12,13 +12,30 @@ use pushoff_sim::Robot;
 use super::*;
 
 /// What `serve` was asked to do.
-#[derive(Debug)]
+#[derive(Debug, clap::Args)]
 pub(crate) struct ServeArgs {
+    #[command(flatten)]
     pub(crate) net: CommonArgs,
+    #[command(flatten)]
     pub(crate) inputs: Inputs,
+    /// campaigns.json of an `optimize` run, whose best thetas are served.
+    #[arg(long)]
     pub(crate) campaigns: Option<PathBuf>,
+    /// Stop after this many seconds (default: serve until killed).
+    #[arg(long)]
     pub(crate) for_s: Option<f64>,
+    /// Queries answered per second at most, over all clients; beyond it a query is answered
+    /// `server busy` (counted).
+    #[arg(long, default_value_t = pushoff_proto::DEFAULT_MAX_QUERIES_PER_S, value_parser = clap::value_parser!(u32).range(1..))]
     pub(crate) max_queries_per_s: u32,
+}
+
+/// What `schemas` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct SchemasArgs {
+    /// Output folder.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
 }
 
 /// `--for-s`: a finite, non-negative number of seconds, at most a year.

@@ -17,14 +17,36 @@ use super::run::run_library;
 use super::*;
 
 /// What `studies` was asked to do.
+#[derive(Debug, clap::Args)]
 pub(crate) struct StudiesArgs {
+    /// Robots, comma separated: shipped names (pushbot, ballbot, iiwabot) or paths to robot TOMLs.
+    #[arg(long, value_delimiter = ',', default_value = "pushbot,ballbot")]
     pub(crate) robots: Vec<String>,
+    /// Only these conditions (comma separated); default all of each draw's skills.
+    #[arg(long, value_delimiter = ',')]
     pub(crate) conditions: Vec<pushoff_proto::Condition>,
+    /// Output folder.
+    #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Study seeds, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
     pub(crate) seeds: Vec<u64>,
+    /// Evaluation budget per campaign (all its restarts together), the paper's and the
+    /// exploration's.
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
     pub(crate) max_evals: u64,
-    /// The exploration's space, `None` for none.
-    pub(crate) explore: Option<SpaceArgs>,
+    /// The exploration's weights w_p,w_a,w_h (README's "Beyond the paper").
+    #[arg(long, value_delimiter = ',', default_value = "3000,0.01,1", allow_hyphen_values = true)]
+    pub(crate) explore_weights: Vec<f64>,
+    /// The exploration's time exponent range LO,HI (README's "Beyond the paper").
+    #[arg(long, value_delimiter = ',', default_value = "0,2", allow_hyphen_values = true)]
+    pub(crate) explore_time_exponent: Vec<f64>,
+    /// No exploration: the paper's method only.
+    #[arg(long)]
+    pub(crate) no_explore: bool,
+    /// Keep each draw's synthesised recordings (OUT/study-N/recordings; removed after the
+    /// fit by default, the seed makes them again).
+    #[arg(long)]
     pub(crate) keep_recordings: bool,
 }
 
@@ -38,7 +60,18 @@ struct ExploreFile {
 }
 
 pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
-    let StudiesArgs { robots, conditions, out, seeds, max_evals, explore, keep_recordings } = args;
+    let StudiesArgs {
+        robots,
+        conditions,
+        out,
+        seeds,
+        max_evals,
+        explore_weights,
+        explore_time_exponent,
+        no_explore,
+        keep_recordings,
+    } = args;
+    let explore = (!no_explore).then_some(SpaceArgs { weights: explore_weights, time_exponent: explore_time_exponent });
     anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one study seed");
     anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
     let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
