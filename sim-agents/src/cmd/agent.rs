@@ -3,13 +3,30 @@
 use pushoff_proto::outln;
 use pushoff_sim::shipped;
 
-pub(crate) fn agent(
-    net: pushoff_proto::net::CommonArgs,
-    robots: &[String],
-    workers: Option<usize>,
-    id: Option<String>,
-    foxglove: Option<&str>,
-) -> anyhow::Result<()> {
+/// What `run` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct AgentArgs {
+    #[command(flatten)]
+    pub(crate) net: pushoff_proto::net::CommonArgs,
+    /// Robots to run, comma separated: shipped names or robot TOML paths (default: any the
+    /// server has; robots this agent lacks are fetched from it).
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) robots: Vec<String>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub(crate) workers: Option<usize>,
+    /// This agent's id (default: host name and process id).
+    #[arg(long)]
+    pub(crate) id: Option<String>,
+    /// Show each rollout as it runs on a Foxglove WebSocket server at HOST:PORT (open
+    /// ws://HOST:PORT in Foxglove); off by default.
+    #[arg(long)]
+    pub(crate) foxglove: Option<String>,
+}
+
+pub(crate) fn agent(args: &AgentArgs) -> anyhow::Result<()> {
+    let AgentArgs { net, robots, workers, id, foxglove } = args;
+    let (net, workers, id, foxglove) = (net.clone(), *workers, id.clone(), foxglove.as_deref());
     use pushoff_sim::agent::{AgentOptions, default_agent_id, start_agent};
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     let workers = workers.unwrap_or(cores);

@@ -1,18 +1,60 @@
 //! `rollout` and `copy-scale`.
 
+use std::path::PathBuf;
+
 use pushoff_proto::{Condition, RolloutOutcome, outln};
 use pushoff_sim::{rollout, shipped};
 
 use super::*;
 
-pub(crate) fn rollout_command(
-    robot: &str,
-    condition: &Condition,
-    (phi, inv_k, time_exponent): (f64, f64, Option<f64>),
-    skills: Option<&std::path::Path>,
-    json: bool,
-    mcap: Option<&std::path::Path>,
-) -> anyhow::Result<()> {
+/// What `rollout` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct RolloutArgs {
+    /// Robot: a shipped name (pushbot, ballbot, iiwabot) or the path of a robot TOML.
+    #[arg(long)]
+    pub(crate) robot: String,
+    /// Condition, e.g. walking-0-45.
+    #[arg(long)]
+    pub(crate) condition: Condition,
+    /// Pushing angle phi, degrees, in [-90, 90].
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) phi: f64,
+    /// Inverse stiffness 1/k, m/N, in [0, the robot's bound].
+    #[arg(long)]
+    pub(crate) inv_k: f64,
+    /// Skill library (default: the shipped one).
+    #[arg(long)]
+    pub(crate) skills: Option<PathBuf>,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Also write the rollout as an MCAP file (opens in Foxglove).
+    #[arg(long)]
+    pub(crate) mcap: Option<PathBuf>,
+    /// The push's time exponent e in [0, 2] (duration = human mean x s^e), overriding the
+    /// robot's `[skill] time_exponent` (as `pushoff-server explore --time-exponent` tunes it).
+    #[arg(long)]
+    pub(crate) time_exponent: Option<f64>,
+}
+
+/// What `copy-scale` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct CopyScaleArgs {
+    /// Robots, comma separated: shipped names or robot TOML paths.
+    #[arg(long, value_delimiter = ',', default_value = "pushbot")]
+    pub(crate) robots: Vec<String>,
+    /// Skill library (default: the shipped one).
+    #[arg(long)]
+    pub(crate) skills: Option<PathBuf>,
+    /// Print a JSON array of the outcomes (one per robot and condition) instead of a table.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+pub(crate) fn rollout_command(args: &RolloutArgs) -> anyhow::Result<()> {
+    let RolloutArgs { robot, condition, phi, inv_k, skills, json, mcap, time_exponent } = args;
+    let (phi, inv_k, time_exponent, json) = (*phi, *inv_k, *time_exponent, *json);
+    let (skills, mcap) = (skills.as_deref(), mcap.as_deref());
     let robot = shipped::robot(robot)?;
     if let Some(e) = time_exponent {
         let max = pushoff_proto::TIME_EXPONENT_MAX;
@@ -47,7 +89,9 @@ pub(crate) fn rollout_command(
     Ok(())
 }
 
-pub(crate) fn copy_scale(robots: &[String], skills: Option<&std::path::Path>, json: bool) -> anyhow::Result<()> {
+pub(crate) fn copy_scale(args: &CopyScaleArgs) -> anyhow::Result<()> {
+    let CopyScaleArgs { robots, skills, json } = args;
+    let (skills, json) = (skills.as_deref(), *json);
     use rayon::prelude::*;
     let lib = shipped::library_file(skills)?;
     if !json {

@@ -1,17 +1,40 @@
 //! `scan`: a grid of theta per case.
 
+use std::path::PathBuf;
+
 use pushoff_proto::{Condition, outln};
 use pushoff_sim::shipped;
 
 use super::*;
 
-pub(crate) fn scan_command(
-    robot: &str,
-    conditions: &[Condition],
-    grid: pushoff_sim::scan::ScanGrid,
-    skills: Option<&std::path::Path>,
-    json: bool,
-) -> anyhow::Result<()> {
+/// What `scan` was asked to do.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ScanArgs {
+    /// Robot: a shipped name or the path of a robot TOML.
+    #[arg(long)]
+    pub(crate) robot: String,
+    /// Conditions, comma separated (default: every condition of the skill library).
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) conditions: Vec<Condition>,
+    /// Step of phi from -90 to 90 degrees, a divisor of 180.
+    #[arg(long, default_value_t = 10.0)]
+    pub(crate) phi_step: f64,
+    /// Number of 1/k values from 0 to the robot's bound, both included.
+    #[arg(long, default_value_t = 11)]
+    pub(crate) inv_k_steps: usize,
+    /// Skill library (default: the shipped one).
+    #[arg(long)]
+    pub(crate) skills: Option<PathBuf>,
+    /// Print every rollout as a JSON array (grid order, condition by condition) instead of
+    /// the table.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+pub(crate) fn scan_command(args: &ScanArgs) -> anyhow::Result<()> {
+    let ScanArgs { robot, conditions, phi_step, inv_k_steps, skills, json } = args;
+    let grid = pushoff_sim::scan::ScanGrid { phi_step_deg: *phi_step, inv_k_steps: *inv_k_steps };
+    let (skills, json) = (skills.as_deref(), *json);
     let robot = shipped::robot(robot)?;
     let lib = shipped::library_file(skills)?;
     let skills: Vec<_> = if conditions.is_empty() {
