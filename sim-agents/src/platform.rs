@@ -73,9 +73,8 @@ pub fn build(robot: &Robot, start: &Start) -> Result<Box<dyn Platform>, SimError
 }
 
 /// The PushBot kind: planar base joints on a frictionless floor, passive yaw, no propulsion.
-#[derive(Clone)]
 struct Hovercraft {
-    world: World,
+    world: PhysicsWorld,
     sim: SimRobot,
     arm: Vec<usize>,
     hold: Vec<(usize, f64)>,
@@ -123,7 +122,23 @@ impl Hovercraft {
             sim.set_joint_positions(&mut world, &d.rest_pose().collect::<Vec<_>>())
                 .ok_or_else(|| SimError::NoJointState { joint: arm.chain.joints[0].name.clone() })?;
         }
-        Ok(Hovercraft { world: World(world), sim, arm, hold, controller, yaw, springs, second })
+        Ok(Hovercraft { world, sim, arm, hold, controller, yaw, springs, second })
+    }
+}
+
+impl Clone for Hovercraft {
+    /// The PushBot in a copy of its world ([`clone_world`]): it steps exactly as this one.
+    fn clone(&self) -> Hovercraft {
+        Hovercraft {
+            world: clone_world(&self.world),
+            sim: self.sim.clone(),
+            arm: self.arm.clone(),
+            hold: self.hold.clone(),
+            controller: self.controller.clone(),
+            yaw: self.yaw,
+            springs: self.springs.clone(),
+            second: self.second.clone(),
+        }
     }
 }
 
@@ -132,10 +147,10 @@ impl Platform for Hovercraft {
         Box::new(self.clone())
     }
     fn world(&self) -> &PhysicsWorld {
-        &self.world.0
+        &self.world
     }
     fn world_mut(&mut self) -> &mut PhysicsWorld {
-        &mut self.world.0
+        &mut self.world
     }
     fn sim(&self) -> &SimRobot {
         &self.sim
@@ -152,43 +167,34 @@ impl Platform for Hovercraft {
         after: bool,
     ) -> Result<(), SimError> {
         let base_pose =
-            self.sim.link_pose(&self.world.0, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
+            self.sim.link_pose(&self.world, &robot.config.arm.base_link).unwrap_or_else(Isometry3::identity);
         let gravity = base_pose.rotation.inverse() * Vector3::new(0.0, 0.0, -GRAVITY_MPS2);
-        clear_efforts(&mut self.world.0, &self.sim);
-        drive_arm(&mut self.world.0, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
+        clear_efforts(&mut self.world, &self.sim);
+        drive_arm(&mut self.world, &self.sim, &self.arm, &robot.arm, &self.controller, command, &gravity)
             .ok_or_else(|| SimError::NoJointState { joint: robot.arm.joints[0].name.clone() })?;
         if let Some(d) = &self.second {
-            d.drive(&mut self.world.0, &self.sim, robot, second, &gravity);
+            d.drive(&mut self.world, &self.sim, robot, second, &gravity);
         }
         if let Some(h) = &robot.config.hold {
             for &(i, q_ref) in &self.hold {
-                if let Some((q, qd)) = self.sim.joint_state(&self.world.0, i) {
-                    self.sim.apply_joint_effort(&mut self.world.0, i, h.kp * (q_ref - q) - h.kd * qd);
+                if let Some((q, qd)) = self.sim.joint_state(&self.world, i) {
+                    self.sim.apply_joint_effort(&mut self.world, i, h.kp * (q_ref - q) - h.kd * qd);
                 }
             }
         }
         if let (Some([kp, kd]), false, Some((i, yaw0))) = (robot.config.locomotion.approach_yaw_hold, after, self.yaw)
-            && let Some((q, qd)) = self.sim.joint_state(&self.world.0, i)
+            && let Some((q, qd)) = self.sim.joint_state(&self.world, i)
         {
-            self.sim.apply_joint_effort(&mut self.world.0, i, kp * (yaw0 - q) - kd * qd);
+            self.sim.apply_joint_effort(&mut self.world, i, kp * (yaw0 - q) - kd * qd);
         }
         for s in &self.springs {
-            s.apply(&mut self.world.0, &self.sim);
+            s.apply(&mut self.world, &self.sim);
         }
-        self.world.0.step();
+        self.world.step();
         Ok(())
     }
     fn fell(&self) -> bool {
         false
-    }
-}
-
-/// A physics world that clones by [`clone_world`].
-struct World(PhysicsWorld);
-
-impl Clone for World {
-    fn clone(&self) -> World {
-        World(clone_world(&self.0))
     }
 }
 

@@ -67,11 +67,9 @@ pub(crate) struct RunArgs {
     pub(crate) foxglove: Option<String>,
 }
 
-impl RunArgs {
-    /// The state folder: --state, or OUT/state.
-    pub(crate) fn state_dir(&self) -> PathBuf {
-        self.state.clone().unwrap_or_else(|| self.out.join("state"))
-    }
+/// A run's state folder: `--state`, or OUT/state (`run` and `report` alike).
+fn state_dir(out: &Path, state: Option<&Path>) -> PathBuf {
+    state.map_or_else(|| out.join("state"), Path::to_path_buf)
 }
 
 /// What `report` was asked to do.
@@ -232,7 +230,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     );
     prepare_out(&args.out)?;
     let stop = pushoff_proto::cli::stop_on_signals();
-    let state = pushoff_server::StateDir::open(&args.state_dir())?;
+    let state = pushoff_server::StateDir::open(&state_dir(&args.out, args.state.as_deref()))?;
     let live = match &args.foxglove {
         Some(address) => {
             let view = pushoff_sim::LiveView::start(address, "pushoff-server")?;
@@ -269,7 +267,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
 /// `report`: the plots and MCAP logs of the run in `state` whose `campaigns.json` is in `out`
 /// (what `run` has its child process write); prints the files written, one per line.
 pub(crate) fn report_command(args: &ReportArgs) -> anyhow::Result<()> {
-    let (state, out) = (&args.state.clone().unwrap_or_else(|| args.out.join("state")), &args.out);
+    let (state, out) = (&state_dir(&args.out, args.state.as_deref()), &args.out);
     anyhow::ensure!(
         state.join("run.json").is_file(),
         "{}: not the state folder of a run (no run.json); give the --state a run used",
