@@ -102,8 +102,9 @@ impl CartesianImpedance {
     ) -> DVector<f64> {
         let n = chain.dof();
         let g = &self.gains;
-        let x = chain.forward_kinematics(q).translation.vector;
-        let jac: DMatrix<f64> = chain.jacobian(q).rows(0, 3).into_owned();
+        let posed = chain.at(q);
+        let x = posed.forward_kinematics().translation.vector;
+        let jac: DMatrix<f64> = posed.jacobian().rows(0, 3).into_owned();
         let qd_v = DVector::from_column_slice(qd);
         let xd = &jac * &qd_v;
         let e = command.position_m - x;
@@ -112,9 +113,12 @@ impl CartesianImpedance {
             Damping::Hand => -xd,
             Damping::Error => command.velocity_mps - xd,
         };
-        let f = task_inertia(chain, q, &jac) * command.acceleration_mps2 + e * g.kp_x + ed * g.kd_x + command.force_n;
+        let f = task_inertia_of(posed.mass_matrix(), &jac) * command.acceleration_mps2
+            + e * g.kp_x
+            + ed * g.kd_x
+            + command.force_n;
         let tau_cmd = jac.transpose() * DVector::from_column_slice(f.as_slice());
-        let tau_f = chain.coriolis(q, qd) + chain.gravity(q, gravity_in_base);
+        let tau_f = posed.coriolis(qd) + posed.gravity(gravity_in_base);
         let tau_q = DVector::from_iterator(n, (0..n).map(|i| g.kp_q * (self.neutral_q[i] - q[i]) - g.kd_q * qd[i]));
         let tau_n = if g.null_space_projection {
             let pinv = jac.clone().pseudo_inverse(1e-9).unwrap_or_else(|_| DMatrix::zeros(n, 3));
@@ -135,7 +139,11 @@ pub const TASK_INERTIA_RCOND: f64 = 1e-2;
 /// rows of the Jacobian: the inverse over the singular directions of `J M^-1 J^T` at least
 /// [`TASK_INERTIA_RCOND`] of its largest (zero in the others).
 pub fn task_inertia(chain: &Chain, q: &[f64], jac: &DMatrix<f64>) -> Matrix3<f64> {
-    let m = chain.mass_matrix(q);
+    task_inertia_of(chain.mass_matrix(q), jac)
+}
+
+/// [`task_inertia`] of the mass matrix `m`.
+fn task_inertia_of(m: DMatrix<f64>, jac: &DMatrix<f64>) -> Matrix3<f64> {
     let Some(m_inv) = m.cholesky().map(|c| c.inverse()) else { return Matrix3::zeros() };
     let a = jac * m_inv * jac.transpose();
     let a = Matrix3::from_iterator(a.iter().copied());

@@ -133,113 +133,54 @@ impl Chain {
 
     /// Pose of every moved body in the chain base frame, base to tip.
     pub fn body_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        self.at(q).poses
+    }
+
+    /// The chain at `q`: each joint's transform computed once, for the kinematics and dynamics
+    /// below (a controller asks for several of them at the same `q` every step).
+    pub fn at(&self, q: &[f64]) -> PosedChain<'_> {
         let mut t = Isometry3::identity();
-        self.joints
-            .iter()
-            .zip(q)
-            .map(|(j, &qi)| {
-                t *= j.parent_from_body(qi);
-                t
-            })
-            .collect()
+        let mut poses = Vec::with_capacity(self.dof());
+        let mut xs = Vec::with_capacity(self.dof());
+        for (j, &qi) in self.joints.iter().zip(q) {
+            let parent_from_body = j.parent_from_body(qi);
+            t *= parent_from_body;
+            poses.push(t);
+            xs.push(motion_transform(&parent_from_body));
+        }
+        PosedChain { chain: self, poses, xs }
     }
 
     /// End-effector pose in the chain base frame.
     pub fn forward_kinematics(&self, q: &[f64]) -> Isometry3<f64> {
-        self.body_poses(q).last().copied().unwrap_or_else(Isometry3::identity) * self.tip
+        self.at(q).forward_kinematics()
     }
 
     /// Geometric Jacobian of the end-effector point in the base frame: rows 0-2 linear velocity,
     /// rows 3-5 angular velocity.
     pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
-        let poses = self.body_poses(q);
-        let p_ee = (poses.last().copied().unwrap_or_else(Isometry3::identity) * self.tip).translation.vector;
-        let mut jac = DMatrix::zeros(6, self.dof());
-        for (i, (j, t)) in self.joints.iter().zip(&poses).enumerate() {
-            let z = t.rotation * j.axis.normalize();
-            let p = t.translation.vector;
-            let (lin, ang) = match j.kind {
-                JointKind::Revolute => (z.cross(&(p_ee - p)), z),
-                JointKind::Prismatic => (z, Vector3::zeros()),
-            };
-            for k in 0..3 {
-                jac[(k, i)] = lin[k];
-                jac[(k + 3, i)] = ang[k];
-            }
-        }
-        jac
+        self.at(q).jacobian()
     }
 
     /// Inverse dynamics by RNEA: the joint torques for `q, qd, qdd` with gravity `gravity_in_base`
     /// (m/s^2, in the chain base frame, e.g. (0, 0, -9.81)).
     pub fn rnea(&self, q: &[f64], qd: &[f64], qdd: &[f64], gravity_in_base: &Vector3<f64>) -> DVector<f64> {
-        let n = self.dof();
-        let mut xs = Vec::with_capacity(n);
-        let mut vs: Vec<Vector6<f64>> = Vec::with_capacity(n);
-        let mut fs: Vec<Vector6<f64>> = Vec::with_capacity(n);
-        let mut v_prev = Vector6::zeros();
-        let g = gravity_in_base;
-        let mut a_prev = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
-        for i in 0..n {
-            let j = &self.joints[i];
-            let x = motion_transform(&j.parent_from_body(q[i]));
-            let s = j.subspace();
-            let v = x * v_prev + s * qd[i];
-            let a = x * a_prev + s * qdd[i] + crm(&v) * s * qd[i];
-            let inertia = &self.inertias[i];
-            fs.push(inertia * a + crf(&v) * inertia * v);
-            xs.push(x);
-            vs.push(v);
-            v_prev = v;
-            a_prev = a;
-        }
-        let mut tau = DVector::zeros(n);
-        for i in (0..n).rev() {
-            tau[i] = self.joints[i].subspace().dot(&fs[i]);
-            if i > 0 {
-                let f = xs[i].transpose() * fs[i];
-                fs[i - 1] += f;
-            }
-        }
-        tau
+        self.at(q).rnea(qd, qdd, gravity_in_base)
     }
 
     /// Gravity torques `G(q)`.
     pub fn gravity(&self, q: &[f64], gravity_in_base: &Vector3<f64>) -> DVector<f64> {
-        let z = vec![0.0; self.dof()];
-        self.rnea(q, &z, &z, gravity_in_base)
+        self.at(q).gravity(gravity_in_base)
     }
 
     /// Coriolis and centrifugal torques `C(q, qd) qd`.
     pub fn coriolis(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
-        let z = vec![0.0; self.dof()];
-        self.rnea(q, qd, &z, &Vector3::zeros())
+        self.at(q).coriolis(qd)
     }
 
     /// Joint-space mass matrix by CRBA.
     pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
-        let n = self.dof();
-        let xs: Vec<Matrix6<f64>> =
-            self.joints.iter().zip(q).map(|(j, &qi)| motion_transform(&j.parent_from_body(qi))).collect();
-        let mut ic: Vec<Matrix6<f64>> = self.inertias.clone();
-        for i in (1..n).rev() {
-            let add = xs[i].transpose() * ic[i] * xs[i];
-            ic[i - 1] += add;
-        }
-        let mut m = DMatrix::zeros(n, n);
-        for i in 0..n {
-            let mut f = ic[i] * self.joints[i].subspace();
-            m[(i, i)] = self.joints[i].subspace().dot(&f);
-            let mut j = i;
-            while j > 0 {
-                f = xs[j].transpose() * f;
-                j -= 1;
-                let v = f.dot(&self.joints[j].subspace());
-                m[(i, j)] = v;
-                m[(j, i)] = v;
-            }
-        }
-        m
+        self.at(q).mass_matrix()
     }
 
     /// Kinetic energy `qd^T M qd / 2` plus potential energy of every body in `gravity_in_base`.
@@ -263,5 +204,112 @@ impl Chain {
             })
             .sum();
         kinetic + potential
+    }
+}
+
+/// A [`Chain`] at one configuration ([`Chain::at`]): every body's pose in the base frame and
+/// every joint's motion transform, computed once.
+#[derive(Debug, Clone)]
+pub struct PosedChain<'a> {
+    chain: &'a Chain,
+    /// Pose of every moved body in the chain base frame, base to tip.
+    poses: Vec<Isometry3<f64>>,
+    /// Motion transform `body_X_parent` of every joint.
+    xs: Vec<Matrix6<f64>>,
+}
+
+impl PosedChain<'_> {
+    /// End-effector pose in the chain base frame.
+    pub fn forward_kinematics(&self) -> Isometry3<f64> {
+        self.poses.last().copied().unwrap_or_else(Isometry3::identity) * self.chain.tip
+    }
+
+    /// Geometric Jacobian of the end-effector point in the base frame: rows 0-2 linear velocity,
+    /// rows 3-5 angular velocity.
+    pub fn jacobian(&self) -> DMatrix<f64> {
+        let p_ee = self.forward_kinematics().translation.vector;
+        let mut jac = DMatrix::zeros(6, self.chain.dof());
+        for (i, (j, t)) in self.chain.joints.iter().zip(&self.poses).enumerate() {
+            let z = t.rotation * j.axis.normalize();
+            let p = t.translation.vector;
+            let (lin, ang) = match j.kind {
+                JointKind::Revolute => (z.cross(&(p_ee - p)), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
+            };
+            for k in 0..3 {
+                jac[(k, i)] = lin[k];
+                jac[(k + 3, i)] = ang[k];
+            }
+        }
+        jac
+    }
+
+    /// Inverse dynamics by RNEA: the joint torques for `qd, qdd` with gravity `gravity_in_base`
+    /// (m/s^2, in the chain base frame).
+    pub fn rnea(&self, qd: &[f64], qdd: &[f64], gravity_in_base: &Vector3<f64>) -> DVector<f64> {
+        let chain = self.chain;
+        let n = chain.dof();
+        let mut fs: Vec<Vector6<f64>> = Vec::with_capacity(n);
+        let mut v_prev = Vector6::zeros();
+        let g = gravity_in_base;
+        let mut a_prev = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+        for i in 0..n {
+            let j = &chain.joints[i];
+            let x = &self.xs[i];
+            let s = j.subspace();
+            let v = x * v_prev + s * qd[i];
+            let a = x * a_prev + s * qdd[i] + crm(&v) * s * qd[i];
+            let inertia = &chain.inertias[i];
+            fs.push(inertia * a + crf(&v) * inertia * v);
+            v_prev = v;
+            a_prev = a;
+        }
+        let mut tau = DVector::zeros(n);
+        for i in (0..n).rev() {
+            tau[i] = chain.joints[i].subspace().dot(&fs[i]);
+            if i > 0 {
+                let f = self.xs[i].transpose() * fs[i];
+                fs[i - 1] += f;
+            }
+        }
+        tau
+    }
+
+    /// Gravity torques `G(q)`.
+    pub fn gravity(&self, gravity_in_base: &Vector3<f64>) -> DVector<f64> {
+        let z = vec![0.0; self.chain.dof()];
+        self.rnea(&z, &z, gravity_in_base)
+    }
+
+    /// Coriolis and centrifugal torques `C(q, qd) qd`.
+    pub fn coriolis(&self, qd: &[f64]) -> DVector<f64> {
+        let z = vec![0.0; self.chain.dof()];
+        self.rnea(qd, &z, &Vector3::zeros())
+    }
+
+    /// Joint-space mass matrix by CRBA.
+    pub fn mass_matrix(&self) -> DMatrix<f64> {
+        let chain = self.chain;
+        let n = chain.dof();
+        let xs = &self.xs;
+        let mut ic: Vec<Matrix6<f64>> = chain.inertias.clone();
+        for i in (1..n).rev() {
+            let add = xs[i].transpose() * ic[i] * xs[i];
+            ic[i - 1] += add;
+        }
+        let mut m = DMatrix::zeros(n, n);
+        for i in 0..n {
+            let mut f = ic[i] * chain.joints[i].subspace();
+            m[(i, i)] = chain.joints[i].subspace().dot(&f);
+            let mut j = i;
+            while j > 0 {
+                f = xs[j].transpose() * f;
+                j -= 1;
+                let v = f.dot(&chain.joints[j].subspace());
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
+        m
     }
 }

@@ -63,7 +63,8 @@ pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
 pub use control::{CartesianCommand, CartesianImpedance, Damping, Gains, TASK_INERTIA_RCOND, task_inertia};
 pub use costs::{COST_RATE_HZ, HORIZON_S, SCENE_EVERY_STEPS, TraceSample};
 pub use dynamics::{
-    Chain, ChainJoint, JointKind, SpatialInertia, motion_transform, skew, spatial_inertia, transform_inertia,
+    Chain, ChainJoint, JointKind, PosedChain, SpatialInertia, motion_transform, skew, spatial_inertia,
+    transform_inertia,
 };
 pub use live::{LiveError, LiveView};
 pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap};
