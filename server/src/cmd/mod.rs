@@ -34,6 +34,22 @@ pub(crate) struct Inputs {
     pub(crate) conditions: Vec<Condition>,
 }
 
+/// `--max-evals`: how many evaluations a campaign may spend.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub(crate) struct BudgetArgs {
+    /// Evaluation budget per campaign (all its restarts together).
+    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
+    pub(crate) max_evals: u64,
+}
+
+impl BudgetArgs {
+    /// The campaigns' stopping rule, the budget checked.
+    pub(crate) fn stopping(self) -> anyhow::Result<pushoff_server::Stopping> {
+        anyhow::ensure!(self.max_evals >= 1, "--max-evals must be at least 1");
+        Ok(pushoff_server::Stopping { max_evaluations: self.max_evals, ..pushoff_server::Stopping::default() })
+    }
+}
+
 /// What the campaigns search and minimise (the paper's by default).
 #[derive(Debug, Clone, clap::Args)]
 pub(crate) struct SpaceArgs {

@@ -27,9 +27,8 @@ pub(crate) struct OptimizeArgs {
     /// Worker threads (default: all cores; at most 4 per core).
     #[arg(long)]
     pub(crate) jobs: Option<usize>,
-    /// Evaluation budget per campaign (all its restarts together).
-    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
     #[command(flatten)]
     pub(crate) space: SpaceArgs,
     /// Scenario profile of every robot, overriding its TOML: paper (the humans' approach
@@ -56,9 +55,8 @@ pub(crate) struct SeedsArgs {
     pub(crate) seeds: Vec<u64>,
     #[command(flatten)]
     pub(crate) space: SpaceArgs,
-    /// Evaluation budget per campaign (all its restarts together).
-    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
 }
 
 /// What `explore` was asked to do.
@@ -71,9 +69,8 @@ pub(crate) struct ExploreArgs {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
-    /// Evaluation budget per campaign (all its restarts together).
-    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
     /// Print the results as JSON (an array: robot, condition, result) instead of tables.
     #[arg(long)]
     pub(crate) json: bool,
@@ -99,7 +96,7 @@ fn one_seed(
 }
 
 pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
-    let OptimizeArgs { inputs, out, seed, jobs, max_evals, space, profile, force_model } = args;
+    let OptimizeArgs { inputs, out, seed, jobs, budget, space, profile, force_model } = args;
     let space = space.space()?;
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     if let Some(j) = jobs {
@@ -110,7 +107,8 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         );
         rayon::ThreadPoolBuilder::new().num_threads(j).build_global().context("setting up the worker threads")?;
     }
-    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let stopping = budget.stopping()?;
+    let max_evals = stopping.max_evaluations;
     let Loaded { mut robots, library, conditions } = load(&inputs)?;
     for r in &mut robots {
         if let Some(p) = profile {
@@ -121,7 +119,6 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         }
     }
     prepare_out(&out)?;
-    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let evaluator = LocalEvaluator::new(robots);
     let (results, secs, settings) = one_seed(&evaluator, &library, &conditions, (seed, &stopping, space), "")?;
     let (n, failed) = (results.len(), results.iter().filter(|r| !r.best.succeeded()).count());
@@ -184,11 +181,11 @@ pub(crate) fn explore_cases(
 }
 
 pub(crate) fn explore(args: &ExploreArgs) -> anyhow::Result<()> {
-    let ExploreArgs { inputs, space, seed, max_evals, json } = args;
-    let (seed, max_evals, json) = (*seed, *max_evals, *json);
+    let ExploreArgs { inputs, space, seed, budget, json } = args;
+    let (seed, json) = (*seed, *json);
     let space = space.space()?;
-    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
-    let settings = ExploreSettings { space, stopping: Stopping { max_evaluations: max_evals, ..Stopping::default() } };
+    let settings = ExploreSettings { space, stopping: budget.stopping()? };
+    let max_evals = budget.max_evals;
     let Loaded { robots, library, conditions } = load(inputs)?;
     let start = Instant::now();
     let results = explore_cases(&robots, &library, &conditions, &settings, seed, "")?;
@@ -211,14 +208,13 @@ pub(crate) fn explore(args: &ExploreArgs) -> anyhow::Result<()> {
 }
 
 pub(crate) fn seeds_command(args: &SeedsArgs) -> anyhow::Result<()> {
-    let SeedsArgs { inputs, out, seeds, space, max_evals } = args;
-    let max_evals = *max_evals;
+    let SeedsArgs { inputs, out, seeds, space, budget } = args;
     anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one seed");
     let space = space.space()?;
-    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
+    let stopping = budget.stopping()?;
+    let max_evals = stopping.max_evaluations;
     let Loaded { robots, library, conditions } = load(inputs)?;
     prepare_out(out)?;
-    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
     let evaluator = LocalEvaluator::new(robots);
     let mut runs = Vec::new();
     for &seed in seeds {

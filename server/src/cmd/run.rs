@@ -30,9 +30,8 @@ pub(crate) struct RunArgs {
     /// Sim agents in this process, each its own Zenoh session (default: one per core).
     #[arg(long)]
     pub(crate) local_agents: Option<usize>,
-    /// Evaluation budget per campaign (all its restarts together).
-    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
     /// Seed of the synthetic study and of the campaigns.
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
@@ -165,7 +164,7 @@ pub(crate) fn run_inputs(
             && conditions.len() == plan.conditions.len()
             && conditions.iter().zip(&plan.conditions).all(|(a, b)| a.same_as(b, 1e-9))
             && args.seed == plan.seed
-            && args.max_evals == plan.max_evaluations;
+            && args.budget.max_evals == plan.max_evaluations;
         anyhow::ensure!(
             same,
             "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals to resume it, or give another --state (or --out) for a new run",
@@ -206,7 +205,7 @@ pub(crate) fn run_inputs(
         robots: loaded.robots.iter().map(|r| r.config.name.clone()).collect(),
         conditions: loaded.conditions.clone(),
         seed: args.seed,
-        max_evaluations: args.max_evals,
+        max_evaluations: args.budget.max_evals,
         lease_ms: lease_ms as u64,
         weights: space.custom_weights(),
         time_exponent: space.time_exponent,
@@ -222,7 +221,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     let local_agents = args.local_agents.unwrap_or(cores);
     anyhow::ensure!(local_agents <= 4 * cores, "--local-agents {local_agents}: expected 0 to {}", 4 * cores);
-    anyhow::ensure!(args.max_evals >= 1, "--max-evals must be at least 1");
+    args.budget.stopping()?;
     anyhow::ensure!(
         args.audit.is_finite() && (0.0..=1.0).contains(&args.audit),
         "--audit {}: expected a share from 0 (no audit) to 1 (every outcome)",

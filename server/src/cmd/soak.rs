@@ -16,10 +16,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use super::BudgetArgs;
 use anyhow::Context as _;
 use pushoff_proto::net::CommonArgs;
 use pushoff_proto::{Message as _, RunSummary, ServerStatus, keys, outln};
-use pushoff_server::Stopping;
 use pushoff_skill::Rng;
 use zenoh::Wait as _;
 
@@ -47,9 +47,8 @@ pub(crate) struct SoakArgs {
     /// Conditions of the run, comma-separated (default: every condition of the library).
     #[arg(long)]
     pub(crate) conditions: Option<String>,
-    /// Evaluation budget per campaign.
-    #[arg(long, default_value_t = Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
     /// The run's lease, seconds (a SIGSTOP lasts up to twice as long).
     #[arg(long, default_value_t = 15.0)]
     pub(crate) lease_s: f64,
@@ -213,7 +212,7 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
         args.minutes
     );
     anyhow::ensure!((1..=64).contains(&args.agents), "--agents {}: expected 1 to 64", args.agents);
-    anyhow::ensure!(args.max_evals >= 1, "--max-evals must be at least 1");
+    args.budget.stopping()?;
     anyhow::ensure!(
         args.lease_s.is_finite() && args.lease_s >= 1.0,
         "--lease-s {}: expected at least 1 second",
@@ -230,7 +229,7 @@ pub(crate) fn soak(args: &SoakArgs) -> anyhow::Result<()> {
     let skills = args.out.join("skills.json");
     std::fs::write(&skills, pushoff_sim::shipped::DEFAULT_LIBRARY_JSON)?;
     let mut plan: Vec<String> = vec!["--skills".into(), skills.display().to_string()];
-    plan.extend(["--robots".into(), args.robots.clone(), "--max-evals".into(), args.max_evals.to_string()]);
+    plan.extend(["--robots".into(), args.robots.clone(), "--max-evals".into(), args.budget.max_evals.to_string()]);
     plan.extend(["--seed".into(), args.seed.to_string()]);
     if let Some(c) = &args.conditions {
         plan.extend(["--conditions".into(), c.clone()]);

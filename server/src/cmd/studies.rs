@@ -31,10 +31,8 @@ pub(crate) struct StudiesArgs {
     /// Study seeds, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5")]
     pub(crate) seeds: Vec<u64>,
-    /// Evaluation budget per campaign (all its restarts together), the paper's and the
-    /// exploration's.
-    #[arg(long, default_value_t = pushoff_server::Stopping::default().max_evaluations)]
-    pub(crate) max_evals: u64,
+    #[command(flatten)]
+    pub(crate) budget: BudgetArgs,
     /// The exploration's weights w_p,w_a,w_h (README's "Beyond the paper").
     #[arg(long, value_delimiter = ',', default_value = "3000,0.01,1", allow_hyphen_values = true)]
     pub(crate) explore_weights: Vec<f64>,
@@ -65,7 +63,7 @@ pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
         conditions,
         out,
         seeds,
-        max_evals,
+        budget,
         explore_weights,
         explore_time_exponent,
         no_explore,
@@ -73,8 +71,7 @@ pub(crate) fn studies(args: StudiesArgs) -> anyhow::Result<()> {
     } = args;
     let explore = (!no_explore).then_some(SpaceArgs { weights: explore_weights, time_exponent: explore_time_exponent });
     anyhow::ensure!(!seeds.is_empty(), "--seeds: give at least one study seed");
-    anyhow::ensure!(max_evals >= 1, "--max-evals must be at least 1");
-    let stopping = Stopping { max_evaluations: max_evals, ..Stopping::default() };
+    let stopping = budget.stopping()?;
     let explore = match &explore {
         Some(s) => {
             let space = s.space().context("the exploration's --explore-weights and --explore-time-exponent")?;
