@@ -6,10 +6,13 @@
 //! A query whose key does not follow the protocol, names an unknown robot or carries angles
 //! that are not numbers in [0, 90] gets an error reply (an [`ErrorAnswer`] as JSON) naming what
 //! was wrong; the queryable keeps serving. Every reply carries Zenoh's `application/json`
-//! encoding, so Python, C and C++ Zenoh clients read it without Rust.
+//! encoding, so Python, C and C++ Zenoh clients read it without Rust. The reply to a key without
+//! wildcards is kept ([`ReplyCache`]) and sent again to the same query until its robot's answers
+//! change.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex, PoisonError, RwLock};
 
 use pushoff_proto::keys::ConditionKey;
 use pushoff_proto::net::{NetError, zenoh_message};
@@ -18,7 +21,7 @@ use pushoff_proto::{
     RolloutOutcome, SkillAnswer, SpeedQuery, TrajectoryParams, TrialCounters, keys,
 };
 use zenoh::Wait;
-use zenoh::bytes::Encoding;
+use zenoh::bytes::{Encoding, ZBytes};
 
 use crate::limits::Limiter;
 use crate::store::SkillStore;
@@ -32,6 +35,77 @@ pub struct ServiceStats {
     pub refused: AtomicU64,
     /// Trajectory queries answered with a trajectory.
     pub trajectories: AtomicU64,
+    /// Of the answers (skills and trajectories), those sent as kept ([`ReplyCache`]).
+    pub kept: AtomicU64,
+}
+
+/// Most bytes of replies a [`ReplyCache`] keeps (all are let go when a new one would exceed it).
+pub const REPLY_CACHE_MAX_BYTES: usize = 32 << 20;
+/// Most replies a [`ReplyCache`] keeps.
+pub const REPLY_CACHE_MAX_REPLIES: usize = 4096;
+
+/// The encoded replies of concrete keys (no wildcard), each kept with its robot's
+/// [`SkillStore::stamp`] of when it was made: a query of the same key and selector parameters
+/// while the stamp is the same gets the same bytes without the answer being made and encoded
+/// again (a Ballbot trajectory takes about half a millisecond to make and encode). Error replies
+/// are not kept.
+#[derive(Debug, Default)]
+pub struct ReplyCache {
+    kept: Mutex<KeptReplies>,
+}
+
+#[derive(Debug, Default)]
+struct KeptReplies {
+    /// By (key, selector parameters).
+    replies: HashMap<(String, String), KeptReply>,
+    bytes: usize,
+}
+
+#[derive(Debug)]
+struct KeptReply {
+    stamp: u64,
+    payload: ZBytes,
+}
+
+/// The robot a concrete skill or trajectory key of `prefix` names (`{prefix}/{kind}/{robot}/...`).
+fn robot_of_key<'a>(prefix: &str, kind: ConditionKey, key: &'a str) -> Option<&'a str> {
+    let rest = key.strip_prefix(prefix)?.strip_prefix('/')?.strip_prefix(kind.chunk())?.strip_prefix('/')?;
+    rest.split('/').next().filter(|r| !r.is_empty())
+}
+
+impl ReplyCache {
+    /// The kept reply to `key` with `parameters`, if it was made at `stamp`.
+    fn get(&self, key: &str, parameters: &str, stamp: u64) -> Option<ZBytes> {
+        let kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
+        // The map is keyed by owned strings; a lookup with borrowed ones needs the pair built.
+        let r = kept.replies.get(&(key.to_owned(), parameters.to_owned()))?;
+        (r.stamp == stamp).then(|| r.payload.clone())
+    }
+
+    /// Keeps `payload` as the reply to `key` with `parameters` made at `stamp`.
+    fn keep(&self, key: &str, parameters: &str, stamp: u64, payload: ZBytes) {
+        let mut kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
+        let len = payload.len();
+        if len > REPLY_CACHE_MAX_BYTES {
+            return;
+        }
+        if kept.bytes + len > REPLY_CACHE_MAX_BYTES || kept.replies.len() >= REPLY_CACHE_MAX_REPLIES {
+            kept.replies.clear();
+            kept.bytes = 0;
+        }
+        let old = kept.replies.insert((key.to_owned(), parameters.to_owned()), KeptReply { stamp, payload });
+        kept.bytes = kept.bytes + len - old.map_or(0, |o| o.payload.len());
+    }
+
+    /// How many replies are kept.
+    pub fn len(&self) -> usize {
+        self.kept.lock().unwrap_or_else(PoisonError::into_inner).replies.len()
+    }
+
+    /// Whether none is.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// Answers `server busy` to `query` when `limit` has no token for it now (counted by the
@@ -59,6 +133,8 @@ pub struct SkillService {
     pub stats: Arc<ServiceStats>,
     /// The rate its queries are answered at (shared with a run's other queryables).
     pub queries: Arc<Limiter>,
+    /// The replies it keeps.
+    pub cache: Arc<ReplyCache>,
 }
 
 /// The reply to one skill key: the answer, or an error reply naming what was wrong.
@@ -160,22 +236,51 @@ pub fn trajectory_query(
     })
 }
 
-/// Sends `replies` to `query`, counting them.
-fn send<M: Message>(
+/// Answers `query` of one kind: a concrete key's reply from `cache` when it was made at its
+/// robot's stamp now, else `make`'s replies (under one read of the store, with the stamp),
+/// sent and counted, a concrete key's answer kept in `cache`.
+#[allow(clippy::too_many_arguments)]
+fn answer<M: Message>(
     query: &zenoh::query::Query,
-    replies: Vec<(String, Result<M, ErrorAnswer>)>,
+    store: &RwLock<SkillStore>,
+    prefix: &str,
+    kind: ConditionKey,
+    cache: &ReplyCache,
+    stats: &ServiceStats,
     ok: &AtomicU64,
-    refused: &AtomicU64,
+    make: impl FnOnce(&SkillStore, &str, &str) -> Vec<(String, Result<M, ErrorAnswer>)>,
 ) {
     let key = query.key_expr().as_str();
+    let parameters = query.parameters().as_str();
+    let robot = if keys::is_wildcard(key) { None } else { robot_of_key(prefix, kind, key) };
+    let (replies, stamp) = {
+        // A poisoned lock still holds a consistent store (writers replace whole thetas).
+        let guard = store.read().unwrap_or_else(PoisonError::into_inner);
+        let stamp = robot.and_then(|r| guard.stamp(r));
+        if let Some(payload) = stamp.and_then(|s| cache.get(key, parameters, s)) {
+            drop(guard);
+            ok.fetch_add(1, Ordering::Relaxed);
+            stats.kept.fetch_add(1, Ordering::Relaxed);
+            if let Err(e) = query.reply(key, payload).encoding(Encoding::APPLICATION_JSON).wait() {
+                tracing::warn!(key = %pushoff_proto::quote_key(key), "could not reply: {}", zenoh_message(&e));
+            }
+            return;
+        }
+        (make(&guard, prefix, key), stamp)
+    };
+    let concrete = replies.len() == 1;
     for (reply_key, result) in replies {
         let sent = match result {
             Ok(answer) => {
                 ok.fetch_add(1, Ordering::Relaxed);
-                query.reply(reply_key, answer.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
+                let payload = ZBytes::from(answer.to_json());
+                if let (Some(stamp), true) = (stamp, concrete && reply_key == key) {
+                    cache.keep(key, parameters, stamp, payload.clone());
+                }
+                query.reply(reply_key, payload).encoding(Encoding::APPLICATION_JSON).wait()
             }
             Err(err) => {
-                refused.fetch_add(1, Ordering::Relaxed);
+                stats.refused.fetch_add(1, Ordering::Relaxed);
                 tracing::info!(key = %pushoff_proto::quote_key(key), error = %err.error, "refused a query");
                 query.reply_err(err.to_json()).encoding(Encoding::APPLICATION_JSON).wait()
             }
@@ -195,7 +300,8 @@ pub fn serve_skills(
     queries: Arc<Limiter>,
 ) -> Result<SkillService, NetError> {
     let stats = Arc::new(ServiceStats::default());
-    let (st, sts, pre, limit) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone());
+    let cache = Arc::new(ReplyCache::default());
+    let (st, sts, pre, limit, kept) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone(), cache.clone());
     let key_expr = keys::skill_key_expr(prefix);
     let queryable = session
         .declare_queryable(&key_expr)
@@ -203,17 +309,11 @@ pub fn serve_skills(
             if !admitted(&query, &limit) {
                 return;
             }
-            let key = query.key_expr().as_str().to_owned();
-            // A poisoned lock still holds a consistent store (writers replace whole thetas).
-            let replies = {
-                let guard = st.read().unwrap_or_else(std::sync::PoisonError::into_inner);
-                answer_query(&guard, &pre, &key)
-            };
-            send(&query, replies, &sts.answered, &sts.refused);
+            answer(&query, &st, &pre, ConditionKey::Skill, &kept, &sts, &sts.answered, answer_query);
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "skill queryable", key: key_expr, message: zenoh_message(&e) })?;
-    let (st, sts, pre, limit) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone());
+    let (st, sts, pre, limit, kept) = (store.clone(), stats.clone(), prefix.to_owned(), queries.clone(), cache.clone());
     let key_expr = ConditionKey::Trajectory.key_expr(prefix);
     let trajectories = session
         .declare_queryable(&key_expr)
@@ -221,17 +321,21 @@ pub fn serve_skills(
             if !admitted(&query, &limit) {
                 return;
             }
-            let key = query.key_expr().as_str().to_owned();
             let parameters = query.parameters().as_str().to_owned();
-            let replies = {
-                let guard = st.read().unwrap_or_else(std::sync::PoisonError::into_inner);
-                trajectory_query(&guard, &pre, &key, &parameters)
-            };
-            send(&query, replies, &sts.trajectories, &sts.refused);
+            answer(
+                &query,
+                &st,
+                &pre,
+                ConditionKey::Trajectory,
+                &kept,
+                &sts,
+                &sts.trajectories,
+                |store, prefix, key| trajectory_query(store, prefix, key, &parameters),
+            );
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "trajectory queryable", key: key_expr, message: zenoh_message(&e) })?;
-    Ok(SkillService { _queryable: queryable, _trajectories: trajectories, store, stats, queries })
+    Ok(SkillService { _queryable: queryable, _trajectories: trajectories, store, stats, queries, cache })
 }
 
 /// Publishes `value` as JSON on `key` (a failure is logged: a publication is best effort).

@@ -55,6 +55,16 @@ pub struct SkillStore {
     /// name; a theta without a rank here is ranked by its `cost_total`.
     ranks: BTreeMap<(String, String), f64>,
     revisions: BTreeMap<String, u64>,
+    /// What each robot's answers are now, as a number no other state of any store in this
+    /// process has had ([`SkillStore::stamp`]).
+    stamps: BTreeMap<String, u64>,
+}
+
+/// The next number of [`SkillStore::stamp`] (process-wide, so that two stores, or a copy of one
+/// changed on its own, never give the same stamp to different answers).
+fn next_stamp() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// A theta of a campaign result that the store refuses.
@@ -109,9 +119,11 @@ impl SkillStore {
                 library.skills.iter().map(|s| (s.condition.name(), retarget::copy_and_scale(robot, s))).collect();
             thetas.insert(robot.name.clone(), per);
         }
-        let revisions = thetas.keys().map(|k| (k.clone(), 0)).chain([(HUMAN.to_owned(), 0)]).collect();
+        let revisions: BTreeMap<String, u64> =
+            thetas.keys().map(|k| (k.clone(), 0)).chain([(HUMAN.to_owned(), 0)]).collect();
+        let stamps = revisions.keys().map(|k| (k.clone(), next_stamp())).collect();
         let robots = robots.iter().map(|r| (r.name.clone(), r.clone())).collect();
-        SkillStore { library, blends: Default::default(), robots, thetas, ranks: BTreeMap::new(), revisions }
+        SkillStore { library, blends: Default::default(), robots, thetas, ranks: BTreeMap::new(), revisions, stamps }
     }
 
     /// The human skill library.
@@ -139,6 +151,20 @@ impl SkillStore {
     /// The revision of `robot`'s answers.
     pub fn revision(&self, robot: &str) -> u64 {
         self.revisions.get(robot).copied().unwrap_or(0)
+    }
+
+    /// A number that names what `robot`'s answers (skills and trajectories) are now: it changes
+    /// whenever they may change, and no other state of any store in this process has it, so an
+    /// answer kept with it is still the answer while the stamp is the same. `None` for a robot
+    /// not served.
+    pub fn stamp(&self, robot: &str) -> Option<u64> {
+        self.stamps.get(robot).copied()
+    }
+
+    /// `robot`'s answers changed: its revision increases and it gets a new stamp.
+    fn changed(&mut self, robot: &str) {
+        *self.revisions.entry(robot.to_owned()).or_default() += 1;
+        self.stamps.insert(robot.to_owned(), next_stamp());
     }
 
     /// Checks the best thetas of finished campaigns against the served robots, the library and
@@ -198,7 +224,7 @@ impl SkillStore {
             if let Some(r) = rank {
                 self.ranks.insert(key, r);
             }
-            *self.revisions.entry(robot.to_owned()).or_default() += 1;
+            self.changed(robot);
         }
         better
     }
@@ -226,7 +252,7 @@ impl SkillStore {
             Some(r) => self.ranks.insert(key, r),
             None => self.ranks.remove(&key),
         };
-        *self.revisions.entry(robot.to_owned()).or_default() += 1;
+        self.changed(robot);
         true
     }
 

@@ -2,7 +2,8 @@
 //! in one process, talking TCP), beside the anchor of `DESIGN.md` section 10 measured in the
 //! same run: a bare Zenoh get of a queryable that replies the same bytes at once. Targets (the
 //! design's): p50 within 1.1x of the bare get's, p99 <= 1 ms, >= 10 000 queries/s; trajectories
-//! at rate_hz=500 p99 <= 2 ms. Prints tables that say "met" or "MISSED". Run with
+//! at rate_hz=500 p99 <= 2 ms. Repeated keys are answered with the bytes the server kept; one
+//! row of trajectory queries asks every query new. Prints tables that say "met" or "MISSED". Run with
 //! `cargo bench -p pushoff-tests --bench skill_queries`.
 
 use std::time::{Duration, Instant};
@@ -121,15 +122,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\ntrajectory queries through Zenoh, rate_hz=500, 1 client thread (target: p99 <= 2000 us)");
     println!("| robot, speed | queries | points | bytes | p50 (us) | p99 (us) | max (us) | p99 target |");
     println!("|---|---|---|---|---|---|---|---|");
-    for (robot, speed, name) in [("ballbot", speeds[0], "ballbot, walking"), ("pushbot", speeds[1], "pushbot, 1.6 m/s")]
-    {
+    // A repeated key is answered with the bytes the server kept (until its robot's answers
+    // change); a key asked for the first time is made and encoded: the last row asks each query
+    // at a rate of its own (500 Hz plus k millihertz), so that none is kept.
+    for (robot, speed, name, fresh) in [
+        ("ballbot", speeds[0], "ballbot, walking", false),
+        ("pushbot", speeds[1], "pushbot, 1.6 m/s", false),
+        ("ballbot", speeds[0], "ballbot, walking, every query new", true),
+    ] {
         let n = 1000;
         let mut lat = Vec::with_capacity(n);
         let (mut points, mut bytes) = (0, 0);
         for k in 0..n {
             let c = &grid[k % grid.len()];
+            let p = if fresh {
+                pushoff_proto::TrajectoryParams { rate_hz: params.rate_hz + 1e-3 * (k + 1) as f64, ..params }
+            } else {
+                params
+            };
             let t = Instant::now();
-            let tr = client.trajectory(robot, speed, c.entry_deg, c.exit_deg, &params)?;
+            let tr = client.trajectory(robot, speed, c.entry_deg, c.exit_deg, &p)?;
             lat.push(t.elapsed().as_secs_f64() * 1e6);
             points = tr.points.len();
             bytes = pushoff_proto::Message::to_json(&tr).len();

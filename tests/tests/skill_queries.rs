@@ -190,3 +190,63 @@ fn wildcard_trajectory_queries_get_one_trajectory_per_robot_and_grid_condition()
     assert!(get("wildt/trajectory/pushbot/1.6/10/50")[0].is_ok());
     assert!(server.service.stats.trajectories.load(Ordering::Relaxed) >= 21);
 }
+
+#[test]
+fn a_repeated_query_gets_the_kept_bytes_until_its_robot_changes() {
+    let prefix = "kept";
+    let server = TestServer::start(prefix);
+    let client = server.client(prefix);
+    let lib = shipped_library();
+    let condition = lib.skills[3].condition;
+    let walking = pushoff_proto::SpeedQuery::Class(condition.speed);
+    let params = pushoff_proto::TrajectoryParams::default();
+    let traj = |robot: &str, p: &pushoff_proto::TrajectoryParams| {
+        client.trajectory(robot, walking, condition.entry_deg, condition.exit_deg, p).unwrap()
+    };
+    let kept = || server.service.stats.kept.load(Ordering::Relaxed);
+    first_answer(Duration::from_secs(10), || client.skill("pushbot", &condition)).unwrap();
+    let (first, k0) = (traj("pushbot", &params), kept());
+    let again = traj("pushbot", &params);
+    assert_eq!(kept(), k0 + 1, "the second query of the same key is answered from what was kept");
+    assert_eq!(again.to_json(), first.to_json());
+    // Other selector parameters are another reply.
+    let coarse = pushoff_proto::TrajectoryParams { rate_hz: 100.0, ..params };
+    let slow = traj("pushbot", &coarse);
+    assert_eq!(kept(), k0 + 1);
+    assert!(slow.points.len() < first.points.len(), "{} vs {}", slow.points.len(), first.points.len());
+    let ballbot = traj("ballbot", &params);
+
+    // An improvement of the PushBot: its next answers are new, the Ballbot's still kept.
+    let outcome = pushoff_proto::RolloutOutcome {
+        cost_total: 10.0,
+        pos_error_m: Some(0.1),
+        contact: true,
+        first_contact_s: Some(0.5),
+        ..pushoff_proto::RolloutOutcome::failed("pushbot", condition, -12.5, 0.004)
+    };
+    pushoff_server::serve_improvement(
+        &server.session,
+        &server.service.store,
+        prefix,
+        (&outcome, 7),
+        &pushoff_proto::COST_WEIGHTS,
+    );
+    let k1 = kept();
+    let after = traj("pushbot", &params);
+    assert_eq!(kept(), k1, "a changed robot's answer is made afresh");
+    assert_eq!(after.theta.phi_deg, -12.5);
+    assert!(after.revision > first.revision);
+    assert_eq!(traj("ballbot", &params).to_json(), ballbot.to_json());
+    assert_eq!(kept(), k1 + 1, "the other robot's reply is still the kept one");
+    let skill = client.skill("pushbot", &condition).unwrap();
+    assert_eq!(skill.theta.unwrap().phi_deg, -12.5);
+
+    // Wildcard queries are answered afresh, one reply per match.
+    let k2 = kept();
+    let all = client
+        .get_all(&format!("{prefix}/skill/*/{}/{}/{}", condition.speed, condition.entry_deg, condition.exit_deg))
+        .unwrap();
+    assert!(all.len() >= 2, "{}", all.len());
+    assert_eq!(kept(), k2);
+    assert!(!server.service.cache.is_empty());
+}
