@@ -37,7 +37,7 @@ def condition_name(c):
 
 def ask(session, key, payload=None, timeout=5.0):
     """The first reply's JSON, or raises with the server's error text."""
-    for reply in session.get(key, payload=payload, timeout=timeout):
+    for reply in session.get(key, payload=payload, timeout=timeout, express=True):
         if reply.ok is not None:
             return json.loads(reply.ok.payload.to_bytes())
         raise RuntimeError(f"{key}: {json.loads(reply.err.payload.to_bytes())['error']}")

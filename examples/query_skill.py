@@ -20,7 +20,8 @@ def query(robot, speed, entry, exit_, endpoint="tcp/127.0.0.1:7447", prefix="pus
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
     with zenoh.open(conf) as session:
         key = f"{prefix}/skill/{robot}/{speed}/{entry}/{exit_}"
-        for reply in session.get(key, timeout=timeout):
+        # express: the reply is not held back for batching (README, "From Python").
+        for reply in session.get(key, timeout=timeout, express=True):
             if reply.ok is not None:
                 return json.loads(reply.ok.payload.to_bytes())
             raise RuntimeError(json.loads(reply.err.payload.to_bytes())["error"])

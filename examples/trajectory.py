@@ -27,7 +27,8 @@ def fetch(robot, speed, entry, exit_, rate_hz=None, frame=None, endpoint="tcp/12
     if params:
         selector += "?" + ";".join(params)
     with zenoh.open(conf) as session:
-        for reply in session.get(selector, timeout=timeout):
+        # express: the reply is not held back for batching (README, "From Python").
+        for reply in session.get(selector, timeout=timeout, express=True):
             if reply.ok is not None:
                 return json.loads(reply.ok.payload.to_bytes())
             raise RuntimeError(json.loads(reply.err.payload.to_bytes())["error"])

@@ -74,12 +74,15 @@ pub enum NetError {
 }
 
 /// Sends a query on `key` that waits at most `timeout` for replies; an error names the key.
+/// The query is express (Zenoh's QoS flag: not held back for batching), and so are its replies
+/// and their end: without it, the end of a reply of some tens of kilobytes waited up to Zenoh's
+/// 1 ms batching limit on a busy link (README, "From Python").
 pub fn query(
     session: &zenoh::Session,
     key: &str,
     timeout: std::time::Duration,
 ) -> Result<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, NetError> {
-    session.get(key).timeout(timeout).wait().map_err(|e| NetError::Io {
+    session.get(key).express(true).timeout(timeout).wait().map_err(|e| NetError::Io {
         what: "query",
         key: key.to_owned(),
         message: zenoh_message(&e),

@@ -120,8 +120,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         client.trajectory("ballbot", speeds[0], c.entry_deg, c.exit_deg, &params)?;
     }
     println!("\ntrajectory queries through Zenoh, rate_hz=500, 1 client thread (target: p99 <= 2000 us)");
-    println!("| robot, speed | queries | points | bytes | p50 (us) | p99 (us) | max (us) | p99 target |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| robot, speed | queries | kept | points | bytes | p50 (us) | p99 (us) | max (us) | p99 target |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     // A repeated key is answered with the bytes the server kept (until its robot's answers
     // change); a key asked for the first time is made and encoded: the last row asks each query
     // at a rate of its own (500 Hz plus k millihertz), so that none is kept.
@@ -133,6 +133,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let n = 1000;
         let mut lat = Vec::with_capacity(n);
         let (mut points, mut bytes) = (0, 0);
+        let kept = || server.service.stats.kept.load(std::sync::atomic::Ordering::Relaxed);
+        let kept_before = kept();
         for k in 0..n {
             let c = &grid[k % grid.len()];
             let p = if fresh {
@@ -149,7 +151,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         lat.sort_by(f64::total_cmp);
         let p99 = percentile(&lat, 0.99);
         println!(
-            "| {name} | {n} | {points} | {bytes} | {:.0} | {p99:.0} | {:.0} | {} |",
+            "| {name} | {n} | {} | {points} | {bytes} | {:.0} | {p99:.0} | {:.0} | {} |",
+            kept() - kept_before,
             percentile(&lat, 0.5),
             lat[lat.len() - 1],
             if p99 <= 2000.0 { "met" } else { "MISSED" }
@@ -159,37 +162,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     {
         let store = server.service.store.read().map_err(|e| e.to_string())?;
         let n = 300;
-        let t = Instant::now();
-        for k in 0..n {
-            let c = &grid[k % grid.len()];
-            let key = format!("pushoff/trajectory/pushbot/1.6/{}/{}", c.entry_deg, c.exit_deg);
-            std::hint::black_box(pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?);
+        for (robot, speed) in [("ballbot", "walking"), ("pushbot", "1.6")] {
+            let (mut make, mut encode, mut decode) = (0.0, 0.0, 0.0);
+            for k in 0..n {
+                let c = &grid[k % grid.len()];
+                let key = format!("pushoff/trajectory/{robot}/{speed}/{}/{}", c.entry_deg, c.exit_deg);
+                let t = Instant::now();
+                let tr = pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?;
+                make += t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let bytes = pushoff_proto::Message::to_json(&tr);
+                encode += t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                std::hint::black_box(<pushoff_proto::PushTrajectory as pushoff_proto::Message>::from_json(&bytes)?);
+                decode += t.elapsed().as_secs_f64();
+            }
+            let us = |s: f64| s * 1e6 / n as f64;
+            println!(
+                "{robot} trajectory ({speed}) without Zenoh: make {:.0} us, JSON encode {:.0} us, decode and validate {:.0} us",
+                us(make),
+                us(encode),
+                us(decode)
+            );
         }
-        println!(
-            "pushbot trajectory at 1.6 m/s without Zenoh: make {:.0} us",
-            t.elapsed().as_secs_f64() * 1e6 / n as f64
-        );
-        let (mut make, mut encode, mut decode) = (0.0, 0.0, 0.0);
-        for k in 0..n {
-            let c = &grid[k % grid.len()];
-            let key = pushoff_proto::keys::trajectory_key("pushoff", "ballbot", c);
-            let t = Instant::now();
-            let tr = pushoff_server::trajectory_of_key(&store, "pushoff", &key, "").map_err(|e| e.error)?;
-            make += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let bytes = pushoff_proto::Message::to_json(&tr);
-            encode += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            std::hint::black_box(<pushoff_proto::PushTrajectory as pushoff_proto::Message>::from_json(&bytes)?);
-            decode += t.elapsed().as_secs_f64();
-        }
-        let us = |s: f64| s * 1e6 / n as f64;
-        println!(
-            "ballbot trajectory without Zenoh: make {:.0} us, JSON encode {:.0} us, decode and validate {:.0} us",
-            us(make),
-            us(encode),
-            us(decode)
-        );
     }
     println!();
     // The part that is not Zenoh: answer, encode, decode.
