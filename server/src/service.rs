@@ -239,7 +239,6 @@ pub fn trajectory_query(
 /// Answers `query` of one kind: a concrete key's reply from `cache` when it was made at its
 /// robot's stamp now, else `make`'s replies (under one read of the store, with the stamp),
 /// sent and counted, a concrete key's answer kept in `cache`.
-#[allow(clippy::too_many_arguments)]
 fn answer<M: Message>(
     query: &zenoh::query::Query,
     store: &RwLock<SkillStore>,
@@ -247,11 +246,14 @@ fn answer<M: Message>(
     kind: ConditionKey,
     cache: &ReplyCache,
     stats: &ServiceStats,
-    ok: &AtomicU64,
     make: impl FnOnce(&SkillStore, &str, &str) -> Vec<(String, Result<M, ErrorAnswer>)>,
 ) {
     let key = query.key_expr().as_str();
     let parameters = query.parameters().as_str();
+    let ok = match kind {
+        ConditionKey::Skill => &stats.answered,
+        ConditionKey::Trajectory => &stats.trajectories,
+    };
     let robot = if keys::is_wildcard(key) { None } else { robot_of_key(prefix, kind, key) };
     let (replies, stamp) = {
         // A poisoned lock still holds a consistent store (writers replace whole thetas).
@@ -309,7 +311,7 @@ pub fn serve_skills(
             if !admitted(&query, &limit) {
                 return;
             }
-            answer(&query, &st, &pre, ConditionKey::Skill, &kept, &sts, &sts.answered, answer_query);
+            answer(&query, &st, &pre, ConditionKey::Skill, &kept, &sts, answer_query);
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "skill queryable", key: key_expr, message: zenoh_message(&e) })?;
@@ -322,16 +324,9 @@ pub fn serve_skills(
                 return;
             }
             let parameters = query.parameters().as_str().to_owned();
-            answer(
-                &query,
-                &st,
-                &pre,
-                ConditionKey::Trajectory,
-                &kept,
-                &sts,
-                &sts.trajectories,
-                |store, prefix, key| trajectory_query(store, prefix, key, &parameters),
-            );
+            answer(&query, &st, &pre, ConditionKey::Trajectory, &kept, &sts, |store, prefix, key| {
+                trajectory_query(store, prefix, key, &parameters)
+            });
         })
         .wait()
         .map_err(|e| NetError::Declare { what: "trajectory queryable", key: key_expr, message: zenoh_message(&e) })?;
