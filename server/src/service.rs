@@ -56,8 +56,9 @@ pub struct ReplyCache {
 
 #[derive(Debug, Default)]
 struct KeptReplies {
-    /// By (key, selector parameters).
-    replies: HashMap<(String, String), KeptReply>,
+    /// By key, then selector parameters.
+    replies: HashMap<String, HashMap<String, KeptReply>>,
+    count: usize,
     bytes: usize,
 }
 
@@ -67,18 +68,11 @@ struct KeptReply {
     payload: ZBytes,
 }
 
-/// The robot a concrete skill or trajectory key of `prefix` names (`{prefix}/{kind}/{robot}/...`).
-fn robot_of_key<'a>(prefix: &str, kind: ConditionKey, key: &'a str) -> Option<&'a str> {
-    let rest = key.strip_prefix(prefix)?.strip_prefix('/')?.strip_prefix(kind.chunk())?.strip_prefix('/')?;
-    rest.split('/').next().filter(|r| !r.is_empty())
-}
-
 impl ReplyCache {
     /// The kept reply to `key` with `parameters`, if it was made at `stamp`.
     fn get(&self, key: &str, parameters: &str, stamp: u64) -> Option<ZBytes> {
         let kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
-        // The map is keyed by owned strings; a lookup with borrowed ones needs the pair built.
-        let r = kept.replies.get(&(key.to_owned(), parameters.to_owned()))?;
+        let r = kept.replies.get(key)?.get(parameters)?;
         (r.stamp == stamp).then(|| r.payload.clone())
     }
 
@@ -89,17 +83,21 @@ impl ReplyCache {
         if len > REPLY_CACHE_MAX_BYTES {
             return;
         }
-        if kept.bytes + len > REPLY_CACHE_MAX_BYTES || kept.replies.len() >= REPLY_CACHE_MAX_REPLIES {
-            kept.replies.clear();
-            kept.bytes = 0;
+        if kept.bytes + len > REPLY_CACHE_MAX_BYTES || kept.count >= REPLY_CACHE_MAX_REPLIES {
+            *kept = KeptReplies::default();
         }
-        let old = kept.replies.insert((key.to_owned(), parameters.to_owned()), KeptReply { stamp, payload });
-        kept.bytes = kept.bytes + len - old.map_or(0, |o| o.payload.len());
+        let old =
+            kept.replies.entry(key.to_owned()).or_default().insert(parameters.to_owned(), KeptReply { stamp, payload });
+        match old {
+            Some(o) => kept.bytes -= o.payload.len(),
+            None => kept.count += 1,
+        }
+        kept.bytes += len;
     }
 
     /// How many replies are kept.
     pub fn len(&self) -> usize {
-        self.kept.lock().unwrap_or_else(PoisonError::into_inner).replies.len()
+        self.kept.lock().unwrap_or_else(PoisonError::into_inner).count
     }
 
     /// Whether none is.
@@ -254,11 +252,11 @@ fn answer<M: Message>(
         ConditionKey::Skill => &stats.answered,
         ConditionKey::Trajectory => &stats.trajectories,
     };
-    let robot = if keys::is_wildcard(key) { None } else { robot_of_key(prefix, kind, key) };
+    let robot = if keys::is_wildcard(key) { None } else { kind.parse(prefix, key).ok().map(|r| r.robot) };
     let (replies, stamp) = {
         // A poisoned lock still holds a consistent store (writers replace whole thetas).
         let guard = store.read().unwrap_or_else(PoisonError::into_inner);
-        let stamp = robot.and_then(|r| guard.stamp(r));
+        let stamp = robot.and_then(|r| guard.stamp(&r));
         if let Some(payload) = stamp.and_then(|s| cache.get(key, parameters, s)) {
             drop(guard);
             ok.fetch_add(1, Ordering::Relaxed);
@@ -390,5 +388,37 @@ pub fn serve_improvement(
     };
     if let Some(answer) = answer {
         publish_json(session, &keys::skill_key(prefix, &best.robot, &best.condition), &answer);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kept_replies_are_the_stamps_and_stay_within_their_bounds() {
+        let cache = ReplyCache::default();
+        let bytes = |n: usize| ZBytes::from(vec![b'x'; n]);
+        cache.keep("p/skill/a/walking/0/45", "", 7, bytes(10));
+        assert_eq!(cache.get("p/skill/a/walking/0/45", "", 7).map(|b| b.len()), Some(10));
+        assert!(cache.get("p/skill/a/walking/0/45", "", 8).is_none(), "another stamp is another state");
+        assert!(cache.get("p/skill/a/walking/0/45", "rate_hz=100", 7).is_none());
+        // The same key again replaces its reply.
+        cache.keep("p/skill/a/walking/0/45", "", 8, bytes(20));
+        assert_eq!((cache.len(), cache.kept.lock().unwrap_or_else(PoisonError::into_inner).bytes), (1, 20));
+        // A reply over the bound is not kept; one that would pass it lets all go first.
+        cache.keep("big", "", 1, bytes(REPLY_CACHE_MAX_BYTES + 1));
+        assert_eq!(cache.len(), 1);
+        cache.keep("half", "", 1, bytes(REPLY_CACHE_MAX_BYTES - 10));
+        assert_eq!(cache.len(), 1, "the 20 bytes and the new ones would pass the bound: only the new kept");
+        assert!(cache.get("half", "", 1).is_some());
+        // At most REPLY_CACHE_MAX_REPLIES replies.
+        let cache = ReplyCache::default();
+        for k in 0..REPLY_CACHE_MAX_REPLIES {
+            cache.keep(&format!("k{k}"), "", 1, bytes(1));
+        }
+        assert_eq!(cache.len(), REPLY_CACHE_MAX_REPLIES);
+        cache.keep("one more", "", 1, bytes(1));
+        assert_eq!(cache.len(), 1);
     }
 }
