@@ -90,8 +90,9 @@ pub use report::{ReportError, write_report};
 #[cfg(feature = "sim")]
 pub use seeds::{STEADY_FRACTION, SeedRun, optimize_cases, seeds_markdown};
 pub use service::{
-    MAX_WILDCARD_REPLIES, ServiceStats, SkillService, answer_key, answer_query, campaign_status, publish_json,
-    serve_improvement, serve_skills, trajectory_of_key, trajectory_query,
+    MAX_WILDCARD_REPLIES, REPLY_CACHE_MAX_BYTES, REPLY_CACHE_MAX_REPLIES, ReplyCache, ServiceStats, SkillService,
+    answer_key, answer_query, campaign_status, publish_json, serve_improvement, serve_skills, trajectory_of_key,
+    trajectory_query,
 };
 pub use state::{FileJournal, StateDir, StateError, write_atomic, write_private};
 pub use store::{AnswerError, SkillStore, ThetaError, optimised_theta};
