@@ -133,6 +133,12 @@ impl Default for Stopping {
 }
 
 impl Stopping {
+    /// The default rules with a budget of `max_evaluations` (what `--max-evals` sets, the same
+    /// for `optimize`, `run` and its broker, so that they run the same campaigns).
+    pub fn with_budget(max_evaluations: u64) -> Stopping {
+        Stopping { max_evaluations, ..Stopping::default() }
+    }
+
     /// How many design points a campaign over `n` parameters evaluates:
     /// `min(design_per_dim x n, max_evaluations / 5)`.
     pub fn design_points(&self, n: usize) -> usize {

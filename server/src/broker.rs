@@ -469,7 +469,7 @@ impl Broker {
         // broker keeps a copy.
         let reads_back = journal.reads_back();
         let mut slots = Vec::new();
-        let stopping = Stopping { max_evaluations: plan.max_evaluations, ..Stopping::default() };
+        let stopping = Stopping::with_budget(plan.max_evaluations);
         let space = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
         for name in &plan.robots {
             let (summary, hash) = robots.iter().find(|(r, _)| &r.name == name).ok_or_else(|| ProtoError::Unknown {

@@ -530,7 +530,7 @@ fn resumed_broker(
 /// The settings line of Table III for `n` campaigns over `space` (`how`: where they ran).
 pub fn settings_line(n: usize, seed: u64, max_evals: u64, space: &crate::ParameterSpace, how: &str) -> String {
     let params = if space.dim() == 3 { "theta and the time exponent" } else { "theta" };
-    let stopping = crate::Stopping { max_evaluations: max_evals, ..crate::Stopping::default() };
+    let stopping = crate::Stopping::with_budget(max_evals);
     let mut line = format!(
         "{n} campaigns{how}, seed {seed}, a budget of {max_evals} evaluations each, the copy-and-scale rollout included (the generation that reaches it completes; {} Halton design points in normalised {params}, then CMA-ES runs from the best of them in turn, sigma0 {}, population {} doubling per restart)",
         stopping.design_points(space.dim()),

@@ -268,13 +268,13 @@ fn answer<M: Message>(
         }
         (make(&guard, prefix, key), stamp)
     };
-    let concrete = replies.len() == 1;
+    // A stamp only for a concrete key, whose one reply is to that key.
     for (reply_key, result) in replies {
         let sent = match result {
             Ok(answer) => {
                 ok.fetch_add(1, Ordering::Relaxed);
                 let payload = ZBytes::from(answer.to_json());
-                if let (Some(stamp), true) = (stamp, concrete && reply_key == key) {
+                if let Some(stamp) = stamp {
                     cache.keep(key, parameters, stamp, payload.clone());
                 }
                 query.reply(reply_key, payload).encoding(Encoding::APPLICATION_JSON).wait()

@@ -46,7 +46,7 @@ impl BudgetArgs {
     /// The campaigns' stopping rule, the budget checked.
     pub(crate) fn stopping(self) -> anyhow::Result<pushoff_server::Stopping> {
         anyhow::ensure!(self.max_evals >= 1, "--max-evals must be at least 1");
-        Ok(pushoff_server::Stopping { max_evaluations: self.max_evals, ..pushoff_server::Stopping::default() })
+        Ok(pushoff_server::Stopping::with_budget(self.max_evals))
     }
 }
 
