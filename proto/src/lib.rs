@@ -23,8 +23,9 @@
 //!   [`Step`] and [`StepId`] (`robot/condition/step`), [`TrialId`]; serde reads them as their
 //!   text, so a malformed one is refused where it enters.
 //! - [`channels`]: the messages of pushoff's MCAP files (recordings and rollout logs).
-//! - [`Message`]: the one strict decode of every versioned message (schema version first, then
-//!   the message, then its validation); [`ProtoError`]: what is wrong, naming the field.
+//! - [`Message`]: the one strict decode of every versioned message (the message, its schema
+//!   version, then its validation; a message of another version is refused as such);
+//!   [`ProtoError`]: what is wrong, naming the field.
 //! - `net` (feature `net`): Zenoh sessions from the connection options all binaries share;
 //!   `cli` (feature `cli`): the `main` wrapper and `outln!` macro of the binaries.
 //!
