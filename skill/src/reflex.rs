@@ -42,7 +42,7 @@ pub fn recovery_duration_s(skill: &RetargetedSkill) -> f64 {
 pub fn push_target(skill: &RetargetedSkill, dt_s: f64) -> (PathPoint, f64) {
     let d = skill.duration_s;
     let p = skill.push_point(dt_s / d);
-    let offset = skill.freemotion_m - skill.push_m(0.0);
+    let offset = skill.blend_offset_m();
     let tau = PUSH_BLEND_FRACTION * d;
     let (g, dg, ddg) = fade_out(dt_s / tau);
     let point = PathPoint {
@@ -147,11 +147,7 @@ pub fn push_trajectory(
                 (recovery_target(&target, recovery_s, t_s - target.duration_s, from), 0.0)
             };
             let u = t_s / target.duration_s;
-            let (offset, force) = if push {
-                (target.force_offset_m(u), target.expected_force_n(u))
-            } else {
-                (Vector3::zeros(), Vector3::zeros())
-            };
+            let (offset, force) = if push { target.force_terms(u) } else { (Vector3::zeros(), Vector3::zeros()) };
             TrajectoryPoint {
                 t_s,
                 phase: if push { TrajectoryPhase::Push } else { TrajectoryPhase::Recovery },

@@ -149,6 +149,8 @@ pub struct RetargetedSkill {
     kp_x: f64,
     skill: ConditionSkill,
     rotation: UnitQuaternion<f64>,
+    /// `freemotion_m - push_m(0)`: what the push target's blend fades out (computed once).
+    blend_offset_m: Vector3<f64>,
 }
 
 impl RetargetedSkill {
@@ -163,7 +165,7 @@ impl RetargetedSkill {
         let sh = Vector3::from(skill.human.shoulder_in_com_m);
         let workspace_m = WORKSPACE_FRACTION * robot.reach_m;
         let freemotion_m = clamp_to_sphere((Vector3::from(skill.freemotion_hand_in_com_m) - sh) * scale, workspace_m);
-        RetargetedSkill {
+        let mut retargeted = RetargetedSkill {
             scale,
             duration_s: duration_s(robot, skill),
             freemotion_m,
@@ -174,7 +176,16 @@ impl RetargetedSkill {
             kp_x: robot.kp_x,
             skill: skill.clone(),
             rotation,
-        }
+            blend_offset_m: Vector3::zeros(),
+        };
+        retargeted.blend_offset_m = retargeted.freemotion_m - retargeted.push_m(0.0);
+        retargeted
+    }
+
+    /// `freemotion_m - push_m(0)`: the offset between where the hand waits and where the push
+    /// starts, which the push target's blend fades out ([`crate::reflex::push_target`]).
+    pub fn blend_offset_m(&self) -> Vector3<f64> {
+        self.blend_offset_m
     }
 
     /// The 1/k of the position path: the skill's under [`ForceModel::Offset`], 0 under
@@ -191,10 +202,15 @@ impl RetargetedSkill {
     pub fn push_force_n(&self, t: f64) -> Vector3<f64> {
         match self.force_model {
             ForceModel::Offset => Vector3::zeros(),
-            ForceModel::FeedForward => {
-                let f = Vector3::from(self.skill.force_in_com.eval(t.clamp(0.0, 1.0)));
-                self.rotation * f * (self.kp_x * self.scale * self.inv_k)
-            }
+            ForceModel::FeedForward => self.push_force_of(&self.skill.force_in_com.eval(t.clamp(0.0, 1.0))),
+        }
+    }
+
+    /// [`push_force_n`](Self::push_force_n) of the skill's force `f` at some time.
+    fn push_force_of(&self, f: &[f64; 3]) -> Vector3<f64> {
+        match self.force_model {
+            ForceModel::Offset => Vector3::zeros(),
+            ForceModel::FeedForward => self.rotation * Vector3::from(*f) * (self.kp_x * self.scale * self.inv_k),
         }
     }
 
@@ -208,7 +224,8 @@ impl RetargetedSkill {
     pub fn push_m(&self, t: f64) -> Vector3<f64> {
         let t = t.clamp(0.0, 1.0);
         let zero = Vector3::zeros();
-        within_sphere(self.path_m(t, 0.0), zero, zero, self.workspace_m).0 + self.offset_m(t)
+        let force = self.skill.force_in_com.eval(t);
+        within_sphere(self.path_of(t, 0.0, &force), zero, zero, self.workspace_m).0 + self.offset_of(&force)
     }
 
     /// The push path as the skill gives it, before its hand path is kept inside the workspace.
@@ -219,38 +236,48 @@ impl RetargetedSkill {
     /// The skill's path `xi_push(t)` at inverse stiffness `inv_k`, in the shoulder frame, scaled
     /// and rotated.
     fn path_m(&self, t: f64, inv_k: f64) -> Vector3<f64> {
-        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
-        self.rotation * ((Vector3::from(self.skill.xi_push(t, inv_k)) - sh) * self.scale)
+        self.path_of(t, inv_k, &self.skill.force_in_com.eval(t))
     }
 
-    /// The force displacement `s (1/k) R F(t)` of the position path, m.
-    fn offset_m(&self, t: f64) -> Vector3<f64> {
-        self.rotation * Vector3::from(self.skill.force_in_com.eval(t)) * (self.scale * self.path_inv_k())
+    /// [`path_m`](Self::path_m) with the skill's force at `t` given, `force`: the skill's
+    /// `xi_push(t, inv_k)` (its hand path plus `inv_k` times the force) as
+    /// [`pushoff_proto::ConditionSkill::xi_push`] sums it, each Fourier series evaluated once.
+    fn path_of(&self, t: f64, inv_k: f64, force: &[f64; 3]) -> Vector3<f64> {
+        let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
+        let hand = self.skill.hand_in_com.eval(t);
+        let xi = Vector3::new(hand[0] + inv_k * force[0], hand[1] + inv_k * force[1], hand[2] + inv_k * force[2]);
+        self.rotation * ((xi - sh) * self.scale)
+    }
+
+    /// The force displacement `s (1/k) R F` of the position path for the skill's force `force`
+    /// at some time, m.
+    fn offset_of(&self, force: &[f64; 3]) -> Vector3<f64> {
+        self.rotation * Vector3::from(*force) * (self.scale * self.path_inv_k())
     }
 
     /// The force displacement in the push target at normalised time `t`, shoulder frame, m:
     /// `s (1/k) R F(t)` under [`ForceModel::Offset`], zero under [`ForceModel::FeedForward`].
     pub fn force_offset_m(&self, t: f64) -> Vector3<f64> {
-        self.offset_m(t.clamp(0.0, 1.0))
+        self.offset_of(&self.skill.force_in_com.eval(t.clamp(0.0, 1.0)))
     }
 
     /// The force the push means to press with at normalised time `t` where the wall stops the
     /// hand, shoulder frame, N: `Kp_x s (1/k) R F(t)` under either force model (the spring of
     /// the offset, or the feed-forward force).
     pub fn expected_force_n(&self, t: f64) -> Vector3<f64> {
-        match self.force_model {
-            ForceModel::Offset => self.force_offset_m(t) * self.kp_x,
-            ForceModel::FeedForward => self.push_force_n(t),
-        }
+        self.force_terms(t).1
     }
 
-    /// The hand path of the push at normalised time `t` (the skill at 1/k = 0), kept within
-    /// [`workspace_m`](Self::workspace_m), with its velocity and acceleration in real time.
-    fn hand_point(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let [d1, d2] = self.skill.xi_push_rates(t, 0.0);
-        let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
-        let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
-        within_sphere(self.path_m(t, 0.0), v, a, self.workspace_m)
+    /// [`force_offset_m`](Self::force_offset_m) and [`expected_force_n`](Self::expected_force_n)
+    /// at normalised time `t`, the skill's force evaluated once for both.
+    pub fn force_terms(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let force = self.skill.force_in_com.eval(t.clamp(0.0, 1.0));
+        let offset = self.offset_of(&force);
+        let expected = match self.force_model {
+            ForceModel::Offset => offset * self.kp_x,
+            ForceModel::FeedForward => self.push_force_of(&force),
+        };
+        (offset, expected)
     }
 
     /// The push target at normalised time `t` with its velocity and acceleration in real time:
@@ -260,14 +287,24 @@ impl RetargetedSkill {
     /// (not its acceleration: it moves the target into the wall, not the hand).
     pub fn push_point(&self, t: f64) -> PathPoint {
         let t = t.clamp(0.0, 1.0);
-        let (hand_m, hand_mps, acceleration_mps2) = self.hand_point(t);
+        // Each of the skill's series once: the force and its rate, the hand path's rates.
+        let (h, f) = (&self.skill.hand_in_com, &self.skill.force_in_com);
+        let (force, force_rate) = (f.eval(t), f.deriv(t));
+        // The hand path (the skill at 1/k = 0) kept within the workspace, with its velocity and
+        // acceleration in real time: the rates as `xi_push_rates(t, 0)` sums them.
+        let d1 = [h.x.deriv(t), h.y.deriv(t), h.z.deriv(t)];
+        let d1 = [0, 1, 2].map(|i| d1[i] + 0.0 * force_rate[i]);
+        let d2 = [h.x.deriv2(t), h.y.deriv2(t), h.z.deriv2(t)];
+        let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
+        let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
+        let (hand_m, hand_mps, acceleration_mps2) = within_sphere(self.path_of(t, 0.0, &force), v, a, self.workspace_m);
         let k = self.scale * self.path_inv_k();
-        let offset_mps = self.rotation * Vector3::from(self.skill.force_in_com.deriv(t)) * (k / self.duration_s);
+        let offset_mps = self.rotation * Vector3::from(force_rate) * (k / self.duration_s);
         PathPoint {
-            position_m: hand_m + self.offset_m(t),
+            position_m: hand_m + self.offset_of(&force),
             velocity_mps: hand_mps + offset_mps,
             acceleration_mps2,
-            force_n: self.push_force_n(t),
+            force_n: self.push_force_of(&force),
         }
     }
 }
