@@ -153,7 +153,14 @@ fn mutual_tls_lets_agents_with_certificates_run_trials_and_clients_only_ask() {
     });
     // Copy-and-scale, 2 design points (a fifth of 13), two generations of 6.
     assert_eq!(s.trials.completed, 15, "{s:?}");
-    assert_eq!(s.trials.rejected.total(), 0, "the client's outcome must not reach the broker: {s:?}");
+    // The client's put (`{}`) would be refused as malformed. An outcome refused as not the
+    // lease holder's is the agent's own, late, under a lease the server gave back and issued
+    // again (it does so when it sees the agent's liveliness token go; a check on a loaded
+    // machine on 2026-12-22 saw two re-issues and one such refusal): each needs a re-issue.
+    let r = &s.trials.rejected;
+    assert_eq!(r.malformed, 0, "the client's outcome must not reach the broker: {s:?}");
+    assert_eq!(r.total(), r.not_lease_holder, "only late outcomes of re-issued trials are refused: {s:?}");
+    assert!(r.not_lease_holder <= s.trials.reissued, "a refusal without a re-issue: {s:?}");
     assert_eq!(s.leases_refused, 0, "the client's lease request must not reach the broker: {s:?}");
     drop((server, agent));
 }
