@@ -242,7 +242,8 @@ pub struct Proc {
 }
 
 impl Proc {
-    /// Starts `binary` with `args` from `dir`, logging to `dir/NAME.log`.
+    /// Starts `binary` with `args` from `dir`, logging to `dir/NAME.log` at the filter
+    /// `PUSHOFF_TEST_LOG` (a `RUST_LOG` value; default `warn,pushoff_server=info,zenoh=error`).
     pub fn spawn(binary: &std::path::Path, args: &[&str], dir: &std::path::Path, name: &str) -> Proc {
         let log = dir.join(format!("{name}.log"));
         let file = std::fs::File::create(&log).unwrap_or_else(|e| panic!("{}: {e}", log.display()));
@@ -250,7 +251,10 @@ impl Proc {
         let child = std::process::Command::new(binary)
             .args(args)
             .current_dir(dir)
-            .env("RUST_LOG", "warn,pushoff_server=info,zenoh=error")
+            .env(
+                "RUST_LOG",
+                std::env::var("PUSHOFF_TEST_LOG").unwrap_or_else(|_| "warn,pushoff_server=info,zenoh=error".into()),
+            )
             .stdout(file)
             .stderr(err)
             .spawn()

@@ -155,8 +155,9 @@ fn mutual_tls_lets_agents_with_certificates_run_trials_and_clients_only_ask() {
     assert_eq!(s.trials.completed, 15, "{s:?}");
     // The client's put (`{}`) would be refused as malformed. An outcome refused as not the
     // lease holder's is the agent's own, late, under a lease the server gave back and issued
-    // again (it does so when it sees the agent's liveliness token go; a check on a loaded
-    // machine on 2026-12-22 saw two re-issues and one such refusal): each needs a re-issue.
+    // again: on a loaded machine Zenoh 1.10.2's TLS link can fail its first writes ("handshake
+    // not complete"), Zenoh reconnects within milliseconds, and the server sees the agent's
+    // liveliness token go and come back (README, "Securing a lab network"). Each needs a re-issue.
     let r = &s.trials.rejected;
     assert_eq!(r.malformed, 0, "the client's outcome must not reach the broker: {s:?}");
     assert_eq!(r.total(), r.not_lease_holder, "only late outcomes of re-issued trials are refused: {s:?}");
