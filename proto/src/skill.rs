@@ -199,8 +199,13 @@ impl ConditionSkill {
     /// The pushing skill `xi_push(t) = xi_hand(t) + (1/k) F(t)` in B, metres, at normalised
     /// contact time `t` in [0, 1], with inverse stiffness `inv_k_m_per_n` (m/N).
     pub fn xi_push(&self, t: f64, inv_k_m_per_n: f64) -> [f64; 3] {
+        self.xi_push_with(t, inv_k_m_per_n, &self.force_in_com.eval(t))
+    }
+
+    /// [`xi_push`](Self::xi_push) with the force at `t` given (`force = force_in_com.eval(t)`),
+    /// for a caller that needs the force too and evaluates its series once.
+    pub fn xi_push_with(&self, t: f64, inv_k_m_per_n: f64, force: &[f64; 3]) -> [f64; 3] {
         let hand = self.hand_in_com.eval(t);
-        let force = self.force_in_com.eval(t);
         [hand[0] + inv_k_m_per_n * force[0], hand[1] + inv_k_m_per_n * force[1], hand[2] + inv_k_m_per_n * force[2]]
     }
 
@@ -210,8 +215,15 @@ impl ConditionSkill {
     /// controller feeds forward its rate (a damping force) but not its acceleration, which for
     /// the third harmonic is (3 w)^2 times the displacement.
     pub fn xi_push_rates(&self, t: f64, inv_k_m_per_n: f64) -> [[f64; 3]; 2] {
-        let (h, f) = (&self.hand_in_com, &self.force_in_com);
-        let d1 = [(h.x, f.x), (h.y, f.y), (h.z, f.z)].map(|(c, s)| c.deriv(t) + inv_k_m_per_n * s.deriv(t));
+        self.xi_push_rates_with(t, inv_k_m_per_n, &self.force_in_com.deriv(t))
+    }
+
+    /// [`xi_push_rates`](Self::xi_push_rates) with the force's rate at `t` given
+    /// (`force_rate = force_in_com.deriv(t)`).
+    pub fn xi_push_rates_with(&self, t: f64, inv_k_m_per_n: f64, force_rate: &[f64; 3]) -> [[f64; 3]; 2] {
+        let h = &self.hand_in_com;
+        let d1 = [h.x.deriv(t), h.y.deriv(t), h.z.deriv(t)];
+        let d1 = [0, 1, 2].map(|i| d1[i] + inv_k_m_per_n * force_rate[i]);
         let d2 = [h.x, h.y, h.z].map(|c| c.deriv2(t));
         [d1, d2]
     }

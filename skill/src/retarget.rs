@@ -239,14 +239,11 @@ impl RetargetedSkill {
         self.path_of(t, inv_k, &self.skill.force_in_com.eval(t))
     }
 
-    /// [`path_m`](Self::path_m) with the skill's force at `t` given, `force`: the skill's
-    /// `xi_push(t, inv_k)` (its hand path plus `inv_k` times the force) as
-    /// [`pushoff_proto::ConditionSkill::xi_push`] sums it, each Fourier series evaluated once.
+    /// [`path_m`](Self::path_m) with the skill's force at `t` given (`force`), so that a caller
+    /// needing the force too evaluates its series once.
     fn path_of(&self, t: f64, inv_k: f64, force: &[f64; 3]) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
-        let hand = self.skill.hand_in_com.eval(t);
-        let xi = Vector3::new(hand[0] + inv_k * force[0], hand[1] + inv_k * force[1], hand[2] + inv_k * force[2]);
-        self.rotation * ((xi - sh) * self.scale)
+        self.rotation * ((Vector3::from(self.skill.xi_push_with(t, inv_k, force)) - sh) * self.scale)
     }
 
     /// The force displacement `s (1/k) R F` of the position path for the skill's force `force`
@@ -287,14 +284,12 @@ impl RetargetedSkill {
     /// (not its acceleration: it moves the target into the wall, not the hand).
     pub fn push_point(&self, t: f64) -> PathPoint {
         let t = t.clamp(0.0, 1.0);
-        // Each of the skill's series once: the force and its rate, the hand path's rates.
-        let (h, f) = (&self.skill.hand_in_com, &self.skill.force_in_com);
+        // Each of the skill's series once: the force and its rate.
+        let f = &self.skill.force_in_com;
         let (force, force_rate) = (f.eval(t), f.deriv(t));
         // The hand path (the skill at 1/k = 0) kept within the workspace, with its velocity and
-        // acceleration in real time: the rates as `xi_push_rates(t, 0)` sums them.
-        let d1 = [h.x.deriv(t), h.y.deriv(t), h.z.deriv(t)];
-        let d1 = [0, 1, 2].map(|i| d1[i] + 0.0 * force_rate[i]);
-        let d2 = [h.x.deriv2(t), h.y.deriv2(t), h.z.deriv2(t)];
+        // acceleration in real time.
+        let [d1, d2] = self.skill.xi_push_rates_with(t, 0.0, &force_rate);
         let (k1, k2) = (self.scale / self.duration_s, self.scale / (self.duration_s * self.duration_s));
         let (v, a) = (self.rotation * Vector3::from(d1) * k1, self.rotation * Vector3::from(d2) * k2);
         let (hand_m, hand_mps, acceleration_mps2) = within_sphere(self.path_of(t, 0.0, &force), v, a, self.workspace_m);
