@@ -82,11 +82,21 @@ pub fn query(
     key: &str,
     timeout: std::time::Duration,
 ) -> Result<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, NetError> {
-    session.get(key).express(true).timeout(timeout).wait().map_err(|e| NetError::Io {
-        what: "query",
-        key: key.to_owned(),
-        message: zenoh_message(&e),
-    })
+    query_with(session, key, None, timeout)
+}
+
+/// [`query`] carrying `payload` (JSON, as a lease request is sent), if any.
+pub fn query_with(
+    session: &zenoh::Session,
+    key: &str,
+    payload: Option<Vec<u8>>,
+    timeout: std::time::Duration,
+) -> Result<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, NetError> {
+    let mut get = session.get(key).express(true).timeout(timeout);
+    if let Some(p) = payload {
+        get = get.payload(p).encoding(zenoh::bytes::Encoding::APPLICATION_JSON);
+    }
+    get.wait().map_err(|e| NetError::Io { what: "query", key: key.to_owned(), message: zenoh_message(&e) })
 }
 
 /// Zenoh's message of `e`, without the source locations (` at /path/file.rs:123.`) Zenoh puts

@@ -117,16 +117,11 @@ struct Shared {
 impl Shared {
     /// Sends a query of `key` (with `payload`); its replies arrive while the caller goes on.
     fn send(&self, key: &str, payload: Option<Vec<u8>>) -> Option<Replies> {
-        // Express: not held back for batching (a reply's end could wait up to Zenoh's 1 ms
-        // batching limit while the link is busy; README, "From Python").
-        let mut get = self.session.get(key).express(true).timeout(QUERY_TIMEOUT);
-        if let Some(p) = payload {
-            get = get.payload(p).encoding(Encoding::APPLICATION_JSON);
-        }
-        match get.wait() {
+        // Express, as every query of pushoff's (`pushoff_proto::net::query`).
+        match pushoff_proto::net::query_with(&self.session, key, payload, QUERY_TIMEOUT) {
             Ok(r) => Some(r),
             Err(e) => {
-                tracing::warn!(key, "query failed: {}", zenoh_message(&e));
+                tracing::warn!(key, "{e}");
                 None
             }
         }

@@ -185,11 +185,12 @@ impl Chain {
 
     /// Kinetic energy `qd^T M qd / 2` plus potential energy of every body in `gravity_in_base`.
     pub fn energy(&self, q: &[f64], qd: &[f64], gravity_in_base: &Vector3<f64>) -> f64 {
-        let m = self.mass_matrix(q);
+        let posed = self.at(q);
+        let m = posed.mass_matrix();
         let v = DVector::from_column_slice(qd);
         let kinetic = 0.5 * (v.transpose() * &m * &v)[0];
-        let potential: f64 = self
-            .body_poses(q)
+        let potential: f64 = posed
+            .poses
             .iter()
             .zip(&self.inertias)
             .map(|(t, i)| {
