@@ -98,3 +98,34 @@ fn no_file_of_a_crate_imports_one_that_imports_it() {
         .collect();
     assert_eq!(cycle(&looped).unwrap(), ["a", "b", "c", "a"]);
 }
+
+/// The crates `Cargo.toml` builds at opt-level 0 in dev and test builds (its
+/// `[profile.dev.package]` table: proc macros, build scripts and what only they use, which
+/// `package."*"` would otherwise optimise) are not crates the workspace's code links: one that
+/// were would run unoptimised in every test.
+#[test]
+fn crates_built_unoptimised_are_only_run_at_build_time() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let table = manifest.split("\n[profile.dev.package]\n").nth(1).expect("a [profile.dev.package] table");
+    let unoptimised: Vec<&str> = table
+        .lines()
+        .take_while(|l| !l.starts_with('['))
+        .filter(|l| l.replace(' ', "").contains("{opt-level=0}"))
+        .filter_map(|l| l.split('=').next().map(str::trim))
+        .collect();
+    assert!(unoptimised.contains(&"syn") && unoptimised.contains(&"serde_derive"), "{unoptimised:?}");
+    // What the workspace's libraries, binaries and tests link: every dependency but proc macros
+    // and build-dependencies, for this machine's target.
+    let out = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "--workspace", "--locked", "-e", "normal,dev,no-proc-macro", "--prefix", "none", "-f", "{p}"])
+        .current_dir(root)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "cargo tree: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let linked: BTreeSet<&str> = text.lines().filter_map(|l| l.split(' ').next()).collect();
+    assert!(linked.contains("rapier3d-f64") && linked.contains("serde") && !linked.contains("syn"), "{linked:?}");
+    let wrong: Vec<&&str> = unoptimised.iter().filter(|n| linked.contains(**n)).collect();
+    assert!(wrong.is_empty(), "linked by the code, so they must not be at opt-level 0 in Cargo.toml: {wrong:?}");
+}
