@@ -1,5 +1,6 @@
-//! The workspace's shape: no file of a crate imports one that (through others) imports it, and
-//! the optimisation core's crate graph stays as `DESIGN.md` draws it.
+//! The workspace's shape: no file of a crate imports one that (through others) imports it, the
+//! optimisation core's crate graph stays as `DESIGN.md` draws it, and no crate the code links is
+//! among those `Cargo.toml` builds unoptimised in dev and test builds.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
