@@ -200,10 +200,7 @@ impl RetargetedSkill {
     /// The feed-forward force at normalised time `t`, shoulder frame, N: `Kp_x s (1/k) R F(t)`
     /// under [`ForceModel::FeedForward`], zero under [`ForceModel::Offset`].
     pub fn push_force_n(&self, t: f64) -> Vector3<f64> {
-        match self.force_model {
-            ForceModel::Offset => Vector3::zeros(),
-            ForceModel::FeedForward => self.push_force_of(&self.skill.force_in_com.eval(t.clamp(0.0, 1.0))),
-        }
+        self.push_force_of(&self.skill.force_in_com.eval(t.clamp(0.0, 1.0)))
     }
 
     /// [`push_force_n`](Self::push_force_n) of the skill's force `f` at some time.
@@ -230,17 +227,13 @@ impl RetargetedSkill {
 
     /// The push path as the skill gives it, before its hand path is kept inside the workspace.
     pub fn unclamped_push_m(&self, t: f64) -> Vector3<f64> {
-        self.path_m(t.clamp(0.0, 1.0), self.path_inv_k())
+        let t = t.clamp(0.0, 1.0);
+        self.path_of(t, self.path_inv_k(), &self.skill.force_in_com.eval(t))
     }
 
     /// The skill's path `xi_push(t)` at inverse stiffness `inv_k`, in the shoulder frame, scaled
-    /// and rotated.
-    fn path_m(&self, t: f64, inv_k: f64) -> Vector3<f64> {
-        self.path_of(t, inv_k, &self.skill.force_in_com.eval(t))
-    }
-
-    /// [`path_m`](Self::path_m) with the skill's force at `t` given (`force`), so that a caller
-    /// needing the force too evaluates its series once.
+    /// and rotated, with the skill's force at `t` given (`force`), so that a caller needing the
+    /// force too evaluates its series once.
     fn path_of(&self, t: f64, inv_k: f64, force: &[f64; 3]) -> Vector3<f64> {
         let sh = Vector3::from(self.skill.human.shoulder_in_com_m);
         self.rotation * ((Vector3::from(self.skill.xi_push_with(t, inv_k, force)) - sh) * self.scale)
@@ -252,21 +245,11 @@ impl RetargetedSkill {
         self.rotation * Vector3::from(*force) * (self.scale * self.path_inv_k())
     }
 
-    /// The force displacement in the push target at normalised time `t`, shoulder frame, m:
-    /// `s (1/k) R F(t)` under [`ForceModel::Offset`], zero under [`ForceModel::FeedForward`].
-    pub fn force_offset_m(&self, t: f64) -> Vector3<f64> {
-        self.offset_of(&self.skill.force_in_com.eval(t.clamp(0.0, 1.0)))
-    }
-
-    /// The force the push means to press with at normalised time `t` where the wall stops the
-    /// hand, shoulder frame, N: `Kp_x s (1/k) R F(t)` under either force model (the spring of
+    /// At normalised time `t`, shoulder frame, the skill's force evaluated once for both: the
+    /// force displacement in the push target, m (`s (1/k) R F(t)` under [`ForceModel::Offset`],
+    /// zero under [`ForceModel::FeedForward`]), and the force the push means to press with where
+    /// the wall stops the hand, N (`Kp_x s (1/k) R F(t)` under either force model: the spring of
     /// the offset, or the feed-forward force).
-    pub fn expected_force_n(&self, t: f64) -> Vector3<f64> {
-        self.force_terms(t).1
-    }
-
-    /// [`force_offset_m`](Self::force_offset_m) and [`expected_force_n`](Self::expected_force_n)
-    /// at normalised time `t`, the skill's force evaluated once for both.
     pub fn force_terms(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let force = self.skill.force_in_com.eval(t.clamp(0.0, 1.0));
         let offset = self.offset_of(&force);
