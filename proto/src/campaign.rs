@@ -43,7 +43,8 @@ impl StopReason {
 pub struct RejectCounts {
     /// For a trial the server does not know (never issued, or its campaign closed).
     pub unknown_trial: u64,
-    /// From an agent that does not hold the trial's current lease, or without its secret.
+    /// Without the secret of a lease of the trial to the agent that sent it (another agent's
+    /// id, another lease number, a made-up secret).
     pub not_lease_holder: u64,
     /// A payload that is not a trial outcome (bad JSON, wrong schema version, wrong key).
     pub malformed: u64,
@@ -108,13 +109,13 @@ impl TrialCounters {
 }
 
 /// One line for people: `issued N, accepted N, re-issued N, duplicates N, refused N (unknown N,
-/// not the lease holder N, malformed N, invalid N), lost N`.
+/// not leased to it N, malformed N, invalid N), lost N`.
 impl std::fmt::Display for TrialCounters {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let r = &self.rejected;
         write!(
             f,
-            "issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not the lease holder {}, malformed {}, invalid {}, refused agent {}), lost {}, audited {} ({} failed), taken back {}",
+            "issued {}, accepted {}, re-issued {}, duplicates {}, refused {} (unknown {}, not leased to it {}, malformed {}, invalid {}, refused agent {}), lost {}, audited {} ({} failed), taken back {}",
             self.issued,
             self.completed,
             self.reissued,

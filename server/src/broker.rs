@@ -8,10 +8,11 @@
 //! - A lease request gets up to `max_trials` queued trials of the robots it names, each under a
 //!   new lease with a deadline; a trial past its deadline, or leased to an agent whose liveliness
 //!   token went away, goes back to the front of the queue (a re-issue keeps its id and theta).
-//! - The first outcome per trial wins; a second is a duplicate; an outcome for a trial the
-//!   broker does not know, from an agent that does not hold the trial's lease, with a payload
-//!   that does not decode, or with impossible values is refused; each is counted and changes
-//!   nothing. An outcome is journaled (written and synced) before the campaign is told.
+//! - The first outcome per trial wins, under the trial's current lease or an earlier one (late,
+//!   after its lease ran out or went back with its agent's token); a second is a duplicate; an
+//!   outcome for a trial the broker does not know, without the secret of a lease of the trial
+//!   to its agent, with a payload that does not decode, or with impossible values is refused;
+//!   each is counted and changes nothing. An outcome is journaled (written and synced) before the campaign is told.
 //! - A trial handed out more than `max_reissues` times closes its generation early when enough
 //!   of it is in (the dropped trials count as lost); in a healthy run that never happens, so the
 //!   result equals the offline optimisation's.
@@ -134,9 +135,10 @@ pub enum Refusal {
         /// The trial.
         trial: String,
     },
-    /// From an agent that does not hold the trial's lease, or without the lease's secret.
+    /// Without the secret of a lease of the trial to the agent (another agent's id, another
+    /// lease number, a made-up secret).
     #[error(
-        "outcome for {trial} from {agent} under lease {lease}, which it does not hold (or not with the lease's secret)"
+        "outcome for {trial} from {agent} under lease {lease}, which was not leased to it (or not with the lease's secret)"
     )]
     NotLeaseHolder {
         /// The trial.
@@ -409,8 +411,9 @@ pub struct Broker {
     specs: HashMap<TrialId, TrialSpec>,
     leases: HashMap<TrialId, LeaseInfo>,
     handouts: HashMap<TrialId, u32>,
-    /// Lease ids are `epoch << 32 | n`: an outcome under a lease of an earlier epoch (a server
-    /// that was restarted since) is an orphan, accepted when nobody holds its trial now.
+    /// Lease ids are `epoch << 32 | n` (a server restarted since its leases numbers its new
+    /// ones apart); an outcome under any lease of its trial that the server signed is accepted
+    /// while the trial is pending.
     epoch: u64,
     next_lease: u64,
     unattributed: TrialCounters,
@@ -979,18 +982,18 @@ impl Broker {
             self.slots[k].counters.rejected.unknown_trial += 1;
             return Err(Refusal::UnknownTrial { trial: id.to_string() });
         }
-        // The lease's holder proves itself with the lease's secret; an orphan (a lease of an
-        // earlier start, nobody holds the trial now) too: the key is the state folder's.
-        let held = self.leases.get(&id);
-        // An orphan's build is not known: audited as another build's.
-        let from_same_build = held.is_some_and(|l| l.same_build);
+        // The secret proves that this server (this start or an earlier one: the key is the state
+        // folder's) leased this trial to this agent under this lease. Such an outcome of a
+        // pending trial wins whether the lease is still held, ran out, went back with the agent's
+        // token or is held by another agent now: the first outcome of a trial wins.
         let signed = self.lease_key.verify(&t.secret, t.lease, &id, &t.agent);
-        let holder = held.is_some_and(|l| l.lease == t.lease && l.agent == t.agent);
-        let orphan = held.is_none() && (t.lease >> 32) < self.epoch;
-        if !(signed && (holder || orphan)) {
+        if !signed {
             self.slots[k].counters.rejected.not_lease_holder += 1;
             return Err(Refusal::NotLeaseHolder { trial: id.to_string(), agent: t.agent, lease: t.lease });
         }
+        // Only a lease still held says its agent's build; any other (a late outcome, an earlier
+        // start's) is audited as another build's.
+        let from_same_build = self.leases.get(&id).is_some_and(|l| l.lease == t.lease && l.same_build);
         if let Some(why) = self.specs.get(&id).and_then(|spec| not_its_trial(spec, &t.outcome)) {
             self.slots[k].counters.rejected.invalid += 1;
             return Err(Refusal::Invalid { trial: id.to_string(), why: why.into() });

@@ -199,7 +199,7 @@ fn refused_outcomes_are_counted_by_kind_and_change_nothing() {
     let mut moved = bowl(&t);
     moved.phi_deg += 1.0;
     assert!(matches!(b.outcome("p", &key, &payload(&t, "a1", moved).1), Err(Refusal::Invalid { .. })));
-    // Not the lease holder: another agent, or the right agent under another lease.
+    // Not leased to it: another agent, or the right agent under another lease number.
     assert!(matches!(b.outcome("p", &key, &payload(&t, "a2", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
     let stale = Trial { lease: t.lease + 7, ..t.clone() };
     assert!(matches!(b.outcome("p", &key, &payload(&stale, "a1", bowl(&t)).1), Err(Refusal::NotLeaseHolder { .. })));
@@ -265,21 +265,31 @@ fn expired_leases_and_lost_agents_give_their_trials_back() {
     let again = trials(b.lease(&request("quick", 2), None, 1000));
     assert_eq!(again.iter().map(|t| &t.id).collect::<Vec<_>>(), out.iter().map(|t| &t.id).collect::<Vec<_>>());
     assert!(again.iter().zip(&out).all(|(a, o)| a.phi_deg.to_bits() == o.phi_deg.to_bits() && a.lease != o.lease));
-    // The slow agent's late outcome: it no longer holds the lease.
+    // The slow agent's late outcome, under the lease that ran out, wins while the quick agent
+    // holds the trial; then the quick one's is a duplicate.
     let (key, bytes) = payload(&out[0], "slow", bowl(&out[0]));
-    assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::NotLeaseHolder { .. })));
-    // The quick agent's is accepted; then the slow one's is a duplicate.
-    let (key, bytes) = payload(&again[0], "quick", bowl(&again[0]));
     b.outcome("p", &key, &bytes).unwrap();
-    let (key, bytes) = payload(&out[0], "slow", bowl(&out[0]));
+    assert_eq!(b.server_status().leased_by_agent.get("quick"), Some(&1), "its lease of that trial ended");
+    let (key, bytes) = payload(&again[0], "quick", bowl(&again[0]));
     assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::Duplicate { .. })));
-    // An agent whose token goes away gives its trials back at once.
+    // A late outcome is still its agent's: under another agent's name, or another lease's
+    // number, it is refused.
+    let (key, bytes) = payload(&out[1], "quick", bowl(&out[1]));
+    assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::NotLeaseHolder { .. })));
+    let (key, bytes) = payload(&Trial { lease: again[1].lease, ..out[1].clone() }, "slow", bowl(&out[1]));
+    assert!(matches!(b.outcome("p", &key, &bytes), Err(Refusal::NotLeaseHolder { .. })));
+    // An agent whose token goes away gives its trials back at once, and what it puts after
+    // (a link that reconnected) still counts.
     b.agent_up("quick");
     assert_eq!(b.agent_gone("quick"), 1);
     let back = trials(b.lease(&request("other", 8), None, 1000));
     assert!(back.iter().any(|t| t.id == again[1].id));
     let c = b.counters();
     assert_eq!((c.issued, c.reissued), (2 + 2 + back.len() as u64, 2 + 1));
+    let (key, bytes) = payload(&again[1], "quick", bowl(&again[1]));
+    b.outcome("p", &key, &bytes).unwrap();
+    let c = b.counters();
+    assert_eq!((c.completed, c.duplicates, c.rejected.not_lease_holder), (2, 1, 2));
 }
 
 #[test]

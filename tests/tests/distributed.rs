@@ -490,6 +490,44 @@ fn lease_error(probe: &Probe, key: &str, agent: &str) -> Option<String> {
 }
 
 #[test]
+fn a_late_outcome_under_a_lease_that_ran_out_wins_over_the_reissue() {
+    let _one = serial();
+    let lab = Lab::new();
+    let server = lab.server("server", &["--lease-s", "1"]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    let (first, _token) = lease_one(&probe);
+    // Nobody answers within the lease: the trial goes back to the front of the queue, and the
+    // next lease request gets it again under a new lease.
+    wait_for(LONG, "the lease run out", &[&server], || {
+        probe.status().filter(|s| s.leased_by_agent.get("tester").is_none_or(|n| *n == 0))
+    });
+    let (again, _token2) = lease_one(&probe);
+    assert_eq!(again.id, first.id, "the trial given back is leased first");
+    assert_ne!(again.lease, first.lease);
+    let outcome = |t: &pushoff_proto::Trial| TrialOutcome {
+        schema_version: TRIAL_SCHEMA_VERSION,
+        trial: t.id.clone(),
+        lease: t.lease,
+        agent: "tester".into(),
+        secret: t.secret.clone(),
+        outcome: RolloutOutcome { steps: 3001, ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k) },
+    };
+    // The outcome under the lease that ran out is the first: it wins.
+    probe.session.put(keys::outcome_key("pushoff", &first.id), outcome(&first).to_json()).wait().unwrap();
+    let s = wait_for(LONG, "the late outcome accepted", &[&server], || {
+        probe.status().filter(|s| s.trials.completed + s.trials.rejected.total() >= 1)
+    });
+    assert_eq!((s.trials.completed, s.trials.rejected.total(), s.trials.reissued), (1, 0, 1), "{s:?}");
+    assert_eq!(s.leased_by_agent.get("tester").copied().unwrap_or(0), 0, "the new lease ended with it: {s:?}");
+    probe.session.put(keys::outcome_key("pushoff", &again.id), outcome(&again).to_json()).wait().unwrap();
+    let s = wait_for(LONG, "the second outcome counted", &[&server], || {
+        probe.status().filter(|s| s.trials.duplicates >= 1)
+    });
+    assert_eq!((s.trials.completed, s.trials.duplicates, s.trials.rejected.total()), (1, 1, 0), "{s:?}");
+    drop(server);
+}
+
+#[test]
 fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     let _one = serial();
     let lab = Lab::new();

@@ -153,15 +153,14 @@ fn mutual_tls_lets_agents_with_certificates_run_trials_and_clients_only_ask() {
     });
     // Copy-and-scale, 2 design points (a fifth of 13), two generations of 6.
     assert_eq!(s.trials.completed, 15, "{s:?}");
-    // The client's put (`{}`) would be refused as malformed. An outcome refused as not the
-    // lease holder's is the agent's own, late, under a lease the server gave back and issued
-    // again: on a loaded machine Zenoh 1.10.2's TLS link can fail its first writes ("handshake
-    // not complete"), Zenoh reconnects within milliseconds, and the server sees the agent's
-    // liveliness token go and come back (README, "Securing a lab network"). Each needs a re-issue.
+    // The client's put (`{}`) would be refused as malformed. On a loaded machine Zenoh 1.10.2's
+    // TLS link can fail the agent's first writes ("handshake not complete"), Zenoh reconnects
+    // within milliseconds, and the server sees the agent's liveliness token go and come back
+    // (README, "Securing a lab network"): it issues the agent's trials again, and the agent's
+    // late outcomes under the first leases are accepted (or are duplicates, after the re-issue's).
     let r = &s.trials.rejected;
-    assert_eq!(r.malformed, 0, "the client's outcome must not reach the broker: {s:?}");
-    assert_eq!(r.total(), r.not_lease_holder, "only late outcomes of re-issued trials are refused: {s:?}");
-    assert!(r.not_lease_holder <= s.trials.reissued, "a refusal without a re-issue: {s:?}");
+    assert_eq!(r.total(), 0, "no outcome of the agent or the client refused: {s:?}");
+    assert!(s.trials.duplicates <= s.trials.reissued, "a duplicate without a re-issue: {s:?}");
     assert_eq!(s.leases_refused, 0, "the client's lease request must not reach the broker: {s:?}");
     drop((server, agent));
 }
