@@ -322,7 +322,7 @@ impl CommonArgs {
 
     /// Opens the session.
     pub fn open(&self) -> Result<zenoh::Session, NetError> {
-        zenoh::open(self.zenoh_config()?).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
+        zenoh::open(self.zenoh_config()?).wait().map_err(|e| open_error(&e))
     }
 
     /// Opens a session that does not give up when nothing answers at its endpoints yet (an agent
@@ -337,8 +337,19 @@ impl CommonArgs {
                 message: zenoh_message(&e),
             })?;
         }
-        zenoh::open(config).wait().map_err(|e| NetError::Open { message: zenoh_message(&e) })
+        zenoh::open(config).wait().map_err(|e| open_error(&e))
     }
+}
+
+/// Zenoh's reason a session did not open; for a listen port that is taken, with what to do.
+fn open_error(e: &dyn std::fmt::Display) -> NetError {
+    let mut message = zenoh_message(e);
+    if message.contains("Address already in use") {
+        message.push_str(
+            " (another process listens there, perhaps a pushoff server still running: stop it, or give --listen another endpoint)",
+        );
+    }
+    NetError::Open { message }
 }
 
 /// The files of a folder made by `pushoff-server certs`: `ca.pem` (the certificate authority),

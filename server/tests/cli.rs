@@ -109,6 +109,7 @@ fn zenoh_refusals_read_without_source_locations() {
     first.wait().unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("Address already in use"), "{e}");
+    assert!(e.contains("or give --listen another endpoint)"), "no hint of what to do: {e}");
     assert!(!e.contains(".rs:"), "a source location in the message: {e}");
 }
 
