@@ -44,39 +44,47 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..pushoff_proto::net::CommonArgs::default()
     };
     let bare_session = args.open()?;
-    let bare_get = || -> Result<usize, Box<dyn std::error::Error>> {
-        let replies = bare_session.get("bench/bare").wait().map_err(|e| e.to_string())?;
+    // The design's anchor is a get with Zenoh's defaults; pushoff's clients ask express (the
+    // reply is not held back for batching), so the same get asked express is measured too: the
+    // difference to it is what the service itself costs.
+    let bare_get = |express: bool| -> Result<usize, Box<dyn std::error::Error>> {
+        let replies = bare_session.get("bench/bare").express(express).wait().map_err(|e| e.to_string())?;
         let reply = replies.recv().map_err(|e| e.to_string())?;
         Ok(reply.result().map_err(|_| "an error reply")?.payload().len())
     };
     let start = Instant::now();
-    while bare_get().is_err() {
+    while bare_get(false).is_err() {
         if start.elapsed() > Duration::from_secs(10) {
             return Err("the bare queryable did not answer within 10 s".into());
         }
         std::thread::sleep(Duration::from_millis(50));
     }
     let n = 3000;
-    let mut bare = Vec::with_capacity(n);
-    for _ in 0..n {
+    let (mut bare, mut bare_express) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for k in 0..2 * n {
+        let express = k % 2 == 1;
         let t = Instant::now();
-        std::hint::black_box(bare_get()?);
-        bare.push(t.elapsed().as_secs_f64() * 1e6);
+        std::hint::black_box(bare_get(express)?);
+        let us = t.elapsed().as_secs_f64() * 1e6;
+        if express { bare_express.push(us) } else { bare.push(us) }
     }
     bare.sort_by(f64::total_cmp);
+    bare_express.sort_by(f64::total_cmp);
     let bare_p50 = percentile(&bare, 0.5);
+    let express_p50 = percentile(&bare_express, 0.5);
     println!(
-        "anchor: a bare Zenoh get of {} bytes on loopback, {n} gets: p50 {bare_p50:.0} us, p99 {:.0} us",
+        "anchor: a bare Zenoh get of {} bytes on loopback, {n} gets: p50 {bare_p50:.0} us, p99 {:.0} us; the same asked express (as pushoff's clients ask), {n} gets alternating with those: p50 {express_p50:.0} us, p99 {:.0} us",
         bytes.len(),
-        percentile(&bare, 0.99)
+        percentile(&bare, 0.99),
+        percentile(&bare_express, 0.99)
     );
     println!(
         "skill queries through Zenoh, TCP loopback, 1 client thread (targets: p50 <= 1.1 x the bare get's = {:.0} us, p99 <= 1000 us)",
         1.1 * bare_p50
     );
     let header = [
-        "| conditions | queries | p50 (us) | p50 / bare get | p99 (us) | max (us) | queries/s | targets |",
-        "|---|---|---|---|---|---|---|---|",
+        "| conditions | queries | p50 (us) | p50 / bare get | p50 / express bare get | p99 (us) | max (us) | queries/s | targets |",
+        "|---|---|---|---|---|---|---|---|---|",
     ];
     // The first query of an off-grid condition blends and refits its force (milliseconds).
     let t = Instant::now();
@@ -105,8 +113,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (p50, p99) = (percentile(&lat, 0.5), percentile(&lat, 0.99));
         let met = |ok: bool| if ok { "met" } else { "MISSED" };
         println!(
-            "| {name} | {n} | {p50:.0} | {:.2} | {p99:.0} | {:.0} | {:.0} | p50 {}, p99 {} |",
+            "| {name} | {n} | {p50:.0} | {:.2} | {:.2} | {p99:.0} | {:.0} | {:.0} | p50 {}, p99 {} |",
             p50 / bare_p50,
+            p50 / express_p50,
             lat[lat.len() - 1],
             n as f64 / secs,
             met(p50 <= 1.1 * bare_p50),
