@@ -129,8 +129,8 @@ pub fn link_inertia(link: &urdf_rs::Link) -> SpatialInertia {
 /// Checks that a URDF is a tree (no joint loop, no link with two parents or itself as parent,
 /// unique names) of physically possible links (finite, non-negative masses; finite inertias
 /// with non-negative principal moments that satisfy the triangle inequality; every link that
-/// moves carries mass) and joints (finite origins and axes, lower limit <= upper, non-negative
-/// effort; positive collision sizes).
+/// moves carries mass; positive collision sizes; finite collision and visual origins) and joints
+/// (finite origins and axes, lower limit <= upper, non-negative effort).
 pub fn validate_urdf(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     let mut names = HashSet::new();
     for l in &urdf.links {
@@ -224,6 +224,17 @@ fn validate_link(l: &urdf_rs::Link) -> Result<(), UrdfError> {
         };
         if let Some(v) = sizes.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
             return Err(bad("collision size", *v, "must be positive"));
+        }
+    }
+    // A collision shape's pose places it in the world; a visual's is drawn in the MCAP scene.
+    let origins = l
+        .collision
+        .iter()
+        .map(|c| ("collision origin", &c.origin))
+        .chain(l.visual.iter().map(|v| ("visual origin", &v.origin)));
+    for (field, o) in origins {
+        if let Some(v) = o.xyz.iter().chain(o.rpy.iter()).find(|v| !v.is_finite()) {
+            return Err(bad(field, *v, "must be finite"));
         }
     }
     Ok(())

@@ -1372,6 +1372,17 @@ mod hostile_robots {
             same,
         );
         assert!(e.contains("collision size = 0 must be positive"), "{e}");
+        // A collision or visual shape placed at NaN.
+        let e = load_edited(
+            |u| u.replacen("<collision><origin xyz=\"0.0375 0 0\"", "<collision><origin xyz=\"0.0375 nan 0\"", 1),
+            same,
+        );
+        assert!(e.contains("link \"r_upper_arm\": collision origin = NaN must be finite"), "{e}");
+        let e = load_edited(
+            |u| u.replacen("<visual><origin xyz=\"0.0375 0 0\"", "<visual><origin xyz=\"inf 0 0\"", 1),
+            same,
+        );
+        assert!(e.contains("link \"r_upper_arm\": visual origin = inf must be finite"), "{e}");
         // A moving link without mass.
         let e = load_edited(|u| u.replacen("<mass value=\"0.04\"/>", "<mass value=\"0\"/>", 1), same);
         assert!(e.contains("link \"r_upper_arm\" moves on joint \"r_shoulder\" but has no mass"), "{e}");
