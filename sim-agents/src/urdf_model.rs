@@ -98,6 +98,12 @@ pub enum UrdfError {
         /// What it must be.
         why: &'static str,
     },
+    /// A revolute, continuous or prismatic joint whose axis is zero.
+    #[error("joint {joint:?} has a zero axis (a revolute, continuous or prismatic joint moves along or about it)")]
+    ZeroAxis {
+        /// The joint.
+        joint: String,
+    },
     /// A link that moves on a joint but has no mass (nor any link fixed to it).
     #[error("link {link:?} moves on joint {joint:?} but has no mass (nor does any link fixed to it)")]
     Massless {
@@ -130,7 +136,8 @@ pub fn link_inertia(link: &urdf_rs::Link) -> SpatialInertia {
 /// unique names) of physically possible links (finite, non-negative masses; finite inertias
 /// with non-negative principal moments that satisfy the triangle inequality; every link that
 /// moves carries mass; positive collision sizes; finite collision and visual origins) and joints
-/// (finite origins and axes, lower limit <= upper, non-negative effort).
+/// (finite origins and axes, a non-zero axis for one that moves, lower limit <= upper,
+/// non-negative effort).
 pub fn validate_urdf(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     let mut names = HashSet::new();
     for l in &urdf.links {
@@ -246,6 +253,13 @@ fn validate_joint(j: &urdf_rs::Joint) -> Result<(), UrdfError> {
         if !v.is_finite() {
             return Err(bad("origin or axis", *v, "must be finite"));
         }
+    }
+    let single_dof = matches!(
+        j.joint_type,
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic
+    );
+    if single_dof && Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).norm() < 1e-9 {
+        return Err(UrdfError::ZeroAxis { joint: j.name.clone() });
     }
     let l = &j.limit;
     if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) && l.lower > l.upper {

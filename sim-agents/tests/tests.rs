@@ -1372,6 +1372,9 @@ mod hostile_robots {
             same,
         );
         assert!(e.contains("collision size = 0 must be positive"), "{e}");
+        // A joint that moves about no axis (the planar base's yaw, outside the arm's chain).
+        let e = load_edited(|u| u.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1), same);
+        assert!(e.contains("joint \"base_yaw\" has a zero axis"), "{e}");
         // A collision or visual shape placed at NaN.
         let e = load_edited(
             |u| u.replacen("<collision><origin xyz=\"0.0375 0 0\"", "<collision><origin xyz=\"0.0375 nan 0\"", 1),
