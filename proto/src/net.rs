@@ -118,9 +118,11 @@ fn source_location(text: &str) -> Option<std::ops::Range<usize>> {
         let word_end = rest.find(|c: char| c.is_whitespace() || c == ']').unwrap_or(rest.len());
         let word = &rest[..word_end];
         if let Some(k) = word.find(".rs:") {
-            let digits = word[k + 4..].trim_end_matches('.');
-            if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
-                return Some(start..start + 4 + word_end);
+            // The line number, then at most a `.`; what follows (a quote, a comma) stays.
+            let digits = word[k + 4..].bytes().take_while(u8::is_ascii_digit).count();
+            if digits > 0 {
+                let end = k + 4 + digits;
+                return Some(start..start + 4 + end + usize::from(word[end..].starts_with('.')));
             }
         }
         from = start + 4;
@@ -421,8 +423,17 @@ fn insert(config: &mut zenoh::Config, key: &'static str, value: &str) -> Result<
     config.insert_json5(key, value).map_err(|e| NetError::BadOption {
         key,
         value: value.to_owned(),
-        message: zenoh_message(&e),
+        message: json5_message(&zenoh_message(&e)),
     })
+}
+
+/// The `msg` of a JSON5 error that Zenoh prints as its `Debug` (`Json5Err(Message { msg: "...",
+/// location: ... })`), or `text` as it is.
+fn json5_message(text: &str) -> String {
+    let Some(from) = text.find("msg: \"") else { return text.to_owned() };
+    let msg = &text[from + 6..];
+    let to = msg.find("\", location").or_else(|| msg.rfind('"')).unwrap_or(msg.len());
+    msg[..to].replace("\\\"", "\"")
 }
 
 /// A free TCP port on loopback (for tests and the embedded default): bound, read, released.
@@ -443,5 +454,21 @@ mod tests {
              (os error 98)]"
         );
         assert_eq!(super::zenoh_message(&"meet at noon."), "meet at noon");
+        // A location inside a quoted Debug text, then the JSON5 error's own message.
+        let raw = "Json5Err(Message { msg: \"Endpoints must be of the form <protocol>/<address>: garbage at \
+                   /root/.cargo/registry/src/zenoh-protocol-1.10.2/src/core/endpoint.rs:615.\", location: Some(Location \
+                   { line: 1, column: 2 }) })";
+        let clean = super::zenoh_message(&raw);
+        assert!(!clean.contains(".rs:"), "{clean}");
+        assert_eq!(super::json5_message(&clean), "Endpoints must be of the form <protocol>/<address>: garbage");
+        assert_eq!(super::json5_message("no such key"), "no such key");
+    }
+
+    #[test]
+    fn a_bad_endpoint_is_refused_in_plain_words() {
+        let args = super::CommonArgs { connect: vec!["garbage".into()], ..super::CommonArgs::default() };
+        let e = args.open().map(drop).unwrap_err().to_string();
+        assert!(e.starts_with("zenoh refused connect/endpoints = [\"garbage\"]: Endpoints must be of the form"), "{e}");
+        assert!(!e.contains(".rs:") && !e.contains("Json5Err") && !e.contains("location"), "{e}");
     }
 }

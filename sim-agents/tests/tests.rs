@@ -1456,6 +1456,39 @@ mod cli {
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
     }
 
+    /// An agent started before its server waits for it, and a Ctrl-C (SIGTERM here) while it
+    /// waits stops it at once: it holds no trial.
+    #[test]
+    fn an_agent_waiting_for_its_server_stops_at_the_first_signal() {
+        let port = pushoff_proto::net::free_local_port().unwrap();
+        let mut agent = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+            .args(["run", "--connect", &format!("tcp/127.0.0.1:{port}"), "--id", "early", "--workers", "1"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        assert!(agent.try_wait().unwrap().is_none(), "the agent did not wait for its server");
+        let killed = Command::new("kill").args(["-TERM", &agent.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = agent.try_wait().unwrap() {
+                break status;
+            }
+            if start.elapsed() > std::time::Duration::from_secs(10) {
+                let _ = agent.kill();
+                panic!("the agent was still waiting 10 s after SIGTERM");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let out = agent.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(status.success(), "{status}: {stdout} {}", String::from_utf8_lossy(&out.stderr));
+        assert!(stdout.contains(&format!("agent early: connecting to tcp/127.0.0.1:{port}")), "{stdout}");
+        assert!(stdout.contains("agent early: stopped before the server answered"), "{stdout}");
+    }
+
     /// `rollout --time-exponent` runs the push with that duration exponent: the outcome of a
     /// robot whose TOML says so, not the shipped one's; out of [0, 2] it is refused by name.
     #[test]

@@ -51,10 +51,28 @@ pub(crate) fn agent(args: &AgentArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let running = start_agent(
-        AgentOptions { net, id: id.clone(), robots: names, workers, local, live, approaches: Default::default() },
-        stop.clone(),
-    )?;
+    // The session waits for a server that is not up yet; a stop meanwhile has nothing in hand to
+    // finish, so it ends the agent at once (the connecting thread goes with the process).
+    outln!("agent {id}: connecting to {endpoint} (waiting for the server if it is not up; Ctrl-C to stop)");
+    let (started, connected) = std::sync::mpsc::channel();
+    let options =
+        AgentOptions { net, id: id.clone(), robots: names, workers, local, live, approaches: Default::default() };
+    let stop_flag = stop.clone();
+    std::thread::Builder::new().name("connect".into()).spawn(move || {
+        // The receiver is gone only when the agent already stopped.
+        let _ = started.send(start_agent(options, stop_flag));
+    })?;
+    let running = loop {
+        match connected.recv_timeout(std::time::Duration::from_millis(100)) {
+            Ok(running) => break running?,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) if stop.load(std::sync::atomic::Ordering::Relaxed) => {
+                outln!("agent {id}: stopped before the server answered (no trial in hand)");
+                return Ok(());
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => anyhow::bail!("the agent's session was not opened"),
+        }
+    };
     outln!("agent {id}: {workers} workers, server {endpoint}; Ctrl-C to stop");
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(std::time::Duration::from_millis(100));
