@@ -350,6 +350,9 @@ fn open_error(e: &dyn std::fmt::Display) -> NetError {
         message.push_str(
             " (another process listens there, perhaps a pushoff server still running: stop it, or give --listen another endpoint)",
         );
+    } else if message.contains("Unable to connect to any of") {
+        message
+            .push_str(" (is the pushoff server running and listening there? start it, or give --connect its endpoint)");
     }
     NetError::Open { message }
 }
@@ -462,6 +465,20 @@ mod tests {
         assert!(!clean.contains(".rs:"), "{clean}");
         assert_eq!(super::json5_message(&clean), "Endpoints must be of the form <protocol>/<address>: garbage");
         assert_eq!(super::json5_message("no such key"), "no such key");
+    }
+
+    #[test]
+    fn a_session_that_finds_nobody_says_what_to_check() {
+        let port = super::free_local_port().unwrap();
+        let args = super::CommonArgs { connect: vec![format!("tcp/127.0.0.1:{port}")], ..super::CommonArgs::default() };
+        let e = args.with_defaults("client").open().map(drop).unwrap_err().to_string();
+        assert!(e.starts_with("cannot open the zenoh session: Unable to connect"), "{e}");
+        assert!(
+            e.ends_with(
+                "(is the pushoff server running and listening there? start it, or give --connect its endpoint)"
+            ),
+            "{e}"
+        );
     }
 
     #[test]
