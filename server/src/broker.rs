@@ -12,7 +12,8 @@
 //!   after its lease ran out or went back with its agent's token); a second is a duplicate; an
 //!   outcome for a trial the broker does not know, without the secret of a lease of the trial
 //!   to its agent, with a payload that does not decode, or with impossible values is refused;
-//!   each is counted and changes nothing. An outcome is journaled (written and synced) before the campaign is told.
+//!   each is counted and changes nothing. An outcome is journaled (written and synced) before
+//!   the campaign is told.
 //! - A trial handed out more than `max_reissues` times closes its generation early when enough
 //!   of it is in (the dropped trials count as lost); in a healthy run that never happens, so the
 //!   result equals the offline optimisation's.
@@ -411,9 +412,9 @@ pub struct Broker {
     specs: HashMap<TrialId, TrialSpec>,
     leases: HashMap<TrialId, LeaseInfo>,
     handouts: HashMap<TrialId, u32>,
-    /// Lease ids are `epoch << 32 | n` (a server restarted since its leases numbers its new
-    /// ones apart); an outcome under any lease of its trial that the server signed is accepted
-    /// while the trial is pending.
+    /// Lease ids are `epoch << 32 | n`, so a restarted server numbers its leases apart from an
+    /// earlier start's; an outcome under any lease of its trial that the server signed (in this
+    /// start or an earlier one) is accepted while the trial is pending.
     epoch: u64,
     next_lease: u64,
     unattributed: TrialCounters,
