@@ -19,8 +19,9 @@ import os
 import socket
 import subprocess
 import sys
+import signal
 import tempfile
-import time
+import threading
 
 import zenoh
 
@@ -72,7 +73,9 @@ def run_trial(binary, trial, skill):
     if trial.get("time_exponent") is not None:
         command += ["--time-exponent", repr(trial["time_exponent"])]
     try:
-        done = subprocess.run(command, capture_output=True, text=True, check=True)
+        # In a session of its own: a Ctrl-C at the terminal is this agent's to handle (it lets
+        # the rollout in hand finish), not the rollout's.
+        done = subprocess.run(command, capture_output=True, text=True, check=True, start_new_session=True)
     finally:
         os.unlink(f.name)
     return json.loads(done.stdout)
@@ -94,47 +97,82 @@ def main():
     conf.insert_json5("connect/timeout_ms", "-1")  # wait for a server that is not up yet
     # The rollouts are the binary's: its build ({"version", "target"}) goes in every request, so
     # the server audits this agent at its own rate, not at the rate of another build.
-    build = json.loads(subprocess.run([args.rollout_binary, "build"], capture_output=True, text=True,
-                                      check=True).stdout)
+    try:
+        build = json.loads(subprocess.run([args.rollout_binary, "build"], capture_output=True, text=True,
+                                          check=True).stdout)
+    except (OSError, subprocess.CalledProcessError, ValueError) as e:
+        sys.exit(f"python_agent.py: cannot run {args.rollout_binary!r} build ({e}): put pushoff-agent on PATH "
+                 "or give its path with --rollout-binary")
     request = json.dumps({"schema_version": LEASE_REQUEST_SCHEMA_VERSION, "agent": args.id,
                           "robots": args.robots.split(","), "max_trials": 1, "build": build})
+    # zenoh.open waits for the server here and a Ctrl-C does not reach Python while it does:
+    # open in a thread, so that a Ctrl-C before the server answers stops at once (no trial in hand).
+    print(f"agent {args.id}: connecting to {args.connect} (waiting for the server if it is not up; Ctrl-C to stop)",
+          flush=True)
+    opened = {}
+
+    def open_session():
+        try:
+            opened["session"] = zenoh.open(conf)
+        except Exception as e:  # noqa: BLE001 (reported below)
+            opened["error"] = e
+
+    opener = threading.Thread(target=open_session, daemon=True)
+    opener.start()
+    try:
+        while opener.is_alive():
+            opener.join(0.2)
+    except KeyboardInterrupt:
+        print(f"agent {args.id}: stopped before the server answered (no trial in hand)", flush=True)
+        os._exit(0)  # the opening thread is still inside zenoh
+    if "error" in opened:
+        sys.exit(f"python_agent.py: cannot open the zenoh session: {opened['error']}")
+    # From here a Ctrl-C (or SIGTERM) lets the trial in hand finish and its outcome go out first;
+    # a second one stops at once.
+    stop = threading.Event()
+
+    def on_signal(signum, frame):
+        if stop.is_set():
+            os._exit(130)
+        stop.set()
+        print("stopping: finishing the trial in hand (a second Ctrl-C stops at once)", file=sys.stderr, flush=True)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     done = 0
-    with zenoh.open(conf) as session:
+    with opened["session"] as session:
         # The server watches this token: if this process dies, its trials go to other agents.
         token = session.liveliness().declare_token(f"{args.prefix}/agent/{args.id}")
         print(f"agent {args.id} working for {args.connect}", flush=True)
-        try:
-            while args.max_trials == 0 or done < args.max_trials:
-                try:
-                    reply = ask(session, f"{args.prefix}/lease/*", payload=request)
-                except RuntimeError as e:
-                    # For example: our liveliness token has not reached the server yet.
-                    print(f"lease refused: {e}", file=sys.stderr)
-                    time.sleep(0.2)
+        while not stop.is_set() and (args.max_trials == 0 or done < args.max_trials):
+            try:
+                reply = ask(session, f"{args.prefix}/lease/*", payload=request)
+            except RuntimeError as e:
+                # For example: our liveliness token has not reached the server yet.
+                print(f"lease refused: {e}", file=sys.stderr)
+                stop.wait(0.2)
+                continue
+            if reply is None:  # no server yet, or it restarts: wait
+                stop.wait(1.0)
+                continue
+            if reply["kind"] == "no_work":
+                if reply["finished"]:
+                    break
+                stop.wait(reply["retry_after_ms"] / 1000.0)
+                continue
+            for trial in reply["trials"]:
+                skill = human_skill(session, args.prefix, trial)
+                if skill is None:  # a newer library: leave the trial, its lease runs out
                     continue
-                if reply is None:  # no server yet, or it restarts: wait
-                    time.sleep(1.0)
-                    continue
-                if reply["kind"] == "no_work":
-                    if reply["finished"]:
-                        break
-                    time.sleep(reply["retry_after_ms"] / 1000.0)
-                    continue
-                for trial in reply["trials"]:
-                    skill = human_skill(session, args.prefix, trial)
-                    if skill is None:  # a newer library: leave the trial, its lease runs out
-                        continue
-                    outcome = run_trial(args.rollout_binary, trial, skill)
-                    # The lease's secret proves the outcome is ours: nobody else can answer for it.
-                    message = {"schema_version": SCHEMA_VERSION, "trial": trial["id"], "lease": trial["lease"],
-                               "agent": args.id, "secret": trial["secret"], "outcome": outcome}
-                    chunk = f"{trial['id']['campaign'].rsplit('/', 1)[1]}~{trial['id']['generation']}~{trial['id']['index']}"
-                    key = f"{args.prefix}/outcome/{trial['robot']}/{condition_name(trial['condition'])}/{chunk}"
-                    session.put(key, json.dumps(message))
-                    done += 1
-                    print(f"{trial['id']['campaign']} {chunk}: cost {outcome['cost_total']:.2f}", flush=True)
-        except KeyboardInterrupt:
-            pass
+                outcome = run_trial(args.rollout_binary, trial, skill)
+                # The lease's secret proves the outcome is ours: nobody else can answer for it.
+                message = {"schema_version": SCHEMA_VERSION, "trial": trial["id"], "lease": trial["lease"],
+                           "agent": args.id, "secret": trial["secret"], "outcome": outcome}
+                chunk = f"{trial['id']['campaign'].rsplit('/', 1)[1]}~{trial['id']['generation']}~{trial['id']['index']}"
+                key = f"{args.prefix}/outcome/{trial['robot']}/{condition_name(trial['condition'])}/{chunk}"
+                session.put(key, json.dumps(message))
+                done += 1
+                print(f"{trial['id']['campaign']} {chunk}: cost {outcome['cost_total']:.2f}", flush=True)
         token.undeclare()
     print(f"agent {args.id}: {done} trials run")
 

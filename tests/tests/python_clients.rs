@@ -157,6 +157,40 @@ fn a_python_agent_alone_completes_a_run_equal_to_the_offline_optimisation() {
     );
 }
 
+/// The Python agent started before its server waits for it, and a Ctrl-C (SIGINT) while it
+/// waits stops it at once: it holds no trial.
+#[test]
+fn the_python_agent_waiting_for_its_server_stops_at_the_first_ctrl_c() {
+    let python = python();
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let agent_binary = binary("pushoff-agent");
+    let mut agent = Command::new(&python)
+        .arg(example("python_agent.py"))
+        .args(["--connect", &endpoint, "--id", "py-early", "--rollout-binary"])
+        .arg(&agent_binary)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(agent.try_wait().unwrap().is_none(), "the Python agent did not wait for its server");
+    assert!(Command::new("kill").args(["-INT", &agent.id().to_string()]).status().unwrap().success());
+    let start = std::time::Instant::now();
+    while agent.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(10) {
+            let _ = agent.kill();
+            panic!("the Python agent was still waiting 10 s after Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = agent.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}: {stdout} {}", out.status, String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains(&format!("agent py-early: connecting to {endpoint}")), "{stdout}");
+    assert!(stdout.contains("agent py-early: stopped before the server answered (no trial in hand)"), "{stdout}");
+}
+
 fn trajectory_py(python: &Path, endpoint: &str, args: &[&str]) -> Output {
     Command::new(python).arg(example("trajectory.py")).args(args).args(["--connect", endpoint]).output().unwrap()
 }
