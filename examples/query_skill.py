@@ -36,6 +36,10 @@ if __name__ == "__main__":
     except (RuntimeError, TimeoutError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
+    except zenoh.ZError as e:  # no server there: Zenoh's words, without its source location
+        reason = str(e).split(" at /")[0].strip()
+        print(f"error: no pushoff server answers at {endpoint} ({reason}): is it running there?", file=sys.stderr)
+        sys.exit(1)
     print(json.dumps({
         "robot": answer["robot"],
         "condition": answer["condition"],

@@ -71,6 +71,10 @@ def main():
     except (RuntimeError, TimeoutError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
+    except zenoh.ZError as e:  # no server there: Zenoh's words, without its source location
+        reason = str(e).split(" at /")[0].strip()
+        print(f"error: no pushoff server answers at {args.connect} ({reason}): is it running there?", file=sys.stderr)
+        sys.exit(1)
     if args.csv:
         print_csv(t)
     else:

@@ -157,6 +157,20 @@ fn a_python_agent_alone_completes_a_run_equal_to_the_offline_optimisation() {
     );
 }
 
+/// Both Python clients say in one line that nobody answers at an endpoint without a server.
+#[test]
+fn the_python_clients_say_so_when_no_server_answers() {
+    let python = python();
+    let endpoint = format!("tcp/127.0.0.1:{}", pushoff_proto::net::free_local_port().unwrap());
+    let want = format!("error: no pushoff server answers at {endpoint} (");
+    let out = query_py(&python, &endpoint, "ballbot", "walking", "0", "45");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.starts_with(&want) && !e.contains("Traceback") && !e.contains(".rs:"), "{e}");
+    let out = trajectory_py(&python, &endpoint, &["ballbot", "walking", "0", "45"]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.starts_with(&want) && !e.contains("Traceback") && !e.contains(".rs:"), "{e}");
+}
+
 /// The Python agent started before its server waits for it, and a Ctrl-C (SIGINT) while it
 /// waits stops it at once: it holds no trial.
 #[test]
