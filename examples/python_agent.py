@@ -16,10 +16,10 @@ Stop it with Ctrl-C: the trial in hand is finished and its outcome put first.
 import argparse
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
-import signal
 import tempfile
 import threading
 
