@@ -176,33 +176,25 @@ fn the_python_clients_say_so_when_no_server_answers() {
 #[test]
 fn the_python_agent_waiting_for_its_server_stops_at_the_first_ctrl_c() {
     let python = python();
+    let dir = tempfile::tempdir().unwrap();
     let port = pushoff_proto::net::free_local_port().unwrap();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let agent_binary = binary("pushoff-agent");
-    let mut agent = Command::new(&python)
-        .arg(example("python_agent.py"))
-        .args(["--connect", &endpoint, "--id", "py-early", "--rollout-binary"])
-        .arg(&agent_binary)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let (script, agent_binary) = (example("python_agent.py"), binary("pushoff-agent"));
+    let args = [script.to_str().unwrap(), "--connect", &endpoint, "--id", "py-early"];
+    let mut agent = Proc::spawn(
+        &python,
+        &[&args[..], &["--rollout-binary", agent_binary.to_str().unwrap()]].concat(),
+        dir.path(),
+        "py-early",
+    );
     std::thread::sleep(Duration::from_secs(2));
-    assert!(agent.try_wait().unwrap().is_none(), "the Python agent did not wait for its server");
-    assert!(Command::new("kill").args(["-INT", &agent.id().to_string()]).status().unwrap().success());
-    let start = std::time::Instant::now();
-    while agent.try_wait().unwrap().is_none() {
-        if start.elapsed() > Duration::from_secs(10) {
-            let _ = agent.kill();
-            panic!("the Python agent was still waiting 10 s after Ctrl-C");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let out = agent.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}: {stdout} {}", out.status, String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains(&format!("agent py-early: connecting to {endpoint}")), "{stdout}");
-    assert!(stdout.contains("agent py-early: stopped before the server answered (no trial in hand)"), "{stdout}");
+    assert!(agent.running(), "the Python agent did not wait for its server: {}", agent.output());
+    agent.signal("INT");
+    let status = agent.wait_exit(Duration::from_secs(10));
+    let log = agent.output();
+    assert!(status.success(), "{status}: {log}");
+    assert!(log.contains(&format!("agent py-early: connecting to {endpoint}")), "{log}");
+    assert!(log.contains("agent py-early: stopped before the server answered (no trial in hand)"), "{log}");
 }
 
 fn trajectory_py(python: &Path, endpoint: &str, args: &[&str]) -> Output {
