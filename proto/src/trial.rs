@@ -249,6 +249,21 @@ pub struct TrialOutcome {
     pub outcome: RolloutOutcome,
 }
 
+impl TrialOutcome {
+    /// The outcome of `trial` as `agent` puts it: the trial's id, lease and secret, this
+    /// version.
+    pub fn of(trial: &Trial, agent: &str, outcome: RolloutOutcome) -> TrialOutcome {
+        TrialOutcome {
+            schema_version: TRIAL_SCHEMA_VERSION,
+            trial: trial.id.clone(),
+            lease: trial.lease,
+            agent: agent.to_owned(),
+            secret: trial.secret.clone(),
+            outcome,
+        }
+    }
+}
+
 impl crate::Message for TrialOutcome {
     const WHAT: &'static str = "trial outcome";
     const SCHEMA_VERSION: u32 = TRIAL_SCHEMA_VERSION;

@@ -88,15 +88,7 @@ fn trials(reply: Result<LeaseReply, LeaseRefusal>) -> Vec<Trial> {
 }
 
 fn payload(t: &Trial, agent: &str, outcome: RolloutOutcome) -> (String, Vec<u8>) {
-    let m = TrialOutcome {
-        schema_version: TRIAL_SCHEMA_VERSION,
-        trial: t.id.clone(),
-        lease: t.lease,
-        agent: agent.into(),
-        secret: t.secret.clone(),
-        outcome,
-    };
-    (keys::outcome_key("p", &t.id), m.to_json())
+    (keys::outcome_key("p", &t.id), TrialOutcome::of(t, agent, outcome).to_json())
 }
 
 /// Runs the broker to its end with one agent, telling each leased batch in reverse order.

@@ -17,8 +17,8 @@ use std::time::Duration;
 
 use pushoff_proto::net::{CommonArgs, NetError, zenoh_message};
 use pushoff_proto::{
-    ConditionSkill, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError, RobotFiles, SkillAnswer,
-    TRIAL_SCHEMA_VERSION, Trial, TrialOutcome, keys,
+    ConditionSkill, ErrorAnswer, LeaseReply, LeaseRequest, Message, ProtoError, RobotFiles, SkillAnswer, Trial,
+    TrialOutcome, keys,
 };
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -224,14 +224,7 @@ impl Shared {
                 crate::EvaluateOptions { approaches: Some(&self.options.approaches), ..Default::default() },
             ),
         };
-        let message = TrialOutcome {
-            schema_version: TRIAL_SCHEMA_VERSION,
-            trial: trial.id.clone(),
-            lease: trial.lease,
-            agent: self.options.id.clone(),
-            secret: trial.secret.clone(),
-            outcome,
-        };
+        let message = TrialOutcome::of(trial, &self.options.id, outcome);
         let rolled = started.elapsed();
         let key = keys::outcome_key(&self.prefix, &trial.id);
         let put_at = std::time::Instant::now();

@@ -133,14 +133,7 @@ fn fake_agent(endpoint: &str, id: &str, work: Duration, stop: &AtomicBool, done:
                 first_contact_s: Some(0.5),
                 ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k)
             };
-            let m = TrialOutcome {
-                schema_version: TRIAL_SCHEMA_VERSION,
-                trial: t.id.clone(),
-                lease: t.lease,
-                agent: id.to_owned(),
-                secret: t.secret.clone(),
-                outcome,
-            };
+            let m = TrialOutcome::of(&t, id, outcome);
             session.put(keys::outcome_key("pushoff", &t.id), m.to_json()).wait().map_err(|e| e.to_string())?;
             done.fetch_add(1, Ordering::Relaxed);
         }

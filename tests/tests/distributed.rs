@@ -10,9 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 use std::time::Duration;
 
-use pushoff_proto::{
-    LeaseReply, LeaseRequest, Message as _, RolloutOutcome, RunSummary, TRIAL_SCHEMA_VERSION, TrialOutcome, keys,
-};
+use pushoff_proto::{LeaseReply, LeaseRequest, Message as _, RolloutOutcome, RunSummary, TrialOutcome, keys};
 use pushoff_tests::{Probe, Proc, binary, wait_for};
 use zenoh::Wait;
 
@@ -317,14 +315,7 @@ fn forge(endpoint: &str) -> (u64, String) {
                 steps: 2500,
                 ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k)
             };
-            let m = TrialOutcome {
-                schema_version: TRIAL_SCHEMA_VERSION,
-                trial: t.id.clone(),
-                lease: t.lease,
-                agent: "forger".into(),
-                secret: t.secret.clone(),
-                outcome,
-            };
+            let m = TrialOutcome::of(&t, "forger", outcome);
             probe.session.put(keys::outcome_key("pushoff", &t.id), m.to_json()).wait().unwrap();
             put += 1;
         }
@@ -489,18 +480,6 @@ fn lease_error(probe: &Probe, key: &str, agent: &str) -> Option<String> {
     Some(pushoff_proto::ErrorAnswer::from_json(&err).map_or_else(|e| e.to_string(), |a| a.error))
 }
 
-/// The outcome of trial `t` as `agent` puts it, with `t`'s lease and secret.
-fn signed(t: &pushoff_proto::Trial, agent: &str, outcome: RolloutOutcome) -> TrialOutcome {
-    TrialOutcome {
-        schema_version: TRIAL_SCHEMA_VERSION,
-        trial: t.id.clone(),
-        lease: t.lease,
-        agent: agent.into(),
-        secret: t.secret.clone(),
-        outcome,
-    }
-}
-
 /// A failed rollout of trial `t` (no contact): its documented finite cost and flags.
 fn failed_rollout(t: &pushoff_proto::Trial) -> RolloutOutcome {
     RolloutOutcome { steps: 3001, ..RolloutOutcome::failed(&t.robot, t.condition, t.phi_deg, t.inv_k) }
@@ -521,7 +500,7 @@ fn a_late_outcome_under_a_lease_that_ran_out_wins_over_the_reissue() {
     let (again, _token2) = lease_one(&probe);
     assert_eq!(again.id, first.id, "the trial given back is leased first");
     assert_ne!(again.lease, first.lease);
-    let outcome = |t: &pushoff_proto::Trial| signed(t, "tester", failed_rollout(t));
+    let outcome = |t: &pushoff_proto::Trial| TrialOutcome::of(t, "tester", failed_rollout(t));
     // The outcome under the lease that ran out is the first: it wins.
     probe.session.put(keys::outcome_key("pushoff", &first.id), outcome(&first).to_json()).wait().unwrap();
     let s = wait_for(LONG, "the late outcome accepted", &[&server], || {
@@ -553,7 +532,7 @@ fn refused_outcomes_are_counted_by_kind_and_change_no_campaign() {
     let (t, _token) = lease_one(&probe);
     let put = |key: &str, bytes: Vec<u8>| probe.session.put(key, bytes).wait().unwrap();
     let key = keys::outcome_key("pushoff", &t.id);
-    let good = |agent: &str, outcome: RolloutOutcome| signed(&t, agent, outcome);
+    let good = |agent: &str, outcome: RolloutOutcome| TrialOutcome::of(&t, agent, outcome);
     // A failed rollout (no contact) carries its documented finite cost and flags: not refused.
     let failed = failed_rollout(&t);
     let mut nan = failed.clone();
