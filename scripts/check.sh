@@ -3,10 +3,25 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
-cargo clippy --workspace --all-targets -- -D warnings
+# Clippy lints our crates while the tests build: clippy-driver is the compiler of the workspace's
+# own crates (RUSTC_WORKSPACE_WRAPPER, what `cargo clippy` sets) and the dependencies are built
+# once, by rustc, for the tests. `cargo clippy --workspace --all-targets -- -D warnings` gives the
+# same findings but type-checks every dependency a second time first (3 min 50 s of a cold check
+# on 2 cores, 2026-12-23). CLIPPY_ARGS is how `cargo clippy` hands `-- -D warnings` to the driver.
+CLIPPY_DRIVER="$(rustc --print sysroot)/bin/clippy-driver"
+if [[ ! -x "$CLIPPY_DRIVER" ]]; then
+  echo "check.sh: $CLIPPY_DRIVER is missing: rustup component add clippy" >&2
+  exit 1
+fi
+export RUSTC_WORKSPACE_WRAPPER="$CLIPPY_DRIVER"
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+# Every target (libraries, binaries, tests, benches, examples), built and linted.
+cargo test --workspace --all-targets --no-run
 # The optimisation core builds without the simulator (DESIGN: campaigns, broker and store are
-# the simulator's clients through one evaluator interface, never its dependants).
-cargo clippy -p pushoff-server --lib --no-default-features -- -D warnings
+# the simulator's clients through one evaluator interface, never its dependants): the server's
+# library without its `sim` feature, so without the pushoff-sim dependency. pushoff-sim is built
+# beside it only so that the dependencies' features are the workspace's and nothing is rebuilt.
+cargo test -p pushoff-server -p pushoff-sim --no-default-features --lib --no-run
 # The Python examples are tested with the Python Zenoh binding of the workspace's zenoh
 # (tests/tests/python_clients.rs), in a virtual environment of its own under target/.
 # The live view is tested with a Python WebSocket client (tests/tests/live_view.rs).
