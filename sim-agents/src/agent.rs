@@ -66,6 +66,12 @@ pub struct AgentStats {
     pub trials: AtomicU64,
     /// Lease requests that got no answer (server down or unreachable).
     pub unanswered: AtomicU64,
+    /// Lease requests the server answered with no work (nothing to run now).
+    pub no_work: AtomicU64,
+    /// The last of those said every campaign has finished.
+    pub finished: std::sync::atomic::AtomicBool,
+    /// Lease requests the server refused (an error reply).
+    pub refused: AtomicU64,
     /// Trials given up (their robot or skill could not be fetched).
     pub given_up: AtomicU64,
     /// Robots fetched from the server.
@@ -279,6 +285,7 @@ impl Shared {
                     // A token declared a moment ago may not have reached the server yet: the
                     // first refusals are asked again soon, then every 2 s.
                     tracing::warn!("the server refused a lease request: {e}");
+                    self.stats.refused.fetch_add(1, Ordering::Relaxed);
                     self.pause(backoff);
                     backoff = (backoff * 2).min(Duration::from_secs(2));
                     continue;
@@ -291,7 +298,9 @@ impl Shared {
                     self.stats.protocol_us.fetch_add(micros(waited.elapsed()), Ordering::Relaxed);
                     held.extend(trials);
                 }
-                Ok(LeaseReply::NoWork { retry_after_ms, .. }) => {
+                Ok(LeaseReply::NoWork { retry_after_ms, finished, .. }) => {
+                    self.stats.finished.store(finished, Ordering::Relaxed);
+                    self.stats.no_work.fetch_add(1, Ordering::Relaxed);
                     self.pause(Duration::from_millis(retry_after_ms.clamp(10, 10_000)));
                 }
                 Err(e) => {
