@@ -22,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 
 import zenoh
 
@@ -144,6 +145,7 @@ def main():
         # The server watches this token: if this process dies, its trials go to other agents.
         token = session.liveliness().declare_token(f"{args.prefix}/agent/{args.id}")
         print(f"agent {args.id} working for {args.connect}", flush=True)
+        answered_at, said = time.monotonic(), False
         while not stop.is_set() and (args.max_trials == 0 or done < args.max_trials):
             try:
                 reply = ask(session, f"{args.prefix}/lease/*", payload=request)
@@ -153,8 +155,13 @@ def main():
                 stop.wait(0.2)
                 continue
             if reply is None:  # no server yet, or it restarts: wait
+                if not said and time.monotonic() - answered_at >= 10:
+                    print(f"agent {args.id}: no answer to its lease requests for 10 s: is `pushoff-server run` "
+                          f"serving at {args.connect}? (`pushoff-server serve` hands out no trials)", flush=True)
+                    said = True
                 stop.wait(1.0)
                 continue
+            answered_at, said = time.monotonic(), False
             if reply["kind"] == "no_work":
                 if reply["finished"]:
                     break

@@ -3,7 +3,7 @@
 //! client `examples/query_skill.py` gets what the Rust client gets and the server's refusals,
 //! `examples/trajectory.py` gets the trajectories the Rust client gets (on and off the grid, a
 //! speed in m/s, a rate) and the refusals of bad rates, frames and speeds, and the agent `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals
-//! the offline optimisation's.
+//! the offline optimisation's, and says so when its server hands out no trials.
 //!
 //! The interpreter is `$PUSHOFF_PYTHON`, else `target/python/bin/python3` (the virtual
 //! environment `scripts/check.sh` makes), else `python3`; without `import zenoh` the tests fail
@@ -195,6 +195,38 @@ fn the_python_agent_waiting_for_its_server_stops_at_the_first_ctrl_c() {
     assert!(status.success(), "{status}: {log}");
     assert!(log.contains(&format!("agent py-early: connecting to {endpoint}")), "{log}");
     assert!(log.contains("agent py-early: stopped before the server answered (no trial in hand)"), "{log}");
+}
+
+#[test]
+fn the_python_agent_of_a_server_that_hands_out_no_trials_says_so() {
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let (server, endpoint) = serve(dir.path());
+    let (script, agent_binary) = (example("python_agent.py"), binary("pushoff-agent"));
+    let args = [script.to_str().unwrap(), "--connect", &endpoint, "--id", "py-lonely"];
+    let mut agent = Proc::spawn(
+        &python,
+        &[&args[..], &["--rollout-binary", agent_binary.to_str().unwrap()]].concat(),
+        dir.path(),
+        "py-lonely",
+    );
+    let said =
+        wait_for(Duration::from_secs(40), "the Python agent saying why it has no trial", &[&agent, &server], || {
+            agent.output().lines().find(|l| l.contains("no answer to its lease requests")).map(str::to_owned)
+        });
+    assert_eq!(
+        said,
+        format!(
+            "agent py-lonely: no answer to its lease requests for 10 s: is `pushoff-server run` serving at {endpoint}? \
+             (`pushoff-server serve` hands out no trials)"
+        )
+    );
+    agent.signal("INT");
+    let status = agent.wait_exit(Duration::from_secs(10));
+    let log = agent.output();
+    assert!(status.success(), "{status}: {log}");
+    assert_eq!(log.matches("no answer to its lease requests").count(), 1, "said once: {log}");
+    assert!(log.contains("agent py-lonely: 0 trials run"), "{log}");
 }
 
 fn trajectory_py(python: &Path, endpoint: &str, args: &[&str]) -> Output {
