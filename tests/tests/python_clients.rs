@@ -173,20 +173,22 @@ fn the_python_clients_say_so_when_no_server_answers() {
 
 /// The Python agent started before its server waits for it, and a Ctrl-C (SIGINT) while it
 /// waits stops it at once: it holds no trial.
+/// `examples/python_agent.py` as agent `id` of the server at `endpoint`, rolling out with the
+/// built `pushoff-agent`.
+fn python_agent(python: &Path, endpoint: &str, id: &str, dir: &Path) -> Proc {
+    let (script, rollout) = (example("python_agent.py"), binary("pushoff-agent"));
+    let args =
+        [script.to_str().unwrap(), "--connect", endpoint, "--id", id, "--rollout-binary", rollout.to_str().unwrap()];
+    Proc::spawn(python, &args, dir, id)
+}
+
 #[test]
 fn the_python_agent_waiting_for_its_server_stops_at_the_first_ctrl_c() {
     let python = python();
     let dir = tempfile::tempdir().unwrap();
     let port = pushoff_proto::net::free_local_port().unwrap();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let (script, agent_binary) = (example("python_agent.py"), binary("pushoff-agent"));
-    let args = [script.to_str().unwrap(), "--connect", &endpoint, "--id", "py-early"];
-    let mut agent = Proc::spawn(
-        &python,
-        &[&args[..], &["--rollout-binary", agent_binary.to_str().unwrap()]].concat(),
-        dir.path(),
-        "py-early",
-    );
+    let mut agent = python_agent(&python, &endpoint, "py-early", dir.path());
     std::thread::sleep(Duration::from_secs(2));
     assert!(agent.running(), "the Python agent did not wait for its server: {}", agent.output());
     agent.signal("INT");
@@ -202,14 +204,7 @@ fn the_python_agent_of_a_server_that_hands_out_no_trials_says_so() {
     let python = python();
     let dir = tempfile::tempdir().unwrap();
     let (server, endpoint) = serve(dir.path());
-    let (script, agent_binary) = (example("python_agent.py"), binary("pushoff-agent"));
-    let args = [script.to_str().unwrap(), "--connect", &endpoint, "--id", "py-lonely"];
-    let mut agent = Proc::spawn(
-        &python,
-        &[&args[..], &["--rollout-binary", agent_binary.to_str().unwrap()]].concat(),
-        dir.path(),
-        "py-lonely",
-    );
+    let mut agent = python_agent(&python, &endpoint, "py-lonely", dir.path());
     let said =
         wait_for(Duration::from_secs(40), "the Python agent saying why it has no trial", &[&agent, &server], || {
             agent.output().lines().find(|l| l.contains("no answer to its lease requests")).map(str::to_owned)
