@@ -10,7 +10,10 @@ cargo fmt --all -- --check
 # on 2 cores, 2026-12-23). CLIPPY_ARGS is how `cargo clippy` hands `-- -D warnings` to the driver.
 CLIPPY_DRIVER="$(rustc --print sysroot)/bin/clippy-driver"
 if [[ ! -x "$CLIPPY_DRIVER" ]]; then
-  echo "check.sh: $CLIPPY_DRIVER is missing: rustup component add clippy" >&2
+  CLIPPY_DRIVER="$(command -v clippy-driver || true)"
+fi
+if [[ -z "$CLIPPY_DRIVER" ]]; then
+  echo "check.sh: no clippy-driver beside rustc ($(rustc --print sysroot)/bin) or on PATH: rustup component add clippy" >&2
   exit 1
 fi
 export RUSTC_WORKSPACE_WRAPPER="$CLIPPY_DRIVER"
