@@ -76,12 +76,12 @@ pub(crate) fn agent(args: &AgentArgs) -> anyhow::Result<()> {
     let plural = if workers == 1 { "" } else { "s" };
     outln!("agent {id}: {workers} worker{plural}, server {endpoint}; Ctrl-C to stop");
     let stats = running.stats.clone();
-    let started = std::time::Instant::now();
+    let running_since = std::time::Instant::now();
     let mut narrator = Narrator::new(0.0);
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(std::time::Duration::from_millis(100));
         if let Some(line) =
-            narrator.line(started.elapsed().as_secs_f64(), Seen::of(&stats), &endpoint, &args.net.prefix)
+            narrator.line(running_since.elapsed().as_secs_f64(), Seen::of(&stats), &endpoint, &args.net.prefix)
         {
             outln!("agent {id}: {line}");
         }
@@ -103,11 +103,11 @@ const QUIET_S: f64 = 10.0;
 /// How often a working agent says how many trials it has run, s.
 const REPORT_EVERY_S: f64 = 60.0;
 
-/// An agent's counters at one moment.
+/// An agent's counters at one moment (what the narrator tells apart: a lease request with no
+/// answer at all is what is left when none of these moved).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Seen {
     trials: u64,
-    unanswered: u64,
     no_work: u64,
     refused: u64,
     finished: bool,
@@ -118,7 +118,6 @@ impl Seen {
         use std::sync::atomic::Ordering::Relaxed;
         Seen {
             trials: stats.trials.load(Relaxed),
-            unanswered: stats.unanswered.load(Relaxed),
             no_work: stats.no_work.load(Relaxed),
             refused: stats.refused.load(Relaxed),
             finished: stats.finished.load(Relaxed),
@@ -209,8 +208,8 @@ mod tests {
 
     #[test]
     fn a_quiet_agent_says_why_once_and_when_trials_come_again() {
-        let none = Seen { unanswered: 4, ..Seen::default() };
-        let said = lines(&[(5.0, none), (9.9, none), (10.0, none), (30.0, Seen { unanswered: 9, ..none })]);
+        let none = Seen::default();
+        let said = lines(&[(5.0, none), (9.9, none), (10.0, none), (30.0, none)]);
         assert_eq!(said.len(), 1, "{said:?}");
         assert_eq!(said[0].0, 10.0);
         assert!(said[0].1.contains("no answer to its lease requests for 10 s"), "{said:?}");
