@@ -1454,6 +1454,8 @@ mod cli {
             .unwrap();
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
+        // Every robot is loaded before the table starts: no header of a table that never comes.
+        assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
     }
 
     /// An agent started before its server waits for it, and a Ctrl-C (SIGTERM here) while it

@@ -94,12 +94,13 @@ pub(crate) fn copy_scale(args: &CopyScaleArgs) -> anyhow::Result<()> {
     let (skills, json) = (skills.as_deref(), *json);
     use rayon::prelude::*;
     let lib = shipped::library_file(skills)?;
+    // Every robot is loaded before the table starts, so a broken one is an error alone.
+    let loaded: Vec<_> = robots.iter().map(|name| shipped::robot(name)).collect::<Result<_, _>>()?;
     if !json {
         outln!("| robot | condition | phi | 1/k | c_t | e_p (m) | J (N s) | F+ (N) | contact (s) | push-off |");
         outln!("|---|---|---|---|---|---|---|---|---|---|");
     }
     let mut all = Vec::new();
-    let loaded: Vec<_> = robots.iter().map(|name| shipped::robot(name)).collect::<Result<_, _>>()?;
     for (arg, robot) in robots.iter().zip(loaded) {
         let summary = robot.summary();
         let mut failed = Vec::new();
