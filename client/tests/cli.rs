@@ -199,3 +199,63 @@ fn query_and_trajectory_refuse_bad_speeds_rates_and_frames_before_asking() {
     let e = with("trajectory", &["--speed", "1.6"]);
     assert!(e.contains("cannot open the zenoh session"), "{e}");
 }
+
+/// A real C3D file from `../shared/data/c3d`.
+fn sample_c3d(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c3d").join(name)
+}
+
+/// `inspect-c3d` says what a file holds; with `--map` which labels it lacks (failing then);
+/// `--draft-map` prints a map on standard output and nothing else; `import-c3d`'s missing-label
+/// error points at `inspect-c3d`.
+#[test]
+fn inspect_c3d_describes_a_file_checks_a_map_and_drafts_one() {
+    let file = sample_c3d("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d");
+    let out = pushoff().arg("inspect-c3d").arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "493 frames at 100 Hz (4.93 s), 171 points in \"mm\", 6 analog channels at 1000 Hz, 1 force platform\n"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("\"LHJC_CGM_2.4\"") && text.contains("analog: \"Force.Fx1\""), "{text}");
+    assert!(text.contains("platform 1: TYPE-2, analog channels [1, 2, 3, 4, 5, 6], peak |Fz| 1034.8 N"), "{text}");
+
+    let pig = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/label-maps/plug-in-gait.toml");
+    let out = pushoff().arg("inspect-c3d").arg(&file).arg("--map").arg(&pig).output().unwrap();
+    assert!(!out.status.success());
+    let (text, err) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("  RHand = \"RFIN\": the file lacks \"RFIN\"\n"), "{text}");
+    assert!(text.contains("  RKnee = \"RKNE\": found\n"), "{text}");
+    assert!(
+        err.contains("plug-in-gait.toml does not fit") && err.contains("16 labels missing, 0 joints unmapped"),
+        "{err}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = pushoff().arg("inspect-c3d").arg(&file).arg("--draft-map").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let draft = dir.path().join("draft.toml");
+    std::fs::write(&draft, &out.stdout).unwrap();
+    let map = pushoff_skill::LabelMap::load(&draft).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(map.joints["RAnkle"], ["RAJC_CGM_2.4"]);
+    let out = pushoff().arg("inspect-c3d").arg(&file).arg("--map").arg(&draft).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("0 labels missing, 10 joints unmapped, 0 wall problems"), "{err}");
+
+    let out = pushoff()
+        .arg("import-c3d")
+        .arg(&file)
+        .arg("--map")
+        .arg(&pig)
+        .arg("--out")
+        .arg(dir.path().join("x.mcap"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("POINT:LABELS has no \"LFHD\""), "{err}");
+    assert!(err.contains("`pushoff inspect-c3d ") && err.contains("lists the file's labels beside the map's"), "{err}");
+    assert!(!dir.path().join("x.mcap").exists());
+}

@@ -186,8 +186,14 @@ pub fn targets(corpus: Option<&Path>, scratch: &Path) -> std::io::Result<Vec<Tar
             seeds: Vec::new(),
             run: Box::new(move |b| {
                 if std::fs::write(&c3d_file, b).is_ok() {
-                    let _ = pushoff_skill::inspect_c3d(&c3d_file);
+                    let info = pushoff_skill::inspect_c3d(&c3d_file);
+                    if let Ok(info) = &info {
+                        let _ = pushoff_skill::draft_label_map(info, "fuzz.c3d");
+                    }
                     if let Ok(map) = pushoff_skill::LabelMap::load(&map_file) {
+                        if let Ok(info) = &info {
+                            let _ = pushoff_skill::fit_label_map(info, &map);
+                        }
                         let _ = pushoff_skill::import_c3d(&c3d_file, &map, &map_file);
                     }
                 }

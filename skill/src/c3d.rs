@@ -66,8 +66,33 @@ pub struct C3dInfo {
     pub analog_rate_hz: f64,
     /// Number of analog channels.
     pub n_analog: usize,
+    /// Analog channel labels (as many as channels; a channel without a label is empty).
+    pub analog_labels: Vec<String>,
     /// Force platforms.
     pub platforms: Vec<PlatformInfo>,
+}
+
+impl C3dInfo {
+    /// The file in one line: frames, rates, points, units, analog channels, platforms.
+    pub fn summary(&self) -> String {
+        let duration = if self.point_rate_hz > 0.0 { self.frames as f64 / self.point_rate_hz } else { f64::NAN };
+        let plural = |n: usize, one: &str| if n == 1 { format!("1 {one}") } else { format!("{n} {one}s") };
+        format!(
+            "{} at {} Hz ({duration:.2} s), {} in {:?}, {} at {} Hz, {}",
+            plural(self.frames, "frame"),
+            rate(self.point_rate_hz),
+            plural(self.n_points, "point"),
+            self.point_units,
+            plural(self.n_analog, "analog channel"),
+            rate(self.analog_rate_hz),
+            plural(self.platforms.len(), "force platform")
+        )
+    }
+}
+
+/// A rate as read (an f32 in the file) to the millihertz: 65.036, not 65.03642272949219.
+fn rate(hz: f64) -> f64 {
+    (hz * 1000.0).round() / 1000.0
 }
 
 /// One force platform.
@@ -451,10 +476,13 @@ pub fn inspect_c3d(path: &Path) -> Result<C3dInfo, FileError> {
         frames: c.points.rows(),
         point_rate_hz: f64::from(c.points.frame_rate),
         n_points,
-        point_labels: c.points.labels.iter().take(n_points).cloned().collect(),
+        point_labels: c.points.labels.iter().take(n_points).map(|l| l.trim().to_owned()).collect(),
         point_units: c.points.units.iter().collect::<String>().trim().to_owned(),
         analog_rate_hz: f64::from(c.analog.rate),
         n_analog: c.analog.cols(),
+        analog_labels: (0..c.analog.cols())
+            .map(|k| c.analog.labels.get(k).map_or_else(String::new, |l| l.trim().to_owned()))
+            .collect(),
         platforms,
     })
 }
@@ -495,6 +523,14 @@ fn subject_and_condition(map: &LabelMap, map_path: &Path) -> Result<(Subject, Co
     Ok((subject, condition))
 }
 
+/// Of how many joints an import error lists the missing labels by name.
+const MISSING_SHOWN: usize = 6;
+
+/// The column of point `label` (trimmed labels; a label past the points' count names none).
+pub(crate) fn point_index(labels: &[String], n_points: usize, label: &str) -> Option<usize> {
+    labels.iter().position(|l| l == label).filter(|&k| k < n_points)
+}
+
 /// Joint names and, per frame, the joint centres in that order.
 type JointSeries = (Vec<String>, Vec<Vec<[f64; 3]>>);
 
@@ -505,20 +541,49 @@ fn joint_series(path: &Path, c: &C3d, map: &LabelMap, map_path: &Path, ls: f64) 
     let frames = c.points.rows();
     let labels: Vec<String> = c.points.labels.iter().map(|l| l.trim().to_owned()).collect();
     let max_gap = map.max_gap_frames.unwrap_or(10);
-    let mut joint_names = Vec::new();
-    let mut columns: Vec<Vec<[f64; 3]>> = Vec::new();
+    let mut sources_of = Vec::new();
     for j in Joint::ALL {
         let sources = map.joints.get(j.name()).ok_or_else(|| map_err(format!("joints.{} is not mapped", j.name())))?;
         if sources.is_empty() {
             return Err(map_err(format!("joints.{} has no labels", j.name())));
         }
+        sources_of.push((j, sources));
+    }
+    // Every label the map names and the file lacks, in one error: a lab fixes its map once.
+    let missing: Vec<(Joint, Vec<String>)> = sources_of
+        .iter()
+        .map(|(j, sources)| {
+            let lacks = sources
+                .iter()
+                .map(|l| format!("{}{l}", map.label_prefix))
+                .filter(|full| point_index(&labels, c.points.cols(), full).is_none())
+                .map(|full| format!("{full:?}"))
+                .collect();
+            (*j, lacks)
+        })
+        .filter(|(_, lacks): &(Joint, Vec<String>)| !lacks.is_empty())
+        .collect();
+    if !missing.is_empty() {
+        let of: usize = missing.iter().map(|(_, l)| l.len()).sum();
+        let mut shown: Vec<String> = missing
+            .iter()
+            .take(MISSING_SHOWN)
+            .map(|(j, l)| format!("{} (mapped to {})", l.join(", "), j.name()))
+            .collect();
+        if missing.len() > MISSING_SHOWN {
+            shown.push(format!("and those of {} more joints", missing.len() - MISSING_SHOWN));
+        }
+        let what = format!("POINT:LABELS has no {} ({of} labels of the map missing)", shown.join(", "));
+        return Err(content_err(path, what));
+    }
+    let mut joint_names = Vec::new();
+    let mut columns: Vec<Vec<[f64; 3]>> = Vec::new();
+    for (j, sources) in sources_of {
         let mut series = vec![[0.0; 3]; frames];
         for label in sources {
             let full = format!("{}{}", map.label_prefix, label);
-            let k =
-                labels.iter().position(|l| *l == full).filter(|&k| k < c.points.cols()).ok_or_else(|| {
-                    content_err(path, format!("POINT:LABELS has no {full:?} (mapped to {})", j.name()))
-                })?;
+            let k = point_index(&labels, c.points.cols(), &full)
+                .ok_or_else(|| content_err(path, format!("POINT:LABELS has no {full:?} (mapped to {})", j.name())))?;
             let mut raw: Vec<Option<[f64; 3]>> = (0..frames)
                 .map(|f| {
                     let m = &c.points[f][k];

@@ -2,7 +2,9 @@
 //!
 //! - [`Recording`]: joint centres, wall wrench, rates, subject, condition, wall pose. Made by
 //!   [`synthesize_study`] (physically consistent, with [`GroundTruth`]) or [`import_c3d`] (a lab's
-//!   C3D file and a [`LabelMap`]); stored as MCAP by [`write_recording`] / [`read_recording`].
+//!   C3D file and a [`LabelMap`]; [`inspect_c3d`] says what a file holds, [`fit_label_map`]
+//!   which labels of a map it lacks, [`draft_label_map`] drafts a map for it); stored as MCAP by
+//!   [`write_recording`] / [`read_recording`].
 //! - [`MassModel`]: one cylinder per bone with de Leva masses; the body CoM.
 //! - [`analyze`]: CoM, filtered velocity, momentum, contact, J_n, Delta p_tn ([`PushAnalysis`]);
 //!   [`table1`] aggregates per condition (the paper's Table I).
@@ -40,6 +42,7 @@ mod analysis;
 mod blend;
 mod body;
 mod c3d;
+mod c3d_map;
 mod error;
 mod filter;
 mod fit;
@@ -60,6 +63,7 @@ pub use analysis::{
 pub use blend::{blend_skills, blend_weights};
 pub use body::{BONES, Bone, ComMode, Cylinder, DENSITY_KG_PER_M3, Joint, MassModel, SegmentKind, dist};
 pub use c3d::{C3dInfo, ConditionMap, LabelMap, PlatformInfo, SubjectMap, WallMap, import_c3d, inspect_c3d};
+pub use c3d_map::{JointFit, MapFit, draft_label_map, fit_label_map};
 pub use error::{FileError, RecordingError, SettingsError};
 pub use filter::{Butterworth, FilterError, central_difference};
 pub use fit::{FOURIER_W_RANGE, FitError, fit_condition, fit_cubic, fit_fourier3, fit_library};

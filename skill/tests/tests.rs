@@ -427,10 +427,100 @@ mod c3d_files {
         let min_fy = rec.wall.iter().map(|w| w.force_n[1]).fold(f64::INFINITY, f64::min);
         assert!((-1000.0..-400.0).contains(&min_fy), "min Fy {min_fy}");
         // The Plug-in Gait map names the full-body marker set; no sample is a full-body capture,
-        // so a lower-body Vicon file is refused naming the first marker it lacks.
+        // so a lower-body Vicon file is refused naming every marker it lacks, joint by joint.
         let (path, map) = example_map("plug-in-gait.toml");
         let err = import_c3d(&data("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d"), &map, &path).unwrap_err().to_string();
-        assert!(err.contains("POINT:LABELS has no \"LFHD\" (mapped to HeadTop)"), "{err}");
+        assert!(err.contains("POINT:LABELS has no \"LFHD\", \"RFHD\", \"LBHD\", \"RBHD\" (mapped to HeadTop), \"C7\", \"CLAV\" (mapped to Neck)"), "{err}");
+        assert!(err.contains("and those of 4 more joints (16 labels of the map missing)"), "{err}");
+        // The same, joint by joint, from what the file holds: the lower body is there.
+        let fit = fit_label_map(&inspect_c3d(&data("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d")).unwrap(), &map);
+        assert!(!fit.fits());
+        let lacking: Vec<&str> = fit.joints.iter().filter(|j| !j.missing.is_empty()).map(|j| j.joint).collect();
+        assert_eq!(
+            lacking,
+            ["HeadTop", "Neck", "RShoulder", "LShoulder", "RElbow", "LElbow", "RWrist", "LWrist", "RHand", "LHand"]
+        );
+        assert_eq!(fit.joints.iter().map(|j| j.missing.len()).sum::<usize>(), 16);
+        assert!(fit.wall.is_empty(), "{:?}", fit.wall);
+    }
+
+    /// A label map checked against a file without reading its frames: labels with the map's
+    /// prefix, unmapped joints, a platform or analog channels the file does not have.
+    #[test]
+    fn a_label_map_is_checked_against_what_the_file_holds() {
+        let info = inspect_c3d(&data("sample25_analogfpscale03.c3d")).unwrap();
+        let path = Path::new("map.toml");
+        let text = format!("label_prefix = \"IS070607:\"\n{}", map_for(&["LASI", "RASI", "LKNE"], WALL_PLATFORM_2));
+        let fit = fit_label_map(&info, &LabelMap::parse(path, &text).unwrap());
+        assert!(fit.fits(), "{fit:?}");
+        assert_eq!(
+            fit.joints[0].labels.as_deref(),
+            Some(&["IS070607:LASI".to_owned(), "IS070607:RASI".to_owned()][..])
+        );
+        // Without the prefix no label is found; a joint left out is unmapped.
+        let text = map_for(&["LASI", "RASI"], WALL_PLATFORM_2).replace("RHand = ", "# RHand = ");
+        let fit = fit_label_map(&info, &LabelMap::parse(path, &text).unwrap());
+        assert!(!fit.fits());
+        assert!(fit.joints.iter().filter(|j| j.joint != "RHand").all(|j| j.missing.len() == 2), "{fit:?}");
+        assert!(fit.joints.iter().any(|j| j.joint == "RHand" && j.labels.is_none()));
+        // A third platform, and analog channels of which one is not in the file.
+        let text = map_for(&["LASI"], WALL_PLATFORM_2).replace("platform = 2", "platform = 3");
+        let fit = fit_label_map(&info, &LabelMap::parse(path, &text).unwrap());
+        assert_eq!(fit.wall, ["wall.platform = 3, but the file has 2 force platforms"]);
+        let text = map_for(&["LASI"], WALL_PLATFORM_2)
+            .replace("platform = 2", "channels = [\"Fx1\", \"Fy1\", \"Fz1\", \"Mx1\", \"My1\", \"Nope\"]");
+        let fit = fit_label_map(&info, &LabelMap::parse(path, &text).unwrap());
+        assert_eq!(fit.wall, ["ANALOG:LABELS has no \"Nope\" (in wall.channels)"]);
+    }
+
+    /// A drafted map parses, maps what the file's names allow (the subject prefix found, pyCGM2's
+    /// joint centres preferred to markers about the joint), leaves the rest unmapped with a
+    /// comment, and once those are filled in, imports.
+    #[test]
+    fn a_drafted_label_map_maps_what_the_file_names_and_imports_once_completed() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("draft.toml");
+        // pyCGM2's output: the lower body's joint centres, no upper body.
+        let file = data("sample00_Vicon_pyCGM2_CGM24_Walking01.c3d");
+        let info = inspect_c3d(&file).unwrap();
+        let draft = draft_label_map(&info, "walk.c3d");
+        let map = LabelMap::parse(&path, &draft).unwrap_or_else(|e| panic!("{e}\n{draft}"));
+        assert_eq!(map.joints["Pelvis"], ["LHJC_CGM_2.4", "RHJC_CGM_2.4"]);
+        assert_eq!(map.joints["RKnee"], ["RKJC_CGM_2.4"]);
+        assert_eq!(map.joints["RToe"], ["RTOE"]);
+        assert!(!map.joints.contains_key("RHand"), "{draft}");
+        assert!(draft.contains("# RHand = []   # none of RFIN in this file"), "{draft}");
+        assert!(draft.contains("# 10 joints above are not mapped yet"), "{draft}");
+        assert!(draft.contains("#   1: TYPE-2, analog channels [1, 2, 3, 4, 5, 6], peak |Fz| 1035 N"), "{draft}");
+        let fit = fit_label_map(&info, &map);
+        assert!(fit.joints.iter().all(|j| j.missing.is_empty()) && fit.wall.is_empty(), "{fit:?}");
+        let err = import_c3d(&file, &map, &path).unwrap_err().to_string();
+        assert!(err.contains("joints.HeadTop is not mapped"), "{err}");
+        // The upper body filled in (on the pelvis, as the IST example map does) and the wall
+        // set to the floor plate: it imports.
+        let mut text = draft.clone();
+        for j in ["HeadTop", "Neck", "RShoulder", "LShoulder", "RElbow", "LElbow", "RWrist", "LWrist", "RHand", "LHand"]
+        {
+            text = text.replace(&format!("# {j} = []"), &format!("{j} = [\"LASI\"] #"));
+        }
+        let text = text
+            .replace("normal = [0.0, -1.0, 0.0]", "normal = [0.0, 0.0, 1.0]")
+            .replace("max_gap_frames = 10 ", "max_gap_frames = 500");
+        let map = LabelMap::parse(&path, &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert!(fit_label_map(&info, &map).fits());
+        let rec = import_c3d(&file, &map, &path).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(rec.joint_names.len(), 19);
+        // A subject prefix most labels carry is found, and the names matched behind it.
+        let draft = draft_label_map(&inspect_c3d(&data("sample25_analogfpscale03.c3d")).unwrap(), "s25.c3d");
+        let map = LabelMap::parse(&path, &draft).unwrap();
+        assert_eq!(map.label_prefix, "IS070607:");
+        assert_eq!(map.joints["Pelvis"], ["LASI", "RASI", "LPSI", "RPSI"]);
+        assert_eq!(map.wall.platform, Some(1));
+        // A file without a force platform: the wall is left to the user, its analog labels listed.
+        let draft = draft_label_map(&inspect_c3d(&data("sample13_Dance1.c3d")).unwrap(), "dance.c3d");
+        let map = LabelMap::parse(&path, &draft).unwrap();
+        assert_eq!((map.wall.platform, map.wall.channels.as_ref()), (None, None));
+        assert!(draft.contains("# Its analog labels: Channel1, Channel2"), "{draft}");
     }
 
     #[test]

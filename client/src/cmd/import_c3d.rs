@@ -3,7 +3,7 @@
 use pushoff_proto::outln;
 use std::path::Path;
 
-use pushoff_skill::{LabelMap, import_c3d, write_recording};
+use pushoff_skill::{FileError, LabelMap, import_c3d, write_recording};
 
 /// True when `a` and `b` name the same file (both existing), or the same path.
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -23,7 +23,17 @@ pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
         );
     }
     let label_map = LabelMap::load(map)?;
-    let rec = import_c3d(file, &label_map, map)?;
+    let rec = import_c3d(file, &label_map, map).map_err(|e| {
+        if matches!(&e, FileError::C3dContent { what, .. } if what.starts_with("POINT:LABELS has no")) {
+            anyhow::anyhow!(
+                "{e}\n`pushoff inspect-c3d {} --map {}` lists the file's labels beside the map's",
+                file.display(),
+                map.display()
+            )
+        } else {
+            e.into()
+        }
+    })?;
     write_recording(out, &rec, None)?;
     let peak = rec
         .wall

@@ -3,6 +3,7 @@
 mod analyze;
 mod fit;
 mod import_c3d;
+mod inspect_c3d;
 mod query;
 mod study;
 mod synth;
@@ -113,6 +114,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// What a C3D file holds (frames, rates, point and analog labels, force platforms); with
+    /// `--map`, which labels of a label map the file lacks; with `--draft-map`, a first label map
+    /// for the file on standard output.
+    InspectC3d {
+        /// The C3D file.
+        file: PathBuf,
+        /// A label map (TOML) to check against the file: every joint's labels, found or missing,
+        /// and the wall sensor; fails when the map does not fit.
+        #[arg(long, conflicts_with = "draft_map")]
+        map: Option<PathBuf>,
+        /// Print a draft label map for the file (joints mapped from Plug-in Gait and pyCGM2
+        /// names it holds; wall, subject and condition to edit), e.g. `> lab.toml`.
+        #[arg(long)]
+        draft_map: bool,
+    },
     /// The whole offline study in one go: synth, analyze and fit into OUT.
     Study {
         /// Output folder: OUT/recordings, OUT/analysis, OUT/skills.json.
@@ -214,6 +230,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),
         Command::Fit { dir, out, opts } => fit::run(&dir, &out, &opts),
         Command::ImportC3d { file, map, out } => import_c3d::run(&file, &map, &out),
+        Command::InspectC3d { file, map, draft_map } => inspect_c3d::run(&file, map.as_deref(), draft_map),
         Command::Study { out, seed } => study::run(&out, seed),
     }
 }
