@@ -259,3 +259,70 @@ fn inspect_c3d_describes_a_file_checks_a_map_and_drafts_one() {
     assert!(err.contains("`pushoff inspect-c3d ") && err.contains("lists the file's labels beside the map's"), "{err}");
     assert!(!dir.path().join("x.mcap").exists());
 }
+
+/// `import-c3d --trials`: every row of a session's sheet imported with one map, each with its
+/// own subject and condition; a row that fails is named by its line and the others are kept;
+/// two files of one stem are refused before anything is written.
+#[test]
+fn import_c3d_imports_a_trial_sheet_keeping_what_imports() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("session");
+    std::fs::create_dir_all(session.join("day2")).unwrap();
+    let ist = sample_c3d("sample00_IST_Gait_with_EMG.c3d");
+    std::fs::copy(&ist, session.join("ist1.c3d")).unwrap();
+    std::fs::copy(&ist, session.join("day2").join("ist2.c3d")).unwrap();
+    let map = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/label-maps/ist-gait-type4-plate.toml");
+    let sheet = session.join("trials.csv");
+    std::fs::write(
+        &sheet,
+        "file,subject,mass_kg,height_m,sex,condition,repetition,notes\n\
+         ist1.c3d,P07,64.0,1.70,female,walking-0-45,1,\n\
+         day2/ist2.c3d,P07,64.0,1.70,female,jogging-45-90,2,\n\
+         lost.c3d,P08,80,1.80,male,walking-0-30,1,the file went missing\n",
+    )
+    .unwrap();
+    let out_dir = dir.path().join("recordings");
+    let run = |sheet: &std::path::Path| {
+        pushoff()
+            .arg("import-c3d")
+            .arg("--map")
+            .arg(&map)
+            .arg("--trials")
+            .arg(sheet)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap()
+    };
+    let out = run(&sheet);
+    let (text, err) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success());
+    assert!(
+        text.contains("import-c3d: 2 of 3 trials of ") && text.contains("subject P07, condition jogging-45-90"),
+        "{text}"
+    );
+    assert!(err.contains("trials.csv:4: ") && err.contains("lost.c3d"), "{err}");
+    assert!(err.contains("1 of 3 trials failed (lines 4 of "), "{err}");
+    let read = |name: &str| pushoff_skill::read_recording(&out_dir.join(name)).unwrap().0;
+    let (a, b) = (read("ist1.mcap"), read("ist2.mcap"));
+    assert_eq!((a.subject.id.as_str(), a.subject.mass_kg, a.repetition), ("P07", 64.0, 1));
+    assert_eq!(
+        (a.condition.to_string(), b.condition.to_string(), b.repetition),
+        ("walking-0-45".into(), "jogging-45-90".into(), 2)
+    );
+    assert_eq!(std::fs::read_dir(&out_dir).unwrap().count(), 2);
+
+    let twice = session.join("twice.csv");
+    std::fs::write(
+        &twice,
+        "file,subject,mass_kg,height_m,sex,condition,repetition\n\
+         ist1.c3d,P07,64,1.7,female,walking-0-45,1\n\
+         other/ist1.c3d,P07,64,1.7,female,walking-0-45,2\n",
+    )
+    .unwrap();
+    std::fs::remove_dir_all(&out_dir).unwrap();
+    let out = run(&twice);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("lines 2 and 3 would both import into"), "{err}");
+    assert!(!out_dir.exists());
+}

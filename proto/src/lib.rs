@@ -63,6 +63,7 @@ mod robot;
 pub mod secret;
 mod skill;
 pub mod snapshot;
+mod text;
 mod trajectory;
 mod trial;
 mod wire;
@@ -81,6 +82,7 @@ pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,
 };
+pub use text::count;
 pub use trajectory::{
     Approach, FrameInfo, PushTrajectory, TRAJECTORY_MAX_POINTS, TRAJECTORY_RATE_DEFAULT_HZ, TRAJECTORY_RATE_MAX_HZ,
     TRAJECTORY_RATE_MIN_HZ, TRAJECTORY_SCHEMA_VERSION, TrajectoryFrame, TrajectoryParams, TrajectoryPhase,

@@ -724,8 +724,8 @@ pub fn run(
     };
     let endpoint = local_endpoint(&options.net, &config);
     outln!(
-        "run: {} campaigns of {}, serving on {} (prefix {}), state {}",
-        plan.robots.len() * plan.conditions.len(),
+        "run: {} of {}, serving on {} (prefix {}), state {}",
+        pushoff_proto::count(plan.robots.len() * plan.conditions.len(), "campaign"),
         plan.robots.join(", "),
         endpoint.as_deref().unwrap_or("the configured endpoints"),
         options.net.prefix,
@@ -889,8 +889,8 @@ fn finish(
     write_atomic(&options.out.join("run-summary.json"), summary.to_json_pretty().as_bytes())?;
     let t = &summary.trials;
     outln!(
-        "run: {} campaigns done in {wall_s:.0} s -> {}/table3.csv, table3.md, campaigns.json, run-summary.json and {} plots and MCAP files",
-        summary.campaigns,
+        "run: {} done in {wall_s:.0} s -> {}/table3.csv, table3.md, campaigns.json, run-summary.json and {} plots and MCAP files",
+        pushoff_proto::count(summary.campaigns, "campaign"),
         options.out.display(),
         files.len()
     );

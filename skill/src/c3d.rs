@@ -27,13 +27,13 @@
 //! along = [1.0, 0.0, 0.0]         # wall x: along the wall, direction of travel
 //! normal = [0.0, 1.0, 0.0]        # wall y: normal into the room
 //!
-//! [subject]
+//! [subject]                       # optional when a trial sheet gives each trial's (crate::TrialSheet)
 //! id = "P01"
 //! mass_kg = 72.5
 //! height_m = 1.78
 //! sex = "male"
 //!
-//! [condition]
+//! [condition]                     # optional likewise
 //! name = "walking-0-45"
 //! repetition = 1
 //! ```
@@ -42,7 +42,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use c3dio::{C3d, ForcePlatformType};
-use pushoff_proto::{Condition, Subject};
+use pushoff_proto::{Condition, Subject, count};
 use serde::Deserialize;
 
 use crate::body::Joint;
@@ -76,16 +76,15 @@ impl C3dInfo {
     /// The file in one line: frames, rates, points, units, analog channels, platforms.
     pub fn summary(&self) -> String {
         let duration = if self.point_rate_hz > 0.0 { self.frames as f64 / self.point_rate_hz } else { f64::NAN };
-        let plural = |n: usize, one: &str| if n == 1 { format!("1 {one}") } else { format!("{n} {one}s") };
         format!(
             "{} at {} Hz ({duration:.2} s), {} in {:?}, {} at {} Hz, {}",
-            plural(self.frames, "frame"),
+            count(self.frames, "frame"),
             rate(self.point_rate_hz),
-            plural(self.n_points, "point"),
+            count(self.n_points, "point"),
             self.point_units,
-            plural(self.n_analog, "analog channel"),
+            count(self.n_analog, "analog channel"),
             rate(self.analog_rate_hz),
-            plural(self.platforms.len(), "force platform")
+            count(self.platforms.len(), "force platform")
         )
     }
 }
@@ -125,10 +124,12 @@ pub struct LabelMap {
     pub joints: BTreeMap<String, Vec<String>>,
     /// The wall sensor and wall frame.
     pub wall: WallMap,
-    /// Who.
-    pub subject: SubjectMap,
-    /// Which condition.
-    pub condition: ConditionMap,
+    /// Who. Optional in the file: a trial sheet gives each trial's ([`crate::TrialSheet`]).
+    #[serde(default)]
+    pub subject: Option<SubjectMap>,
+    /// Which condition. Optional in the file: a trial sheet gives each trial's.
+    #[serde(default)]
+    pub condition: Option<ConditionMap>,
 }
 
 /// The wall part of a label map.
@@ -507,19 +508,25 @@ fn mat_vec(cols: [[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 /// The subject and condition a label map names, checked.
 fn subject_and_condition(map: &LabelMap, map_path: &Path) -> Result<(Subject, Condition), FileError> {
     let map_err = |why: String| FileError::LabelMap { path: map_path.to_owned(), why };
-    let sex = map
-        .subject
+    let none = |table: &str| {
+        map_err(format!(
+            "the map has no [{table}] table: give one, or import with a trial sheet (`pushoff import-c3d --trials`)"
+        ))
+    };
+    let (Some(subject_map), Some(condition_map)) = (&map.subject, &map.condition) else {
+        return Err(none(if map.subject.is_none() { "subject" } else { "condition" }));
+    };
+    let sex = subject_map
         .sex
         .parse()
-        .map_err(|_| map_err(format!("subject.sex = {:?} must be female or male", map.subject.sex)))?;
-    let mass_kg = map
-        .subject
+        .map_err(|_| map_err(format!("subject.sex = {:?} must be female or male", subject_map.sex)))?;
+    let mass_kg = subject_map
         .mass_kg
         .ok_or_else(|| map_err("subject.mass_kg is not given (C3D files rarely carry it)".into()))?;
-    let subject = Subject { id: map.subject.id.clone(), mass_kg, height_m: map.subject.height_m, sex };
+    let subject = Subject { id: subject_map.id.clone(), mass_kg, height_m: subject_map.height_m, sex };
     subject.validate().map_err(|e| map_err(e.to_string()))?;
     let condition: Condition =
-        map.condition.name.parse().map_err(|e: pushoff_proto::ProtoError| map_err(e.to_string()))?;
+        condition_map.name.parse().map_err(|e: pushoff_proto::ProtoError| map_err(e.to_string()))?;
     Ok((subject, condition))
 }
 
@@ -732,7 +739,7 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
         name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         subject,
         condition,
-        repetition: map.condition.repetition,
+        repetition: map.condition.as_ref().map_or(1, |c| c.repetition),
         source: format!("C3D file {file_name}"),
         world_from_wall,
         mocap_rate_hz: rate,

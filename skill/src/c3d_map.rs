@@ -155,7 +155,8 @@ pub fn draft_label_map(info: &C3dInfo, file: &str) -> String {
         out.push('\n');
     };
     line(&format!("# A draft label map for {file}, made by `pushoff inspect-c3d --draft-map`: check every line,"));
-    line("# edit [wall], [subject] and [condition], then");
+    line("# edit [wall], [subject] and [condition] (or leave those two out and give each trial's in a");
+    line("# trial sheet: `pushoff import-c3d --map THIS.toml --trials trials.csv --out recordings`), then");
     line(&format!("#   pushoff import-c3d {file} --map THIS.toml --out {}.mcap", file.trim_end_matches(".c3d")));
     line("# Format: the module docs of skill/src/c3d.rs (pushoff-skill).");
     line(&format!("# The file: {}.", info.summary()));

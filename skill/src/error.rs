@@ -109,6 +109,16 @@ pub enum FileError {
         /// What is wrong.
         why: String,
     },
+    /// A trial sheet (CSV) with a missing column or a bad field.
+    #[error("{path}:{line}: bad trial sheet: {why}")]
+    TrialSheet {
+        /// The sheet.
+        path: PathBuf,
+        /// The line (1-based).
+        line: usize,
+        /// What is wrong.
+        why: String,
+    },
     /// The recording inside a file is invalid.
     #[error("{path}: {cause}")]
     Recording {

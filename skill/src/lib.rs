@@ -3,7 +3,8 @@
 //! - [`Recording`]: joint centres, wall wrench, rates, subject, condition, wall pose. Made by
 //!   [`synthesize_study`] (physically consistent, with [`GroundTruth`]) or [`import_c3d`] (a lab's
 //!   C3D file and a [`LabelMap`]; [`inspect_c3d`] says what a file holds, [`fit_label_map`]
-//!   which labels of a map it lacks, [`draft_label_map`] drafts a map for it); stored as MCAP by
+//!   which labels of a map it lacks, [`draft_label_map`] drafts a map for it; a [`TrialSheet`]
+//!   says which file is which subject's push, so one map serves a session); stored as MCAP by
 //!   [`write_recording`] / [`read_recording`].
 //! - [`MassModel`]: one cylinder per bone with de Leva masses; the body CoM.
 //! - [`analyze`]: CoM, filtered velocity, momentum, contact, J_n, Delta p_tn ([`PushAnalysis`]);
@@ -56,6 +57,7 @@ pub mod scene;
 pub mod study;
 mod synth;
 mod table;
+mod trials;
 
 pub use analysis::{
     AnalysisSettings, FORCE_SAMPLES_PER_PUSH, PushAnalysis, analyze, conditions_of, mean_std, table1, wrap_deg,
@@ -77,3 +79,4 @@ pub use synth::{
 pub use table::{
     TABLE1_COLUMNS, Table1Row, paper_row, paper_table1, parse_table1, rel_diff_pct, table1_csv, table1_markdown,
 };
+pub use trials::{TRIAL_SHEET_COLUMNS, Trial, TrialSheet};

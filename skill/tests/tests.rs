@@ -444,6 +444,61 @@ mod c3d_files {
         assert!(fit.wall.is_empty(), "{:?}", fit.wall);
     }
 
+    /// A trial sheet gives each trial its subject and condition in place of the map's (which may
+    /// leave them out); its errors name the line and the field.
+    #[test]
+    fn a_trial_sheet_gives_each_import_its_subject_and_condition() {
+        let dir = tempfile::tempdir().unwrap();
+        let sheet_path = dir.path().join("session").join("trials.csv");
+        let text = "# a session\n\nFile,Subject,mass_kg,height_m,sex,condition,repetition,notes\n\
+                    ist.c3d, \"P07\" ,64.0,1.70,female,walking-0-45,2,first try\n\
+                    /data/b.c3d,P08,80,1.8,male,jogging-45-90,1,\n";
+        let sheet = TrialSheet::parse(&sheet_path, text).unwrap();
+        assert_eq!(sheet.trials.len(), 2);
+        let t = &sheet.trials[0];
+        assert_eq!((t.line, t.file.clone()), (4, dir.path().join("session").join("ist.c3d")));
+        assert_eq!((t.subject.id.as_str(), t.subject.mass_kg, t.subject.sex.as_str()), ("P07", Some(64.0), "female"));
+        assert_eq!((t.condition.name.as_str(), t.condition.repetition), ("walking-0-45", 2));
+        assert_eq!(sheet.trials[1].file, PathBuf::from("/data/b.c3d"));
+        // A map without [subject] and [condition] is refused alone, and imports with a trial's.
+        let map_path = dir.path().join("map.toml");
+        let bare = map_for(&["RASI", "LASI", "VSAC"], WALL_PLATFORM_1);
+        let bare = &bare[..bare.find("\n[subject]").unwrap()];
+        let map = LabelMap::parse(&map_path, bare).unwrap();
+        let err = import_c3d(&data("sample00_IST_Gait_with_EMG.c3d"), &map, &map_path).unwrap_err().to_string();
+        assert!(err.contains("the map has no [subject] table") && err.contains("--trials"), "{err}");
+        let rec = import_c3d(&data("sample00_IST_Gait_with_EMG.c3d"), &t.label_map(&map), &map_path).unwrap();
+        assert_eq!((rec.subject.id.as_str(), rec.subject.mass_kg, rec.repetition), ("P07", 64.0, 2));
+        assert_eq!(rec.condition.to_string(), "walking-0-45");
+        // Errors name the line and what is wrong.
+        let header = "file,subject,mass_kg,height_m,sex,condition,repetition\n";
+        for (row, want) in [
+            (
+                "a.c3d,P1,70,1.7,other,walking-0-45,1",
+                "trials.csv:2: bad trial sheet: sex = \"other\" must be female or male",
+            ),
+            ("a.c3d,P1,-70,1.7,male,walking-0-45,1", ":2: bad trial sheet: mass_kg = \"-70\" is not a positive number"),
+            (
+                "a.c3d,P1,70,1.7,male,walking-0-45,0",
+                ":2: bad trial sheet: repetition = \"0\" is not a whole number from 1",
+            ),
+            ("a.c3d,P1,70,1.7,male,sprinting-0-45,1", ":2: bad trial sheet: condition: unknown speed \"sprinting\""),
+            (",P1,70,1.7,male,walking-0-45,1", ":2: bad trial sheet: file is empty"),
+            ("a.c3d,P1,70,1.7", ":2: bad trial sheet: repetition is empty"),
+            ("", ":1: bad trial sheet: no trials below the header"),
+        ] {
+            let err = TrialSheet::parse(&sheet_path, &format!("{header}{row}\n")).unwrap_err().to_string();
+            assert!(err.contains(want), "{row}: {err}");
+        }
+        let err = TrialSheet::parse(&sheet_path, "file,subject,mass_kg\na,b,1\n").unwrap_err().to_string();
+        assert!(
+            err.contains(":1: bad trial sheet: no column \"height_m\" (a trial sheet needs file, subject,"),
+            "{err}"
+        );
+        let err = TrialSheet::parse(&sheet_path, "# nothing\n").unwrap_err().to_string();
+        assert!(err.contains("no header row"), "{err}");
+    }
+
     /// A label map checked against a file without reading its frames: labels with the map's
     /// prefix, unmapped joints, a platform or analog channels the file does not have.
     #[test]

@@ -21,9 +21,9 @@ pub fn write(analyses: &[PushAnalysis], settings: &AnalysisSettings, dir: &Path,
     let start = Instant::now();
     let (rows, figures) = pushoff_skill::study::write_analysis(analyses, settings, dir, out)?;
     outln!(
-        "analyze: {} recordings, {} conditions -> {}/table1.csv, table1.md, pushes.csv and {} figures in plots/ ({:.1} s)",
-        analyses.len(),
-        rows.len(),
+        "analyze: {}, {} -> {}/table1.csv, table1.md, pushes.csv and {} figures in plots/ ({:.1} s)",
+        pushoff_proto::count(analyses.len(), "recording"),
+        pushoff_proto::count(rows.len(), "condition"),
         out.display(),
         figures.len(),
         start.elapsed().as_secs_f64()

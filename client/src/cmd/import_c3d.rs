@@ -3,7 +3,10 @@
 use pushoff_proto::outln;
 use std::path::Path;
 
-use pushoff_skill::{FileError, LabelMap, import_c3d, write_recording};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use pushoff_skill::{FileError, LabelMap, TrialSheet, import_c3d, write_recording};
 
 /// True when `a` and `b` name the same file (both existing), or the same path.
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -16,19 +19,33 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// Imports `file` with `map` into `out`.
 pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
     for (input, what) in [(file, "the C3D file"), (map, "the label map")] {
-        anyhow::ensure!(
-            !same_file(input, out),
-            "--out {} is {what}: importing would overwrite its own input; choose another output file",
-            out.display()
-        );
+        refuse_overwrite(input, what, out)?;
     }
     let label_map = LabelMap::load(map)?;
-    let rec = import_c3d(file, &label_map, map).map_err(|e| {
+    let line = import_one(file, &label_map, map, out)?;
+    outln!("{line}");
+    Ok(())
+}
+
+/// Fails when writing `out` would overwrite `input` (`what` names it).
+fn refuse_overwrite(input: &Path, what: &str, out: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        !same_file(input, out),
+        "--out {} is {what}: importing would overwrite its own input; choose another output file",
+        out.display()
+    );
+    Ok(())
+}
+
+/// Imports one file with a map (read from `map_path`) into `out`; the line saying what it
+/// wrote.
+fn import_one(file: &Path, label_map: &LabelMap, map_path: &Path, out: &Path) -> anyhow::Result<String> {
+    let rec = import_c3d(file, label_map, map_path).map_err(|e| {
         if matches!(&e, FileError::C3dContent { what, .. } if what.starts_with("POINT:LABELS has no")) {
             anyhow::anyhow!(
                 "{e}\n`pushoff inspect-c3d {} --map {}` lists the file's labels beside the map's",
                 file.display(),
-                map.display()
+                map_path.display()
             )
         } else {
             e.into()
@@ -40,7 +57,7 @@ pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
         .iter()
         .map(|w| (w.force_n[0].powi(2) + w.force_n[1].powi(2) + w.force_n[2].powi(2)).sqrt())
         .fold(0.0, f64::max);
-    outln!(
+    Ok(format!(
         "import-c3d: {} -> {}: {} frames at {} Hz, {} joints, {} wall samples at {} Hz (peak |F| {:.1} N), subject {}, condition {}",
         file.display(),
         out.display(),
@@ -52,6 +69,57 @@ pub fn run(file: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
         peak,
         rec.subject.id,
         rec.condition
+    ))
+}
+
+/// Imports every trial of the sheet `sheet` with `map` into the folder `out`, one
+/// `FILE_STEM.mcap` per trial. A trial that fails is reported with its line and the others are
+/// imported; the command fails if any did.
+pub fn run_sheet(sheet: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
+    let label_map = LabelMap::load(map)?;
+    let trials = TrialSheet::load(sheet)?.trials;
+    // One output per trial, named by its file's stem: two files of one stem would overwrite
+    // each other, so that is refused before anything is written.
+    let targets: Vec<PathBuf> = trials
+        .iter()
+        .map(|t| out.join(format!("{}.mcap", t.file.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default())))
+        .collect();
+    let mut first_of: BTreeMap<&Path, usize> = BTreeMap::new();
+    for (t, target) in trials.iter().zip(&targets) {
+        if let Some(first) = first_of.insert(target, t.line) {
+            anyhow::bail!(
+                "{}: lines {first} and {} would both import into {} (their files share a stem)",
+                sheet.display(),
+                t.line,
+                target.display()
+            );
+        }
+        for (input, what) in
+            [(t.file.as_path(), "a trial's C3D file"), (map, "the label map"), (sheet, "the trial sheet")]
+        {
+            refuse_overwrite(input, what, target)?;
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("--out {}: {e}", out.display()))?;
+    let mut failed = Vec::new();
+    for (t, target) in trials.iter().zip(&targets) {
+        match import_one(&t.file, &t.label_map(&label_map), map, target) {
+            Ok(line) => outln!("{line}"),
+            Err(e) => {
+                eprintln!("error: {}:{}: {e:#}", sheet.display(), t.line);
+                failed.push(t.line.to_string());
+            }
+        }
+    }
+    let done = trials.len() - failed.len();
+    outln!("import-c3d: {done} of {} trials of {} imported into {}", trials.len(), sheet.display(), out.display());
+    anyhow::ensure!(
+        failed.is_empty(),
+        "{} of {} trials failed (lines {} of {}, above); the others are imported",
+        failed.len(),
+        trials.len(),
+        failed.join(", "),
+        sheet.display()
     );
     Ok(())
 }

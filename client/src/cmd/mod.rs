@@ -103,16 +103,23 @@ enum Command {
         #[command(flatten)]
         opts: AnalysisOpts,
     },
-    /// Import a C3D file with a label map into a pushoff MCAP recording.
+    /// Import a C3D file with a label map into a pushoff MCAP recording, or every trial of a
+    /// trial sheet (`--trials`) into a folder of them.
     ImportC3d {
-        /// The C3D file.
-        file: PathBuf,
+        /// The C3D file (not with `--trials`).
+        #[arg(required_unless_present = "trials", conflicts_with = "trials")]
+        file: Option<PathBuf>,
         /// Label map (TOML).
         #[arg(long)]
         map: PathBuf,
-        /// Output MCAP file.
+        /// Output MCAP file; with `--trials` a folder, one FILE_STEM.mcap per trial.
         #[arg(long)]
         out: PathBuf,
+        /// A trial sheet (CSV: file, subject, mass_kg, height_m, sex, condition, repetition),
+        /// each row a C3D file (relative to the sheet) and its subject and condition, which
+        /// replace the map's [subject] and [condition].
+        #[arg(long)]
+        trials: Option<PathBuf>,
     },
     /// What a C3D file holds (frames, rates, point and analog labels, force platforms); with
     /// `--map`, which labels of a label map the file lacks; with `--draft-map`, a first label map
@@ -229,7 +236,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Synth { out, seed } => synth::run(&out, seed).map(|_| ()),
         Command::Analyze { dir, out, opts } => analyze::run(&dir, &out, &opts).map(|_| ()),
         Command::Fit { dir, out, opts } => fit::run(&dir, &out, &opts),
-        Command::ImportC3d { file, map, out } => import_c3d::run(&file, &map, &out),
+        Command::ImportC3d { file, map, out, trials } => match (file, trials) {
+            (_, Some(sheet)) => import_c3d::run_sheet(&sheet, &map, &out),
+            (Some(file), None) => import_c3d::run(&file, &map, &out),
+            (None, None) => anyhow::bail!("import-c3d needs a C3D file or --trials SHEET"),
+        },
         Command::InspectC3d { file, map, draft_map } => inspect_c3d::run(&file, map.as_deref(), draft_map),
         Command::Study { out, seed } => study::run(&out, seed),
     }

@@ -126,11 +126,11 @@ pub fn status(net: &CommonArgs, json: bool, timeout: Duration) -> anyhow::Result
     }
     let t = &server.trials;
     outln!(
-        "{} of {} campaigns done, {} rollouts; {} agents alive: {}",
+        "{} of {} done, {}; {} alive: {}",
         server.campaigns_done,
-        server.campaigns,
-        server.evaluations,
-        server.agents.len(),
+        pushoff_proto::count(server.campaigns, "campaign"),
+        pushoff_proto::count(server.evaluations, "rollout"),
+        pushoff_proto::count(server.agents.len(), "agent"),
         server.agents.join(", ")
     );
     outln!(

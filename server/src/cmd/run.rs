@@ -116,10 +116,10 @@ pub(crate) fn run_library(
     let (rows, figures) = pushoff_skill::study::write_analysis(&analyses, &settings, &dir, &out.join("analysis"))?;
     let library = pushoff_skill::study::fit_to(&analyses, &settings, &dir, &out.join("skills.json"))?;
     outln!(
-        "run: {} recordings analysed -> {}/analysis/table1.md ({} conditions, {} figures) and {}/skills.json",
-        analyses.len(),
+        "run: {} analysed -> {}/analysis/table1.md ({}, {} figures) and {}/skills.json",
+        pushoff_proto::count(analyses.len(), "recording"),
         out.display(),
-        rows.len(),
+        pushoff_proto::count(rows.len(), "condition"),
         figures.len(),
         out.display()
     );
