@@ -2,7 +2,7 @@
 
 /// `n` and the noun, plural unless `n` is 1: `count(1, "campaign")` is "1 campaign",
 /// `count(36, "campaign")` "36 campaigns" (nouns of this project take an `s`).
-pub fn count<N: std::fmt::Display + PartialEq + From<u8>>(n: N, noun: &str) -> String {
+pub fn count<N: std::fmt::Display + PartialEq + From<u8> + Copy>(n: N, noun: &str) -> String {
     if n == N::from(1) { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
