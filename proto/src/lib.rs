@@ -82,7 +82,7 @@ pub use skill::{
     ConditionSkill, Cubic, CubicPath, Fourier3, FourierForce, HumanBody, MeanStd, SKILL_LIBRARY_SCHEMA_VERSION,
     SkillLibrary, SkillTargets,
 };
-pub use text::count;
+pub use text::{count, count_as};
 pub use trajectory::{
     Approach, FrameInfo, PushTrajectory, TRAJECTORY_MAX_POINTS, TRAJECTORY_RATE_DEFAULT_HZ, TRAJECTORY_RATE_MAX_HZ,
     TRAJECTORY_RATE_MIN_HZ, TRAJECTORY_SCHEMA_VERSION, TrajectoryFrame, TrajectoryParams, TrajectoryPhase,

@@ -6,6 +6,11 @@ pub fn count<N: std::fmt::Display + PartialEq + From<u8> + Copy>(n: N, noun: &st
     if n == N::from(1) { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
+/// `n` and the noun as `one` or `many`: `count_as(3, "rigid body", "rigid bodies")`.
+pub fn count_as(n: usize, one: &str, many: &str) -> String {
+    if n == 1 { format!("1 {one}") } else { format!("{n} {many}") }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -14,5 +19,7 @@ mod tests {
         assert_eq!(super::count(0_u32, "condition"), "0 conditions");
         assert_eq!(super::count(18_usize, "force platform"), "18 force platforms");
         assert_eq!(super::count(1_u64, "campaign"), "1 campaign");
+        assert_eq!(super::count_as(2, "rigid body", "rigid bodies"), "2 rigid bodies");
+        assert_eq!(super::count_as(1, "rigid body", "rigid bodies"), "1 rigid body");
     }
 }

@@ -43,6 +43,7 @@ mod balance;
 mod ballbot;
 mod control;
 pub mod costs;
+mod describe;
 mod dynamics;
 pub mod live;
 mod mcap_log;
@@ -62,6 +63,7 @@ pub use balance::{BalanceGoal, Balancer, BallbotState, PlanarBallbot};
 pub use ballbot::{BallbotSim, LQR_Q, LQR_R};
 pub use control::{CartesianCommand, CartesianImpedance, Damping, Gains, TASK_INERTIA_RCOND, task_inertia};
 pub use costs::{COST_RATE_HZ, HORIZON_S, SCENE_EVERY_STEPS, TraceSample};
+pub use describe::{ArmJointInfo, ColliderInfo, RobotDescription, describe};
 pub use dynamics::{
     Chain, ChainJoint, JointKind, PosedChain, SpatialInertia, motion_transform, skew, spatial_inertia,
     transform_inertia,

@@ -1,5 +1,6 @@
 //! `pushoff-agent`: runs robot rollouts: as a sim agent of a pushoff server (`run`), one rollout
-//! (`rollout`), the copy-and-scale table (`copy-scale`) and a grid scan of theta (`scan`). Robots are shipped names or robot TOML
+//! (`rollout`), the copy-and-scale table (`copy-scale`), a grid scan of theta (`scan`) and what
+//! the simulator makes of a robot (`describe`). Robots are shipped names or robot TOML
 //! paths; skills the shipped library or `--skills FILE` (an agent gets them from its server).
 
 use std::process::ExitCode;
@@ -39,6 +40,15 @@ enum Command {
     /// least c_t (what CMA-ES looks for) and the least e_p on the grid (what no weighting of the
     /// costs beats there), beside the wall's bound for a hovercraft, and their means.
     Scan(ScanArgs),
+    /// What the simulator makes of a robot: its URDF beside the rapier model built from it
+    /// (rigid bodies after merging, degrees of freedom, every collider and the mesh stand-ins),
+    /// the pushing arm's joints, the other arm and the TOML's settings. The first thing to run on
+    /// a robot of your own, with `copy-scale` after it.
+    Describe {
+        /// Robot: a shipped name (pushbot, ballbot, iiwabot) or the path of a robot TOML.
+        #[arg(long)]
+        robot: String,
+    },
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -51,6 +61,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::CopyScale(args) => copy_scale(&args),
         Command::Scan(args) => scan_command(&args),
+        Command::Describe { robot } => {
+            let robot = pushoff_sim::shipped::robot(&robot)?;
+            print!("{}", pushoff_sim::describe(&robot)?);
+            Ok(())
+        }
     }
 }
 

@@ -219,6 +219,33 @@ mod robots {
         assert!((straight.norm() - 0.804).abs() < 1e-12);
     }
 
+    /// What the simulator makes of each shipped robot: the degrees of freedom its multibody has
+    /// once stepped (a fixed root's free joint gone, locked arms and fixed links merged), its
+    /// colliders and which of them stand in for meshes.
+    #[test]
+    fn describe_counts_what_the_simulator_built() {
+        let pushbot = pushoff_sim::describe(&shipped::robot("pushbot").unwrap()).unwrap();
+        // x, y, yaw and the right arm's two joints; the left arm locked.
+        assert_eq!((pushbot.dofs, pushbot.bodies, pushbot.urdf_links), (5, 4, 10));
+        assert_eq!(pushbot.arm.2.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["r_shoulder", "r_elbow"]);
+        assert!(pushbot.other_arm.starts_with("locked at q = [0.9, -1.2]"), "{}", pushbot.other_arm);
+        assert!(pushbot.colliders.iter().all(|c| !c.mesh_stand_in));
+        // The ball's free joint (6), the drive's spherical joint (3), seven arm joints and the
+        // sprung knob's slide.
+        let ballbot = pushoff_sim::describe(&ballbot()).unwrap();
+        assert_eq!((ballbot.dofs, ballbot.bodies), (17, 10));
+        assert!(ballbot.settings.iter().any(|s| s.starts_with("sprung hand: joint \"r_knob_slide\", 30000 N/m")));
+        let iiwa = pushoff_sim::describe(&shipped::robot("iiwabot").unwrap()).unwrap();
+        assert_eq!((iiwa.dofs, iiwa.other_arm.as_str()), (10, "none"));
+        let stand_ins: Vec<&str> = iiwa.colliders.iter().filter(|c| c.mesh_stand_in).map(|c| c.link.as_str()).collect();
+        assert_eq!(stand_ins, (1..=7).map(|k| format!("lbr_iiwa_link_{k}")).collect::<Vec<_>>());
+        assert!(iiwa.colliders.iter().any(|c| c.link == "knob" && c.shape == "ball r 0.040 m"), "{:?}", iiwa.colliders);
+        let text = iiwa.to_string();
+        assert!(text.contains("in simulation 9 rigid bodies") && text.contains("with 10 degrees of freedom"), "{text}");
+        assert!(text.contains("9 colliders, 7 of them standing in for meshes"), "{text}");
+        assert!(text.contains("  lbr_iiwa_link_6: capsule r 0.020 m, 0.081 m long (for its mesh)\n"), "{text}");
+    }
+
     #[test]
     fn the_shipped_library_says_where_it_came_from_without_a_local_path() {
         let lib = shipped::library().unwrap();
@@ -1433,6 +1460,7 @@ mod hostile_robots {
 }
 
 mod cli {
+    use super::robots_dir;
     use std::process::Command;
 
     #[test]
@@ -1456,6 +1484,28 @@ mod cli {
         assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
         // Every robot is loaded before the table starts: no header of a table that never comes.
         assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_pushoff-agent")).args(["describe", "--robot", "robbie"]).output().unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("unknown robot \"robbie\""), "{e}");
+    }
+
+    /// `describe` of a robot TOML of one's own (a copy of the PushBot under another name).
+    #[test]
+    fn describe_reads_a_robot_of_ones_own() {
+        let dir = tempfile::tempdir().unwrap();
+        let toml = std::fs::read_to_string(robots_dir().join("pushbot.toml")).unwrap();
+        std::fs::write(dir.path().join("mine.toml"), toml.replace("name = \"pushbot\"", "name = \"mine\"")).unwrap();
+        std::fs::copy(robots_dir().join("pushbot.urdf"), dir.path().join("pushbot.urdf")).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+            .args(["describe", "--robot"])
+            .arg(dir.path().join("mine.toml"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.starts_with("robot mine: 0.666 kg\n"), "{text}");
+        assert!(text.contains("pushing arm: \"body\" to \"r_knob\", 2 joints, reach 0.140 m"), "{text}");
     }
 
     /// An agent started before its server waits for it, and a Ctrl-C (SIGTERM here) while it

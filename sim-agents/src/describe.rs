@@ -1,0 +1,257 @@
+//! What the simulator makes of a robot ([`describe`]): its URDF beside the rapier model built
+//! from it (bodies after merging, degrees of freedom, collision shapes and the mesh stand-ins),
+//! the pushing arm's chain and the settings of its TOML. For whoever brings a robot of their own
+//! (`pushoff-agent describe --robot robot.toml`).
+
+use std::fmt;
+
+use rapier3d_f64::prelude::ShapeType;
+
+use crate::platform::{self, Start};
+use crate::robot::Robot;
+use crate::robot_config::{HoldMode, LocomotionModel};
+use crate::world::SimError;
+
+/// One collider of the simulated robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColliderInfo {
+    /// The URDF link it belongs to.
+    pub link: String,
+    /// Its shape in words, with its size (`ball r 0.040 m`, `capsule r 0.061 m, 0.242 m long`).
+    pub shape: String,
+    /// Whether it stands in for a mesh the URDF names (mesh files are not read).
+    pub mesh_stand_in: bool,
+}
+
+/// A joint of the pushing arm's chain, as the controller models it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmJointInfo {
+    /// URDF joint name.
+    pub name: String,
+    /// `revolute` or `prismatic`.
+    pub kind: &'static str,
+    /// Position limits (rad or m; infinite for a continuous joint).
+    pub limits: [f64; 2],
+    /// Largest torque or force (N m or N), as the URDF gives it.
+    pub effort: f64,
+}
+
+/// What the simulator makes of a robot ([`describe`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotDescription {
+    /// The robot's name.
+    pub name: String,
+    /// Total mass, kg.
+    pub total_mass_kg: f64,
+    /// Links and joints of the URDF.
+    pub urdf_links: usize,
+    /// Joints of the URDF (fixed ones included).
+    pub urdf_joints: usize,
+    /// Rigid bodies in simulation (links on fixed or locked joints merged into their parent).
+    pub bodies: usize,
+    /// Degrees of freedom of the simulated multibody (a free or planar root's included).
+    pub dofs: usize,
+    /// The locomotion model in words.
+    pub locomotion: String,
+    /// The pushing arm: base link, end link, its joints base to tip.
+    pub arm: (String, String, Vec<ArmJointInfo>),
+    /// The arm's reach from the shoulder, m.
+    pub reach_m: f64,
+    /// The other arm in words (`none`, `locked at q`, ...).
+    pub other_arm: String,
+    /// Every collider, by link in the simulator's order.
+    pub colliders: Vec<ColliderInfo>,
+    /// Gains, skill bounds and scenario settings in words, one line each.
+    pub settings: Vec<String>,
+}
+
+/// A collider's shape in words.
+fn shape_words(shape: &dyn rapier3d_f64::geometry::Shape) -> String {
+    match shape.shape_type() {
+        ShapeType::Ball => shape.as_ball().map_or_else(|| "ball".into(), |b| format!("ball r {:.3} m", b.radius)),
+        ShapeType::Capsule => shape.as_capsule().map_or_else(
+            || "capsule".into(),
+            |c| format!("capsule r {:.3} m, {:.3} m long", c.radius, c.segment.length() + 2.0 * c.radius),
+        ),
+        ShapeType::Cuboid => shape.as_cuboid().map_or_else(
+            || "box".into(),
+            |c| {
+                let h = c.half_extents;
+                format!("box {:.3} x {:.3} x {:.3} m", 2.0 * h.x, 2.0 * h.y, 2.0 * h.z)
+            },
+        ),
+        ShapeType::Cylinder => shape.as_cylinder().map_or_else(
+            || "cylinder".into(),
+            |c| format!("cylinder r {:.3} m, {:.3} m long", c.radius, 2.0 * c.half_height),
+        ),
+        other => format!("{other:?}").to_lowercase(),
+    }
+}
+
+/// Builds `robot` in a world as a rollout does (standing still, away from any wall) and says
+/// what the simulator made of it.
+pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
+    let platform = platform::build(robot, &Start { y_m: 10.0, heading_rad: 0.0, speed_mps: 0.0 })?;
+    let world = platform.world();
+    let sim = platform.sim();
+    // rapier makes a multibody's root joint free when the multibody is built and fixes it for a
+    // fixed root body at the first step: the count is that of a stepped copy.
+    let mut stepped = crate::world::clone_world(world);
+    stepped.step();
+    let dofs = stepped.multibody_joints.multibodies().map(rapier3d_f64::prelude::Multibody::ndofs).sum();
+    let mesh_links: std::collections::BTreeSet<&str> = robot
+        .urdf
+        .links
+        .iter()
+        .filter(|l| l.collision.iter().any(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. })))
+        .map(|l| l.name.as_str())
+        .collect();
+    let colliders = sim
+        .colliders
+        .iter()
+        .filter_map(|(link, h)| {
+            let c = world.colliders.get(*h)?;
+            Some(ColliderInfo {
+                link: link.clone(),
+                shape: shape_words(c.shape()),
+                mesh_stand_in: mesh_links.contains(link.as_str()) && c.shape().shape_type() == ShapeType::Capsule,
+            })
+        })
+        .collect();
+    let c = &robot.config;
+    let locomotion = match c.locomotion.model {
+        LocomotionModel::Hovercraft => {
+            format!(
+                "hovercraft: planar x, y and a passive yaw on a frictionless floor, root link {:?}",
+                c.locomotion.root_link
+            )
+        }
+        LocomotionModel::Ballbot => format!(
+            "ballbot: a ball on the floor driven through the spherical joint {:?}, root link {:?}, body {:?}",
+            c.locomotion.yaw_joint, c.locomotion.root_link, c.locomotion.body_link
+        ),
+    };
+    let arm = robot
+        .arm
+        .joints
+        .iter()
+        .map(|j| ArmJointInfo {
+            name: j.name.clone(),
+            kind: match j.kind {
+                crate::dynamics::JointKind::Revolute => "revolute",
+                crate::dynamics::JointKind::Prismatic => "prismatic",
+            },
+            limits: j.limits,
+            effort: j.effort,
+        })
+        .collect();
+    let other_arm = match &c.hold {
+        None => "none".to_owned(),
+        Some(h) => {
+            let q: Vec<String> = h.q.iter().map(|v| format!("{v}")).collect();
+            let joints = h.joints.join(", ");
+            match h.mode() {
+                HoldMode::Locked => format!("locked at q = [{}] in simulation: {joints}", q.join(", ")),
+                HoldMode::Pd => format!("joint PD (kp {}, kd {}) at q = [{}]: {joints}", h.kp, h.kd, q.join(", ")),
+                HoldMode::Reflex => format!(
+                    "a second pushing arm following the reflex controller, hand {:?}: {joints}",
+                    h.end_link.as_deref().unwrap_or("?")
+                ),
+            }
+        }
+    };
+    // The TOML's spellings of its enumerations.
+    let spelled = |v: serde_json::Value| v.as_str().map_or_else(|| v.to_string(), str::to_owned);
+    let damping = match c.gains.damping {
+        crate::control::Damping::Hand => "hand",
+        crate::control::Damping::Error => "error",
+    };
+    let g = &c.gains;
+    let mut settings = vec![
+        format!(
+            "gains: kp_x {} N/m, kd_x {} N s/m, kp_q {} N m/rad, kd_q {} N m s/rad, null_space_projection {}, damping {damping:?}",
+            g.kp_x, g.kd_x, g.kp_q, g.kd_q, g.null_space_projection
+        ),
+        format!(
+            "skill: 1/k in [0, {}] m/N, time_exponent {}, force_model {:?}",
+            c.skill.inv_k_max,
+            c.skill.time_exponent,
+            spelled(serde_json::json!(c.skill.force_model))
+        ),
+        format!(
+            "scenario: profile {:?}, wall_friction {}",
+            spelled(serde_json::json!(c.scenario.profile)),
+            c.scenario.wall_friction
+        ),
+    ];
+    if let Some(k) = &c.arm.compliance {
+        settings.push(format!(
+            "sprung hand: joint {:?}, {} N/m, {} N s/m (the controller's model holds it at 0)",
+            k.joint, k.stiffness_n_per_m, k.damping_n_s_per_m
+        ));
+    }
+    Ok(RobotDescription {
+        name: c.name.clone(),
+        total_mass_kg: robot.total_mass_kg,
+        urdf_links: robot.urdf.links.len(),
+        urdf_joints: robot.urdf.joints.len(),
+        bodies: sim.bodies.len(),
+        dofs,
+        locomotion,
+        arm: (c.arm.base_link.clone(), c.arm.end_link.clone(), arm),
+        reach_m: robot.reach_m,
+        other_arm,
+        colliders,
+        settings,
+    })
+}
+
+impl fmt::Display for RobotDescription {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use pushoff_proto::{count, count_as};
+        writeln!(f, "robot {}: {:.3} kg", self.name, self.total_mass_kg)?;
+        writeln!(
+            f,
+            "URDF: {} and {}; in simulation {} ({} merged into a parent over fixed or locked joints, or virtual between joints) with {}",
+            count(self.urdf_links, "link"),
+            count(self.urdf_joints, "joint"),
+            count_as(self.bodies, "rigid body", "rigid bodies"),
+            count(self.urdf_links.saturating_sub(self.bodies), "link"),
+            count_as(self.dofs, "degree of freedom", "degrees of freedom")
+        )?;
+        writeln!(f, "locomotion: {}", self.locomotion)?;
+        let (base, end, joints) = &self.arm;
+        writeln!(f, "pushing arm: {base:?} to {end:?}, {}, reach {:.3} m", count(joints.len(), "joint"), self.reach_m)?;
+        for j in joints {
+            let limits = if j.limits.iter().all(|v| v.is_finite()) {
+                format!("[{}, {}]", j.limits[0], j.limits[1])
+            } else {
+                "none (continuous)".into()
+            };
+            let unit = if j.kind == "revolute" { "N m" } else { "N" };
+            writeln!(f, "  {} ({}): limits {limits}, effort {} {unit}", j.name, j.kind, j.effort)?;
+        }
+        writeln!(f, "other arm: {}", self.other_arm)?;
+        let stand_ins = self.colliders.iter().filter(|c| c.mesh_stand_in).count();
+        writeln!(
+            f,
+            "collision: {}{}",
+            count(self.colliders.len(), "collider"),
+            if stand_ins > 0 {
+                format!(
+                    ", {} of them standing in for meshes (mesh files are not read: a capsule of the link's inertia along its segment)",
+                    stand_ins
+                )
+            } else {
+                String::new()
+            }
+        )?;
+        for c in &self.colliders {
+            writeln!(f, "  {}: {}{}", c.link, c.shape, if c.mesh_stand_in { " (for its mesh)" } else { "" })?;
+        }
+        for s in &self.settings {
+            writeln!(f, "{s}")?;
+        }
+        Ok(())
+    }
+}
