@@ -63,7 +63,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Scan(args) => scan_command(&args),
         Command::Describe { robot } => {
             let robot = pushoff_sim::shipped::robot(&robot)?;
-            print!("{}", pushoff_sim::describe(&robot)?);
+            pushoff_proto::outln!("{}", pushoff_sim::describe(&robot)?.to_string().trim_end_matches('\n'));
             Ok(())
         }
     }

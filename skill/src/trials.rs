@@ -112,18 +112,20 @@ impl TrialSheet {
             let name = cell(condition, "condition")?;
             name.parse::<pushoff_proto::Condition>().map_err(|e| err(line, format!("condition: {e}")))?;
             let sex_text = cell(sex, "sex")?;
-            if !matches!(sex_text, "female" | "male") {
-                return Err(err(line, format!("sex = {sex_text:?} must be female or male")));
-            }
+            let sex_value: pushoff_proto::Sex =
+                sex_text.parse().map_err(|_| err(line, format!("sex = {sex_text:?} must be female or male")))?;
+            let file = base.join(cell(file, "file")?);
+            let (id, mass_kg, height_m) =
+                (cell(subject, "subject")?.to_owned(), number(mass, "mass_kg")?, number(height, "height_m")?);
+            // The subject as the import will check it, so that a bad row stops the sheet before
+            // anything is written.
+            pushoff_proto::Subject { id: id.clone(), mass_kg, height_m, sex: sex_value }
+                .validate()
+                .map_err(|e| err(line, e.to_string()))?;
             trials.push(Trial {
                 line,
-                file: base.join(cell(file, "file")?),
-                subject: SubjectMap {
-                    id: cell(subject, "subject")?.to_owned(),
-                    mass_kg: Some(number(mass, "mass_kg")?),
-                    height_m: number(height, "height_m")?,
-                    sex: sex_text.to_owned(),
-                },
+                file,
+                subject: SubjectMap { id, mass_kg: Some(mass_kg), height_m, sex: sex_text.to_owned() },
                 condition: ConditionMap { name: name.to_owned(), repetition: rep },
             });
         }

@@ -483,6 +483,8 @@ mod c3d_files {
                 ":2: bad trial sheet: repetition = \"0\" is not a whole number from 1",
             ),
             ("a.c3d,P1,70,1.7,male,sprinting-0-45,1", ":2: bad trial sheet: condition: unknown speed \"sprinting\""),
+            // The subject checked as the import checks it: over 500 kg.
+            ("a.c3d,P1,7000,1.7,male,walking-0-45,1", ":2: bad trial sheet: subject.mass_kg = 7000"),
             (",P1,70,1.7,male,walking-0-45,1", ":2: bad trial sheet: file is empty"),
             ("a.c3d,P1,70,1.7", ":2: bad trial sheet: repetition is empty"),
             ("", ":1: bad trial sheet: no trials below the header"),

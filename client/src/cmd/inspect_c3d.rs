@@ -93,7 +93,7 @@ pub fn run(file: &Path, map: Option<&Path>, draft: bool) -> anyhow::Result<()> {
     let info = inspect_c3d(file)?;
     if draft {
         let name = file.file_name().map_or_else(|| file.display().to_string(), |n| n.to_string_lossy().into_owned());
-        print!("{}", draft_label_map(&info, &name));
+        outln!("{}", draft_label_map(&info, &name).trim_end_matches('\n'));
         return Ok(());
     }
     describe(file, &info);
