@@ -22,8 +22,10 @@
 //! - [`LiveView`] ([`live`]): the same channels served live on a Foxglove WebSocket server
 //!   (`--foxglove HOST:PORT`): an agent's rollouts as they run, a server's campaigns.
 //! - [`scan`]: rollouts of a grid of theta, the least c_t and the least e_p on it.
+//! - [`describe`]: what the simulator makes of a robot ([`RobotDescription`]: rigid bodies,
+//!   degrees of freedom, colliders and mesh stand-ins, the arm's joints, the TOML's settings).
 //! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
-//!   `--mcap`), `copy-scale` (the copy-and-scale table) and `scan` (a grid of theta).
+//!   `--mcap`), `copy-scale` (the copy-and-scale table), `scan` (a grid of theta) and `describe`.
 //!
 //! ```
 //! use pushoff_sim::shipped;
