@@ -51,7 +51,7 @@ pub struct BallbotSim {
 }
 
 impl Clone for BallbotSim {
-    /// The Ballbot in a copy of its world ([`clone_world`]): it steps exactly as this one.
+    /// The Ballbot in a copy of its world (`clone_world`): it steps exactly as this one.
     fn clone(&self) -> BallbotSim {
         BallbotSim {
             world: clone_world(&self.world),

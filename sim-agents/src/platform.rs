@@ -19,7 +19,7 @@ pub const FALL_LEAN_RAD: f64 = 0.7;
 
 /// A robot body in its world, as a rollout drives it: body control plus the pushing arm.
 pub trait Platform: Send {
-    /// A copy in a copy of its world ([`crate::world::clone_world`]) that steps exactly as this
+    /// A copy in a copy of its world (`clone_world`) that steps exactly as this
     /// one would (a rollout resumed after its approach, [`crate::Approaches`]).
     fn boxed_clone(&self) -> Box<dyn Platform>;
     /// The physics world.
@@ -127,7 +127,7 @@ impl Hovercraft {
 }
 
 impl Clone for Hovercraft {
-    /// The PushBot in a copy of its world ([`clone_world`]): it steps exactly as this one.
+    /// The PushBot in a copy of its world (`clone_world`): it steps exactly as this one.
     fn clone(&self) -> Hovercraft {
         Hovercraft {
             world: clone_world(&self.world),

@@ -117,7 +117,7 @@ enum Command {
         out: PathBuf,
         /// A trial sheet (CSV: file, subject, mass_kg, height_m, sex, condition, repetition),
         /// each row a C3D file (relative to the sheet) and its subject and condition, which
-        /// replace the map's [subject] and [condition].
+        /// replace the map's `[subject]` and `[condition]`.
         #[arg(long)]
         trials: Option<PathBuf>,
     },
