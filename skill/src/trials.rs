@@ -13,7 +13,8 @@
 //! `condition` is `SPEED-ENTRY-EXIT` (degrees); `repetition` a whole number from 1. Other columns
 //! (notes, dates) are ignored. Fields are separated by commas and trimmed; a field may be wrapped
 //! in double quotes, but may not itself hold a comma. Blank lines and lines starting with `#`
-//! are skipped. Each row's subject and condition replace the label map's `[subject]` and
+//! are skipped; a byte-order mark before the header and Windows line ends are read as a
+//! spreadsheet writes them. Each row's subject and condition replace the label map's `[subject]` and
 //! `[condition]` (which the map may then leave out).
 
 use std::path::{Path, PathBuf};
@@ -68,12 +69,17 @@ impl TrialSheet {
     pub fn parse(path: &Path, text: &str) -> Result<Self, FileError> {
         let err = |line: usize, why: String| FileError::TrialSheet { path: path.to_owned(), line, why };
         let base = path.parent().unwrap_or_else(|| Path::new(""));
+        // A spreadsheet's UTF-8 export may begin with a byte-order mark.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rows = text
             .lines()
             .enumerate()
             .map(|(k, l)| (k + 1, l))
             .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         let (header_line, header) = rows.next().ok_or_else(|| err(1, "no header row (and no trials)".into()))?;
+        if !header.contains(',') && header.contains(';') {
+            return Err(err(header_line, "fields are separated by ';': save the sheet as comma-separated CSV".into()));
+        }
         let names: Vec<&str> = header.split(',').map(field).collect();
         let column = |name: &str| {
             names.iter().position(|n| n.eq_ignore_ascii_case(name)).ok_or_else(|| {

@@ -499,6 +499,12 @@ mod c3d_files {
         );
         let err = TrialSheet::parse(&sheet_path, "# nothing\n").unwrap_err().to_string();
         assert!(err.contains("no header row"), "{err}");
+        // As a spreadsheet exports it: a byte-order mark, Windows line ends; or semicolons.
+        let excel = format!("\u{feff}{}\r\n{}\r\n", header.trim_end(), "a.c3d,P1,70,1.7,F,walking-0-45,1");
+        let sheet = TrialSheet::parse(&sheet_path, &excel).unwrap();
+        assert_eq!((sheet.trials[0].condition.repetition, sheet.trials[0].subject.sex.as_str()), (1, "F"));
+        let err = TrialSheet::parse(&sheet_path, &excel.replace(',', ";")).unwrap_err().to_string();
+        assert!(err.contains(":1: bad trial sheet: fields are separated by ';'"), "{err}");
     }
 
     /// A label map checked against a file without reading its frames: labels with the map's
