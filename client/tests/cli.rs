@@ -234,6 +234,19 @@ fn inspect_c3d_describes_a_file_checks_a_map_and_drafts_one() {
         "{err}"
     );
 
+    // The same as one JSON object, for scripts.
+    let out = pushoff().arg("inspect-c3d").arg(&file).arg("--map").arg(&pig).arg("--json").output().unwrap();
+    assert!(!out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((v["info"]["n_points"].as_u64(), v["fits"].as_bool()), (Some(171), Some(false)));
+    assert_eq!(v["info"]["analog_labels"][0], "Force.Fx1");
+    let rhand = v["fit"]["joints"].as_array().unwrap().iter().find(|j| j["joint"] == "RHand").unwrap();
+    assert_eq!(rhand["missing"], serde_json::json!(["RFIN"]));
+    let out = pushoff().arg("inspect-c3d").arg(&file).arg("--json").output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["fit"].is_null() && v["info"]["platforms"][0]["plate_type"] == 2, "{v}");
+
     let dir = tempfile::tempdir().unwrap();
     let out = pushoff().arg("inspect-c3d").arg(&file).arg("--draft-map").output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -43,14 +43,14 @@ use std::path::{Path, PathBuf};
 
 use c3dio::{C3d, ForcePlatformType};
 use pushoff_proto::{Condition, Subject, count};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::body::Joint;
 use crate::error::FileError;
 use crate::recording::{Pose, Recording, Wrench, pose_from_matrix};
 
 /// What a C3D file holds, as read (forces in the plate frame, newtons).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct C3dInfo {
     /// Number of point frames.
     pub frames: usize,
@@ -95,7 +95,7 @@ fn rate(hz: f64) -> f64 {
 }
 
 /// One force platform.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlatformInfo {
     /// 1-based index, as in `FORCE_PLATFORM`.
     pub index: usize,

@@ -6,7 +6,7 @@ use crate::body::Joint;
 use crate::c3d::{C3dInfo, LabelMap, point_index};
 
 /// How a label map's labels meet a C3D file's ([`fit_label_map`]).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct MapFit {
     /// Every joint of pushoff's skeleton, in [`Joint::ALL`]'s order.
     pub joints: Vec<JointFit>,
@@ -16,7 +16,7 @@ pub struct MapFit {
 }
 
 /// One joint of a [`MapFit`].
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct JointFit {
     /// The joint's name (`RHand`).
     pub joint: &'static str,

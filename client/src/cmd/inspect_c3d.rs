@@ -88,10 +88,36 @@ fn report_fit(map: &Path, fit: &MapFit) -> (usize, usize) {
     (missing, unmapped)
 }
 
-/// `pushoff inspect-c3d FILE [--map MAP | --draft-map]`.
-pub fn run(file: &Path, map: Option<&Path>, draft: bool) -> anyhow::Result<()> {
+/// What `inspect-c3d` prints besides the description: a draft map, or JSON.
+#[derive(Debug, Clone, Copy)]
+pub struct Show {
+    /// `--draft-map`.
+    pub draft: bool,
+    /// `--json`.
+    pub json: bool,
+}
+
+/// `pushoff inspect-c3d FILE [--map MAP | --draft-map] [--json]`.
+pub fn run(file: &Path, map: Option<&Path>, show: Show) -> anyhow::Result<()> {
     let info = inspect_c3d(file)?;
-    if draft {
+    if show.json {
+        let fit = map.map(|m| LabelMap::load(m).map(|l| fit_label_map(&info, &l))).transpose()?;
+        let value = serde_json::json!({
+            "file": file.display().to_string(),
+            "info": info,
+            "map": map.map(|m| m.display().to_string()),
+            "fits": fit.as_ref().map(MapFit::fits),
+            "fit": fit,
+        });
+        outln!("{}", serde_json::to_string_pretty(&value)?);
+        return match (map, fit) {
+            (Some(m), Some(f)) if !f.fits() => {
+                anyhow::bail!("{} does not fit {} (the JSON's fit says where)", m.display(), file.display())
+            }
+            _ => Ok(()),
+        };
+    }
+    if show.draft {
         let name = file.file_name().map_or_else(|| file.display().to_string(), |n| n.to_string_lossy().into_owned());
         outln!("{}", draft_label_map(&info, &name).trim_end_matches('\n'));
         return Ok(());

@@ -135,6 +135,11 @@ enum Command {
         /// names it holds; wall, subject and condition to edit), e.g. `> lab.toml`.
         #[arg(long)]
         draft_map: bool,
+        /// Print one JSON object instead: `file`, `info` (frames, rates, labels, platforms) and,
+        /// with `--map`, `map`, `fit` (each joint's labels and those missing, wall problems) and
+        /// `fits`.
+        #[arg(long, conflicts_with = "draft_map")]
+        json: bool,
     },
     /// The whole offline study in one go: synth, analyze and fit into OUT.
     Study {
@@ -241,7 +246,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             (Some(file), None) => import_c3d::run(&file, &map, &out),
             (None, None) => anyhow::bail!("import-c3d needs a C3D file or --trials SHEET"),
         },
-        Command::InspectC3d { file, map, draft_map } => inspect_c3d::run(&file, map.as_deref(), draft_map),
+        Command::InspectC3d { file, map, draft_map, json } => {
+            inspect_c3d::run(&file, map.as_deref(), inspect_c3d::Show { draft: draft_map, json })
+        }
         Command::Study { out, seed } => study::run(&out, seed),
     }
 }
