@@ -13,7 +13,7 @@ use crate::robot_config::{HoldMode, LocomotionModel};
 use crate::world::SimError;
 
 /// One collider of the simulated robot.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ColliderInfo {
     /// The URDF link it belongs to.
     pub link: String,
@@ -24,7 +24,7 @@ pub struct ColliderInfo {
 }
 
 /// A joint of the pushing arm's chain, as the controller models it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ArmJointInfo {
     /// URDF joint name.
     pub name: String,
@@ -37,7 +37,7 @@ pub struct ArmJointInfo {
 }
 
 /// What the simulator makes of a robot ([`describe`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RobotDescription {
     /// The robot's name.
     pub name: String,
@@ -53,8 +53,12 @@ pub struct RobotDescription {
     pub dofs: usize,
     /// The locomotion model in words.
     pub locomotion: String,
-    /// The pushing arm: base link, end link, its joints base to tip.
-    pub arm: (String, String, Vec<ArmJointInfo>),
+    /// The link the pushing arm is mounted on.
+    pub arm_base_link: String,
+    /// The pushing arm's hand.
+    pub arm_end_link: String,
+    /// The pushing arm's joints, base to tip.
+    pub arm_joints: Vec<ArmJointInfo>,
     /// The arm's reach from the shoulder, m.
     pub reach_m: f64,
     /// The other arm in words (`none`, `locked at q`, ...).
@@ -198,7 +202,9 @@ pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
         bodies: sim.bodies.len(),
         dofs,
         locomotion,
-        arm: (c.arm.base_link.clone(), c.arm.end_link.clone(), arm),
+        arm_base_link: c.arm.base_link.clone(),
+        arm_end_link: c.arm.end_link.clone(),
+        arm_joints: arm,
         reach_m: robot.reach_m,
         other_arm,
         colliders,
@@ -220,9 +226,15 @@ impl fmt::Display for RobotDescription {
             count_as(self.dofs, "degree of freedom", "degrees of freedom")
         )?;
         writeln!(f, "locomotion: {}", self.locomotion)?;
-        let (base, end, joints) = &self.arm;
-        writeln!(f, "pushing arm: {base:?} to {end:?}, {}, reach {:.3} m", count(joints.len(), "joint"), self.reach_m)?;
-        for j in joints {
+        writeln!(
+            f,
+            "pushing arm: {:?} to {:?}, {}, reach {:.3} m",
+            self.arm_base_link,
+            self.arm_end_link,
+            count(self.arm_joints.len(), "joint"),
+            self.reach_m
+        )?;
+        for j in &self.arm_joints {
             let limits = if j.limits.iter().all(|v| v.is_finite()) {
                 format!("[{}, {}]", j.limits[0], j.limits[1])
             } else {

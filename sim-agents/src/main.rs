@@ -48,6 +48,9 @@ enum Command {
         /// Robot: a shipped name (pushbot, ballbot, iiwabot) or the path of a robot TOML.
         #[arg(long)]
         robot: String,
+        /// Print one JSON object instead (the same fields, for scripts).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -61,9 +64,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::CopyScale(args) => copy_scale(&args),
         Command::Scan(args) => scan_command(&args),
-        Command::Describe { robot } => {
+        Command::Describe { robot, json } => {
             let robot = pushoff_sim::shipped::robot(&robot)?;
-            pushoff_proto::outln!("{}", pushoff_sim::describe(&robot)?.to_string().trim_end_matches('\n'));
+            let description = pushoff_sim::describe(&robot)?;
+            let text = if json { serde_json::to_string_pretty(&description)? } else { description.to_string() };
+            pushoff_proto::outln!("{}", text.trim_end_matches('\n'));
             Ok(())
         }
     }

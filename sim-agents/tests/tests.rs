@@ -227,7 +227,7 @@ mod robots {
         let pushbot = pushoff_sim::describe(&shipped::robot("pushbot").unwrap()).unwrap();
         // x, y, yaw and the right arm's two joints; the left arm locked.
         assert_eq!((pushbot.dofs, pushbot.bodies, pushbot.urdf_links), (5, 4, 10));
-        assert_eq!(pushbot.arm.2.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["r_shoulder", "r_elbow"]);
+        assert_eq!(pushbot.arm_joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["r_shoulder", "r_elbow"]);
         assert!(pushbot.other_arm.starts_with("locked at q = [0.9, -1.2]"), "{}", pushbot.other_arm);
         assert!(pushbot.colliders.iter().all(|c| !c.mesh_stand_in));
         // The ball's free joint (6), the drive's spherical joint (3), seven arm joints and the
@@ -1506,6 +1506,17 @@ mod cli {
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.starts_with("robot mine: 0.666 kg\n"), "{text}");
         assert!(text.contains("pushing arm: \"body\" to \"r_knob\", 2 joints, reach 0.140 m"), "{text}");
+        let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
+            .args(["describe", "--json", "--robot"])
+            .arg(dir.path().join("mine.toml"))
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!((v["name"].as_str(), v["dofs"].as_u64(), v["bodies"].as_u64()), (Some("mine"), Some(5), Some(4)));
+        assert_eq!(
+            (&v["arm_end_link"], &v["arm_joints"][1]["name"]),
+            (&serde_json::json!("r_knob"), &serde_json::json!("r_elbow"))
+        );
     }
 
     /// An agent started before its server waits for it, and a Ctrl-C (SIGTERM here) while it
