@@ -159,6 +159,27 @@ pub struct WallMap {
     pub normal: [f64; 3],
 }
 
+/// Where a label map's wall force comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum WallSensor<'a> {
+    /// A force platform, 1-based.
+    Platform(usize),
+    /// Six analog channels.
+    Channels(&'a [String]),
+}
+
+impl WallMap {
+    /// The wall sensor the map names: a platform or channels, never both nor neither.
+    pub(crate) fn sensor(&self) -> Result<WallSensor<'_>, &'static str> {
+        match (self.platform, &self.channels) {
+            (Some(_), Some(_)) => Err("wall has both platform and channels; give one"),
+            (None, None) => Err("wall needs platform = N or channels = [...]"),
+            (Some(p), None) => Ok(WallSensor::Platform(p)),
+            (None, Some(chs)) => Ok(WallSensor::Channels(chs)),
+        }
+    }
+}
+
 /// The subject part of a label map.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -533,9 +554,23 @@ fn subject_and_condition(map: &LabelMap, map_path: &Path) -> Result<(Subject, Co
 /// Of how many joints an import error lists the missing labels by name.
 const MISSING_SHOWN: usize = 6;
 
-/// The column of point `label` (trimmed labels; a label past the points' count names none).
-pub(crate) fn point_index(labels: &[String], n_points: usize, label: &str) -> Option<usize> {
-    labels.iter().position(|l| l == label).filter(|&k| k < n_points)
+/// Each of `sources` with the map's `label_prefix` before it, and its column among the file's
+/// trimmed point `labels` (`None` where the file lacks it; a label past the points' count names
+/// none): what the import reads and the map check reports.
+pub(crate) fn label_columns(
+    map: &LabelMap,
+    sources: &[String],
+    labels: &[String],
+    n_points: usize,
+) -> Vec<(String, Option<usize>)> {
+    sources
+        .iter()
+        .map(|l| {
+            let full = format!("{}{l}", map.label_prefix);
+            let k = labels.iter().position(|x| *x == full).filter(|&k| k < n_points);
+            (full, k)
+        })
+        .collect()
 }
 
 /// Joint names and, per frame, the joint centres in that order.
@@ -557,19 +592,17 @@ fn joint_series(path: &Path, c: &C3d, map: &LabelMap, map_path: &Path, ls: f64) 
         sources_of.push((j, sources));
     }
     // Every label the map names and the file lacks, in one error: a lab fixes its map once.
-    let missing: Vec<(Joint, Vec<String>)> = sources_of
-        .iter()
-        .map(|(j, sources)| {
-            let lacks = sources
-                .iter()
-                .map(|l| format!("{}{l}", map.label_prefix))
-                .filter(|full| point_index(&labels, c.points.cols(), full).is_none())
-                .map(|full| format!("{full:?}"))
-                .collect();
-            (*j, lacks)
-        })
-        .filter(|(_, lacks): &(Joint, Vec<String>)| !lacks.is_empty())
-        .collect();
+    let (mut resolved, mut missing) = (Vec::new(), Vec::new());
+    for (j, sources) in sources_of {
+        let columns = label_columns(map, sources, &labels, c.points.cols());
+        let lacks: Vec<String> =
+            columns.iter().filter(|(_, k)| k.is_none()).map(|(full, _)| format!("{full:?}")).collect();
+        if lacks.is_empty() {
+            resolved.push((j, columns.into_iter().filter_map(|(full, k)| Some((full, k?))).collect::<Vec<_>>()));
+        } else {
+            missing.push((j, lacks));
+        }
+    }
     if !missing.is_empty() {
         let of: usize = missing.iter().map(|(_, l)| l.len()).sum();
         let mut shown: Vec<String> = missing
@@ -581,16 +614,14 @@ fn joint_series(path: &Path, c: &C3d, map: &LabelMap, map_path: &Path, ls: f64) 
             shown.push(format!("and those of {} more joints", missing.len() - MISSING_SHOWN));
         }
         let what = format!("POINT:LABELS has no {} ({of} labels of the map missing)", shown.join(", "));
-        return Err(content_err(path, what));
+        return Err(FileError::MissingLabels { path: path.to_owned(), what });
     }
     let mut joint_names = Vec::new();
     let mut columns: Vec<Vec<[f64; 3]>> = Vec::new();
-    for (j, sources) in sources_of {
+    for (j, sources) in resolved {
         let mut series = vec![[0.0; 3]; frames];
-        for label in sources {
-            let full = format!("{}{}", map.label_prefix, label);
-            let k = point_index(&labels, c.points.cols(), &full)
-                .ok_or_else(|| content_err(path, format!("POINT:LABELS has no {full:?} (mapped to {})", j.name())))?;
+        let n = sources.len() as f64;
+        for (full, k) in sources {
             let mut raw: Vec<Option<[f64; 3]>> = (0..frames)
                 .map(|f| {
                     let m = &c.points[f][k];
@@ -607,7 +638,7 @@ fn joint_series(path: &Path, c: &C3d, map: &LabelMap, map_path: &Path, ls: f64) 
             for (f, p) in raw.iter().enumerate() {
                 let p = p.unwrap_or([0.0; 3]);
                 for d in 0..3 {
-                    series[f][d] += p[d] / sources.len() as f64;
+                    series[f][d] += p[d] / n;
                 }
             }
         }
@@ -726,11 +757,9 @@ pub fn import_c3d(path: &Path, map: &LabelMap, map_path: &Path) -> Result<Record
     }
     let (joint_names, joints_m) = joint_series(path, &c, map, map_path, ls)?;
     let (world_from_wall, axes) = wall_frame(map, map_path)?;
-    let wall = match (map.wall.platform, &map.wall.channels) {
-        (Some(_), Some(_)) => return Err(map_err("wall has both platform and channels; give one")),
-        (None, None) => return Err(map_err("wall needs platform = N or channels = [...]")),
-        (Some(p), None) => platform_wrench(path, &c, &bytes, map, map_path, (p, ls), axes)?,
-        (None, Some(chs)) => channel_wrench(path, &c, map, map_path, chs, axes)?,
+    let wall = match map.wall.sensor().map_err(map_err)? {
+        WallSensor::Platform(p) => platform_wrench(path, &c, &bytes, map, map_path, (p, ls), axes)?,
+        WallSensor::Channels(chs) => channel_wrench(path, &c, map, map_path, chs, axes)?,
     };
     let rate = f64::from(c.points.frame_rate);
     let first_frame = f64::from(c.points.first_frame.max(1) - 1);

@@ -3,7 +3,7 @@
 //! bringing its own recordings writes its map once, from what the file holds.
 
 use crate::body::Joint;
-use crate::c3d::{C3dInfo, LabelMap, point_index};
+use crate::c3d::{C3dInfo, LabelMap, WallSensor, label_columns};
 
 /// How a label map's labels meet a C3D file's ([`fit_label_map`]).
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
@@ -42,27 +42,21 @@ pub fn fit_label_map(info: &C3dInfo, map: &LabelMap) -> MapFit {
     let joints = Joint::ALL
         .iter()
         .map(|j| {
-            let labels: Option<Vec<String>> =
-                map.joints.get(j.name()).map(|ls| ls.iter().map(|l| format!("{}{l}", map.label_prefix)).collect());
-            let missing = labels
-                .iter()
-                .flatten()
-                .filter(|l| point_index(&info.point_labels, info.n_points, l).is_none())
-                .cloned()
-                .collect();
+            let columns = map.joints.get(j.name()).map(|ls| label_columns(map, ls, &info.point_labels, info.n_points));
+            let missing = columns.iter().flatten().filter(|(_, k)| k.is_none()).map(|(full, _)| full.clone()).collect();
+            let labels = columns.map(|c| c.into_iter().map(|(full, _)| full).collect());
             JointFit { joint: j.name(), labels, missing }
         })
         .collect();
     let mut wall = Vec::new();
-    match (map.wall.platform, &map.wall.channels) {
-        (Some(_), Some(_)) => wall.push("wall has both platform and channels; give one".to_owned()),
-        (None, None) => wall.push("wall needs platform = N or channels = [...]".to_owned()),
-        (Some(p), None) => {
+    match map.wall.sensor() {
+        Err(why) => wall.push(why.to_owned()),
+        Ok(WallSensor::Platform(p)) => {
             if p == 0 || p > info.platforms.len() {
                 wall.push(format!("wall.platform = {p}, but the file has {} force platforms", info.platforms.len()));
             }
         }
-        (None, Some(chs)) => {
+        Ok(WallSensor::Channels(chs)) => {
             if chs.len() != 6 {
                 wall.push(format!("wall.channels has {} labels, expected 6 (Fx Fy Fz Mx My Mz)", chs.len()));
             }

@@ -101,6 +101,14 @@ pub enum FileError {
         /// The parameter or label and what is wrong with it.
         what: String,
     },
+    /// A C3D file without labels its label map names (every one listed).
+    #[error("{path}: {what}")]
+    MissingLabels {
+        /// The file.
+        path: PathBuf,
+        /// The labels missing, joint by joint.
+        what: String,
+    },
     /// A label map that does not parse or is inconsistent.
     #[error("{path}: bad label map: {why}")]
     LabelMap {

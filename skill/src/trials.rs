@@ -86,13 +86,9 @@ impl TrialSheet {
                 err(header_line, format!("no column {name:?} (a trial sheet needs {})", TRIAL_SHEET_COLUMNS.join(", ")))
             })
         };
-        let cols = TRIAL_SHEET_COLUMNS.map(column);
-        let [file, subject, mass, height, sex, condition, repetition] = match cols {
-            [Ok(a), Ok(b), Ok(c), Ok(d), Ok(e), Ok(f), Ok(g)] => [a, b, c, d, e, f, g],
-            other => {
-                return Err(other.into_iter().find_map(Result::err).unwrap_or_else(|| err(header_line, String::new())));
-            }
-        };
+        let [file, subject, mass, height, sex, condition, repetition] = TRIAL_SHEET_COLUMNS.map(column);
+        let (file, subject, mass, height) = (file?, subject?, mass?, height?);
+        let (sex, condition, repetition) = (sex?, condition?, repetition?);
         let mut trials = Vec::new();
         for (line, text) in rows {
             let cells: Vec<&str> = text.split(',').map(field).collect();

@@ -41,7 +41,7 @@ fn refuse_overwrite(input: &Path, what: &str, out: &Path) -> anyhow::Result<()> 
 /// wrote.
 fn import_one(file: &Path, label_map: &LabelMap, map_path: &Path, out: &Path) -> anyhow::Result<String> {
     let rec = import_c3d(file, label_map, map_path).map_err(|e| {
-        if matches!(&e, FileError::C3dContent { what, .. } if what.starts_with("POINT:LABELS has no")) {
+        if matches!(e, FileError::MissingLabels { .. }) {
             anyhow::anyhow!(
                 "{e}\n`pushoff inspect-c3d {} --map {}` lists the file's labels beside the map's",
                 file.display(),

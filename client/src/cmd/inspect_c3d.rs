@@ -100,32 +100,29 @@ pub struct Show {
 /// `pushoff inspect-c3d FILE [--map MAP | --draft-map] [--json]`.
 pub fn run(file: &Path, map: Option<&Path>, show: Show) -> anyhow::Result<()> {
     let info = inspect_c3d(file)?;
-    if show.json {
-        let fit = map.map(|m| LabelMap::load(m).map(|l| fit_label_map(&info, &l))).transpose()?;
-        let value = serde_json::json!({
-            "file": file.display().to_string(),
-            "info": info,
-            "map": map.map(|m| m.display().to_string()),
-            "fits": fit.as_ref().map(MapFit::fits),
-            "fit": fit,
-        });
-        outln!("{}", serde_json::to_string_pretty(&value)?);
-        return match (map, fit) {
-            (Some(m), Some(f)) if !f.fits() => {
-                anyhow::bail!("{} does not fit {} (the JSON's fit says where)", m.display(), file.display())
-            }
-            _ => Ok(()),
-        };
-    }
     if show.draft {
         let name = file.file_name().map_or_else(|| file.display().to_string(), |n| n.to_string_lossy().into_owned());
         outln!("{}", draft_label_map(&info, &name).trim_end_matches('\n'));
         return Ok(());
     }
-    describe(file, &info);
-    let Some(map) = map else { return Ok(()) };
-    let label_map = LabelMap::load(map)?;
-    let fit = fit_label_map(&info, &label_map);
+    let fit = map.map(|m| LabelMap::load(m).map(|l| (m, fit_label_map(&info, &l)))).transpose()?;
+    if show.json {
+        let value = serde_json::json!({
+            "file": file.display().to_string(),
+            "info": info,
+            "map": map.map(|m| m.display().to_string()),
+            "fits": fit.as_ref().map(|(_, f)| f.fits()),
+            "fit": fit.as_ref().map(|(_, f)| f),
+        });
+        outln!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        describe(file, &info);
+    }
+    let Some((map, fit)) = fit else { return Ok(()) };
+    if show.json {
+        anyhow::ensure!(fit.fits(), "{} does not fit {} (the JSON's fit says where)", map.display(), file.display());
+        return Ok(());
+    }
     let (missing, unmapped) = report_fit(map, &fit);
     if fit.fits() {
         outln!(
