@@ -143,6 +143,72 @@ fn two_agents_complete_the_run_and_equal_the_offline_optimisation() {
     drop((a, b));
 }
 
+/// `pushoff watch` started a second before its server waits for it, says when it comes up (with its
+/// campaigns as they stand), prints the campaigns' and skills' publications, agents joining and
+/// leaving and every campaign done, and says when the server goes (`kill -9`) and comes back.
+#[test]
+fn watch_waits_for_the_server_and_says_what_changes() {
+    let _one = serial();
+    let lab = Lab::new();
+    let mut watch =
+        Proc::spawn(&binary("pushoff"), &["watch", "--connect", &lab.endpoint, "--for-s", "600"], lab.path(), "watch");
+    let log = watch.log.clone();
+    wait_for(LONG, "watch waiting", &[&watch], said(&log, "(waiting for the server if it is not up; Ctrl-C to stop)"));
+    std::thread::sleep(Duration::from_secs(1));
+    let mut server = lab.server("server-1", &[]);
+    let probe = Probe::connect(&lab.endpoint, "pushoff");
+    wait_for(LONG, "watch seeing the server", &[&watch, &server], said(&log, "server up: 0 of 4 campaigns done"));
+    let mut agent = lab.agent("agent-a");
+    wait_for(LONG, "the run done", &[&watch, &server, &agent], || {
+        probe.status().filter(|s| s.campaigns_done == 4).map(drop)
+    });
+    wait_for(LONG, "watch seeing the run done", &[&watch, &server], said(&log, "all 4 campaigns done, "));
+    agent.signal("TERM");
+    assert!(agent.wait_exit(LONG).success(), "{}", agent.output());
+    wait_for(LONG, "watch seeing the agent leave", &[&watch, &server], said(&log, "agent agent-a left"));
+    server.kill9();
+    wait_for(LONG, "watch seeing the server go", &[&watch], said(&log, "server gone: no answer on pushoff/status"));
+    let again = lab.server("server-2", &[]);
+    wait_for(LONG, "watch seeing the server back", &[&watch, &again], said(&log, "server back: 4 of 4 campaigns done"));
+    watch.signal("INT");
+    assert!(watch.wait_exit(LONG).success(), "{}", watch.output());
+    let out = watch.output();
+    // In this order, each once where it says a change.
+    let order = [
+        "watching pushoff/skill/** and pushoff/campaign/** at ",
+        "server up: 0 of 4 campaigns done, 0 rollouts; 0 agents alive",
+        "  campaign ballbot/jogging-45-60: generation 0, 0/36 rollouts, no outcome yet",
+        "skill pushbot walking-0-45 rev 1: ",
+        "campaign pushbot/walking-0-45: generation 1, ",
+        ", done",
+        "all 4 campaigns done, ",
+        "agent agent-a left",
+        "server gone: no answer on pushoff/status for 4 s (stopped, or the link is down); waiting for it",
+        "server back: 4 of 4 campaigns done, ",
+        "  campaign pushbot/walking-0-45: generation ",
+    ];
+    let mut at = 0;
+    for text in order {
+        let found = out[at..].find(text).unwrap_or_else(|| panic!("{text:?} not after byte {at} of:\n{out}"));
+        at += found + text.len();
+    }
+    // The agent's arrival is seen at the server's next status (every 2 s), its trials' first
+    // publications perhaps before it.
+    let joined = out.find("agent agent-a joined").unwrap_or_else(|| panic!("no join in:\n{out}"));
+    assert!(
+        out.find("server up").is_some_and(|up| up < joined)
+            && out.find("all 4 campaigns done").is_some_and(|all| joined < all)
+    );
+    for once in ["server up", "agent agent-a joined", "agent agent-a left", "all 4 campaigns done", "server gone"] {
+        assert_eq!(out.matches(once).count(), 1, "{once:?} in:\n{out}");
+    }
+}
+
+/// A poll for [`wait_for`]: `Some` once the log file `log` holds `text`.
+fn said<'a>(log: &'a Path, text: &'a str) -> impl FnMut() -> Option<()> + 'a {
+    move || std::fs::read_to_string(log).ok().filter(|o| o.contains(text)).map(drop)
+}
+
 /// A forging agent (well-formed outcomes, each with its lease's secret, and costs made up
 /// without running anything) is caught by the audit, refused, its outcomes taken back and
 /// their trials issued again; an honest agent then finishes a run that equals the offline

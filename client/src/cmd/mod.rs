@@ -54,8 +54,9 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
-    /// Print every skill improvement and campaign status a running server publishes, a line
-    /// each, until Ctrl-C.
+    /// Print every skill improvement and campaign status a server publishes, and what its status
+    /// shows changing (the server up, gone and back, agents joining and leaving, every campaign
+    /// done), a line each, until Ctrl-C; waits for a server that is not up yet.
     Watch {
         #[command(flatten)]
         net: pushoff_proto::net::CommonArgs,
