@@ -517,9 +517,9 @@ fn resumed_broker(
     if epoch > 1 {
         let s = broker.server_status();
         outln!(
-            "run: start {epoch} on {}: resumed {} rollouts ({replayed} from the journal), {}/{} campaigns done",
+            "run: start {epoch} on {}: resumed {} ({replayed} from the journal), {}/{} campaigns done",
             state.path().display(),
-            s.evaluations,
+            pushoff_proto::count(s.evaluations, "rollout"),
             s.campaigns_done,
             s.campaigns
         );
@@ -819,9 +819,9 @@ fn supervise(
         }
         bar.set_position(status.campaigns_done);
         bar.set_message(format!(
-            "{} rollouts, {} agents, {} queued, {} leased",
-            status.evaluations,
-            status.agents.len(),
+            "{}, {}, {} queued, {} leased",
+            pushoff_proto::count(status.evaluations, "rollout"),
+            pushoff_proto::count(status.agents.len(), "agent"),
             status.queued,
             status.leased
         ));

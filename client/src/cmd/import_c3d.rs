@@ -112,12 +112,17 @@ pub fn run_sheet(sheet: &Path, map: &Path, out: &Path) -> anyhow::Result<()> {
         }
     }
     let done = trials.len() - failed.len();
-    outln!("import-c3d: {done} of {} trials of {} imported into {}", trials.len(), sheet.display(), out.display());
+    outln!(
+        "import-c3d: {done} of {} of {} imported into {}",
+        pushoff_proto::count(trials.len(), "trial"),
+        sheet.display(),
+        out.display()
+    );
     anyhow::ensure!(
         failed.is_empty(),
-        "{} of {} trials failed (lines {} of {}, above); the others are imported",
+        "{} of {} failed (lines {} of {}, above); the others are imported",
         failed.len(),
-        trials.len(),
+        pushoff_proto::count(trials.len(), "trial"),
         failed.join(", "),
         sheet.display()
     );

@@ -15,7 +15,7 @@ fn session(net: &CommonArgs) -> anyhow::Result<(zenoh::Session, String)> {
 fn skill_line(a: &SkillAnswer) -> String {
     match &a.theta {
         Some(t) => format!(
-            "skill {} {} rev {}: phi {:.1} deg, 1/k {:.6} m/N, c_t {} ({}, {} rollouts)",
+            "skill {} {} rev {}: phi {:.1} deg, 1/k {:.6} m/N, c_t {} ({}, {})",
             a.robot,
             a.condition,
             a.revision,
@@ -23,7 +23,7 @@ fn skill_line(a: &SkillAnswer) -> String {
             t.inv_k,
             t.cost_total.map_or_else(|| "-".to_owned(), |c| format!("{c:.1}")),
             t.source,
-            t.evaluations
+            pushoff_proto::count(t.evaluations, "rollout")
         ),
         None => format!("skill {} {} rev {}", a.robot, a.condition, a.revision),
     }

@@ -223,7 +223,11 @@ pub(crate) fn seeds_command(args: &SeedsArgs) -> anyhow::Result<()> {
         let dir = out.join(format!("seed-{seed}"));
         let file = write_tables(&dir, campaigns.clone(), evaluator.robots(), &library, (seed, max_evals), &settings)?;
         pushoff_server::write_report(&file.campaigns, evaluator.robots(), &library, &dir)?;
-        outln!("seeds: seed {seed}: {} campaigns in {secs:.1} s -> {}", campaigns.len(), dir.display());
+        outln!(
+            "seeds: seed {seed}: {} in {secs:.1} s -> {}",
+            pushoff_proto::count(campaigns.len(), "campaign"),
+            dir.display()
+        );
         runs.push(SeedRun { seed, campaigns });
         // After each seed, so that a long run's table is there before it ends.
         let md = seeds_markdown(&runs);

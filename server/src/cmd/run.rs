@@ -167,10 +167,10 @@ pub(crate) fn run_inputs(
             && args.budget.max_evals == plan.max_evaluations;
         anyhow::ensure!(
             same,
-            "{} holds a run of {} ({} conditions, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals to resume it, or give another --state (or --out) for a new run",
+            "{} holds a run of {} ({}, seed {}, --max-evals {}): start it with the same --robots, --conditions, --seed and --max-evals to resume it, or give another --state (or --out) for a new run",
             state.path().display(),
             plan.robots.join(","),
-            plan.conditions.len(),
+            pushoff_proto::count(plan.conditions.len(), "condition"),
             plan.seed,
             plan.max_evaluations
         );

@@ -166,7 +166,11 @@ fn paper_campaigns(
     let settings = format!("{line}, skills of study seed {seed}, {secs:.0} s wall");
     let file = write_tables(dir, results.clone(), robots, library, (seed, stopping.max_evaluations), &settings)?;
     pushoff_server::write_report(&file.campaigns, robots, library, dir)?;
-    outln!("studies: study seed {seed}: {} campaigns in {secs:.0} s -> {}/table3.csv", results.len(), dir.display());
+    outln!(
+        "studies: study seed {seed}: {} in {secs:.0} s -> {}/table3.csv",
+        pushoff_proto::count(results.len(), "campaign"),
+        dir.display()
+    );
     Ok(results)
 }
 

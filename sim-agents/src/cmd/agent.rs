@@ -89,11 +89,11 @@ pub(crate) fn agent(args: &AgentArgs) -> anyhow::Result<()> {
     running.join();
     use std::sync::atomic::Ordering::Relaxed;
     outln!(
-        "agent {id}: stopped after {} trials ({} robots fetched, {} trials given up, {} unanswered lease requests)",
-        stats.trials.load(Relaxed),
-        stats.robots_fetched.load(Relaxed),
-        stats.given_up.load(Relaxed),
-        stats.unanswered.load(Relaxed)
+        "agent {id}: stopped after {} ({} fetched, {} given up, {})",
+        pushoff_proto::count(stats.trials.load(Relaxed), "trial"),
+        pushoff_proto::count(stats.robots_fetched.load(Relaxed), "robot"),
+        pushoff_proto::count(stats.given_up.load(Relaxed), "trial"),
+        pushoff_proto::count(stats.unanswered.load(Relaxed), "unanswered lease request")
     );
     Ok(())
 }
@@ -183,8 +183,8 @@ impl Narrator {
         }
         if seen.trials > self.reported_trials && now_s - self.report_s >= REPORT_EVERY_S {
             let line = format!(
-                "{} trials run ({} in the last {:.0} s)",
-                seen.trials,
+                "{} run ({} in the last {:.0} s)",
+                pushoff_proto::count(seen.trials, "trial"),
                 seen.trials - self.reported_trials,
                 now_s - self.report_s
             );

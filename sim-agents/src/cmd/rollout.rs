@@ -176,7 +176,7 @@ pub(crate) fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failur
     if failed.is_empty() {
         return lines;
     }
-    lines.push(format!("{robot}: no push-off in {} of {n} conditions:", failed.len()));
+    lines.push(format!("{robot}: no push-off in {} of {}:", failed.len(), pushoff_proto::count(n, "condition")));
     let (_, k, which) = of_kind(&|o, _| o.blew_up);
     if k > 0 {
         lines.push(format!(

@@ -90,8 +90,8 @@ pub(crate) fn scan_command(args: &ScanArgs) -> anyhow::Result<()> {
     } else {
         let n = skills.len() as f64;
         outln!(
-            "mean over {} conditions: at the least c_t e_p {:.3} m ({} under 0.2 m), c_t {:.1}; the least e_p {:.3} m ({} under 0.2 m)",
-            skills.len(),
+            "mean over {}: at the least c_t e_p {:.3} m ({} under 0.2 m), c_t {:.1}; the least e_p {:.3} m ({} under 0.2 m)",
+            pushoff_proto::count(skills.len(), "condition"),
             sums[0] / n,
             under[0],
             sums[2] / n,
