@@ -130,3 +130,51 @@ fn crates_built_unoptimised_are_only_run_at_build_time() {
     let wrong: Vec<&&str> = unoptimised.iter().filter(|n| linked.contains(**n)).collect();
     assert!(wrong.is_empty(), "linked by the code, so they must not be at opt-level 0 in Cargo.toml: {wrong:?}");
 }
+
+/// GitHub's anchor of a heading: lower case, punctuation but `-` and `_` dropped, spaces as `-`.
+fn anchor(heading: &str) -> String {
+    heading
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | ' '))
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+#[test]
+fn the_readme_contents_list_every_heading_and_its_links_resolve() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
+    // Headings outside code blocks (a `# comment` in a shell block is none).
+    let mut headings = Vec::new();
+    let mut in_code = false;
+    for line in readme.lines() {
+        if line.starts_with("```") {
+            in_code = !in_code;
+        } else if !in_code && line.starts_with("##") {
+            let level = line.chars().take_while(|&c| c == '#').count();
+            let text = line[level..].trim();
+            if text != "Contents" {
+                headings.push((level, text.to_owned()));
+            }
+        }
+    }
+    assert!(headings.len() > 10, "{headings:?}");
+    let contents: Vec<&str> = readme
+        .split("## Contents\n\n")
+        .nth(1)
+        .expect("a Contents section")
+        .lines()
+        .take_while(|l| !l.is_empty())
+        .collect();
+    let expected: Vec<String> = headings
+        .iter()
+        .map(|(level, text)| format!("{}- [{text}](#{})", "  ".repeat(level - 2), anchor(text)))
+        .collect();
+    assert_eq!(contents, expected, "README's Contents list differs from its headings");
+    let anchors: BTreeSet<String> = headings.iter().map(|(_, t)| anchor(t)).collect();
+    for (i, _) in readme.match_indices("](#") {
+        let rest = &readme[i + 3..];
+        let target = &rest[..rest.find(')').unwrap()];
+        assert!(anchors.contains(target), "README links to #{target}, which no heading has");
+    }
+}
