@@ -679,7 +679,7 @@ fn an_agent_with_only_its_binary_runs_a_robot_only_the_server_has() {
     let _ = std::process::Command::new("kill").arg("-TERM").arg(agent.id().to_string()).status();
     let output = agent.wait_with_output().unwrap();
     let text = String::from_utf8_lossy(&output.stdout);
-    assert!(text.contains("1 robots fetched"), "{text}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(text.contains("1 robot fetched"), "{text}\n{}", String::from_utf8_lossy(&output.stderr));
 }
 
 /// A Zenoh client configuration with the credentials `user` and `password`.
