@@ -2,8 +2,10 @@
 //! the version of the workspace's zenoh) against the built server over TCP on loopback: the
 //! client `examples/query_skill.py` gets what the Rust client gets and the server's refusals,
 //! `examples/trajectory.py` gets the trajectories the Rust client gets (on and off the grid, a
-//! speed in m/s, a rate) and the refusals of bad rates, frames and speeds, and the agent `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals
-//! the offline optimisation's, and says so when its server hands out no trials.
+//! speed in m/s, a rate) and the refusals of bad rates, frames and speeds, the agent
+//! `examples/python_agent.py`, alone, completes a run whose `table3.csv` equals the offline
+//! optimisation's, and says so when its server hands out no trials, and the watcher
+//! `examples/watch_campaigns.py` records every step of a run's campaigns.
 //!
 //! The interpreter is `$PUSHOFF_PYTHON`, else `target/python/bin/python3` (the virtual
 //! environment `scripts/check.sh` makes), else `python3`; without `import zenoh` the tests fail
@@ -294,4 +296,81 @@ fn the_python_client_gets_trajectories_and_the_servers_refusals() {
     assert_eq!(summary["frame"]["name"], "body", "{summary}");
     assert_eq!(summary["frame"]["base_link"], "body", "{summary}");
     assert!(summary["points"].as_u64().unwrap() > 10, "{summary}");
+}
+
+/// `examples/watch_campaigns.py`, started before its server, sees every step of a run's
+/// campaigns (an agent starts once it is watching) and records each campaign's convergence: in
+/// its CSV the rollouts grow and the best c_t never rises, step after step, and each campaign's
+/// last row is done at the best the run's `campaigns.json` reports, to the bit.
+#[test]
+fn the_python_watcher_records_every_campaigns_convergence() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", pushoff_proto::net::free_local_port().unwrap());
+    let csv = dir.path().join("convergence.csv");
+    let script = example("watch_campaigns.py");
+    let args = [script.to_str().unwrap(), "--connect", &endpoint, "--csv", csv.to_str().unwrap(), "--until-done"];
+    let mut watcher = Proc::spawn(&python, &args, dir.path(), "watcher");
+    std::thread::sleep(Duration::from_secs(1));
+    let skills = dir.path().join("skills.json");
+    std::fs::write(&skills, pushoff_sim::shipped::DEFAULT_LIBRARY_JSON).unwrap();
+    let out = dir.path().join("out");
+    let server_args = [
+        "run",
+        "--listen",
+        &endpoint,
+        "--local-agents",
+        "0",
+        "--skills",
+        skills.to_str().unwrap(),
+        "--robots",
+        "pushbot",
+        "--conditions",
+        "walking-0-45,jogging-45-60",
+        "--max-evals",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let server = Proc::spawn(&binary("pushoff-server"), &server_args, dir.path(), "server");
+    wait_for(Duration::from_secs(60), "the watcher seeing the server", &[&watcher, &server], || {
+        watcher.output().contains("server up: 0 of 2 campaigns done, 0 rollouts").then_some(())
+    });
+    let agent =
+        Proc::spawn(&binary("pushoff-agent"), &["run", "--connect", &endpoint, "--id", "a"], dir.path(), "agent");
+    let status = watcher.wait_exit(Duration::from_secs(240));
+    let log = watcher.output();
+    assert!(status.success(), "{status}: {log}\n{}\n{}", server.output(), agent.output());
+    assert!(log.contains("all 2 campaigns done") && !log.contains("Traceback"), "{log}");
+    let campaigns: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("campaigns.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("campaign,generation,evaluations,best_cost_total,best_phi_deg,best_inv_k,best_pos_error_m,done")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    for c in campaigns["campaigns"].as_array().unwrap() {
+        let name = c["campaign"].as_str().unwrap();
+        let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == name).collect();
+        // The copy-and-scale rollout (generation 0), then each generation's close.
+        let generations = c["best_cost_per_generation"].as_array().unwrap().len();
+        assert_eq!(mine.len(), generations + 1, "{name}: one row per step:\n{text}");
+        for (k, r) in mine.iter().enumerate() {
+            assert_eq!(r[1].parse::<usize>().unwrap(), k, "{name}: generations in order:\n{text}");
+        }
+        for pair in mine.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            assert!(b[2].parse::<u64>().unwrap() > a[2].parse::<u64>().unwrap(), "{name}:\n{text}");
+            assert!(b[3].parse::<f64>().unwrap() <= a[3].parse::<f64>().unwrap(), "{name}: best rose:\n{text}");
+        }
+        let last = mine.last().unwrap();
+        assert_eq!(last[7], "true", "{name}: {last:?}");
+        assert_eq!(last[3].parse::<f64>().unwrap(), c["best"]["cost_total"].as_f64().unwrap(), "{name}");
+        assert_eq!(last[4].parse::<f64>().unwrap(), c["best"]["phi_deg"].as_f64().unwrap(), "{name}");
+        assert_eq!(last[2].parse::<u64>().unwrap(), c["evaluations"].as_u64().unwrap(), "{name}");
+    }
+    drop((server, agent));
 }
