@@ -29,8 +29,14 @@ macro_rules! outln {
 }
 
 /// A flag set on Ctrl-C (SIGINT) or SIGTERM, for binaries that finish their work in hand before
-/// they stop. A second signal exits at once (code 130).
+/// they stop (they say so on standard error). A second signal exits at once (code 130).
 pub fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    stop_on_signals_saying(Some("stopping: finishing the work in hand (a second Ctrl-C stops at once)"))
+}
+
+/// [`stop_on_signals`] printing `message` (if any) on standard error at the first signal: none
+/// for a binary with no work in hand to finish (`pushoff watch`).
+pub fn stop_on_signals_saying(message: Option<&'static str>) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
     use std::sync::atomic::{AtomicBool, Ordering};
     let flag = std::sync::Arc::new(AtomicBool::new(false));
     let set = flag.clone();
@@ -55,7 +61,9 @@ pub fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
                 if set.swap(true, Ordering::SeqCst) {
                     std::process::exit(130);
                 }
-                eprintln!("stopping: finishing the work in hand (a second Ctrl-C stops at once)");
+                if let Some(message) = message {
+                    eprintln!("{message}");
+                }
             }
         });
     });

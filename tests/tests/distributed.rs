@@ -173,6 +173,7 @@ fn watch_waits_for_the_server_and_says_what_changes() {
     watch.signal("INT");
     assert!(watch.wait_exit(LONG).success(), "{}", watch.output());
     let out = watch.output();
+    assert!(!out.contains("finishing the work in hand"), "a watch has no work in hand:\n{out}");
     // In this order, each once where it says a change.
     let order = [
         "watching pushoff/skill/** and pushoff/campaign/** at ",

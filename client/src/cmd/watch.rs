@@ -128,7 +128,9 @@ impl Seen {
                             u64::from(self.misses) * POLL.as_secs()
                         )
                     } else {
-                        format!("no pushoff server answers on {status_key} yet; waiting for it")
+                        format!(
+                            "nothing answers on {status_key} yet (a `pushoff-server run` does; `pushoff-server serve` runs no campaigns); waiting for it"
+                        )
                     });
                 }
                 return (lines, false);
@@ -207,7 +209,7 @@ fn poll_status(session: &zenoh::Session, key: &str) -> Poll {
 pub fn watch(net: &CommonArgs, for_s: Option<f64>) -> anyhow::Result<()> {
     let net = net.clone().with_defaults("client");
     let prefix = net.prefix.clone();
-    let stop = pushoff_proto::cli::stop_on_signals();
+    let stop = pushoff_proto::cli::stop_on_signals_saying(None);
     let until = for_s.map(|s| Instant::now() + Duration::from_secs_f64(s.clamp(0.0, 3.2e7)));
     let watching = || !stop.load(std::sync::atomic::Ordering::Relaxed) && until.is_none_or(|u| Instant::now() < u);
     outln!(
@@ -357,7 +359,12 @@ mod tests {
     fn watch_says_what_changed_between_two_status_answers() {
         let mut seen = Seen::default();
         let (lines, up) = seen.update(Poll::Silent, KEY);
-        assert_eq!(lines, ["no pushoff server answers on pushoff/status yet; waiting for it"]);
+        assert_eq!(
+            lines,
+            [
+                "nothing answers on pushoff/status yet (a `pushoff-server run` does; `pushoff-server serve` runs no campaigns); waiting for it"
+            ]
+        );
         assert!(!up);
         assert_eq!(seen.update(Poll::Silent, KEY).0, Vec::<String>::new(), "said once");
         let (lines, up) = seen.update(status(0, &["a"], &[]), KEY);
