@@ -24,8 +24,11 @@
 //! - [`scan`]: rollouts of a grid of theta, the least c_t and the least e_p on it.
 //! - [`describe`]: what the simulator makes of a robot ([`RobotDescription`]: rigid bodies,
 //!   degrees of freedom, colliders and mesh stand-ins, the arm's joints, the TOML's settings).
+//! - [`mount`]: an arm's URDF made a robot: mounted on a hovercraft base with a knob on its hand,
+//!   and a first robot TOML ([`MountOptions`]; the iiwabot is its arm mounted so).
 //! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
-//!   `--mcap`), `copy-scale` (the copy-and-scale table), `scan` (a grid of theta) and `describe`.
+//!   `--mcap`), `copy-scale` (the copy-and-scale table), `scan` (a grid of theta), `describe`
+//!   and `mount`.
 //!
 //! ```
 //! use pushoff_sim::shipped;
@@ -49,6 +52,7 @@ mod describe;
 mod dynamics;
 pub mod live;
 mod mcap_log;
+mod mount;
 mod multibody;
 mod platform;
 mod reflex;
@@ -72,6 +76,7 @@ pub use dynamics::{
 };
 pub use live::{LiveError, LiveView};
 pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap};
+pub use mount::{MOUNT_JOINTS, MOUNT_LINKS, MountError, MountOptions, Mounted, mount};
 pub use multibody::{
     SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_robot, add_robot_locked, external_normal_impulse,
     linear_momentum, mesh_stand_in,

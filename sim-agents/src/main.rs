@@ -1,6 +1,6 @@
 //! `pushoff-agent`: runs robot rollouts: as a sim agent of a pushoff server (`run`), one rollout
 //! (`rollout`), the copy-and-scale table (`copy-scale`), a grid scan of theta (`scan`) and what
-//! the simulator makes of a robot (`describe`). Robots are shipped names or robot TOML
+//! the simulator makes of a robot (`describe`) and an arm's URDF made a robot (`mount`). Robots are shipped names or robot TOML
 //! paths; skills the shipped library or `--skills FILE` (an agent gets them from its server).
 
 use std::process::ExitCode;
@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 mod cmd;
 
 use cmd::agent::{AgentArgs, agent};
+use cmd::mount::{MountArgs, mount_command};
 use cmd::rollout::{CopyScaleArgs, RolloutArgs, copy_scale, rollout_command};
 use cmd::scan::{ScanArgs, scan_command};
 
@@ -52,6 +53,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Mount an arm's URDF on a hovercraft base (prismatic x and y, a passive yaw, a box body,
+    /// a knob on the hand) and draft its robot TOML: NAME.urdf and NAME.toml in --out, the arm's
+    /// text kept as it is. Then set its rest pose and run `describe` and `copy-scale` on it.
+    Mount(MountArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -64,6 +69,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::CopyScale(args) => copy_scale(&args),
         Command::Scan(args) => scan_command(&args),
+        Command::Mount(args) => mount_command(&args),
         Command::Describe { robot, json } => {
             let robot = pushoff_sim::shipped::robot(&robot)?;
             let description = pushoff_sim::describe(&robot)?;

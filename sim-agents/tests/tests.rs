@@ -1070,6 +1070,102 @@ mod iiwabot_rollouts {
         assert!((hand.as_capsule().unwrap().radius - 0.025).abs() < 1e-12);
     }
 
+    /// The iiwabot's arm alone: its URDF without the base and the knob pushoff added.
+    pub(super) fn iiwa_arm() -> String {
+        let s = std::fs::read_to_string(robots_dir().join("iiwabot.urdf")).unwrap();
+        let cut = |s: &str, from: &str, to_after: &str| {
+            let a = s.find(from).unwrap();
+            let b = a + s[a..].find(to_after).unwrap() + to_after.len();
+            format!("{}{}", &s[..a], &s[b..])
+        };
+        let s = cut(&s, "  <link name=\"world\"/>", "<child link=\"lbr_iiwa_link_0\"/>\n");
+        let s = cut(&s, "    <origin xyz=\"0.3 -0.3 0\"", "</joint>\n");
+        cut(&s, "  <joint name=\"knob_mount\"", "</robot>").replace("</robot>", "") + "</robot>\n"
+    }
+
+    /// `mount` of the iiwabot's arm with the iiwabot's base and knob builds the iiwabot: the
+    /// same rollouts to the last bit as the shipped file, once the shipped file's names are the
+    /// mount's (its root `floor`, the mount `arm_mount`) and its rounded inertias (3.4667,
+    /// 0.0002) are the box's and the ball's exact ones; the arm's text (its licence) is kept.
+    #[test]
+    fn mount_rebuilds_the_iiwabot_from_its_arm() {
+        let arm = iiwa_arm();
+        assert!(
+            !arm.contains("<joint name=\"base_x\"")
+                && !arm.contains("<link name=\"knob\"")
+                && arm.contains("<joint name=\"lbr_iiwa_joint_7\""),
+            "{arm}"
+        );
+        let mounted = mount(&arm, &MountOptions::iiwabot_like("iiwabot")).unwrap();
+        assert!(mounted.urdf.contains("Copyright (c) 2015, Robert Krug & Todor Stoyanov"));
+        assert_eq!(mounted.hand_link, "lbr_iiwa_link_7");
+        assert_eq!(mounted.arm_joints.len(), 7);
+        assert!((mounted.mass_kg - 97.8).abs() < 0.01, "{}", mounted.mass_kg);
+        let shipped = std::fs::read_to_string(robots_dir().join("iiwabot.urdf")).unwrap();
+        let (m, [sx, sy, sz]) = (80.0_f64, [0.8_f64, 0.6, 0.4]);
+        let knob_i = 0.4 * 0.3 * 0.04 * 0.04;
+        let reference = shipped
+            .replace("<link name=\"world\"/>", "<link name=\"floor\"/>")
+            .replace("<parent link=\"world\"/>", "<parent link=\"floor\"/>")
+            .replace("iiwa_mount", "arm_mount")
+            .replace("ixx=\"3.4667\"", &format!("ixx=\"{}\"", m / 12.0 * (sy * sy + sz * sz)))
+            .replace("iyy=\"5.3333\"", &format!("iyy=\"{}\"", m / 12.0 * (sx * sx + sz * sz)))
+            .replace("izz=\"6.6667\"", &format!("izz=\"{}\"", m / 12.0 * (sx * sx + sy * sy)))
+            .replace(
+                "ixx=\"0.0002\" ixy=\"0\" ixz=\"0\" iyy=\"0.0002\" iyz=\"0\" izz=\"0.0002\"",
+                &format!("ixx=\"{knob_i}\" ixy=\"0\" ixz=\"0\" iyy=\"{knob_i}\" iyz=\"0\" izz=\"{knob_i}\""),
+            );
+        let toml = std::fs::read_to_string(robots_dir().join("iiwabot.toml"))
+            .unwrap()
+            .replace("root_link = \"world\"", "root_link = \"floor\"");
+        let path = robots_dir().join("iiwabot.toml");
+        let built = Robot::from_texts(&path, &toml, &mounted.urdf).unwrap();
+        let by_hand = Robot::from_texts(&path, &toml, &reference).unwrap();
+        let lib = shipped::library().unwrap();
+        for name in ["walking-0-45", "jogging-45-90"] {
+            let skill = lib.skills.iter().find(|s| s.condition.name() == name).unwrap();
+            let (a, _) = rollout(&built, skill, 10.0, 0.001).unwrap();
+            let (b, _) = rollout(&by_hand, skill, 10.0, 0.001).unwrap();
+            assert!(a.contact && a.impulse_n_s > 10.0, "{name}: {a:?}");
+            assert_eq!(a, b, "{name}");
+        }
+    }
+
+    /// What `mount` refuses, by name: an arm that uses the base's names, a hand it does not
+    /// have, a chain of one moving joint, two roots, a base of no mass.
+    #[test]
+    fn mount_refuses_what_makes_no_robot() {
+        let arm = iiwa_arm();
+        let mut options = MountOptions::iiwabot_like("mine");
+        let err = |arm: &str, o: &MountOptions| mount(arm, o).unwrap_err().to_string();
+        assert_eq!(
+            err(&arm.replace("lbr_iiwa_link_3", "body"), &options),
+            "the arm's URDF already names link \"body\" (the base and knob `mount` adds use these names: rename them in the arm's URDF)"
+        );
+        options.hand_link = Some("flange".into());
+        assert_eq!(err(&arm, &options), "--hand \"flange\" is not a link of the arm's URDF");
+        options.hand_link = Some("lbr_iiwa_link_1".into());
+        assert_eq!(
+            err(&arm, &options),
+            "the chain from lbr_iiwa_link_0 to lbr_iiwa_link_1 has 1 moving joints: a pushing arm needs at least 2"
+        );
+        options.hand_link = None;
+        let two_roots = arm.replace("</robot>", "<link name=\"spare\"/></robot>");
+        assert_eq!(
+            err(&two_roots, &options),
+            "the arm's URDF has 2 root links (lbr_iiwa_link_0, spare): an arm has one, the link it is mounted by"
+        );
+        options.base_mass_kg = 0.0;
+        assert_eq!(err(&arm, &options), "--base-mass = 0 must be finite and positive");
+        options.base_mass_kg = 80.0;
+        options.name = "My Bot".into();
+        assert!(err(&arm, &options).contains("a robot name is 1-64 characters of a-z 0-9 _ -"));
+        assert!(
+            err("<robot name=\"r\"><link", &MountOptions::iiwabot_like("r"))
+                .starts_with("the arm's URDF does not parse: ")
+        );
+    }
+
     /// The third robot, from a public URDF (mesh-only links, a massless base link, joint limits,
     /// fixed mounts): copy-and-scale makes contact in every condition, and it never falls.
     #[test]
@@ -1462,6 +1558,62 @@ mod hostile_robots {
 mod cli {
     use super::robots_dir;
     use std::process::Command;
+
+    /// `pushoff-agent mount` of an arm's URDF writes a URDF and a TOML that load, describe and
+    /// push off in every condition at copy-and-scale (with the rest pose the draft leaves at
+    /// zero); it keeps an existing TOML unless `--force`, and names what it refuses.
+    #[test]
+    fn mount_makes_a_robot_of_an_arm() {
+        let dir = tempfile::tempdir().unwrap();
+        let arm = dir.path().join("arm.urdf");
+        std::fs::write(&arm, super::iiwabot_rollouts::iiwa_arm()).unwrap();
+        let agent = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_pushoff-agent")).args(args).output().unwrap();
+        let out_dir = dir.path().join("mine");
+        let (arm_s, out_s) = (arm.to_str().unwrap(), out_dir.to_str().unwrap());
+        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--base-mass", "60"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            text.contains("mine.toml: 7 arm joints (lbr_iiwa_joint_1, ")
+                && text.contains("to the knob on lbr_iiwa_link_7, 77.8 kg"),
+            "{text}"
+        );
+        let toml = std::fs::read_to_string(out_dir.join("mine.toml")).unwrap();
+        assert!(
+            toml.contains("neutral_q_rad = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]") && toml.contains("# EDIT"),
+            "{toml}"
+        );
+        let toml_path = out_dir.join("mine.toml");
+        let toml_s = toml_path.to_str().unwrap();
+        let out = agent(&["describe", "--json", "--robot", toml_s]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            (v["dofs"].as_u64(), v["bodies"].as_u64(), v["arm_end_link"].as_str()),
+            (Some(10), Some(9), Some("knob"))
+        );
+        let out = agent(&["copy-scale", "--json", "--robots", toml_s]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let outcomes: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(outcomes.len(), 18);
+        for o in &outcomes {
+            assert!(o["contact"] == true && o["fell"] == false && o["blew_up"] == false, "{o}");
+        }
+        // An edited TOML is kept; --force overwrites it.
+        std::fs::write(&toml_path, "edited").unwrap();
+        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success()
+                && e.contains("mine.toml exists (perhaps edited): remove it, give another --out, or --force"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&toml_path).unwrap(), "edited");
+        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--force"]);
+        assert!(out.status.success() && std::fs::read_to_string(&toml_path).unwrap().contains("name = \"mine\""));
+        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--force", "--hand", "flange"]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("--hand \"flange\" is not a link of the arm's URDF"), "{e}");
+    }
 
     #[test]
     fn agent_errors_name_the_file_once() {

@@ -1,6 +1,7 @@
 //! The commands of `pushoff-agent`, one module each, and the skill lookup they share.
 
 pub(crate) mod agent;
+pub(crate) mod mount;
 pub(crate) mod rollout;
 pub(crate) mod scan;
 

@@ -1,0 +1,105 @@
+//! `pushoff-agent mount`: an arm's URDF on a hovercraft base, with a first robot TOML.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use pushoff_proto::outln;
+use pushoff_sim::{MountOptions, mount};
+
+/// What `mount` was asked to do (what is not given is the iiwabot's,
+/// [`MountOptions::iiwabot_like`]).
+#[derive(Debug, clap::Args)]
+pub(crate) struct MountArgs {
+    /// The arm's URDF (one root link, the one it is mounted by; meshes need not be there).
+    #[arg(long)]
+    arm: PathBuf,
+    /// The robot's name: NAME.urdf and NAME.toml are written into --out.
+    #[arg(long)]
+    name: String,
+    /// Folder to write into (made if missing).
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+    /// The arm's root in the body frame (x forward, y left, z up from the box's centre), m
+    /// [default: 0.3,-0.3,0, the iiwabot's front right corner].
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    mount_xyz: Option<Vec<f64>>,
+    /// The arm root's roll, pitch and yaw on the body, rad [default: 1.5707963268,0,1.5707963268,
+    /// the iiwabot's: the arm's z axis pointing forward].
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    mount_rpy: Option<Vec<f64>>,
+    /// The base box's mass, kg [default: 80].
+    #[arg(long)]
+    base_mass: Option<f64>,
+    /// The base box's size x, y, z, m [default: 0.8,0.6,0.4].
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    base_size: Option<Vec<f64>>,
+    /// Height of the box's centre above the floor, m (default: half its height).
+    #[arg(long)]
+    base_height: Option<f64>,
+    /// The link the knob is fixed to (default: the tip of the arm's longest chain of moving
+    /// joints).
+    #[arg(long)]
+    hand: Option<String>,
+    /// The knob's centre in the hand link's frame, m [default: 0,0,0.085].
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    knob_xyz: Option<Vec<f64>>,
+    /// The knob's radius, m [default: 0.04].
+    #[arg(long)]
+    knob_radius: Option<f64>,
+    /// The knob's mass, kg [default: 0.3].
+    #[arg(long)]
+    knob_mass: Option<f64>,
+    /// Overwrite NAME.toml if it exists (by default an edited TOML is kept: the command stops).
+    #[arg(long)]
+    force: bool,
+}
+
+fn triple(v: &Option<Vec<f64>>, default: [f64; 3]) -> [f64; 3] {
+    v.as_deref().map_or(default, |v| [v[0], v[1], v[2]])
+}
+
+pub(crate) fn mount_command(args: &MountArgs) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(&args.arm).with_context(|| format!("{}", args.arm.display()))?;
+    let d = MountOptions::iiwabot_like(&args.name);
+    let options = MountOptions {
+        mount_xyz: triple(&args.mount_xyz, d.mount_xyz),
+        mount_rpy: triple(&args.mount_rpy, d.mount_rpy),
+        base_mass_kg: args.base_mass.unwrap_or(d.base_mass_kg),
+        base_size_m: triple(&args.base_size, d.base_size_m),
+        base_height_m: args.base_height,
+        hand_link: args.hand.clone(),
+        knob_xyz: triple(&args.knob_xyz, d.knob_xyz),
+        knob_radius_m: args.knob_radius.unwrap_or(d.knob_radius_m),
+        knob_mass_kg: args.knob_mass.unwrap_or(d.knob_mass_kg),
+        ..d
+    };
+    let mounted = mount(&text, &options).with_context(|| format!("{}", args.arm.display()))?;
+    let (urdf, toml) = (args.out.join(format!("{}.urdf", args.name)), args.out.join(format!("{}.toml", args.name)));
+    anyhow::ensure!(
+        args.force || !toml.exists(),
+        "{} exists (perhaps edited): remove it, give another --out, or --force to overwrite it",
+        toml.display()
+    );
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
+    std::fs::write(&urdf, &mounted.urdf).with_context(|| format!("{}", urdf.display()))?;
+    std::fs::write(&toml, &mounted.toml).with_context(|| format!("{}", toml.display()))?;
+    let robot =
+        pushoff_sim::Robot::load(&toml).with_context(|| format!("{} was written but does not load", toml.display()))?;
+    outln!(
+        "mount: {} and {}: {} ({}) from {} to the knob on {}, {:.1} kg",
+        urdf.display(),
+        toml.display(),
+        pushoff_proto::count(mounted.arm_joints.len(), "arm joint"),
+        mounted.arm_joints.join(", "),
+        robot.config.arm.base_link,
+        mounted.hand_link,
+        mounted.mass_kg
+    );
+    outln!(
+        "next: set [arm] neutral_q_rad in {} (marked EDIT), look with `pushoff-agent describe --robot {}`, then try it with `pushoff-agent copy-scale --robots {}`",
+        toml.display(),
+        toml.display(),
+        toml.display()
+    );
+    Ok(())
+}
