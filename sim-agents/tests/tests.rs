@@ -1570,7 +1570,12 @@ mod cli {
         let agent = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_pushoff-agent")).args(args).output().unwrap();
         let out_dir = dir.path().join("mine");
         let (arm_s, out_s) = (arm.to_str().unwrap(), out_dir.to_str().unwrap());
-        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--base-mass", "60"]);
+        // The iiwabot's mount given as options (what the defaults are), each X,Y,Z one argument.
+        let mount_at = ["--mount-rpy", "1.5707963268,0,1.5707963268", "--mount-xyz", "0.3,-0.3,0"];
+        let out = agent(
+            &[&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s], &mount_at[..], &["--base-mass", "60"]]
+                .concat(),
+        );
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(
@@ -1613,6 +1618,9 @@ mod cli {
         let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--force", "--hand", "flange"]);
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains("--hand \"flange\" is not a link of the arm's URDF"), "{e}");
+        let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--mount-rpy", "0,0"]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("three numbers X,Y,Z, not 2"), "{e}");
     }
 
     #[test]

@@ -21,18 +21,18 @@ pub(crate) struct MountArgs {
     out: PathBuf,
     /// The arm's root in the body frame (x forward, y left, z up from the box's centre), m
     /// [default: 0.3,-0.3,0, the iiwabot's front right corner].
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
-    mount_xyz: Option<Vec<f64>>,
+    #[arg(long, value_parser = three, allow_hyphen_values = true)]
+    mount_xyz: Option<[f64; 3]>,
     /// The arm root's roll, pitch and yaw on the body, rad [default: 1.5707963268,0,1.5707963268,
     /// the iiwabot's: the arm's z axis pointing forward].
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
-    mount_rpy: Option<Vec<f64>>,
+    #[arg(long, value_parser = three, allow_hyphen_values = true)]
+    mount_rpy: Option<[f64; 3]>,
     /// The base box's mass, kg [default: 80].
     #[arg(long)]
     base_mass: Option<f64>,
     /// The base box's size x, y, z, m [default: 0.8,0.6,0.4].
-    #[arg(long, value_delimiter = ',', num_args = 3)]
-    base_size: Option<Vec<f64>>,
+    #[arg(long, value_parser = three, allow_hyphen_values = true)]
+    base_size: Option<[f64; 3]>,
     /// Height of the box's centre above the floor, m (default: half its height).
     #[arg(long)]
     base_height: Option<f64>,
@@ -41,8 +41,8 @@ pub(crate) struct MountArgs {
     #[arg(long)]
     hand: Option<String>,
     /// The knob's centre in the hand link's frame, m [default: 0,0,0.085].
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
-    knob_xyz: Option<Vec<f64>>,
+    #[arg(long, value_parser = three, allow_hyphen_values = true)]
+    knob_xyz: Option<[f64; 3]>,
     /// The knob's radius, m [default: 0.04].
     #[arg(long)]
     knob_radius: Option<f64>,
@@ -54,21 +54,26 @@ pub(crate) struct MountArgs {
     force: bool,
 }
 
-fn triple(v: &Option<Vec<f64>>, default: [f64; 3]) -> [f64; 3] {
-    v.as_deref().map_or(default, |v| [v[0], v[1], v[2]])
+/// `X,Y,Z`: three numbers.
+fn three(text: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| format!("three numbers X,Y,Z, not {}", v.len()))
 }
 
 pub(crate) fn mount_command(args: &MountArgs) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(&args.arm).with_context(|| format!("{}", args.arm.display()))?;
     let d = MountOptions::iiwabot_like(&args.name);
     let options = MountOptions {
-        mount_xyz: triple(&args.mount_xyz, d.mount_xyz),
-        mount_rpy: triple(&args.mount_rpy, d.mount_rpy),
+        mount_xyz: args.mount_xyz.unwrap_or(d.mount_xyz),
+        mount_rpy: args.mount_rpy.unwrap_or(d.mount_rpy),
         base_mass_kg: args.base_mass.unwrap_or(d.base_mass_kg),
-        base_size_m: triple(&args.base_size, d.base_size_m),
+        base_size_m: args.base_size.unwrap_or(d.base_size_m),
         base_height_m: args.base_height,
         hand_link: args.hand.clone(),
-        knob_xyz: triple(&args.knob_xyz, d.knob_xyz),
+        knob_xyz: args.knob_xyz.unwrap_or(d.knob_xyz),
         knob_radius_m: args.knob_radius.unwrap_or(d.knob_radius_m),
         knob_mass_kg: args.knob_mass.unwrap_or(d.knob_mass_kg),
         ..d
