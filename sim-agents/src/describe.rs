@@ -61,6 +61,9 @@ pub struct RobotDescription {
     pub arm_joints: Vec<ArmJointInfo>,
     /// The arm's reach from the shoulder, m.
     pub reach_m: f64,
+    /// The hand at the rest pose (`[arm] neutral_q_rad`) from the shoulder, in the axes of the
+    /// link the arm is mounted on (x forward, y left, z up for the shipped robots), m.
+    pub rest_hand_from_shoulder_m: [f64; 3],
     /// The other arm in words (`none`, `locked at q`, ...).
     pub other_arm: String,
     /// Every collider, by link in the simulator's order.
@@ -206,6 +209,9 @@ pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
         arm_end_link: c.arm.end_link.clone(),
         arm_joints: arm,
         reach_m: robot.reach_m,
+        rest_hand_from_shoulder_m: (robot.arm.forward_kinematics(&c.arm.neutral_q_rad).translation.vector
+            - robot.base_from_shoulder.translation.vector)
+            .into(),
         other_arm,
         colliders,
         settings,
@@ -243,6 +249,16 @@ impl fmt::Display for RobotDescription {
             let unit = if j.kind == "revolute" { "N m" } else { "N" };
             writeln!(f, "  {} ({}): limits {limits}, effort {} {unit}", j.name, j.kind, j.effort)?;
         }
+        let [x, y, z] = self.rest_hand_from_shoulder_m;
+        let side = |v: f64, plus: &str, minus: &str| format!("{:.3} m {}", v.abs(), if v < 0.0 { minus } else { plus });
+        writeln!(
+            f,
+            "  at rest (neutral_q_rad): the hand {} of, {} of and {} the shoulder, {:.3} m from it",
+            side(x, "ahead", "behind"),
+            side(y, "left", "right"),
+            side(z, "above", "below"),
+            (x * x + y * y + z * z).sqrt()
+        )?;
         writeln!(f, "other arm: {}", self.other_arm)?;
         let stand_ins = self.colliders.iter().filter(|c| c.mesh_stand_in).count();
         writeln!(

@@ -1666,6 +1666,11 @@ mod cli {
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.starts_with("robot mine: 0.666 kg\n"), "{text}");
         assert!(text.contains("pushing arm: \"body\" to \"r_knob\", 2 joints, reach 0.140 m"), "{text}");
+        // Where the rest pose holds the hand (what the robot's maker sets neutral_q_rad for).
+        assert!(
+            text.contains("  at rest (neutral_q_rad): the hand 0.109 m ahead of, 0.040 m right of and 0.000 m above the shoulder, 0.116 m from it"),
+            "{text}"
+        );
         let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent"))
             .args(["describe", "--json", "--robot"])
             .arg(dir.path().join("mine.toml"))
@@ -1673,6 +1678,8 @@ mod cli {
             .unwrap();
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!((v["name"].as_str(), v["dofs"].as_u64(), v["bodies"].as_u64()), (Some("mine"), Some(5), Some(4)));
+        let rest = v["rest_hand_from_shoulder_m"].as_array().unwrap();
+        assert!((rest[0].as_f64().unwrap() - 0.109).abs() < 5e-4 && rest[1].as_f64().unwrap() < 0.0, "{rest:?}");
         assert_eq!(
             (&v["arm_end_link"], &v["arm_joints"][1]["name"]),
             (&serde_json::json!("r_knob"), &serde_json::json!("r_elbow"))
