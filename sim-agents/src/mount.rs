@@ -80,6 +80,9 @@ pub enum MountError {
         "the arm's URDF already names {0} (the base and knob `mount` adds use these names: rename them in the arm's URDF)"
     )]
     Clash(String),
+    /// Joints that loop: the arm's URDF is not a tree.
+    #[error("the arm's URDF is not a tree: the joints above link {0:?} form a loop")]
+    Loop(String),
     /// The hand link named is not one of the arm's links.
     #[error("--hand {0:?} is not a link of the arm's URDF")]
     NoHand(String),
@@ -171,6 +174,26 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     let [root] = roots.as_slice() else {
         return Err(MountError::Roots { count: roots.len(), names: roots.join(", ") });
     };
+    // Every link's way up ends at the root (at most one step per joint): no loop of joints.
+    let links: BTreeSet<&str> = urdf.links.iter().map(|l| l.name.as_str()).collect();
+    for l in &urdf.links {
+        let mut at = l.name.as_str();
+        for _ in 0..=urdf.joints.len() {
+            match urdf.joints.iter().find(|j| j.child.link == at) {
+                Some(j) if !links.contains(j.parent.link.as_str()) => {
+                    return Err(MountError::Parse(format!(
+                        "joint {:?} names parent link {:?}, which it does not have",
+                        j.name, j.parent.link
+                    )));
+                }
+                Some(j) => at = &j.parent.link,
+                None => break,
+            }
+        }
+        if at != *root {
+            return Err(MountError::Loop(l.name.clone()));
+        }
+    }
     // The moving joints from the root down to each link.
     let chain_to = |link: &str| -> Vec<String> {
         let mut chain = Vec::new();

@@ -1155,6 +1155,21 @@ mod iiwabot_rollouts {
             err(&two_roots, &options),
             "the arm's URDF has 2 root links (lbr_iiwa_link_0, spare): an arm has one, the link it is mounted by"
         );
+        let joint = |n: &str, p: &str, c: &str| {
+            format!(
+                "<joint name=\"{n}\" type=\"revolute\"><parent link=\"{p}\"/><child link=\"{c}\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>"
+            )
+        };
+        let looped = arm.replace(
+            "</robot>",
+            &format!("<link name=\"p\"/><link name=\"q\"/>{}{}</robot>", joint("pq", "p", "q"), joint("qp", "q", "p")),
+        );
+        assert_eq!(err(&looped, &options), "the arm's URDF is not a tree: the joints above link \"p\" form a loop");
+        let dangling = arm.replace("</robot>", &format!("<link name=\"p\"/>{}</robot>", joint("gp", "ghost", "p")));
+        assert_eq!(
+            err(&dangling, &options),
+            "the arm's URDF does not parse: joint \"gp\" names parent link \"ghost\", which it does not have"
+        );
         options.base_mass_kg = 0.0;
         assert_eq!(err(&arm, &options), "--base-mass = 0 must be finite and positive");
         options.base_mass_kg = 80.0;

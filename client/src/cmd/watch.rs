@@ -114,8 +114,7 @@ impl Seen {
         let status = match poll {
             Poll::Silent => {
                 self.misses += 1;
-                let was = self.up;
-                let gone = match was {
+                let gone = match self.up {
                     None => true,
                     Some(true) => self.misses >= MISSES_FOR_GONE,
                     Some(false) => false,
@@ -135,25 +134,27 @@ impl Seen {
                 }
                 return (lines, false);
             }
+            // Something answers but says nothing readable (a busy server's refusal, a newer
+            // server's message): said once; what was seen of the server stands.
             Poll::Unreadable(why) => {
                 self.misses = 0;
                 if self.unreadable.as_ref() != Some(&why) {
                     lines.push(format!("{status_key}: {why}"));
                     self.unreadable = Some(why);
                 }
-                None
+                return (lines, false);
             }
             Poll::Answer(s) => {
                 self.misses = 0;
                 self.unreadable = None;
-                Some(s)
+                s
             }
         };
         let came_up = self.up != Some(true);
         let first = !self.ever_up;
         self.up = Some(true);
         self.ever_up = true;
-        let Some(s) = status else { return (lines, false) };
+        let s = status;
         let agents: std::collections::BTreeSet<String> = s.agents.iter().cloned().collect();
         let refused: std::collections::BTreeSet<String> = s.refused_agents.iter().cloned().collect();
         let all_done = s.campaigns > 0 && s.campaigns_done >= s.campaigns;
@@ -357,6 +358,16 @@ mod tests {
 
     #[test]
     fn watch_says_what_changed_between_two_status_answers() {
+        // A busy server's refusal first: said, and the first status read is still "up".
+        let mut busy = Seen::default();
+        assert_eq!(
+            busy.update(Poll::Unreadable("server busy".into()), KEY),
+            (vec!["pushoff/status: server busy".to_owned()], false)
+        );
+        assert_eq!(
+            busy.update(status(0, &["a"], &[]), KEY).0,
+            ["server up: 0 of 2 campaigns done, 0 rollouts; 1 agent alive: a"]
+        );
         let mut seen = Seen::default();
         let (lines, up) = seen.update(Poll::Silent, KEY);
         assert_eq!(
