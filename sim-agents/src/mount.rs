@@ -234,11 +234,26 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     let m = options.base_mass_kg;
     let (ixx, iyy, izz) =
         (m / 12.0 * (sy * sy + sz * sz), m / 12.0 * (sx * sx + sz * sz), m / 12.0 * (sx * sx + sy * sy));
-    let tiny = r#"    <inertial>
+    // A prismatic joint along the floor and the near-massless link it moves.
+    let slide = |joint: &str, parent: &str, child: &str, axis: &str| {
+        format!(
+            r#"  <joint name="{joint}" type="prismatic">
+    <parent link="{parent}"/>
+    <child link="{child}"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="{axis}"/>
+    <limit lower="-100" upper="100" effort="0" velocity="100"/>
+  </joint>
+  <link name="{child}">
+    <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.001"/>
       <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/>
-    </inertial>"#;
+    </inertial>
+  </link>
+"#
+        )
+    };
     let mut base = String::new();
     let _ = write!(
         base,
@@ -246,27 +261,7 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
   <!-- Added by `pushoff-agent mount`: the hovercraft base (prismatic x and y on a frictionless
        floor, a passive yaw, the body box) and the arm's root {root} fixed to the body. -->
   <link name="floor"/>
-  <joint name="base_x" type="prismatic">
-    <parent link="floor"/>
-    <child link="base_x_link"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-100" upper="100" effort="0" velocity="100"/>
-  </joint>
-  <link name="base_x_link">
-{tiny}
-  </link>
-  <joint name="base_y" type="prismatic">
-    <parent link="base_x_link"/>
-    <child link="base_y_link"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-100" upper="100" effort="0" velocity="100"/>
-  </joint>
-  <link name="base_y_link">
-{tiny}
-  </link>
-  <joint name="base_yaw" type="continuous">
+{x}{y}  <joint name="base_yaw" type="continuous">
     <parent link="base_y_link"/>
     <child link="body"/>
     <origin xyz="0 0 {height}" rpy="0 0 0"/>
@@ -288,6 +283,8 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     <origin xyz="{xyz}" rpy="{rpy}"/>
   </joint>
 "#,
+        x = slide("base_x", "floor", "base_x_link", "1 0 0"),
+        y = slide("base_y", "base_x_link", "base_y_link", "0 1 0"),
         size = v3(options.base_size_m),
         xyz = v3(options.mount_xyz),
         rpy = v3(options.mount_rpy),
