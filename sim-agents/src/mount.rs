@@ -80,9 +80,9 @@ pub enum MountError {
         "the arm's URDF already names {0} (the base and knob `mount` adds use these names: rename them in the arm's URDF)"
     )]
     Clash(String),
-    /// Joints that loop: the arm's URDF is not a tree.
-    #[error("the arm's URDF is not a tree: the joints above link {0:?} form a loop")]
-    Loop(String),
+    /// The arm's URDF is no tree of possible links and joints (what the robot loader refuses).
+    #[error("the arm's URDF: {0}")]
+    Urdf(#[from] crate::urdf_model::UrdfError),
     /// The hand link named is not one of the arm's links.
     #[error("--hand {0:?} is not a link of the arm's URDF")]
     NoHand(String),
@@ -144,12 +144,17 @@ fn moving(j: &urdf_rs::Joint) -> bool {
 pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     pushoff_proto::keys::validate_robot_name(&options.name)?;
     let urdf = urdf_rs::read_from_string(arm).map_err(|e| MountError::Parse(e.to_string()))?;
-    for (what, v) in [("--base-mass", options.base_mass_kg), ("--knob-radius", options.knob_radius_m)] {
+    // The loader's checks of a URDF (a tree of possible links and joints), before the walks
+    // below rely on it.
+    crate::urdf_model::validate_urdf(&urdf)?;
+    let sizes = options.base_size_m.map(|v| ("--base-size", v));
+    let scalars = [
+        ("--base-mass", options.base_mass_kg),
+        ("--knob-radius", options.knob_radius_m),
+        ("--knob-mass", options.knob_mass_kg),
+    ];
+    for (what, v) in scalars.into_iter().chain(sizes) {
         positive(what, v)?;
-    }
-    positive("--knob-mass", options.knob_mass_kg)?;
-    for v in options.base_size_m {
-        positive("--base-size", v)?;
     }
     let height = positive("--base-height", options.base_height_m.unwrap_or(options.base_size_m[2] / 2.0))?;
     for v in options.mount_xyz.iter().chain(&options.mount_rpy).chain(&options.knob_xyz) {
@@ -174,26 +179,6 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     let [root] = roots.as_slice() else {
         return Err(MountError::Roots { count: roots.len(), names: roots.join(", ") });
     };
-    // Every link's way up ends at the root (at most one step per joint): no loop of joints.
-    let links: BTreeSet<&str> = urdf.links.iter().map(|l| l.name.as_str()).collect();
-    for l in &urdf.links {
-        let mut at = l.name.as_str();
-        for _ in 0..=urdf.joints.len() {
-            match urdf.joints.iter().find(|j| j.child.link == at) {
-                Some(j) if !links.contains(j.parent.link.as_str()) => {
-                    return Err(MountError::Parse(format!(
-                        "joint {:?} names parent link {:?}, which it does not have",
-                        j.name, j.parent.link
-                    )));
-                }
-                Some(j) => at = &j.parent.link,
-                None => break,
-            }
-        }
-        if at != *root {
-            return Err(MountError::Loop(l.name.clone()));
-        }
-    }
     // The moving joints from the root down to each link.
     let chain_to = |link: &str| -> Vec<String> {
         let mut chain = Vec::new();

@@ -1164,11 +1164,14 @@ mod iiwabot_rollouts {
             "</robot>",
             &format!("<link name=\"p\"/><link name=\"q\"/>{}{}</robot>", joint("pq", "p", "q"), joint("qp", "q", "p")),
         );
-        assert_eq!(err(&looped, &options), "the arm's URDF is not a tree: the joints above link \"p\" form a loop");
+        assert_eq!(
+            err(&looped, &options),
+            "the arm's URDF: joint \"pq\" closes a loop: link \"q\" is its own ancestor (a URDF is a tree)"
+        );
         let dangling = arm.replace("</robot>", &format!("<link name=\"p\"/>{}</robot>", joint("gp", "ghost", "p")));
         assert_eq!(
             err(&dangling, &options),
-            "the arm's URDF does not parse: joint \"gp\" names parent link \"ghost\", which it does not have"
+            "the arm's URDF: joint \"gp\" names link \"ghost\", which is not in the URDF"
         );
         options.base_mass_kg = 0.0;
         assert_eq!(err(&arm, &options), "--base-mass = 0 must be finite and positive");
