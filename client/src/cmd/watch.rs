@@ -252,8 +252,10 @@ pub fn watch(net: &CommonArgs, for_s: Option<f64>) -> anyhow::Result<()> {
                 outln!("{line}");
             }
             if came_up {
-                for c in sorted_campaigns(&session, &prefix, POLL_TIMEOUT).unwrap_or_default() {
-                    outln!("  {}", campaign_line(&c));
+                // A campaign answer that does not decode is said, as a publication's is below.
+                match sorted_campaigns(&session, &prefix, POLL_TIMEOUT) {
+                    Ok(campaigns) => campaigns.iter().for_each(|c| outln!("  {}", campaign_line(c))),
+                    Err(e) => outln!("{}: {e}", keys::campaign_key_expr(&prefix)),
                 }
             }
         }
