@@ -106,13 +106,14 @@ pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
     let mut stepped = crate::world::clone_world(world);
     stepped.step();
     let dofs = stepped.multibody_joints.multibodies().map(rapier3d_f64::prelude::Multibody::ndofs).sum();
-    let mesh_links: std::collections::BTreeSet<&str> = robot
-        .urdf
-        .links
-        .iter()
-        .filter(|l| l.collision.iter().any(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. })))
-        .map(|l| l.name.as_str())
-        .collect();
+    let mesh_links = crate::multibody::mesh_links(&robot.urdf);
+    // A mesh's stand-in is a capsule, or a ball for a link without a segment; a link's own
+    // <sphere> is no stand-in.
+    let own_sphere = |link: &str| {
+        robot.urdf.links.iter().any(|l| {
+            l.name == link && l.collision.iter().any(|c| matches!(c.geometry, urdf_rs::Geometry::Sphere { .. }))
+        })
+    };
     let colliders = sim
         .colliders
         .iter()
@@ -121,7 +122,12 @@ pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
             Some(ColliderInfo {
                 link: link.clone(),
                 shape: shape_words(c.shape()),
-                mesh_stand_in: mesh_links.contains(link.as_str()) && c.shape().shape_type() == ShapeType::Capsule,
+                mesh_stand_in: mesh_links.contains(link.as_str())
+                    && match c.shape().shape_type() {
+                        ShapeType::Capsule => true,
+                        ShapeType::Ball => !own_sphere(link),
+                        _ => false,
+                    },
             })
         })
         .collect();
@@ -191,6 +197,12 @@ pub fn describe(robot: &Robot) -> Result<RobotDescription, SimError> {
             c.scenario.wall_friction
         ),
     ];
+    if c.balance_inertia {
+        settings.push(format!(
+            "balance_inertia: {} (the URDF's principal moments no rigid body's: replaced by their mean about every axis)",
+            if robot.balanced_links.is_empty() { "no link needed it".to_owned() } else { robot.balanced_links.join(", ") }
+        ));
+    }
     if let Some(k) = &c.arm.compliance {
         settings.push(format!(
             "sprung hand: joint {:?}, {} N/m, {} N s/m (the controller's model holds it at 0)",
@@ -253,9 +265,9 @@ impl fmt::Display for RobotDescription {
         let side = |v: f64, plus: &str, minus: &str| format!("{:.3} m {}", v.abs(), if v < 0.0 { minus } else { plus });
         writeln!(
             f,
-            "  at rest (neutral_q_rad): the hand {} of, {} of and {} the shoulder, {:.3} m from it",
-            side(x, "ahead", "behind"),
-            side(y, "left", "right"),
+            "  at rest (neutral_q_rad): the hand {}, {} and {} the shoulder, {:.3} m from it",
+            side(x, "ahead of", "behind"),
+            side(y, "left of", "right of"),
             side(z, "above", "below"),
             (x * x + y * y + z * z).sqrt()
         )?;
@@ -267,7 +279,7 @@ impl fmt::Display for RobotDescription {
             count(self.colliders.len(), "collider"),
             if stand_ins > 0 {
                 format!(
-                    ", {} of them standing in for meshes (mesh files are not read: a capsule of the link's inertia along its segment)",
+                    ", {} of them standing in for meshes (mesh files are not read: a capsule of the link's inertia along its segment, a ball for a link without one; a primitive <collision> of the link's own replaces it)",
                     stand_ins
                 )
             } else {

@@ -79,7 +79,7 @@ pub use mcap_log::{CASE_GAP_S, LogError, write_rollout_mcap, write_rollouts_mcap
 pub use mount::{MOUNT_JOINTS, MOUNT_LINKS, MountError, MountOptions, Mounted, mount};
 pub use multibody::{
     SimJoint, SimRobot, VIRTUAL_LINK_MAX_KG, add_colliders, add_robot, add_robot_locked, external_normal_impulse,
-    linear_momentum, mesh_stand_in,
+    linear_momentum, mesh_links, mesh_stand_in,
 };
 pub use platform::{FALL_LEAN_RAD, Platform};
 pub use pushoff_proto::{ConditionSkill, SkillLibrary};
@@ -92,7 +92,9 @@ pub use rollout::{
     Approaches, CONTACT_MARGIN, EvaluateOptions, MAX_APPROACHES, MAX_WAIT_S, RolloutError, RolloutObserver,
     SkillParams, WALL_CLEARANCE_M, evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
 };
-pub use urdf_model::{ChainError, UrdfError, build_chain, link_inertia, urdf_pose, validate_urdf};
+pub use urdf_model::{
+    ChainError, UrdfError, balance_inertia, build_chain, link_inertia, parse_urdf, urdf_pose, validate_urdf,
+};
 pub use world::{
     DT_S, GRAVITY_MPS2, SimError, WallContacts, add_floor, add_wall, from_pose, from_vec, new_world, to_pose, to_vec,
     wall_impulse_by_contact, wall_normal_impulse,

@@ -27,8 +27,8 @@ pub struct MountOptions {
     pub base_size_m: [f64; 3],
     /// Height of the box's centre above the floor, m (half its height: it sits on the floor).
     pub base_height_m: Option<f64>,
-    /// The arm link the knob is fixed to (default: the tip of the arm's longest chain of moving
-    /// joints).
+    /// The arm link the knob is fixed to (default: the tip of the arm's longest chain of
+    /// revolute joints, on through fixed joints to where the tree branches, e.g. a gripper's hand).
     pub hand_link: Option<String>,
     /// The knob's centre in the hand link's frame, m.
     pub knob_xyz: [f64; 3],
@@ -80,9 +80,10 @@ pub enum MountError {
         "the arm's URDF already names {0} (the base and knob `mount` adds use these names: rename them in the arm's URDF)"
     )]
     Clash(String),
-    /// The arm's URDF is no tree of possible links and joints (what the robot loader refuses).
+    /// The arm's URDF does not parse or is no tree of possible links and joints (what the robot
+    /// loader refuses). Not a `source`: the message says it, and said again by an error chain.
     #[error("the arm's URDF: {0}")]
-    Urdf(#[from] crate::urdf_model::UrdfError),
+    Urdf(crate::urdf_model::UrdfError),
     /// The hand link named is not one of the arm's links.
     #[error("--hand {0:?} is not a link of the arm's URDF")]
     NoHand(String),
@@ -105,8 +106,14 @@ pub enum MountError {
         value: f64,
     },
     /// A robot name that is no key chunk.
-    #[error("{0}")]
+    #[error(transparent)]
     Name(#[from] pushoff_proto::ProtoError),
+}
+
+impl From<crate::urdf_model::UrdfError> for MountError {
+    fn from(e: crate::urdf_model::UrdfError) -> MountError {
+        MountError::Urdf(e)
+    }
 }
 
 /// The robot `mount` wrote: its URDF and a first robot TOML.
@@ -120,6 +127,10 @@ pub struct Mounted {
     pub hand_link: String,
     /// The arm's moving joints from its root to the hand.
     pub arm_joints: Vec<String>,
+    /// The arm's other moving joints (a gripper's fingers, say), locked in the TOML's `[hold]`.
+    pub locked_joints: Vec<String>,
+    /// The arm's links whose inertia no rigid body has, balanced (`balance_inertia = true`).
+    pub balanced_links: Vec<String>,
     /// The robot's mass, kg (base, arm and knob).
     pub mass_kg: f64,
 }
@@ -140,12 +151,44 @@ fn moving(j: &urdf_rs::Joint) -> bool {
     !matches!(j.joint_type, urdf_rs::JointType::Fixed)
 }
 
+/// The hand `mount` takes when none is given: the link below the most revolute (or continuous)
+/// joints, nearest the root on a tie (so a gripper's sliding fingers are not the arm's), then on
+/// through fixed joints while a link has exactly one child and its joint is fixed (a flange, a
+/// tool frame, a hand: not past where a gripper's fingers branch off).
+fn default_hand(urdf: &urdf_rs::Robot) -> String {
+    let turning = |link: &str| -> usize {
+        let mut n = 0;
+        let mut at = link;
+        while let Some(j) = urdf.joints.iter().find(|j| j.child.link == at) {
+            n += usize::from(matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous));
+            at = &j.parent.link;
+        }
+        n
+    };
+    let ranked = urdf.links.iter().map(|l| (turning(&l.name), &l.name));
+    let tip = ranked.fold(None::<(usize, &String)>, |best, c| match best {
+        Some(b) if b.0 >= c.0 => Some(b),
+        _ => Some(c),
+    });
+    let Some((_, tip)) = tip else { return String::new() };
+    let mut hand = tip.as_str();
+    loop {
+        let children: Vec<&urdf_rs::Joint> = urdf.joints.iter().filter(|j| j.parent.link == hand).collect();
+        match children.as_slice() {
+            [only] if !moving(only) => hand = &only.child.link,
+            _ => return hand.to_owned(),
+        }
+    }
+}
+
 /// Mounts the arm of URDF text `arm` on a hovercraft base as `options` say.
 pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     pushoff_proto::keys::validate_robot_name(&options.name)?;
-    let urdf = urdf_rs::read_from_string(arm).map_err(|e| MountError::Parse(e.to_string()))?;
-    // The loader's checks of a URDF (a tree of possible links and joints), before the walks
-    // below rely on it.
+    let mut urdf = crate::urdf_model::parse_urdf(arm)?;
+    // A vendor's inertias that no rigid body has are balanced, as the drafted TOML will ask
+    // the loader to; then the loader's checks of a URDF (a tree of possible links and joints),
+    // before the walks below rely on it.
+    let balanced_links = crate::urdf_model::balance_inertia(&mut urdf);
     crate::urdf_model::validate_urdf(&urdf)?;
     let sizes = options.base_size_m.map(|v| ("--base-size", v));
     let scalars = [
@@ -195,19 +238,12 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     let hand = match &options.hand_link {
         Some(h) if urdf.links.iter().any(|l| &l.name == h) => h.clone(),
         Some(h) => return Err(MountError::NoHand(h.clone())),
-        // The link with the most moving joints above it (the first in the file on a tie).
-        None => urdf
-            .links
-            .iter()
-            .map(|l| (chain_to(&l.name).len(), &l.name))
-            .fold(None::<(usize, &String)>, |best, c| match best {
-                Some(b) if b.0 >= c.0 => Some(b),
-                _ => Some(c),
-            })
-            .map(|(_, n)| n.clone())
-            .unwrap_or_default(),
+        None => default_hand(&urdf),
     };
     let arm_joints = chain_to(&hand);
+    let locked: Vec<&urdf_rs::Joint> =
+        urdf.joints.iter().filter(|j| moving(j) && !arm_joints.contains(&j.name)).collect();
+    let locked_joints: Vec<String> = locked.iter().map(|j| j.name.clone()).collect();
     if arm_joints.len() < 2 {
         return Err(MountError::ShortChain { root: (*root).to_owned(), hand, joints: arm_joints.len() });
     }
@@ -318,7 +354,7 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
 # is marked EDIT only the arm's maker knows. Paths are relative to this file.
 name = "{name}"
 urdf = "{name}.urdf"
-
+{balance}
 [arm]
 base_link = "body"
 end_link = "knob"
@@ -352,7 +388,8 @@ wall_friction = 0.5
 [skill]
 # EDIT: the upper bound of 1/k, m/N (the iiwabot's; the PushBot's 0.02, the Ballbot's 0.002).
 inv_k_max = 0.003
-"#,
+{hold}"#,
+        hold = hold_table(&locked),
         name = options.name,
         joints = arm_joints.join(", "),
         kp_x = 2500.0 * scale,
@@ -360,6 +397,55 @@ inv_k_max = 0.003
         redundant = n > 3,
         yaw_kp = 2000.0 * scale,
         yaw_kd = 400.0 * scale,
+        balance = balance_line(&balanced_links),
     );
-    Ok(Mounted { urdf: text, toml, hand_link: hand, arm_joints, mass_kg })
+    Ok(Mounted { urdf: text, toml, hand_link: hand, arm_joints, locked_joints, balanced_links, mass_kg })
+}
+
+/// The TOML's `balance_inertia` line, said why, when the arm has links to balance.
+fn balance_line(links: &[String]) -> String {
+    if links.is_empty() {
+        return String::new();
+    }
+    let names: Vec<String> = links.iter().map(|l| format!("{l:?}")).collect();
+    format!(
+        "# The URDF's inertia of {} has principal moments no rigid body has (the two smaller sum\n\
+         # to less than the largest): the loader replaces them by their mean, as MuJoCo's\n\
+         # `balanceinertia` does. Better: correct the <inertia> and remove this line.\n\
+         balance_inertia = true\n",
+        names.join(", ")
+    )
+}
+
+/// A `[hold]` table locking the arm's moving joints off its chain, each at 0 kept within its
+/// limits (a gripper's fingers: a lock removes their DoFs from the simulation).
+fn hold_table(locked: &[&urdf_rs::Joint]) -> String {
+    if locked.is_empty() {
+        return String::new();
+    }
+    let names: Vec<String> = locked.iter().map(|j| format!("{:?}", j.name)).collect();
+    let q: Vec<String> = locked
+        .iter()
+        .map(|j| {
+            let at = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
+                    0.0_f64.clamp(j.limit.lower, j.limit.upper)
+                }
+                _ => 0.0,
+            };
+            format!("{at:?}")
+        })
+        .collect();
+    format!(
+        "\n# The arm's other moving joints (off the chain to the hand: a gripper's, say), locked in\n\
+         # simulation at q (0 within their limits; EDIT to hold them elsewhere).\n\
+         [hold]\n\
+         joints = [{}]\n\
+         q = [{}]\n\
+         kp = 0.0\n\
+         kd = 0.0\n\
+         mode = \"locked\"\n",
+        names.join(", "),
+        q.join(", ")
+    )
 }

@@ -589,6 +589,16 @@ pub fn add_colliders(world: &mut PhysicsWorld, urdf: &urdf_rs::Robot, sim: &mut 
 /// stand-in would be a 1.4 m ball that meets the wall long before the hand.
 pub const STAND_IN_MIN_DENSITY_KG_M3: f64 = 100.0;
 
+/// The links of `urdf` with a mesh among their collision shapes: each collides as its
+/// [`mesh_stand_in`] (mesh files are not read).
+pub fn mesh_links(urdf: &urdf_rs::Robot) -> std::collections::BTreeSet<&str> {
+    urdf.links
+        .iter()
+        .filter(|l| l.collision.iter().any(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. })))
+        .map(|l| l.name.as_str())
+        .collect()
+}
+
 /// The collision stand-in of a link whose collision is a mesh, in the link frame: a capsule from
 /// the link's origin to its first child joint (rounded ends within them), of the radius a
 /// uniform cylinder of the link's mass and smallest principal moment would have (`I = m r^2 /

@@ -11,7 +11,7 @@ use pushoff_proto::{ProtoError, RobotSummary};
 
 use crate::dynamics::Chain;
 use crate::robot_config::{HoldMode, LocomotionModel, RobotConfig, SecondArm};
-use crate::urdf_model::{ChainError, UrdfError, build_chain, validate_urdf};
+use crate::urdf_model::{ChainError, UrdfError, balance_inertia, build_chain, parse_urdf, validate_urdf};
 
 /// A robot that cannot be loaded. Every variant names the file and the link, joint or key.
 #[derive(Debug, thiserror::Error)]
@@ -25,15 +25,7 @@ pub enum RobotError {
         /// The cause.
         cause: std::io::Error,
     },
-    /// A URDF that does not parse.
-    #[error("{path}: broken URDF: {why}")]
-    Urdf {
-        /// The URDF file.
-        path: PathBuf,
-        /// The parser's message.
-        why: String,
-    },
-    /// A URDF that parses but is not a valid robot.
+    /// A URDF that does not parse, or is not a valid robot.
     #[error("{path}: {cause}")]
     BadUrdf {
         /// The URDF file.
@@ -167,6 +159,8 @@ pub struct Robot {
     pub toml_text: String,
     /// The URDF's text, as loaded.
     pub urdf_text: String,
+    /// The links whose inertia `balance_inertia = true` replaced (empty without it).
+    pub balanced_links: Vec<String>,
 }
 
 impl Robot {
@@ -234,9 +228,10 @@ impl Robot {
         urdf_text: &str,
         toml_text: String,
     ) -> Result<Robot, RobotError> {
-        let urdf = urdf_rs::read_from_string(urdf_text)
-            .map_err(|e| RobotError::Urdf { path: urdf_path.to_owned(), why: e.to_string() })?;
-        validate_urdf(&urdf).map_err(|cause| RobotError::BadUrdf { path: urdf_path.to_owned(), cause })?;
+        let bad_urdf = |cause| RobotError::BadUrdf { path: urdf_path.to_owned(), cause };
+        let mut urdf = parse_urdf(urdf_text).map_err(bad_urdf)?;
+        let balanced_links = if config.balance_inertia { balance_inertia(&mut urdf) } else { Vec::new() };
+        validate_urdf(&urdf).map_err(bad_urdf)?;
         let checker = ConfigCheck { toml_path, urdf_path, urdf: &urdf };
         checker.links(&config)?;
         let chain_err = |cause| RobotError::Chain { path: toml_path.to_owned(), cause };
@@ -285,6 +280,7 @@ impl Robot {
             reach_m,
             toml_text,
             urdf_text: urdf_text.to_owned(),
+            balanced_links,
         };
         robot.summary().validate().map_err(|cause| RobotError::BadValue { path: toml_path.to_owned(), cause })?;
         Ok(robot)

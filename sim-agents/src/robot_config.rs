@@ -244,6 +244,11 @@ pub struct RobotConfig {
     pub name: String,
     /// URDF path, relative to the TOML.
     pub urdf: PathBuf,
+    /// Replace the inertia of each URDF link whose principal moments no rigid body has (the two
+    /// smaller summing to less than the largest, as CAD exports often give) by their mean about
+    /// every axis, as MuJoCo's `balanceinertia` does (default false: such a URDF is refused).
+    #[serde(default)]
+    pub balance_inertia: bool,
     /// Pushing arm.
     pub arm: ArmConfig,
     /// Impedance gains.

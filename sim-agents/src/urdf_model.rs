@@ -112,6 +112,83 @@ pub enum UrdfError {
         /// The joint.
         joint: String,
     },
+    /// Principal moments of inertia no rigid body has: the two smaller sum to less than the
+    /// largest (CAD exports often get this wrong).
+    #[error(
+        "link {link:?}: its inertia's principal moments {} kg m^2 are no rigid body's: the two smaller sum to {}, less than the largest (a + b >= c for every solid); correct its <inertia>, or set `balance_inertia = true` in the robot TOML to replace such a link's moments by their mean (MuJoCo's `balanceinertia`)",
+        moments.map(|v| format!("{}", Num(v))).join(", "), Num(moments[0] + moments[1])
+    )]
+    Triangle {
+        /// The link.
+        link: String,
+        /// Its principal moments, smallest first, kg m^2.
+        moments: [f64; 3],
+    },
+    /// A xacro file given where a URDF is read.
+    #[error(
+        "line {line} has {construct:?}: this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+    )]
+    Xacro {
+        /// The line, from 1.
+        line: usize,
+        /// The xacro construct found there.
+        construct: String,
+    },
+    /// Text that is no URDF.
+    #[error("broken URDF: {why}")]
+    Parse {
+        /// The parser's message.
+        why: String,
+    },
+}
+
+/// What marks a xacro file: its elements and its substitutions (`${...}`, `$(find ...)`),
+/// which a URDF reader skips or takes for text. Not its namespace: expanded URDFs often keep
+/// `xmlns:xacro` on their `<robot>` tag.
+const XACRO_MARKS: [&str; 3] = ["<xacro:", "${", "$("];
+
+/// Parses URDF text, refusing a xacro file by name (urdf-rs reads one without a word, skipping
+/// its macros, and what is left is a robot with parts missing).
+pub fn parse_urdf(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
+    for (i, line) in text.lines().enumerate() {
+        if let Some(mark) = XACRO_MARKS.iter().find(|m| line.contains(**m)) {
+            let at = line.find(mark).unwrap_or(0);
+            let construct: String =
+                line[at..].chars().take_while(|c| !c.is_whitespace() && !matches!(c, '>' | '"' | '\'')).collect();
+            return Err(UrdfError::Xacro { line: i + 1, construct });
+        }
+    }
+    urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse { why: e.to_string() })
+}
+
+/// A link's principal moments of inertia, smallest first, and the tolerance the checks allow.
+fn principal_moments(n: &urdf_rs::Inertia) -> ([f64; 3], f64) {
+    let inertia = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
+    let mut e: [f64; 3] = inertia.symmetric_eigenvalues().into();
+    e.sort_by(f64::total_cmp);
+    let scale = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    (e, 1e-2 * scale + 1e-12)
+}
+
+/// Replaces the inertia of every link whose principal moments break the triangle inequality
+/// (beyond the checks' tolerance) by the mean of its moments about every axis, as MuJoCo's
+/// `balanceinertia` does; its mass and centre of mass stay. Returns the links changed.
+pub fn balance_inertia(urdf: &mut urdf_rs::Robot) -> Vec<String> {
+    let mut changed = Vec::new();
+    for l in &mut urdf.links {
+        let n = &l.inertial.inertia;
+        let finite = [n.ixx, n.iyy, n.izz, n.ixy, n.ixz, n.iyz].iter().all(|v| v.is_finite());
+        if !finite || l.inertial.mass.value <= 0.0 {
+            continue;
+        }
+        let (e, tol) = principal_moments(n);
+        if e[0] >= -tol && e[0] + e[1] < e[2] - tol {
+            let mean = (e[0] + e[1] + e[2]) / 3.0;
+            l.inertial.inertia = urdf_rs::Inertia { ixx: mean, iyy: mean, izz: mean, ixy: 0.0, ixz: 0.0, iyz: 0.0 };
+            changed.push(l.name.clone());
+        }
+    }
+    changed
 }
 
 /// Pose of a URDF origin.
@@ -203,16 +280,12 @@ fn validate_link(l: &urdf_rs::Link) -> Result<(), UrdfError> {
         }
     }
     if m > 0.0 {
-        let inertia = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
-        let e = inertia.symmetric_eigenvalues();
-        let scale = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
-        let tol = 1e-2 * scale + 1e-12;
-        if let Some(v) = e.iter().find(|v| **v < -tol) {
-            return Err(bad("inertia", *v, "has a negative principal moment"));
+        let (e, tol) = principal_moments(n);
+        if e[0] < -tol {
+            return Err(bad("inertia", e[0], "has a negative principal moment"));
         }
-        let (a, b, c) = (e[0], e[1], e[2]);
-        if a + b < c - tol || a + c < b - tol || b + c < a - tol {
-            return Err(bad("inertia", a.min(b).min(c), "violates the triangle inequality of principal moments"));
+        if e[0] + e[1] < e[2] - tol {
+            return Err(UrdfError::Triangle { link: l.name.clone(), moments: e });
         }
     }
     for p in l.inertial.origin.xyz.iter().chain(l.inertial.origin.rpy.iter()) {

@@ -1180,7 +1180,123 @@ mod iiwabot_rollouts {
         assert!(err(&arm, &options).contains("a robot name is 1-64 characters of a-z 0-9 _ -"));
         assert!(
             err("<robot name=\"r\"><link", &MountOptions::iiwabot_like("r"))
-                .starts_with("the arm's URDF does not parse: ")
+                .starts_with("the arm's URDF: broken URDF: ")
+        );
+        // Said once: the message is no error chain's source too (anyhow's `{:#}` would repeat it).
+        let e = mount(&looped, &options).unwrap_err();
+        assert!(std::error::Error::source(&e).is_none(), "{e}");
+        let xacro =
+            arm.replace("</robot>", "  <xacro:include filename=\"$(find my_gripper)/gripper.xacro\"/>\n</robot>");
+        let line = xacro.lines().position(|l| l.contains("<xacro:include")).unwrap() + 1;
+        assert_eq!(
+            err(&xacro, &MountOptions::iiwabot_like("mine")),
+            format!(
+                "the arm's URDF: line {line} has \"<xacro:include\": this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+            )
+        );
+    }
+
+    /// An arm as vendors ship them: a gripper whose two fingers slide off the hand (on a flange
+    /// fixed to the last link), and a link whose inertia no rigid body has (the xArm 6's link3 in
+    /// pybullet_data is 13 % short of the triangle inequality). `mount` puts the knob on the
+    /// gripper's hand, not on a finger, locks the fingers in `[hold]`, and drafts `balance_inertia
+    /// = true`; the robot loads, the link's inertia is the mean of its principal moments about
+    /// every axis, and without that line the loader refuses it by name.
+    #[test]
+    fn mount_takes_a_grippers_hand_locks_its_fingers_and_balances_what_no_body_has() {
+        let finger = |name: &str, y: f64| {
+            format!(
+                r#"  <joint name="{name}_slide" type="prismatic"><parent link="gripper"/><child link="{name}"/><origin xyz="0 {y} 0.06" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.04" upper="0.04" effort="20" velocity="0.2"/></joint>
+  <link name="{name}"><inertial><mass value="0.1"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial><collision><geometry><box size="0.01 0.01 0.05"/></geometry></collision></link>
+"#
+            )
+        };
+        let gripper = format!(
+            r#"  <joint name="flange_mount" type="fixed"><parent link="lbr_iiwa_link_7"/><child link="flange"/><origin xyz="0 0 0.045" rpy="0 0 0"/></joint>
+  <link name="flange"/>
+  <joint name="gripper_mount" type="fixed"><parent link="flange"/><child link="gripper"/><origin xyz="0 0 0.01" rpy="0 0 0"/></joint>
+  <link name="gripper"><inertial><mass value="0.6"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>
+{}{}</robot>
+"#,
+            finger("finger_l", 0.02),
+            finger("finger_r", -0.02)
+        );
+        let bad = r#"ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.05""#;
+        let arm = iiwa_arm()
+            .replace("</robot>\n", &gripper)
+            .replace(r#"ixx="0.03" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.029""#, bad);
+        assert!(arm.contains(bad) && arm.contains("finger_r_slide"));
+        let mut options = MountOptions::iiwabot_like("gripbot");
+        options.knob_xyz = [0.0, 0.0, 0.12];
+        let mounted = mount(&arm, &options).unwrap();
+        assert_eq!(mounted.hand_link, "gripper");
+        assert_eq!(mounted.arm_joints, (1..=7).map(|i| format!("lbr_iiwa_joint_{i}")).collect::<Vec<_>>());
+        assert_eq!(mounted.locked_joints, ["finger_l_slide", "finger_r_slide"]);
+        assert_eq!(mounted.balanced_links, ["lbr_iiwa_link_4"]);
+        assert!(mounted.toml.contains("\nbalance_inertia = true\n"), "{}", mounted.toml);
+        assert!(
+            mounted.toml.contains(
+                "[hold]\njoints = [\"finger_l_slide\", \"finger_r_slide\"]\nq = [0.0, 0.0]\nkp = 0.0\nkd = 0.0\nmode = \"locked\"\n"
+            ),
+            "{}",
+            mounted.toml
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let toml_path = dir.path().join("gripbot.toml");
+        let robot = Robot::from_texts(&toml_path, &mounted.toml, &mounted.urdf).unwrap();
+        assert_eq!(robot.arm.joints.len(), 7);
+        // The knob's link is fixed to the gripper's hand, 0.12 m along its z.
+        let knob = robot.urdf.joints.iter().find(|j| j.name == "knob_mount").unwrap();
+        assert_eq!((knob.parent.link.as_str(), knob.origin.xyz.0), ("gripper", [0.0, 0.0, 0.12]));
+        let link4 = robot.urdf.links.iter().find(|l| l.name == "lbr_iiwa_link_4").unwrap();
+        let i = &link4.inertial.inertia;
+        let mean = (0.01 + 0.01 + 0.05) / 3.0;
+        for (v, want) in [(i.ixx, mean), (i.iyy, mean), (i.izz, mean), (i.ixy, 0.0), (i.ixz, 0.0), (i.iyz, 0.0)] {
+            assert!((v - want).abs() < 1e-15, "{i:?}");
+        }
+        // The rest of the arm as the URDF gives it.
+        let link3 = robot.urdf.links.iter().find(|l| l.name == "lbr_iiwa_link_3").unwrap();
+        assert_eq!(link3.inertial.inertia.ixx.to_bits(), 0.08_f64.to_bits());
+        assert_eq!(robot.balanced_links, ["lbr_iiwa_link_4"]);
+        let described = describe(&robot).unwrap().to_string();
+        assert!(described.contains("\nbalance_inertia: lbr_iiwa_link_4 (the URDF's principal moments"), "{described}");
+        let held = robot.locked_joints();
+        assert_eq!(held.keys().collect::<Vec<_>>(), ["finger_l_slide", "finger_r_slide"]);
+        let refused = Robot::from_texts(&toml_path, &mounted.toml.replace("balance_inertia = true", ""), &mounted.urdf)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            refused.ends_with(
+                "gripbot.urdf: link \"lbr_iiwa_link_4\": its inertia's principal moments 0.01, 0.01, 0.05 kg m^2 are no rigid body's: the two smaller sum to 0.02, less than the largest (a + b >= c for every solid); correct its <inertia>, or set `balance_inertia = true` in the robot TOML to replace such a link's moments by their mean (MuJoCo's `balanceinertia`)"
+            ),
+            "{refused}"
+        );
+        // It runs: a rollout with the fingers locked neither blows up nor falls.
+        let lib = shipped::library().unwrap();
+        let skill = lib.get(&"walking-0-45".parse().unwrap()).unwrap();
+        let (o, _) = rollout(&robot, skill, 0.0, 0.001).unwrap();
+        assert!(!o.blew_up && !o.fell, "{o:?}");
+    }
+
+    /// A xacro file where a URDF is read is refused with the line and what to do, by the robot
+    /// loader as by `mount`; an expanded URDF that keeps `xmlns:xacro` on its `<robot>` tag (as
+    /// pybullet_data's Panda and iiwa do) is a URDF.
+    #[test]
+    fn a_xacro_file_is_refused_and_an_expanded_one_is_read() {
+        let toml_path = robots_dir().join("iiwabot.toml");
+        let toml = std::fs::read_to_string(&toml_path).unwrap();
+        let urdf = std::fs::read_to_string(robots_dir().join("iiwabot.urdf")).unwrap();
+        let tagged = urdf.replacen("<robot ", "<robot xmlns:xacro=\"http://www.ros.org/wiki/xacro\" ", 1);
+        assert_ne!(tagged, urdf);
+        assert_eq!(Robot::from_texts(&toml_path, &toml, &tagged).unwrap().arm.joints.len(), 7);
+        let xacro = tagged.replacen("<link name=\"lbr_iiwa_link_2\">", "<link name=\"${prefix}link_2\">", 1);
+        let line = xacro.lines().position(|l| l.contains("${prefix}")).unwrap() + 1;
+        let err = Robot::from_texts(&toml_path, &toml, &xacro).unwrap_err().to_string();
+        assert!(
+            err.ends_with(&format!(
+                "iiwabot.urdf: line {line} has \"${{prefix}}link_2\": this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+            )),
+            "{err}"
         );
     }
 
@@ -1793,6 +1909,26 @@ mod cli {
         assert!(text.contains("the first to touch: r_forearm in 18)"), "{text}");
         assert!(
             text.contains(&format!("pushoff-agent rollout --robot {} --condition walking-0-30", bad.display())),
+            "{text}"
+        );
+        assert!(!text.contains("stand-in"), "{text}");
+        // With the forearm's collision a mesh, its stand-in is named, and what to do about it.
+        let urdf = std::fs::read_to_string(robots.join("pushbot.urdf")).unwrap();
+        let cylinder = r#"<collision><origin xyz="0.0325 0 0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.008" length="0.065"/></geometry></collision>"#;
+        assert_eq!(urdf.matches(cylinder).count(), 2);
+        let meshed = urdf.replacen(
+            cylinder,
+            r#"<collision><geometry><mesh filename="package://pushbot/forearm.stl"/></geometry></collision>"#,
+            1,
+        );
+        let meshes = tempfile::tempdir().unwrap();
+        std::fs::write(meshes.path().join("pushbot.urdf"), meshed).unwrap();
+        let bad = meshes.path().join("short.toml");
+        std::fs::write(&bad, toml.replace("reach_m = 0.14", "reach_m = 0.02")).unwrap();
+        let text = copy_scale(bad.to_str().unwrap());
+        assert!(text.contains("the first to touch: r_forearm in 14, r_upper_arm in 4)"), "{text}");
+        assert!(
+            text.contains("; r_forearm collides as the stand-in for its mesh (`pushoff-agent describe` gives its size): where one is bigger than the link, give the link a <collision> box, cylinder or sphere of its own in the URDF;"),
             "{text}"
         );
         let shipped = copy_scale("pushbot");

@@ -40,9 +40,16 @@ pub enum FitError {
         /// What was being fitted.
         what: String,
     },
-    /// The fitted skill is not a valid skill (a value beyond its physical range).
+    /// The fitted skill is not a valid skill (a value beyond its physical range). Not a
+    /// `source`: the message says it, and an error chain would say it again.
     #[error("fitted {0}")]
-    Invalid(#[from] pushoff_proto::ProtoError),
+    Invalid(pushoff_proto::ProtoError),
+}
+
+impl From<pushoff_proto::ProtoError> for FitError {
+    fn from(e: pushoff_proto::ProtoError) -> FitError {
+        FitError::Invalid(e)
+    }
 }
 
 fn all_finite(what: &str, t: &[f64], y: &[f64]) -> Result<(), FitError> {

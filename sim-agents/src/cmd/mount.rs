@@ -100,6 +100,19 @@ pub(crate) fn mount_command(args: &MountArgs) -> anyhow::Result<()> {
         mounted.hand_link,
         mounted.mass_kg
     );
+    if !mounted.locked_joints.is_empty() {
+        outln!(
+            "locked in [hold]: {} off the chain to the hand ({})",
+            pushoff_proto::count(mounted.locked_joints.len(), "moving joint"),
+            mounted.locked_joints.join(", ")
+        );
+    }
+    if !mounted.balanced_links.is_empty() {
+        outln!(
+            "balance_inertia = true: the URDF's inertia of {} is no rigid body's (the two smaller principal moments sum to less than the largest); the loader replaces it by the mean of its moments (better: correct the <inertia>)",
+            mounted.balanced_links.join(", ")
+        );
+    }
     outln!(
         "next: set [arm] neutral_q_rad in {} (marked EDIT), look with `pushoff-agent describe --robot {}`, then try it with `pushoff-agent copy-scale --robots {}`",
         toml.display(),

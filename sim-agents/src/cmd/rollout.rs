@@ -137,7 +137,8 @@ pub(crate) fn copy_scale(args: &CopyScaleArgs) -> anyhow::Result<()> {
             all.push(o);
         }
         if !json {
-            for line in why_no_push_off(&robot.config.name, arg, lib.skills.len(), &failed) {
+            let stand_ins = pushoff_sim::mesh_links(&robot.urdf);
+            for line in why_no_push_off(&robot.config.name, arg, lib.skills.len(), &failed, &stand_ins) {
                 outln!("{line}");
             }
         }
@@ -161,7 +162,15 @@ pub(crate) struct Failure {
 /// What went wrong in the copy-and-scale rollouts of `robot` (given as `arg` on the command
 /// line) that gave no push-off, grouped, with where to look: for whoever brings a robot of
 /// their own.
-pub(crate) fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failure]) -> Vec<String> {
+///
+/// `stand_ins` are the links that collide as stand-ins for their meshes.
+pub(crate) fn why_no_push_off(
+    robot: &str,
+    arg: &str,
+    n: usize,
+    failed: &[Failure],
+    stand_ins: &std::collections::BTreeSet<&str>,
+) -> Vec<String> {
     // The failures of one kind, their number and the first few conditions.
     let of_kind = |f: &dyn Fn(&RolloutOutcome, bool) -> bool| -> (Vec<&Failure>, usize, String) {
         let hits: Vec<_> = failed.iter().filter(|x| f(&x.outcome, x.away)).collect();
@@ -200,11 +209,27 @@ pub(crate) fn why_no_push_off(robot: &str, arg: &str, n: usize, failed: &[Failur
         for x in &bumped {
             *links.entry(x.first_other.as_deref().unwrap_or("?")).or_default() += 1;
         }
+        let meshes: Vec<&str> = links.keys().copied().filter(|l| stand_ins.contains(l)).collect();
         let links: Vec<String> = links.iter().map(|(l, k)| format!("{l} in {k}")).collect();
+        let meshes = if meshes.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; {} collide{} as the stand-in{} for {} mesh{} (`pushoff-agent describe` gives {} size{}): where one is \
+                 bigger than the link, give the link a <collision> box, cylinder or sphere of its own in the URDF",
+                meshes.join(", "),
+                if meshes.len() == 1 { "s" } else { "" },
+                if meshes.len() == 1 { "" } else { "s" },
+                if meshes.len() == 1 { "its" } else { "their" },
+                if meshes.len() == 1 { "" } else { "es" },
+                if meshes.len() == 1 { "its" } else { "their" },
+                if meshes.len() == 1 { "" } else { "s" },
+            )
+        };
         lines.push(format!(
             "- the hand (arm.end_link) never touched the wall in {k} ({which}); other links did ({:.2}-{:.2} N s; the \
              first to touch: {}): in the freemotion pose they are nearer the wall than the hand; check [arm] \
-             neutral_q_rad and reach_m and the arm's mount in the URDF; `pushoff-agent rollout --robot {arg} \
+             neutral_q_rad and reach_m and the arm's mount in the URDF{meshes}; `pushoff-agent rollout --robot {arg} \
              --condition {c} --phi 0 --inv-k 0 --mcap F.mcap` shows it in Foxglove",
             range.0,
             range.1,
