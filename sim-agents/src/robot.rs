@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use pushoff_proto::{ProtoError, RobotSummary};
+use pushoff_proto::{Num, ProtoError, RobotSummary};
 
 use crate::dynamics::Chain;
 use crate::robot_config::{HoldMode, LocomotionModel, RobotConfig, SecondArm};
@@ -90,6 +90,23 @@ pub enum RobotError {
         base: String,
         /// End link.
         end: String,
+    },
+    /// An arm chain of no length whose reach the TOML does not give: its joints all at one point.
+    #[error(
+        "{urdf}: the arm chain from {base:?} to {end:?} is {} m long (the <origin>s of its joints put them all at one point): give its joints their origins, or set [arm] reach_m in {path}",
+        Num(*length_m)
+    )]
+    NoLength {
+        /// The TOML file.
+        path: PathBuf,
+        /// The URDF file.
+        urdf: PathBuf,
+        /// Base link.
+        base: String,
+        /// End link.
+        end: String,
+        /// The chain's length, m.
+        length_m: f64,
     },
     /// Two lists that must be as long as each other are not.
     #[error("{path}: {key} has {given} values, expected {expected} ({why})")]
@@ -248,6 +265,15 @@ impl Robot {
                 path: toml_path.to_owned(),
                 base: config.arm.base_link.clone(),
                 end: config.arm.end_link.clone(),
+            });
+        }
+        if config.arm.reach_m.is_none() && arm.length_m().is_finite() && arm.length_m() < 1e-3 {
+            return Err(RobotError::NoLength {
+                path: toml_path.to_owned(),
+                urdf: urdf_path.to_owned(),
+                base: config.arm.base_link.clone(),
+                end: config.arm.end_link.clone(),
+                length_m: arm.length_m(),
             });
         }
         checker.joints(&config, arm.dof())?;

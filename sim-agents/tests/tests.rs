@@ -1755,6 +1755,35 @@ mod cli {
         let out = agent(&["mount", "--arm", arm_s, "--name", "mine", "--out", out_s, "--mount-rpy", "0,0"]);
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains("three numbers X,Y,Z, not 2"), "{e}");
+        // An arm whose joints have no origins, its knob on the hand's origin, makes no robot:
+        // said, and nothing is written.
+        let flat = dir.path().join("flat.urdf");
+        let joint = |n: &str, p: &str, c: &str| {
+            format!(
+                r#"<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="10" velocity="1"/></joint><link name="{c}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>"#
+            )
+        };
+        std::fs::write(
+            &flat,
+            format!(
+                "<robot name=\"flat\"><link name=\"base\"/>{}{}</robot>",
+                joint("j1", "base", "l1"),
+                joint("j2", "l1", "l2")
+            ),
+        )
+        .unwrap();
+        let nowhere = dir.path().join("nowhere");
+        let (flat, nowhere_s) = (flat.to_str().unwrap(), nowhere.to_str().unwrap());
+        let out = agent(&["mount", "--arm", flat, "--name", "flat", "--out", nowhere_s, "--knob-xyz", "0,0,0"]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success()
+                && e.contains("the mounted robot does not load (nothing written to ")
+                && e.contains("flat.urdf: the arm chain from \"body\" to \"knob\" is 0 m long")
+                && e.contains("give its joints their origins, or set [arm] reach_m in "),
+            "{e}"
+        );
+        assert!(!nowhere.exists());
     }
 
     #[test]

@@ -85,11 +85,12 @@ pub(crate) fn mount_command(args: &MountArgs) -> anyhow::Result<()> {
         "{} exists (perhaps edited): remove it, give another --out, or --force to overwrite it",
         toml.display()
     );
+    // Loaded as it will be read back, before anything is written.
+    let robot = pushoff_sim::Robot::from_texts(&toml, &mounted.toml, &mounted.urdf)
+        .with_context(|| format!("the mounted robot does not load (nothing written to {})", args.out.display()))?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
     std::fs::write(&urdf, &mounted.urdf).with_context(|| format!("{}", urdf.display()))?;
     std::fs::write(&toml, &mounted.toml).with_context(|| format!("{}", toml.display()))?;
-    let robot =
-        pushoff_sim::Robot::load(&toml).with_context(|| format!("{} was written but does not load", toml.display()))?;
     outln!(
         "mount: {} and {}: {} ({}) from {} to the knob on {}, {:.1} kg",
         urdf.display(),
