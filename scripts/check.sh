@@ -28,11 +28,13 @@ cargo test -p pushoff-server -p pushoff-sim --no-default-features --lib --no-run
 # The Python examples are tested with the Python Zenoh binding of the workspace's zenoh
 # (tests/tests/python_clients.rs), in a virtual environment of its own under target/.
 # The live view is tested with a Python WebSocket client (tests/tests/live_view.rs).
+# The robot TOML's JSON Schema is checked with an independent validator (tests/tests/robot_schema.rs).
 ZENOH_PY=1.10.2
 WEBSOCKETS_PY=15.0.1
-if ! target/python/bin/python3 -c "import importlib.metadata as m, sys; sys.exit(m.version('eclipse-zenoh') != '$ZENOH_PY' or m.version('websockets') != '$WEBSOCKETS_PY')" 2>/dev/null; then
+JSONSCHEMA_PY=4.26.0
+if ! target/python/bin/python3 -c "import importlib.metadata as m, sys; sys.exit(m.version('eclipse-zenoh') != '$ZENOH_PY' or m.version('websockets') != '$WEBSOCKETS_PY' or m.version('jsonschema') != '$JSONSCHEMA_PY')" 2>/dev/null; then
   rm -rf target/python
   python3 -m venv target/python
-  target/python/bin/pip install --quiet --disable-pip-version-check "eclipse-zenoh==$ZENOH_PY" "websockets==$WEBSOCKETS_PY"
+  target/python/bin/pip install --quiet --disable-pip-version-check "eclipse-zenoh==$ZENOH_PY" "websockets==$WEBSOCKETS_PY" "jsonschema==$JSONSCHEMA_PY"
 fi
 PUSHOFF_PYTHON="$PWD/target/python/bin/python3" cargo test --workspace

@@ -20,7 +20,7 @@ use serde::Deserialize;
 use crate::dynamics::Chain;
 
 /// The `[gains]` table (Table II).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {
     /// Cartesian stiffness, N/m.
@@ -39,7 +39,7 @@ pub struct Gains {
 }
 
 /// What the Cartesian damping `Kd_x ed` of the impedance law acts on (`[gains] damping`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Damping {
     /// The hand's velocity, `ed = -xd` (the default): the paper's skill controller sends the

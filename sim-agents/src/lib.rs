@@ -87,6 +87,7 @@ pub use reflex::{PUSH_BLEND_FRACTION, Reflex, ReflexMode};
 pub use robot::{Robot, RobotError};
 pub use robot_config::{
     ArmConfig, Hold, HoldMode, Locomotion, LocomotionModel, RobotConfig, ScenarioConfig, SecondArm, SkillBounds,
+    robot_toml_schema,
 };
 pub use rollout::{
     Approaches, CONTACT_MARGIN, EvaluateOptions, MAX_APPROACHES, MAX_WAIT_S, RolloutError, RolloutObserver,

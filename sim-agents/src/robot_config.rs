@@ -13,7 +13,7 @@ use crate::control::{CartesianCommand, Gains};
 use crate::dynamics::Chain;
 
 /// The `[arm]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ArmConfig {
     /// Link the arm hangs from; commands are in its shoulder frame.
@@ -32,7 +32,7 @@ pub struct ArmConfig {
 }
 
 /// The optional `[arm.compliance]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Compliance {
     /// The prismatic joint (between the hand and its contact link, say).
@@ -45,7 +45,7 @@ pub struct Compliance {
 }
 
 /// How a robot moves over the floor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum LocomotionModel {
     /// Planar base joints on a frictionless floor, passive yaw, no propulsion (the PushBot).
@@ -55,7 +55,7 @@ pub enum LocomotionModel {
 }
 
 /// The `[locomotion]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Locomotion {
     /// The locomotion model.
@@ -78,7 +78,7 @@ pub struct Locomotion {
 }
 
 /// What the held joints (the other arm, say) do during a rollout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum HoldMode {
     /// Locked at `q` in simulation: a rigid hold removes their DoFs from rapier's multibody,
@@ -100,7 +100,7 @@ pub enum HoldMode {
 
 /// The optional `[hold]` table: joints held at a pose (e.g. the other arm), locked, by PD, or
 /// as a second arm that follows the reflex controller ([`HoldMode`]).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Hold {
     /// Joint names (for `mode = "reflex"`: the second arm's chain, in order).
@@ -185,7 +185,7 @@ impl SecondArm {
 }
 
 /// The optional `[scenario]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
     /// `paper` (default: the human approach speeds and targets of each condition) or
@@ -218,7 +218,7 @@ impl Default for ScenarioConfig {
 }
 
 /// The `[skill]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SkillBounds {
     /// Upper bound of 1/k, m/N.
@@ -237,7 +237,7 @@ fn default_time_exponent() -> f64 {
 }
 
 /// A robot TOML.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RobotConfig {
     /// Robot name (as used in keys and tables).
@@ -262,4 +262,17 @@ pub struct RobotConfig {
     /// Scenario settings.
     #[serde(default)]
     pub scenario: ScenarioConfig,
+}
+
+/// The JSON Schema of a robot TOML (a TOML table read as a JSON object): the keys, their types,
+/// defaults and meanings, for an editor that checks TOML against a schema (Taplo, VS Code's
+/// Even Better TOML) or any JSON Schema validator of the TOML converted to JSON. Draft 7, the
+/// newest that TOML tools read (the messages' schemas are draft 2020-12).
+pub fn robot_toml_schema() -> serde_json::Value {
+    let root = schemars::generate::SchemaSettings::draft07().into_generator().into_root_schema_for::<RobotConfig>();
+    let mut schema = serde_json::to_value(root).unwrap_or_default();
+    if let Some(o) = schema.as_object_mut() {
+        o.insert("title".into(), "pushoff robot TOML".into());
+    }
+    schema
 }

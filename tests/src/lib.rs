@@ -11,6 +11,8 @@
 //!   `SIGSTOP`, refused outcomes, access control.
 //! - `tests/trajectory.rs`: a rollout's commands during the push equal the served trajectory.
 //! - `tests/live_view.rs`: a Python WebSocket client watches `--foxglove` live views of a run.
+//! - `tests/robot_schema.rs`: the robot TOML's JSON Schema, checked by Python's `jsonschema`
+//!   against what the robot loader takes and refuses.
 //! - `tests/python_clients.rs`: the Python examples (`examples/*.py`) with the Python Zenoh
 //!   binding against the built server: the client's answers and refusals, a run done by the
 //!   Python agent alone.
@@ -100,8 +102,9 @@ pub fn first_answer(
 /// The Python Zenoh binding the Python tests need: the protocol version of the workspace's zenoh.
 pub const ZENOH_PY: &str = "1.10";
 
-/// The Python interpreter of the Python tests, checked to import zenoh of [`ZENOH_PY`] and
-/// `websockets` (the live view's WebSocket client): `$PUSHOFF_PYTHON`, else
+/// The Python interpreter of the Python tests, checked to import zenoh of [`ZENOH_PY`],
+/// `websockets` (the live view's WebSocket client) and `jsonschema` (an independent check of
+/// the robot TOML's schema): `$PUSHOFF_PYTHON`, else
 /// `target/python/bin/python3` (the virtual environment `scripts/check.sh` makes), else
 /// `python3`. Without them the calling test fails, saying how to get them.
 pub fn python() -> std::path::PathBuf {
@@ -112,7 +115,10 @@ pub fn python() -> std::path::PathBuf {
         None => std::path::PathBuf::from("python3"),
     };
     let probe = std::process::Command::new(&python)
-        .args(["-c", "import zenoh, websockets, importlib.metadata as m; print(m.version('eclipse-zenoh'))"])
+        .args([
+            "-c",
+            "import zenoh, websockets, jsonschema, importlib.metadata as m; print(m.version('eclipse-zenoh'))",
+        ])
         .output()
         .unwrap_or_else(|e| {
             panic!("{}: cannot run it ({e}); set PUSHOFF_PYTHON or run scripts/check.sh", python.display())
@@ -120,8 +126,8 @@ pub fn python() -> std::path::PathBuf {
     let version = String::from_utf8_lossy(&probe.stdout).trim().to_owned();
     assert!(
         probe.status.success() && version.starts_with(ZENOH_PY),
-        "{} has no eclipse-zenoh {ZENOH_PY} and websockets (found {:?}: {}); `scripts/check.sh` makes target/python with \
-         `python3 -m venv target/python && target/python/bin/pip install eclipse-zenoh==1.10.2 websockets==15.0.1` (the versions `scripts/check.sh` pins)",
+        "{} has no eclipse-zenoh {ZENOH_PY}, websockets and jsonschema (found {:?}: {}); `scripts/check.sh` makes target/python with \
+         `python3 -m venv target/python && target/python/bin/pip install eclipse-zenoh==1.10.2 websockets==15.0.1 jsonschema==4.26.0` (the versions `scripts/check.sh` pins)",
         python.display(),
         version,
         String::from_utf8_lossy(&probe.stderr).trim()

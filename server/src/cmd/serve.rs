@@ -115,6 +115,8 @@ pub(crate) fn write_schemas(out: &Path) -> anyhow::Result<()> {
         ("server_status", <pushoff_proto::ServerStatus as Message>::schema()),
         ("run_summary", <pushoff_proto::RunSummary as Message>::schema()),
         ("state_snapshot", <pushoff_proto::snapshot::StateSnapshot as Message>::schema()),
+        // Not a message: what a robot TOML may say, for an editor or a validator.
+        ("robot_toml", pushoff_sim::robot_toml_schema()),
     ];
     for (name, schema) in &schemas {
         let path = out.join(format!("{name}.schema.json"));
