@@ -148,9 +148,20 @@ pub enum UrdfError {
 const XACRO_MARKS: [&str; 3] = ["<xacro:", "${", "$("];
 
 /// Parses URDF text, refusing a xacro file by name (urdf-rs reads one without a word, skipping
-/// its macros, and what is left is a robot with parts missing).
+/// its macros, and what is left is a robot with parts missing); what is in XML comments is not
+/// looked at.
 pub fn parse_urdf(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
-    for (i, line) in text.lines().enumerate() {
+    // Comments do not count: xacro leaves them as they are, `${...}` and all.
+    let mut uncommented = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(open) = rest.find("<!--") {
+        uncommented.push_str(&rest[..open]);
+        let close = rest[open..].find("-->").map_or(rest.len(), |c| open + c + 3);
+        uncommented.extend(rest[open..close].chars().map(|c| if c == '\n' { '\n' } else { ' ' }));
+        rest = &rest[close..];
+    }
+    uncommented.push_str(rest);
+    for (i, line) in uncommented.lines().enumerate() {
         if let Some(mark) = XACRO_MARKS.iter().find(|m| line.contains(**m)) {
             let at = line.find(mark).unwrap_or(0);
             let construct: String =

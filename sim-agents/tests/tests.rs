@@ -1280,17 +1280,21 @@ mod iiwabot_rollouts {
 
     /// A xacro file where a URDF is read is refused with the line and what to do, by the robot
     /// loader as by `mount`; an expanded URDF that keeps `xmlns:xacro` on its `<robot>` tag (as
-    /// pybullet_data's Panda and iiwa do) is a URDF.
+    /// pybullet_data's Panda and iiwa do) and xacro's text in its comments is a URDF.
     #[test]
     fn a_xacro_file_is_refused_and_an_expanded_one_is_read() {
         let toml_path = robots_dir().join("iiwabot.toml");
         let toml = std::fs::read_to_string(&toml_path).unwrap();
         let urdf = std::fs::read_to_string(robots_dir().join("iiwabot.urdf")).unwrap();
-        let tagged = urdf.replacen("<robot ", "<robot xmlns:xacro=\"http://www.ros.org/wiki/xacro\" ", 1);
+        let tagged = urdf.replacen("<robot ", "<robot xmlns:xacro=\"http://www.ros.org/wiki/xacro\" ", 1).replacen(
+            "<link name=\"lbr_iiwa_link_2\">",
+            "<!-- xacro keeps comments: ${prefix}link_2 and\n     $(find lbr_description) stay --><link name=\"lbr_iiwa_link_2\">",
+            1,
+        );
         assert_ne!(tagged, urdf);
         assert_eq!(Robot::from_texts(&toml_path, &toml, &tagged).unwrap().arm.joints.len(), 7);
         let xacro = tagged.replacen("<link name=\"lbr_iiwa_link_2\">", "<link name=\"${prefix}link_2\">", 1);
-        let line = xacro.lines().position(|l| l.contains("${prefix}")).unwrap() + 1;
+        let line = xacro.lines().position(|l| l.contains("name=\"${prefix}")).unwrap() + 1;
         let err = Robot::from_texts(&toml_path, &toml, &xacro).unwrap_err().to_string();
         assert!(
             err.ends_with(&format!(
