@@ -36,6 +36,9 @@ pub struct TraceSample {
     pub target_in_shoulder: PathPoint,
     /// Actual hand position, W, m.
     pub hand_m: Vector3<f64>,
+    /// The pushing arm's joint positions at the end of the step, rad (m for a prismatic joint),
+    /// in the order of the arm's chain.
+    pub arm_q_rad: Vec<f64>,
     /// Reflex mode.
     pub mode: ReflexModeName,
     /// The link, other than a hand, that pressed hardest on the wall in this step, if any (a
@@ -256,6 +259,7 @@ mod tests {
                     hand_command_m: Vector3::zeros(),
                     target_in_shoulder: PathPoint::at_rest(Vector3::zeros()),
                     hand_m: Vector3::zeros(),
+                    arm_q_rad: Vec::new(),
                     mode: ReflexModeName::Push,
                     other_wall_link: None,
                     link_poses: Vec::new(),

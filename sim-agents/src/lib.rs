@@ -61,6 +61,7 @@ mod robot_config;
 mod rollout;
 pub mod scan;
 pub mod shipped;
+mod trace_csv;
 mod urdf_model;
 mod world;
 
@@ -93,6 +94,7 @@ pub use rollout::{
     Approaches, CONTACT_MARGIN, EvaluateOptions, MAX_APPROACHES, MAX_WAIT_S, RolloutError, RolloutObserver,
     SkillParams, WALL_CLEARANCE_M, evaluate, position_error_bound_m, rollout, rollout_outcome, rollout_with,
 };
+pub use trace_csv::{TRACE_CSV_COLUMNS, trace_csv_joint_columns, write_trace_csv};
 pub use urdf_model::{
     ChainError, UrdfError, balance_inertia, build_chain, link_inertia, parse_urdf, urdf_pose, validate_urdf,
 };

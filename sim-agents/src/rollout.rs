@@ -434,6 +434,7 @@ impl Rollout {
                     hand_command_m: (arm_base * nalgebra::Point3::from(command.position_m)).coords,
                     target_in_shoulder: shoulder_target,
                     hand_m: (arm_base * robot.arm.forward_kinematics(&q)).translation.vector,
+                    arm_q_rad: q,
                     link_poses: link_poses(world, sim, record.steps),
                     mode: reflex.mode.name(),
                     other_wall_link: r.other_link,

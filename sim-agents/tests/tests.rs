@@ -1697,6 +1697,59 @@ mod cli {
     use super::robots_dir;
     use std::process::Command;
 
+    /// `rollout --csv` writes the trace a row per step, every number reading back to the bit
+    /// what the rollout computed (the same rollout in this process): the header's columns, then
+    /// the time, the time since the hand's first contact, the mode, the CoM, the hand and the
+    /// reflex target, and the arm's joints by name.
+    #[test]
+    fn rollout_csv_is_the_trace_a_row_per_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("trace.csv");
+        let args =
+            ["rollout", "--robot", "ballbot", "--condition", "walking-0-45", "--phi", "12.5", "--inv-k", "0.0008"];
+        let out = Command::new(env!("CARGO_BIN_EXE_pushoff-agent")).args(args).arg("--csv").arg(&csv).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let robot = pushoff_sim::shipped::robot("ballbot").unwrap();
+        let lib = pushoff_sim::shipped::library().unwrap();
+        let skill = lib.get(&"walking-0-45".parse().unwrap()).unwrap();
+        let (outcome, trace) = pushoff_sim::rollout(&robot, skill, 12.5, 0.0008).unwrap();
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let joints: Vec<String> = robot.arm.joints.iter().map(|j| format!("{}_rad", j.name)).collect();
+        assert_eq!(header.len(), pushoff_sim::TRACE_CSV_COLUMNS.len() + 7);
+        assert_eq!(header[..22], pushoff_sim::TRACE_CSV_COLUMNS);
+        assert_eq!(header[22..], joints.iter().map(String::as_str).collect::<Vec<_>>()[..]);
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), trace.len());
+        assert_eq!(rows.len() as u64, outcome.steps);
+        let tc = outcome.first_contact_s.unwrap();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let num = |row: &[&str], name: &str| row[col(name)].parse::<f64>().unwrap();
+        let mut modes = std::collections::BTreeSet::new();
+        for (row, s) in rows.iter().zip(&trace) {
+            assert_eq!(row.len(), header.len());
+            let same =
+                |name: &str, want: f64| assert_eq!(num(row, name).to_bits(), want.to_bits(), "{name} at {}", s.t_s);
+            same("t_s", s.t_s);
+            same("t_since_contact_s", s.t_s - tc);
+            same("com_x_m", s.com_m.x);
+            same("com_vy_mps", s.velocity_mps.y);
+            same("heading_deg", s.heading_rad.to_degrees());
+            same("wall_force_n", s.wall_force_n);
+            same("hand_z_m", s.hand_m.z);
+            same("target_in_shoulder_x_m", s.target_in_shoulder.position_m.x);
+            for (j, q) in joints.iter().zip(&s.arm_q_rad) {
+                same(j, *q);
+            }
+            modes.insert(row[col("mode")].to_owned());
+            assert_eq!(row[col("other_wall_link")], s.other_wall_link.as_deref().unwrap_or(""));
+        }
+        assert_eq!(modes.into_iter().collect::<Vec<_>>(), ["freemotion", "push", "recovery"]);
+        // The last row is 2 s after the first contact, where the costs are read.
+        assert!((num(rows.last().unwrap(), "t_since_contact_s") - 2.0).abs() < 2e-3);
+    }
+
     /// `pushoff-agent mount` of an arm's URDF writes a URDF and a TOML that load, describe and
     /// push off in every condition at copy-and-scale (with the rest pose the draft leaves at
     /// zero); it keeps an existing TOML unless `--force`, and names what it refuses.

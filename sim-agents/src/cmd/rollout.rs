@@ -31,6 +31,11 @@ pub(crate) struct RolloutArgs {
     /// Also write the rollout as an MCAP file (opens in Foxglove).
     #[arg(long)]
     pub(crate) mcap: Option<PathBuf>,
+    /// Also write the rollout's trace as CSV, a row per 1 ms step: time (and since the hand's
+    /// first contact), reflex mode, CoM, velocity, heading, wall forces, the hand, its command
+    /// and the reflex target in the shoulder frame, the pushing arm's joint positions.
+    #[arg(long)]
+    pub(crate) csv: Option<PathBuf>,
     /// The push's time exponent e in [0, 2] (duration = human mean x s^e), overriding the
     /// robot's `[skill] time_exponent` (as `pushoff-server explore --time-exponent` tunes it).
     #[arg(long)]
@@ -52,7 +57,7 @@ pub(crate) struct CopyScaleArgs {
 }
 
 pub(crate) fn rollout_command(args: &RolloutArgs) -> anyhow::Result<()> {
-    let RolloutArgs { robot, condition, phi, inv_k, skills, json, mcap, time_exponent } = args;
+    let RolloutArgs { robot, condition, phi, inv_k, skills, json, mcap, csv, time_exponent } = args;
     let (phi, inv_k, time_exponent, json) = (*phi, *inv_k, *time_exponent, *json);
     let (skills, mcap) = (skills.as_deref(), mcap.as_deref());
     let robot = shipped::robot(robot)?;
@@ -67,6 +72,13 @@ pub(crate) fn rollout_command(args: &RolloutArgs) -> anyhow::Result<()> {
         pushoff_sim::rollout_with(&robot, skill, pushoff_sim::SkillParams { phi_deg: phi, inv_k, time_exponent })?;
     if let Some(path) = mcap {
         pushoff_sim::write_rollout_mcap(path, &robot, &outcome, &trace)?;
+    }
+    if let Some(path) = csv {
+        let file = std::fs::File::create(path).with_context(|| format!("{}", path.display()))?;
+        let mut w = std::io::BufWriter::new(file);
+        pushoff_sim::write_trace_csv(&mut w, &robot, outcome.first_contact_s, &trace)
+            .and_then(|()| std::io::Write::flush(&mut w))
+            .with_context(|| format!("{}", path.display()))?;
     }
     if json {
         outln!("{}", serde_json::to_string(&outcome)?);
