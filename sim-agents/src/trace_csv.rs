@@ -9,8 +9,9 @@ use std::io::Write;
 
 use crate::{Robot, TraceSample};
 
-/// The columns before the arm's joints, in order (units in the names; W is the world frame:
-/// x along the wall, y away from it, z up).
+/// The columns before the arm's joints, in order (units in the names; positions and velocities
+/// in the wall frame W: x along the wall in the direction of travel, y from the wall into the
+/// room, z up; the target in the shoulder frame).
 pub const TRACE_CSV_COLUMNS: [&str; 22] = [
     "t_s",
     "t_since_contact_s",
