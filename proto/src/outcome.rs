@@ -119,6 +119,21 @@ impl RolloutOutcome {
         self.contact && !self.fell && !self.blew_up
     }
 
+    /// Why a rollout failed, in a few words (`None` for one that succeeded).
+    pub fn failure(&self) -> Option<&'static str> {
+        if self.blew_up {
+            Some("the simulation blew up")
+        } else if self.fell {
+            Some("the robot fell")
+        } else if !self.contact && self.other_impulse_n_s > 0.0 {
+            Some("another link met the wall before the hand")
+        } else if !self.contact {
+            Some("nothing touched the wall")
+        } else {
+            None
+        }
+    }
+
     /// The objective `w_p c_p + w_a c_a + w_h c_h` of this outcome with `weights` (the
     /// paper's [`COST_WEIGHTS`] give `cost_total`), at most [`FAILED_ROLLOUT_COST`]; a failed
     /// rollout's is its `cost_total`.
@@ -210,5 +225,23 @@ mod tests {
         assert!(e.contains("rollout outcome") || e.contains("cost_total"), "{e}");
         bad.cost_total = -1.0;
         assert!(RolloutOutcome::from_json(&bad.to_json()).unwrap_err().to_string().contains("cost_total = -1"));
+    }
+
+    /// Why a rollout failed: the flags in the order they decide (a blow-up before a fall
+    /// before no contact), and none for one that pushed.
+    #[test]
+    fn a_failure_is_said_by_its_first_flag() {
+        let c: Condition = "walking-0-45".parse().unwrap();
+        let none = RolloutOutcome::failed("pushbot", c, 0.0, 0.001);
+        assert_eq!(none.failure(), Some("nothing touched the wall"));
+        let bumped = RolloutOutcome { other_impulse_n_s: 0.2, ..none.clone() };
+        assert_eq!(bumped.failure(), Some("another link met the wall before the hand"));
+        let fell = RolloutOutcome { fell: true, ..bumped.clone() };
+        assert_eq!(fell.failure(), Some("the robot fell"));
+        assert_eq!(RolloutOutcome { blew_up: true, ..fell.clone() }.failure(), Some("the simulation blew up"));
+        let pushed = RolloutOutcome { contact: true, ..bumped };
+        assert!(pushed.succeeded());
+        assert_eq!(pushed.failure(), None);
+        assert_eq!(RolloutOutcome { contact: true, ..fell }.failure(), Some("the robot fell"));
     }
 }

@@ -263,6 +263,15 @@ impl Shared {
         if improved && let Some(best) = &best {
             serve_improvement(&self.session, &self.store, &self.prefix, (best, evaluations), &weights);
         }
+        // The first outcome is the copy-and-scale rollout: one that failed says at once that the
+        // robot (a lab's own, most likely) needs looking at, before the campaign's budget is spent.
+        if evaluations == 1
+            && let Some(why) = best.as_ref().and_then(pushoff_proto::RolloutOutcome::failure)
+        {
+            outln!(
+                "run: {name}: the copy-and-scale rollout gave no push-off ({why}); the campaign goes on from there (`pushoff-agent copy-scale --robots` with the robot's TOML says why, per condition)"
+            );
+        }
         publish_json(&self.session, &keys::campaign_key(&self.prefix, &status.robot, &status.condition), &status);
         if let Some(live) = &self.live {
             live.campaign(&status);
@@ -274,8 +283,13 @@ impl Shared {
                 (s.campaigns_done, s.campaigns)
             };
             let (c_t, e_p) = status.best.as_ref().map_or((f64::NAN, None), |b| (b.cost_total, b.pos_error_m));
+            let none = if best.as_ref().is_some_and(pushoff_proto::RolloutOutcome::succeeded) {
+                ""
+            } else {
+                ", none pushed off"
+            };
             outln!(
-                "campaign {name} done: c_t {c_t:.1}, e_p {} m, {evaluations} rollouts ({n_done}/{n} done)",
+                "campaign {name} done: c_t {c_t:.1}, e_p {} m, {evaluations} rollouts{none} ({n_done}/{n} done)",
                 e_p.map_or_else(|| "-".to_owned(), |e| format!("{e:.2}"))
             );
         }

@@ -196,6 +196,45 @@ fn optimize_fails_when_every_rollout_failed() {
     assert!(out.join("campaigns.json").exists());
 }
 
+/// `run` says at once when a campaign's copy-and-scale rollout gives no push-off (a robot of a
+/// lab's own that needs looking at), and its end says none of its rollouts pushed off; the
+/// other campaign is as ever.
+#[test]
+fn run_says_when_a_campaign_starts_from_no_push_off() {
+    let mut lib = pushoff_sim::shipped::library().unwrap();
+    lib.skills.retain(|s| ["walking-0-45", "jogging-45-60"].contains(&s.condition.name().as_str()));
+    for s in lib.skills.iter_mut().filter(|s| s.condition.name() == "walking-0-45") {
+        s.freemotion_hand_in_com_m[1] = 3.0;
+        s.hand_in_com.y.coeffs = [3.0, 0.0, 0.0, 0.0];
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("half-away.json");
+    std::fs::write(&path, pushoff_proto::Message::to_json_pretty(&lib)).unwrap();
+    let port = pushoff_proto::net::free_local_port().unwrap();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let (out, state) = (dir.path().join("out"), dir.path().join("state"));
+    let o = server()
+        .args(["run", "--robots", "pushbot", "--max-evals", "7", "--local-agents", "1", "--exit-when-done"])
+        .args(["--skills", path.to_str().unwrap(), "--listen", &listen, "--out"])
+        .arg(&out)
+        .arg("--state")
+        .arg(&state)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{said}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        said.contains("run: pushbot/walking-0-45: the copy-and-scale rollout gave no push-off (nothing touched the wall); the campaign goes on from there"),
+        "{said}"
+    );
+    assert!(!said.contains("pushbot/jogging-45-60: the copy-and-scale"), "{said}");
+    let done = |name: &str| {
+        said.lines().find(|l| l.starts_with(&format!("campaign pushbot/{name} done:"))).unwrap().to_owned()
+    };
+    assert!(done("walking-0-45").contains(" rollouts, none pushed off ("), "{said}");
+    assert!(!done("jogging-45-60").contains("none pushed off"), "{said}");
+}
+
 fn explore_json(args: &[&str]) -> Vec<serde_json::Value> {
     let out = server().arg("explore").args(args).arg("--json").output().unwrap();
     assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
