@@ -235,6 +235,57 @@ fn run_says_when_a_campaign_starts_from_no_push_off() {
     assert!(!done("jogging-45-60").contains("none pushed off"), "{said}");
 }
 
+/// A robot edited since its run began is another robot: `run` on the same state folder refuses
+/// to resume (it would carry on the old robot's campaigns under the edited one's name), naming
+/// the file that changed; with the files put back it resumes.
+#[test]
+fn run_refuses_to_resume_a_robot_edited_since() {
+    let dir = tempfile::tempdir().unwrap();
+    let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim-agents/robots");
+    let toml = std::fs::read_to_string(robots.join("pushbot.toml")).unwrap().replacen(
+        "name = \"pushbot\"",
+        "name = \"mine\"",
+        1,
+    );
+    assert!(toml.contains("name = \"mine\"") && toml.contains("kp_x = 100.0"));
+    let robot = dir.path().join("mine.toml");
+    std::fs::write(&robot, &toml).unwrap();
+    std::fs::copy(robots.join("pushbot.urdf"), dir.path().join("pushbot.urdf")).unwrap();
+    let library = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim-agents/skills/default.json");
+    let run = || {
+        let port = pushoff_proto::net::free_local_port().unwrap();
+        server()
+            .args(["run", "--robots", robot.to_str().unwrap(), "--conditions", "walking-0-45", "--max-evals", "7"])
+            .args(["--local-agents", "1", "--exit-when-done", "--skills", library.to_str().unwrap()])
+            .args(["--listen", &format!("tcp/127.0.0.1:{port}"), "--out"])
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap()
+    };
+    let o = run();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(&robot, toml.replacen("kp_x = 100.0", "kp_x = 120.0", 1)).unwrap();
+    let o = run();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{e}");
+    assert!(
+        e.contains(&format!(
+            "robot {}: its TOML differs from the copy of the run in {} (the robot changed since the run began): give another --state",
+            robot.display(),
+            dir.path().join("out").join("state").display()
+        )),
+        "{e}"
+    );
+    std::fs::write(&robot, &toml).unwrap();
+    let o = run();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("run: trials issued 8, accepted 8"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
 fn explore_json(args: &[&str]) -> Vec<serde_json::Value> {
     let out = server().arg("explore").args(args).arg("--json").output().unwrap();
     assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));

@@ -174,6 +174,23 @@ pub(crate) fn run_inputs(
             plan.seed,
             plan.max_evaluations
         );
+        // A robot edited since the run began is another robot: resuming would carry on the old
+        // one's campaigns (the state folder's copy) as if they were the edited one's.
+        for ((spec, given), kept) in args.inputs.robots.iter().zip(&robots).zip(&stored) {
+            let changed: Vec<&str> =
+                [("TOML", given.toml_text != kept.toml_text), ("URDF", given.urdf_text != kept.urdf_text)]
+                    .into_iter()
+                    .filter_map(|(what, differs)| differs.then_some(what))
+                    .collect();
+            anyhow::ensure!(
+                changed.is_empty(),
+                "robot {}: its {} differ{} from the copy of the run in {} (the robot changed since the run began): give another --state (or --out) for a run of the robot as it is now, or put its files back as they were to resume",
+                spec.trim(),
+                changed.join(" and "),
+                if changed.len() == 1 { "s" } else { "" },
+                state.path().display()
+            );
+        }
         let planned = ParameterSpace::of_plan(plan.weights, plan.time_exponent);
         anyhow::ensure!(
             planned == space,
