@@ -126,13 +126,21 @@ pub enum UrdfError {
     },
     /// A xacro file given where a URDF is read.
     #[error(
-        "line {line} has {construct:?}: this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+        "line {line} has {construct:?}: this is a xacro file, not a URDF: expand it first and give the .urdf (`xacro FILE.xacro > FILE.urdf` with ROS's xacro; without ROS, `pip install xacro` expands it once each `$(find PKG)` in it and its includes is replaced by that package's folder)"
     )]
     Xacro {
         /// The line, from 1.
         line: usize,
         /// The xacro construct found there.
         construct: String,
+    },
+    /// No link has mass: a kinematic-only description (for planning or display).
+    #[error(
+        "none of its {links} links has mass (no <inertial> with a <mass> above 0: a description for planning or display, not for dynamics); the simulator needs each moving link's mass and inertia: add an <inertial> to each (the vendor's dynamic parameters, or a CAD tool's estimate)"
+    )]
+    NoMass {
+        /// How many links the URDF has.
+        links: usize,
     },
     /// Text that is no URDF.
     #[error("broken URDF: {why}")]
@@ -360,8 +368,7 @@ fn validate_masses(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     let mass: HashMap<&str, f64> = urdf.links.iter().map(|l| (l.name.as_str(), l.inertial.mass.value)).collect();
     let total: f64 = mass.values().sum();
     if total <= 0.0 {
-        let root = urdf.links.first().map_or("", |l| l.name.as_str());
-        return Err(impossible("link", root, "total mass", total, "must be positive"));
+        return Err(UrdfError::NoMass { links: urdf.links.len() });
     }
     for j in urdf.joints.iter().filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed)) {
         let mut carried = 0.0;

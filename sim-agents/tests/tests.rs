@@ -1182,6 +1182,18 @@ mod iiwabot_rollouts {
             err("<robot name=\"r\"><link", &MountOptions::iiwabot_like("r"))
                 .starts_with("the arm's URDF: broken URDF: ")
         );
+        // A description for display: no link has mass.
+        let mut parts = arm.split("<mass value=\"");
+        let massless = parts.next().unwrap().to_owned()
+            + &parts.map(|p| format!("<mass value=\"0{}", &p[p.find('"').unwrap()..])).collect::<String>();
+        assert!(!massless.contains("<mass value=\"1") && massless.contains("<mass value=\"0\""));
+        let links = arm.matches("<link name=").count();
+        assert_eq!(
+            err(&massless, &MountOptions::iiwabot_like("mine")),
+            format!(
+                "the arm's URDF: none of its {links} links has mass (no <inertial> with a <mass> above 0: a description for planning or display, not for dynamics); the simulator needs each moving link's mass and inertia: add an <inertial> to each (the vendor's dynamic parameters, or a CAD tool's estimate)"
+            )
+        );
         // Said once: the message is no error chain's source too (anyhow's `{:#}` would repeat it).
         let e = mount(&looped, &options).unwrap_err();
         assert!(std::error::Error::source(&e).is_none(), "{e}");
@@ -1191,7 +1203,7 @@ mod iiwabot_rollouts {
         assert_eq!(
             err(&xacro, &MountOptions::iiwabot_like("mine")),
             format!(
-                "the arm's URDF: line {line} has \"<xacro:include\": this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+                "the arm's URDF: line {line} has \"<xacro:include\": this is a xacro file, not a URDF: expand it first and give the .urdf (`xacro FILE.xacro > FILE.urdf` with ROS's xacro; without ROS, `pip install xacro` expands it once each `$(find PKG)` in it and its includes is replaced by that package's folder)"
             )
         );
     }
@@ -1298,7 +1310,7 @@ mod iiwabot_rollouts {
         let err = Robot::from_texts(&toml_path, &toml, &xacro).unwrap_err().to_string();
         assert!(
             err.ends_with(&format!(
-                "iiwabot.urdf: line {line} has \"${{prefix}}link_2\": this is a xacro file, not a URDF: expand it first (`xacro FILE.xacro > FILE.urdf`: ROS's xacro, or `pip install xacro` without ROS) and give the .urdf"
+                "iiwabot.urdf: line {line} has \"${{prefix}}link_2\": this is a xacro file, not a URDF: expand it first and give the .urdf (`xacro FILE.xacro > FILE.urdf` with ROS's xacro; without ROS, `pip install xacro` expands it once each `$(find PKG)` in it and its includes is replaced by that package's folder)"
             )),
             "{err}"
         );
