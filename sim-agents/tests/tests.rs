@@ -1783,7 +1783,9 @@ mod cli {
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(
             text.contains("mine.toml: 7 arm joints (lbr_iiwa_joint_1, ")
-                && text.contains("to the knob on lbr_iiwa_link_7, 77.8 kg"),
+                && text.contains(
+                    "to the knob on lbr_iiwa_link_7 (the link below the most revolute joints, on through fixed ones; --hand LINK for another), 77.8 kg"
+                ),
             "{text}"
         );
         let toml = std::fs::read_to_string(out_dir.join("mine.toml")).unwrap();

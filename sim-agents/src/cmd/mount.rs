@@ -92,13 +92,18 @@ pub(crate) fn mount_command(args: &MountArgs) -> anyhow::Result<()> {
     std::fs::write(&urdf, &mounted.urdf).with_context(|| format!("{}", urdf.display()))?;
     std::fs::write(&toml, &mounted.toml).with_context(|| format!("{}", toml.display()))?;
     outln!(
-        "mount: {} and {}: {} ({}) from {} to the knob on {}, {:.1} kg",
+        "mount: {} and {}: {} ({}) from {} to the knob on {}{}, {:.1} kg",
         urdf.display(),
         toml.display(),
         pushoff_proto::count(mounted.arm_joints.len(), "arm joint"),
         mounted.arm_joints.join(", "),
         robot.config.arm.base_link,
         mounted.hand_link,
+        if args.hand.is_none() {
+            " (the link below the most revolute joints, on through fixed ones; --hand LINK for another)"
+        } else {
+            ""
+        },
         mounted.mass_kg
     );
     if !mounted.locked_joints.is_empty() {
