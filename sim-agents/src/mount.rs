@@ -429,7 +429,7 @@ fn hold_table(locked: &[&urdf_rs::Joint]) -> String {
         .map(|j| {
             let at = match j.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
-                    0.0_f64.clamp(j.limit.lower, j.limit.upper)
+                    0.0_f64.max(j.limit.lower).min(j.limit.upper)
                 }
                 _ => 0.0,
             };

@@ -232,8 +232,8 @@ pub fn link_inertia(link: &urdf_rs::Link) -> SpatialInertia {
 /// unique names) of physically possible links (finite, non-negative masses; finite inertias
 /// with non-negative principal moments that satisfy the triangle inequality; every link that
 /// moves carries mass; positive collision sizes; finite collision and visual origins) and joints
-/// (finite origins and axes, a non-zero axis for one that moves, lower limit <= upper,
-/// non-negative effort).
+/// (finite origins and axes, a non-zero axis for one that moves, limits that are numbers with
+/// lower <= upper, non-negative effort).
 pub fn validate_urdf(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     let mut names = HashSet::new();
     for l in &urdf.links {
@@ -354,8 +354,15 @@ fn validate_joint(j: &urdf_rs::Joint) -> Result<(), UrdfError> {
         return Err(UrdfError::ZeroAxis { joint: j.name.clone() });
     }
     let l = &j.limit;
-    if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) && l.lower > l.upper {
-        return Err(bad("limit lower", l.lower, "is above the upper limit"));
+    if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) {
+        for (field, v) in [("limit lower", l.lower), ("limit upper", l.upper)] {
+            if v.is_nan() {
+                return Err(bad(field, v, "must be a number"));
+            }
+        }
+        if l.lower > l.upper {
+            return Err(bad("limit lower", l.lower, "is above the upper limit"));
+        }
     }
     if !(l.effort.is_finite() && l.effort >= 0.0) {
         return Err(bad("limit effort", l.effort, "must be finite and not negative"));

@@ -1662,6 +1662,9 @@ mod hostile_robots {
         // A moving link without mass.
         let e = load_edited(|u| u.replacen("<mass value=\"0.04\"/>", "<mass value=\"0\"/>", 1), same);
         assert!(e.contains("link \"r_upper_arm\" moves on joint \"r_shoulder\" but has no mass"), "{e}");
+        // A joint limit that is no number (a NaN went through `lower > upper` unseen).
+        let e = load_edited(|u| u.replacen("lower=\"-2.6\" upper=\"2.6\"", "lower=\"NaN\" upper=\"2.6\"", 1), same);
+        assert!(e.contains("joint \"r_shoulder\": limit lower = NaN must be a number"), "{e}");
     }
 
     #[test]
