@@ -347,7 +347,12 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
 
     let scale = mass_kg / IIWABOT_MASS_KG;
     let n = arm_joints.len();
-    let zeros = vec!["0.0"; n].join(", ");
+    // The rest pose at 0, kept within each joint's limits (the loader refuses one outside).
+    let zeros = arm_joints
+        .iter()
+        .map(|name| urdf.joints.iter().find(|j| &j.name == name).map_or_else(|| "0.0".to_owned(), within_limits))
+        .collect::<Vec<_>>()
+        .join(", ");
     let toml = format!(
         r#"# {name}: drafted by `pushoff-agent mount` (the arm of its URDF on a hovercraft base, {mass_kg:.1} kg
 # in all). Check it with `pushoff-agent describe --robot {name}.toml`, then `copy-scale`; what
@@ -417,6 +422,15 @@ fn balance_line(links: &[String]) -> String {
     )
 }
 
+/// 0 kept within joint `j`'s limits (those of a revolute or prismatic joint), as TOML.
+fn within_limits(j: &urdf_rs::Joint) -> String {
+    let at = match j.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => 0.0_f64.max(j.limit.lower).min(j.limit.upper),
+        _ => 0.0,
+    };
+    format!("{at:?}")
+}
+
 /// A `[hold]` table locking the arm's moving joints off its chain, each at 0 kept within its
 /// limits (a gripper's fingers: a lock removes their DoFs from the simulation).
 fn hold_table(locked: &[&urdf_rs::Joint]) -> String {
@@ -424,18 +438,7 @@ fn hold_table(locked: &[&urdf_rs::Joint]) -> String {
         return String::new();
     }
     let names: Vec<String> = locked.iter().map(|j| format!("{:?}", j.name)).collect();
-    let q: Vec<String> = locked
-        .iter()
-        .map(|j| {
-            let at = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
-                    0.0_f64.max(j.limit.lower).min(j.limit.upper)
-                }
-                _ => 0.0,
-            };
-            format!("{at:?}")
-        })
-        .collect();
+    let q: Vec<String> = locked.iter().map(|j| within_limits(j)).collect();
     format!(
         "\n# The arm's other moving joints (off the chain to the hand: a gripper's, say), locked in\n\
          # simulation at q (0 within their limits; EDIT to hold them elsewhere).\n\

@@ -108,6 +108,28 @@ pub enum RobotError {
         /// The chain's length, m.
         length_m: f64,
     },
+    /// A rest or hold position outside its joint's limits (the controller would press the joint
+    /// against its stop for ever, and the hand would never reach the pose it is told).
+    #[error(
+        "{path}: {key}[{index}] = {} is outside joint {joint:?}'s limits [{}, {}] in the URDF",
+        Num(*value), Num(*lower), Num(*upper)
+    )]
+    OutsideLimits {
+        /// The TOML file.
+        path: PathBuf,
+        /// `arm.neutral_q_rad` or `hold.q`.
+        key: &'static str,
+        /// The position in the list, from 0.
+        index: usize,
+        /// The joint.
+        joint: String,
+        /// The value given.
+        value: f64,
+        /// The joint's lower limit.
+        lower: f64,
+        /// Its upper limit.
+        upper: f64,
+    },
     /// Two lists that must be as long as each other are not.
     #[error("{path}: {key} has {given} values, expected {expected} ({why})")]
     Length {
@@ -277,6 +299,7 @@ impl Robot {
             });
         }
         checker.joints(&config, arm.dof())?;
+        checker.within_limits(&config, &arm)?;
         checker.hand(&config)?;
         let second_arm = checker.second_arm(&config)?;
         let held_chain = match &config.hold {
@@ -440,6 +463,41 @@ impl ConfigCheck<'_> {
             self.length("hold.q", h.q.len(), h.joints.len(), "one per held joint")?;
             for j in &h.joints {
                 self.movable("hold.joints", j)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The rest pose and the held positions within their joints' limits (a small tolerance for
+    /// a limit written with fewer digits than the pose).
+    fn within_limits(&self, config: &RobotConfig, arm: &Chain) -> Result<(), RobotError> {
+        let outside = |key, index, joint: &str, value: f64, [lower, upper]: [f64; 2]| {
+            if value < lower - 1e-9 || value > upper + 1e-9 {
+                Err(RobotError::OutsideLimits {
+                    path: self.toml_path.to_owned(),
+                    key,
+                    index,
+                    joint: joint.to_owned(),
+                    value,
+                    lower,
+                    upper,
+                })
+            } else {
+                Ok(())
+            }
+        };
+        for (i, (q, j)) in config.arm.neutral_q_rad.iter().zip(&arm.joints).enumerate() {
+            outside("arm.neutral_q_rad", i, &j.name, *q, j.limits)?;
+        }
+        if let Some(h) = &config.hold {
+            for (i, (name, q)) in h.joints.iter().zip(&h.q).enumerate() {
+                let limited = self.urdf.joints.iter().find(|j| {
+                    &j.name == name
+                        && matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic)
+                });
+                if let Some(j) = limited {
+                    outside("hold.q", i, name, *q, [j.limit.lower, j.limit.upper])?;
+                }
             }
         }
         Ok(())

@@ -1683,6 +1683,17 @@ mod hostile_robots {
                 "hold.joints names \"l_knee\"",
             ),
             ("q = [0.9, -1.2]", "q = [0.9]", "hold.q has 1 values, expected 2"),
+            // Past a joint's stop: the controller would press it there for ever.
+            (
+                "neutral_q_rad = [-0.9, 1.2]",
+                "neutral_q_rad = [-0.9, 2.7]",
+                "arm.neutral_q_rad[1] = 2.7 is outside joint \"r_elbow\"'s limits [-2.6, 2.6] in the URDF",
+            ),
+            (
+                "q = [0.9, -1.2]",
+                "q = [-3.0, -1.2]",
+                "hold.q[0] = -3 is outside joint \"l_shoulder\"'s limits [-2.6, 2.6]",
+            ),
             ("wall_friction = 1.0", "wall_friction = -0.5", "scenario.wall_friction = -0.5"),
             ("model = \"hovercraft\"", "model = \"walker\"", "unknown variant `walker`"),
             ("damping = \"hand\"", "damping = \"wall\"", "unknown variant `wall`, expected `hand` or `error`"),
