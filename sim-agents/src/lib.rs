@@ -3,7 +3,8 @@
 //! - [`Robot`]: a URDF plus a robot TOML (`sim-agents/robots/*.toml`): the pushing arm chain,
 //!   Cartesian impedance gains (Table II), locomotion model, held joints, scenario and skill
 //!   bounds; [`Robot::load`] is the one validation point of both files (a URDF that is not a
-//!   tree of possible links, a TOML naming what the URDF lacks: errors that say so).
+//!   tree of possible links, a xacro file, a TOML naming what the URDF lacks: errors that say
+//!   so); [`robot_toml_schema`]: what a robot TOML may hold, as a JSON Schema.
 //!   [`shipped`]: the robots and default skill library embedded in every binary.
 //! - [`Chain`]: the control model of an arm from the same URDF parse: forward kinematics,
 //!   geometric Jacobians, RNEA (inverse dynamics, gravity, Coriolis) and CRBA (mass matrix).
@@ -16,7 +17,8 @@
 //!   other arm is locked, held by PD or a [`SecondArm`] following the reflex ([`HoldMode`]).
 //! - [`rollout`]: a retargeted skill run on a robot for one condition ([`Platform`]: the body
 //!   of each [`LocomotionModel`]), scored by [`costs`] into a [`pushoff_proto::RolloutOutcome`];
-//!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove.
+//!   [`write_rollout_mcap`] and [`write_rollouts_mcap`] log rollouts for Foxglove,
+//!   [`write_trace_csv`] a rollout's trace as CSV.
 //! - [`agent`]: a sim agent over Zenoh: leases trials from a server, runs them, puts their
 //!   outcomes (fetching skills and robots it lacks).
 //! - [`LiveView`] ([`live`]): the same channels served live on a Foxglove WebSocket server
@@ -26,8 +28,8 @@
 //!   degrees of freedom, colliders and mesh stand-ins, the arm's joints, the TOML's settings).
 //! - [`mount`]: an arm's URDF made a robot: mounted on a hovercraft base with a knob on its hand,
 //!   and a first robot TOML ([`MountOptions`]; the iiwabot is its arm mounted so).
-//! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json` and
-//!   `--mcap`), `copy-scale` (the copy-and-scale table), `scan` (a grid of theta), `describe`
+//! - The `pushoff-agent` binary: `run` (an agent), `rollout` (one push, optionally `--json`,
+//!   `--mcap` and `--csv`), `copy-scale` (the copy-and-scale table), `scan` (a grid of theta), `describe`
 //!   and `mount`.
 //!
 //! ```
