@@ -285,6 +285,11 @@ pub struct CampaignsFile {
     pub max_evaluations: u64,
     /// The campaigns, robot by robot in condition order.
     pub campaigns: Vec<CampaignResult>,
+    /// Each robot's files as the campaigns ran them: name -> the hash of its robot files
+    /// (`RobotFiles::hash_of` of its TOML and URDF), so that serving the campaigns' thetas for a
+    /// robot edited since is refused. Absent in files written before 2026-12-24 (not checked).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub robot_hashes: std::collections::BTreeMap<String, String>,
 }
 
 impl crate::Message for CampaignsFile {

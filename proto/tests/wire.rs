@@ -326,6 +326,11 @@ fn samples() -> Vec<Sample> {
         seed: 1,
         max_evaluations: 13,
         campaigns: vec![result],
+        robot_hashes: [(
+            "pushbot".to_owned(),
+            pushoff_proto::RobotFiles::hash_of("name = \"pushbot\"\n", "<robot name=\"pushbot\"/>\n"),
+        )]
+        .into(),
     };
     let summary = RobotSummary {
         name: "pushbot".into(),
@@ -715,7 +720,13 @@ mod round_trip {
             let campaign = CampaignId::new(o.robot.parse().unwrap(), o.condition).unwrap();
             let r = CampaignResult { campaign, best: o, copy_and_scale: c, best_cost_per_generation: hist, evaluations: evals, stopped_by: stops, weights: None };
             serde_round_trip(&r);
-            serde_round_trip(&CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations: evals, campaigns: vec![r] });
+            serde_round_trip(&CampaignsFile {
+                schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+                seed,
+                max_evaluations: evals,
+                campaigns: vec![r],
+                robot_hashes: Default::default(),
+            });
         }
 
         #[test]
@@ -963,4 +974,18 @@ fn version_one_files_still_read_and_version_one_agents_are_refused() {
     let upper = golden.replace("5b1f0c9e2a7d4836b0e1f2a3c4d5e6f7", "5B1F0C9E2A7D4836B0E1F2A3C4D5E6F7");
     let e = TrialOutcome::from_json(upper.as_bytes()).unwrap_err().to_string();
     assert!(e.contains("secret"), "{e}");
+}
+
+/// A `campaigns.json` written before files recorded their robots' hashes still decodes (no
+/// hash, nothing to check).
+#[test]
+fn a_campaigns_file_without_robot_hashes_still_decodes() {
+    let golden =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/campaigns_file.json"))
+            .unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&golden).unwrap();
+    assert!(value.as_object_mut().unwrap().remove("robot_hashes").is_some());
+    let old = CampaignsFile::from_json(value.to_string().as_bytes()).unwrap();
+    assert!(old.robot_hashes.is_empty());
+    assert!(!String::from_utf8(old.to_json()).unwrap().contains("robot_hashes"));
 }

@@ -591,10 +591,28 @@ pub fn write_tables(
         })
         .collect();
     write("table3.md", crate::table3_markdown(&results, settings, &summaries, &bounds).as_bytes())?;
-    let file =
-        CampaignsFile { schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION, seed, max_evaluations, campaigns: results };
+    let file = CampaignsFile {
+        schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
+        seed,
+        max_evaluations,
+        robot_hashes: robot_hashes(robots, &results),
+        campaigns: results,
+    };
     write("campaigns.json", file.to_json_pretty().as_bytes())?;
     Ok(file)
+}
+
+/// The hash of each robot's files (its TOML and URDF, as robot files hash them) that has a
+/// campaign among `results`: what `campaigns.json` records of the robots its campaigns ran.
+pub fn robot_hashes(
+    robots: &[Robot],
+    results: &[pushoff_proto::CampaignResult],
+) -> std::collections::BTreeMap<String, String> {
+    robots
+        .iter()
+        .filter(|r| results.iter().any(|c| c.best.robot == r.config.name))
+        .map(|r| (r.config.name.clone(), pushoff_proto::RobotFiles::hash_of(&r.toml_text, &r.urdf_text)))
+        .collect()
 }
 
 /// Writes the report of the run whose state folder is `state` and whose `campaigns.json` is in

@@ -237,9 +237,10 @@ fn run_says_when_a_campaign_starts_from_no_push_off() {
 
 /// A robot edited since its run began is another robot: `run` on the same state folder refuses
 /// to resume (it would carry on the old robot's campaigns under the edited one's name), naming
-/// the file that changed; with the files put back it resumes.
+/// the file that changed, and `serve` refuses to serve the run's thetas for it (campaigns.json
+/// records the hash of the files its campaigns ran on); with the files put back it resumes.
 #[test]
-fn run_refuses_to_resume_a_robot_edited_since() {
+fn run_and_serve_refuse_a_robot_edited_since_its_campaigns() {
     let dir = tempfile::tempdir().unwrap();
     let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim-agents/robots");
     let toml = std::fs::read_to_string(robots.join("pushbot.toml")).unwrap().replacen(
@@ -264,7 +265,40 @@ fn run_refuses_to_resume_a_robot_edited_since() {
     };
     let o = run();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // campaigns.json says which files its campaigns ran on; `serve` of it checks the robot given.
+    let campaigns = dir.path().join("out").join("campaigns.json");
+    let file: pushoff_proto::CampaignsFile =
+        pushoff_proto::Message::from_json(&std::fs::read(&campaigns).unwrap()).unwrap();
+    let urdf = std::fs::read_to_string(dir.path().join("pushbot.urdf")).unwrap();
+    let hash = pushoff_proto::RobotFiles::hash_of(&toml, &urdf);
+    assert_eq!(file.robot_hashes, [("mine".to_owned(), hash.clone())].into());
+    let serve = || {
+        let port = pushoff_proto::net::free_local_port().unwrap();
+        server()
+            .args(["serve", "--robots", robot.to_str().unwrap(), "--campaigns", campaigns.to_str().unwrap()])
+            .args(["--skills", library.to_str().unwrap(), "--for-s", "0", "--listen", &format!("tcp/127.0.0.1:{port}")])
+            .output()
+            .unwrap()
+    };
+    let o = serve();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("serve: 1 optimised thetas"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     std::fs::write(&robot, toml.replacen("kp_x = 100.0", "kp_x = 120.0", 1)).unwrap();
+    let o = serve();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && e.contains(&format!(
+                "its campaigns of mine ran on robot files of hash {hash}, and robot {} hashes ",
+                robot.display()
+            ))
+            && e.contains("(the robot changed since): run its campaigns again, or give the files they ran on"),
+        "{e}"
+    );
     let o = run();
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{e}");

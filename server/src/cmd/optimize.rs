@@ -127,6 +127,7 @@ pub(crate) fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
             schema_version: CAMPAIGNS_FILE_SCHEMA_VERSION,
             seed,
             max_evaluations: max_evals,
+            robot_hashes: pushoff_server::run::robot_hashes(evaluator.robots(), &results),
             campaigns: results,
         };
         std::fs::write(out.join("campaigns.json"), file.to_json_pretty())?;

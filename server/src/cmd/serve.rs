@@ -61,6 +61,18 @@ pub(crate) fn serve(args: ServeArgs) -> anyhow::Result<()> {
     let mut store = SkillStore::new(library, &summaries);
     if let Some(path) = campaigns {
         let file = read_campaigns(&path)?;
+        // Thetas tuned on a robot's files serve that robot only: one edited since is another.
+        for (spec, robot) in inputs.robots.iter().zip(&robots) {
+            let Some(ran) = file.robot_hashes.get(&robot.config.name) else { continue };
+            let now = pushoff_proto::RobotFiles::hash_of(&robot.toml_text, &robot.urdf_text);
+            anyhow::ensure!(
+                *ran == now,
+                "{}: its campaigns of {} ran on robot files of hash {ran}, and robot {} hashes {now} (the robot changed since): run its campaigns again, or give the files they ran on",
+                path.display(),
+                robot.config.name,
+                spec.trim()
+            );
+        }
         let n = store.apply_campaigns(&file.campaigns).with_context(|| path.display().to_string())?;
         outln!("serve: {n} optimised thetas from {}", path.display());
     }
