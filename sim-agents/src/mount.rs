@@ -350,7 +350,7 @@ pub fn mount(arm: &str, options: &MountOptions) -> Result<Mounted, MountError> {
     // The rest pose at 0, kept within each joint's limits (the loader refuses one outside).
     let zeros = arm_joints
         .iter()
-        .map(|name| urdf.joints.iter().find(|j| &j.name == name).map_or_else(|| "0.0".to_owned(), within_limits))
+        .map(|name| urdf.joints.iter().find(|j| &j.name == name).map_or_else(|| "0.0".to_owned(), zero_within_limits))
         .collect::<Vec<_>>()
         .join(", ");
     let toml = format!(
@@ -423,7 +423,7 @@ fn balance_line(links: &[String]) -> String {
 }
 
 /// 0 kept within joint `j`'s limits (those of a revolute or prismatic joint), as TOML.
-fn within_limits(j: &urdf_rs::Joint) -> String {
+fn zero_within_limits(j: &urdf_rs::Joint) -> String {
     let at = match j.joint_type {
         urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => 0.0_f64.max(j.limit.lower).min(j.limit.upper),
         _ => 0.0,
@@ -438,7 +438,7 @@ fn hold_table(locked: &[&urdf_rs::Joint]) -> String {
         return String::new();
     }
     let names: Vec<String> = locked.iter().map(|j| format!("{:?}", j.name)).collect();
-    let q: Vec<String> = locked.iter().map(|j| within_limits(j)).collect();
+    let q: Vec<String> = locked.iter().map(|j| zero_within_limits(j)).collect();
     format!(
         "\n# The arm's other moving joints (off the chain to the hand: a gripper's, say), locked in\n\
          # simulation at q (0 within their limits; EDIT to hold them elsewhere).\n\

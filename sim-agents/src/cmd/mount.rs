@@ -36,8 +36,8 @@ pub(crate) struct MountArgs {
     /// Height of the box's centre above the floor, m (default: half its height).
     #[arg(long)]
     base_height: Option<f64>,
-    /// The link the knob is fixed to (default: the tip of the arm's longest chain of moving
-    /// joints).
+    /// The link the knob is fixed to (default: the link below the most revolute joints, on
+    /// through fixed joints while a link has one child: a gripper's hand, not a finger).
     #[arg(long)]
     hand: Option<String>,
     /// The knob's centre in the hand link's frame, m [default: 0,0,0.085].

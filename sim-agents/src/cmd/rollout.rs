@@ -223,19 +223,19 @@ pub(crate) fn why_no_push_off(
         }
         let meshes: Vec<&str> = links.keys().copied().filter(|l| stand_ins.contains(l)).collect();
         let links: Vec<String> = links.iter().map(|(l, k)| format!("{l} in {k}")).collect();
+        // One link's words, or several links'.
+        let (verb, stand_in, mesh, size) = if meshes.len() == 1 {
+            ("collides", "the stand-in", "its mesh", "its size")
+        } else {
+            ("collide", "the stand-ins", "their meshes", "their sizes")
+        };
         let meshes = if meshes.is_empty() {
             String::new()
         } else {
             format!(
-                "; {} collide{} as the stand-in{} for {} mesh{} (`pushoff-agent describe` gives {} size{}): where one is \
-                 bigger than the link, give the link a <collision> box, cylinder or sphere of its own in the URDF",
-                meshes.join(", "),
-                if meshes.len() == 1 { "s" } else { "" },
-                if meshes.len() == 1 { "" } else { "s" },
-                if meshes.len() == 1 { "its" } else { "their" },
-                if meshes.len() == 1 { "" } else { "es" },
-                if meshes.len() == 1 { "its" } else { "their" },
-                if meshes.len() == 1 { "" } else { "s" },
+                "; {} {verb} as {stand_in} for {mesh} (`pushoff-agent describe` gives {size}): where one is bigger than \
+                 the link, give the link a <collision> box, cylinder or sphere of its own in the URDF",
+                meshes.join(", ")
             )
         };
         lines.push(format!(
